@@ -1,0 +1,351 @@
+r"""The seed paper's closed-form view of a three-mode system with one rigid-body mode.
+
+.. math::
+
+    G(s) = \frac{1}{s^2} + \frac{\alpha_u}{s^2 + \omega_u^2}
+         + \frac{\alpha_v}{s^2 + \omega_v^2}, \qquad 0 < \omega_u < \omega_v,
+
+after normalising by :math:`\alpha_R` (and flipping the sign of G when
+:math:`\alpha_R < 0`, which does not move zeros). With
+:math:`\kappa = \alpha_u/\alpha_v` and :math:`\eta = \omega_u/\omega_v`
+(THEORY.md's misprint 1: not the squared ratio),
+:math:`N(S) = aS^2 + bS + c` with
+
+.. math::
+
+    a = 1 + \alpha_v(1 + \kappa), \quad
+    b = \omega_v^2[\alpha_v(\kappa + \eta^2) + 1 + \eta^2], \quad
+    c = \eta^2\omega_v^4,
+
+and the special values of :math:`\alpha_v` (THEORY.md's misprint 2 corrects Eq. 7)
+
+.. math::
+
+    \alpha_{v,\mathrm{break}} = \frac{1-\eta^2}{(\eta + \sqrt{-\kappa})^2}, \quad
+    \alpha_{v,\mathrm{rejoin}} = \frac{1-\eta^2}{(\eta - \sqrt{-\kappa})^2}, \quad
+    \alpha_{v,\mathrm{trans}} = \frac{-1}{1 + \kappa}.
+
+The structure is decided by THEORY.md section 3's ordered rules. Everything here
+is pure numpy and has a vectorised twin for sweeps.
+
+References
+----------
+.. [1] "On the zeros of an undamped three-DoF flexible system", Sections 4-5,
+   Eqs. 5-8, Fig. 2 (``shared/reference``); THEORY.md section 3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from physzeros.errors import InputError, NotPaperSystemError
+from physzeros.modal import DEGREE_RTOL, ModalModel, roots_batched
+
+__all__ = [
+    "STRUCTURES",
+    "PaperView",
+    "paper_view",
+    "case_of",
+    "special_values",
+    "predicted_structure",
+    "classify_closed_form",
+    "classify_by_roots",
+    "structure_code",
+]
+
+#: Every zero structure the paper's system can have, indexed by the integer
+#: codes the vectorised classifiers return.
+STRUCTURES: tuple[tuple[str, ...], ...] = (
+    (),
+    ("MMP",),
+    ("RMP-RNMP",),
+    ("MMP", "MMP"),
+    ("MMP", "RMP-RNMP"),
+    ("RMP-RNMP", "RMP-RNMP"),
+    ("CMP-CNMP",),
+)
+_CODE = {s: i for i, s in enumerate(STRUCTURES)}
+
+
+def structure_code(structure) -> int:
+    """Index of a structure (sorted tuple of kinds) in :data:`STRUCTURES`."""
+    key = tuple(sorted(structure))
+    if key not in _CODE:
+        raise InputError(f"structure {list(key)} is not one the paper's system can have: {list(STRUCTURES)}")
+    return _CODE[key]
+
+
+@dataclass(frozen=True)
+class PaperView:
+    r"""The paper's quantities for one model (residues normalised by :math:`\alpha_R`).
+
+    Attributes
+    ----------
+    omega_u, omega_v : float, rad/s
+        The two flexible frequencies, ``omega_u < omega_v``.
+    alpha_R : float
+        The rigid-body residue before normalisation (after the sign flip it is positive).
+    alpha_u, alpha_v : float
+        Flexible residues divided by :math:`\alpha_R` (dimensionless).
+    sign_flipped : bool
+        True when :math:`\alpha_R < 0` and G's sign was flipped.
+    kappa : float
+        :math:`\alpha_u/\alpha_v`.
+    eta : float
+        :math:`\omega_u/\omega_v`, in (0, 1).
+    case : str
+        "a" (kappa > 0), "b" (-eta^2 <= kappa < 0), "c" (-1 <= kappa < -eta^2), "d" (kappa < -1).
+    panel : str
+        "top" (alpha_v > 0) or "bottom" (alpha_v < 0).
+    alpha_v_break_away, alpha_v_rejoin, alpha_v_transition : float or None
+        Special values of alpha_v; None where they do not exist (break-away and
+        re-join only for kappa < 0, re-join infinite at kappa = -eta^2 is None,
+        transition none at kappa = -1).
+    a, b, c : float
+        Coefficients of N(S) = a S^2 + b S + c (normalised, S in rad^2/s^2).
+    predicted : tuple of str
+        Structure from the closed-form rules.
+    alternating_signs : bool
+        alpha_R > 0, alpha_u < 0, alpha_v > 0 after the flip: necessary for CNMP zeros.
+    margin : float or None
+        Smallest relative distance :math:`|\alpha_v - v|/|v|` to an existing special value v.
+    nearest : str or None
+        Which special value that is ("break-away", "re-join", "transition").
+    """
+
+    omega_u: float
+    omega_v: float
+    alpha_R: float
+    alpha_u: float
+    alpha_v: float
+    sign_flipped: bool
+    kappa: float
+    eta: float
+    case: str
+    panel: str
+    alpha_v_break_away: float | None
+    alpha_v_rejoin: float | None
+    alpha_v_transition: float | None
+    a: float
+    b: float
+    c: float
+    predicted: tuple[str, ...]
+    alternating_signs: bool
+    margin: float | None
+    nearest: str | None
+
+    def to_dict(self) -> dict:
+        """The JSON ``"paper"`` object (a superset of the documented contract)."""
+        return {
+            "kappa": self.kappa,
+            "eta": self.eta,
+            "alpha_v": self.alpha_v,
+            "alpha_u": self.alpha_u,
+            "alpha_R": self.alpha_R,
+            "omega_u": self.omega_u,
+            "omega_v": self.omega_v,
+            "sign_flipped": self.sign_flipped,
+            "case": self.case,
+            "panel": self.panel,
+            "alpha_v_break_away": self.alpha_v_break_away,
+            "alpha_v_rejoin": self.alpha_v_rejoin,
+            "alpha_v_transition": self.alpha_v_transition,
+            "predicted": list(self.predicted),
+            "alternating_signs": self.alternating_signs,
+            "margin": self.margin,
+            "nearest": self.nearest,
+        }
+
+
+def case_of(kappa: float, eta: float) -> str:
+    """The paper's case letter for ``kappa`` and ``eta`` (see :class:`PaperView`)."""
+    if kappa > 0:
+        return "a"
+    if kappa >= -eta * eta:
+        return "b"
+    if kappa >= -1.0:
+        return "c"
+    return "d"
+
+
+def special_values(kappa: float, eta: float) -> tuple[float | None, float | None, float | None]:
+    """``(break_away, rejoin, transition)`` values of alpha_v; None where none exists."""
+    brk = rej = None
+    if kappa < 0:
+        r = np.sqrt(-kappa)
+        brk = float((1 - eta**2) / (eta + r) ** 2)
+        rej = None if eta == r else float((1 - eta**2) / (eta - r) ** 2)
+    trans = None if kappa == -1.0 else float(-1.0 / (1.0 + kappa))
+    return brk, rej, trans
+
+
+def _coefficients(kappa, eta, alpha_v, omega_v=1.0):
+    a = 1.0 + alpha_v * (1.0 + kappa)
+    b = omega_v**2 * (alpha_v * (kappa + eta**2) + (1.0 + eta**2))
+    c = eta**2 * omega_v**4 * np.ones_like(a)
+    return a, b, c
+
+
+def _degree_zero(a, b, kappa, eta, alpha_v):
+    """Whether a (and b) count as zero, on the same scale as modal.numerator_coefficients."""
+    alpha_u = kappa * alpha_v
+    a_zero = np.abs(a) <= DEGREE_RTOL * (1.0 + np.abs(alpha_u) + np.abs(alpha_v))
+    b_scale = (1.0 + eta**2) + np.abs(alpha_u) + np.abs(alpha_v) * eta**2  # / omega_v^2
+    return a_zero, b_scale
+
+
+def predicted_structure(kappa: float, eta: float, alpha_v: float) -> tuple[str, ...]:
+    """Zero structure from THEORY.md section 3's ordered closed-form rules."""
+    return STRUCTURES[int(classify_closed_form(kappa, eta, alpha_v))]
+
+
+def classify_closed_form(kappa, eta, alpha_v) -> np.ndarray:
+    """Structure codes (indices into :data:`STRUCTURES`) from the closed form, vectorised.
+
+    Parameters
+    ----------
+    kappa, eta, alpha_v : array_like, broadcast together
+        ``alpha_v`` normalised by alpha_R; ``0 < eta < 1``; alpha_v != 0.
+
+    Returns
+    -------
+    int8 ndarray
+        Codes, shape of the broadcast inputs.
+
+    Notes
+    -----
+    The rules in order: a = 0 (within :data:`physzeros.modal.DEGREE_RTOL`) ->
+    one pair (MMP if b > 0, RMP-RNMP if b < 0, none if b = 0 too); alpha_v
+    strictly between break-away and re-join -> a CMP-CNMP quartet; a < 0 -> MMP
+    and RMP-RNMP; b > 0 -> two MMP; else two RMP-RNMP.
+    """
+    kappa, eta, alpha_v = np.broadcast_arrays(
+        np.asarray(kappa, float), np.asarray(eta, float), np.asarray(alpha_v, float)
+    )
+    a, b, _ = _coefficients(kappa, eta, alpha_v)
+    a_zero, b_scale = _degree_zero(a, b, kappa, eta, alpha_v)
+    b_zero = np.abs(b) <= DEGREE_RTOL * b_scale
+    neg = kappa < 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.sqrt(np.where(neg, -kappa, 0.0))
+        brk = (1 - eta**2) / (eta + r) ** 2
+        rej = np.where(eta == r, np.inf, (1 - eta**2) / (eta - r) ** 2)
+    quartet = neg & (alpha_v > brk) & (alpha_v < rej)
+    out = np.where(b > 0, _CODE[("MMP", "MMP")], _CODE[("RMP-RNMP", "RMP-RNMP")])
+    out = np.where(a < 0, _CODE[("MMP", "RMP-RNMP")], out)
+    out = np.where(quartet, _CODE[("CMP-CNMP",)], out)
+    single = np.where(b > 0, _CODE[("MMP",)], _CODE[("RMP-RNMP",)])
+    single = np.where(b_zero, _CODE[()], single)
+    out = np.where(a_zero, single, out)
+    return out.astype(np.int8)
+
+
+def classify_by_roots(kappa, eta, alpha_v) -> np.ndarray:
+    """Structure codes from the roots of N(S), batched (the independent twin of
+    :func:`classify_closed_form`).
+
+    The quadratic rows are solved as stacked 2x2 companion matrices by LAPACK
+    (:func:`physzeros.modal.roots_batched`); rows with a drop of degree (a = 0
+    within tolerance) are solved as linear. Same parameters and return as
+    :func:`classify_closed_form`.
+    """
+    kappa, eta, alpha_v = np.broadcast_arrays(
+        np.asarray(kappa, float), np.asarray(eta, float), np.asarray(alpha_v, float)
+    )
+    shape = kappa.shape
+    k, e, av = kappa.ravel(), eta.ravel(), alpha_v.ravel()
+    a, b, c = _coefficients(k, e, av)
+    a_zero, b_scale = _degree_zero(a, b, k, e, av)
+    out = np.empty(k.size, dtype=np.int8)
+    quad = ~a_zero
+    if np.any(quad):
+        roots = roots_batched(np.stack([a[quad], b[quad], c[quad]], axis=1))
+        real = roots.imag == 0.0
+        n_pos = np.sum(real & (roots.real > 0), axis=1)
+        n_neg = np.sum(real & (roots.real <= 0), axis=1)
+        q = np.full(n_pos.shape, _CODE[("CMP-CNMP",)], dtype=np.int8)
+        q[(n_neg == 2)] = _CODE[("MMP", "MMP")]
+        q[(n_neg == 1) & (n_pos == 1)] = _CODE[("MMP", "RMP-RNMP")]
+        q[(n_pos == 2)] = _CODE[("RMP-RNMP", "RMP-RNMP")]
+        out[quad] = q
+    lin = a_zero
+    if np.any(lin):
+        bl, cl = b[lin], c[lin]
+        b_zero = np.abs(bl) <= DEGREE_RTOL * b_scale[lin]
+        S = -cl / np.where(b_zero, 1.0, bl)
+        l_code = np.where(S <= 0, _CODE[("MMP",)], _CODE[("RMP-RNMP",)])
+        out[lin] = np.where(b_zero, _CODE[()], l_code).astype(np.int8)
+    return out.reshape(shape)
+
+
+def _why_not(model: ModalModel) -> str | None:
+    full = model
+    if full.has_rigid_body_mode and abs(full.residues[0]) <= 1e-10 * float(np.max(np.abs(full.residues))):
+        return "the rigid-body residue alpha_R is zero (the input cannot move the centre of mass, or the sensor cannot see it): G has no 1/s^2 term"
+    m = model.minimal()
+    if not m.has_rigid_body_mode:
+        if full.n_modes and not full.has_rigid_body_mode:
+            return f"the lowest mode is not rigid-body (omega = {full.omegas[0]:.6g} rad/s > 0): no closed-form case table"
+        return "the rigid-body mode cancels out of G (alpha_R = 0)"
+    if m.n_modes != 3:
+        gone = model.cancelled_omegas()
+        extra = f" (cancelled: omega = {', '.join(f'{w:.6g}' for w in gone)} rad/s)" if gone.size else ""
+        return f"the minimal form has {m.n_modes} modes{extra}; the paper's system has three"
+    return None
+
+
+def paper_view(model: ModalModel) -> PaperView:
+    """The paper's view of ``model``.
+
+    Raises
+    ------
+    NotPaperSystemError
+        The minimal form is not three modes with one rigid-body mode and a
+        nonzero rigid-body residue; the message says which.
+    """
+    reason = _why_not(model)
+    if reason is not None:
+        raise NotPaperSystemError(reason)
+    m = model.minimal()
+    aR, au, av = (float(x) for x in m.residues)
+    flipped = aR < 0
+    alpha_u, alpha_v = au / aR, av / aR
+    omega_u, omega_v = float(m.omegas[1]), float(m.omegas[2])
+    kappa = alpha_u / alpha_v
+    eta = omega_u / omega_v
+    brk, rej, trans = special_values(kappa, eta)
+    a, b, c = (float(x) for x in _coefficients(kappa, eta, alpha_v, omega_v))
+    specials = [(v, n) for v, n in ((brk, "break-away"), (rej, "re-join"), (trans, "transition")) if v is not None]
+    if specials:
+        margin, nearest = min((abs(alpha_v - v) / abs(v), n) for v, n in specials)
+    else:
+        margin, nearest = None, None
+    return PaperView(
+        omega_u=omega_u,
+        omega_v=omega_v,
+        alpha_R=abs(aR),
+        alpha_u=alpha_u,
+        alpha_v=alpha_v,
+        sign_flipped=flipped,
+        kappa=kappa,
+        eta=eta,
+        case=case_of(kappa, eta),
+        panel="top" if alpha_v > 0 else "bottom",
+        alpha_v_break_away=brk,
+        alpha_v_rejoin=rej,
+        alpha_v_transition=trans,
+        a=a,
+        b=b,
+        c=c,
+        predicted=predicted_structure(kappa, eta, alpha_v),
+        alternating_signs=bool(alpha_u < 0 < alpha_v),
+        margin=None if margin is None else float(margin),
+        nearest=nearest,
+    )
+
+
+def paper_reason(model: ModalModel) -> str | None:
+    """Why ``model`` is not the paper's system, or None when it is."""
+    return _why_not(model)
