@@ -39,6 +39,8 @@ def near_boundary(kappa, eta, alpha_v, rtol=1e-7):
 )
 def test_closed_form_agrees_with_roots(kappa, eta, alpha_v, omega_v, alpha_R):
     assume(not near_boundary(kappa, eta, alpha_v))
+    # residues below RESIDUE_RTOL of the largest cancel by design: keep clear of that
+    assume(min(abs(kappa * alpha_v), abs(alpha_v)) > 1e-6 * max(1.0, abs(alpha_v), abs(kappa * alpha_v)))
     m = paper_model(kappa, eta, alpha_v, omega_v, alpha_R)
     view = paper_view(m)
     assert view.predicted == m.structure()
