@@ -1,0 +1,42 @@
+<mujoco model="close_modes_cnmp_quartet">
+  <compiler angle="radian" />
+  <option timestep="0.001" gravity="0 0 0" integrator="RK4" />
+  <worldbody>
+    <body name="mass1">
+      <inertial pos="0 0 0" mass="1" diaginertia="0.001 0.001 0.001" />
+      <joint name="x1" type="slide" axis="1 0 0" />
+    </body>
+    <body name="mass2" pos="1 0 0">
+      <inertial pos="0 0 0" mass="8.52631578947" diaginertia="0.00852631578947 0.00852631578947 0.00852631578947" />
+      <joint name="x2" type="slide" axis="1 0 0" />
+    </body>
+    <body name="mass3" pos="2 0 0">
+      <inertial pos="0 0 0" mass="1" diaginertia="0.001 0.001 0.001" />
+      <joint name="x3" type="slide" axis="1 0 0" />
+    </body>
+  </worldbody>
+  <tendon>
+    <fixed name="spring12" stiffness="324" springlength="0">
+      <joint joint="x1" coef="-1" />
+      <joint joint="x2" coef="1" />
+    </fixed>
+    <fixed name="spring23" stiffness="324" springlength="0">
+      <joint joint="x2" coef="-1" />
+      <joint joint="x3" coef="1" />
+    </fixed>
+    <fixed name="drive_path" springlength="0">
+      <joint joint="x1" coef="1" />
+    </fixed>
+    <fixed name="pickup_path" springlength="0">
+      <joint joint="x1" coef="1.243" />
+      <joint joint="x2" coef="7.98631578947" />
+      <joint joint="x3" coef="1.297" />
+    </fixed>
+  </tendon>
+  <actuator>
+    <motor name="drive" tendon="drive_path" ctrllimited="false" forcelimited="false" />
+  </actuator>
+  <sensor>
+    <tendonpos tendon="pickup_path" name="pickup" />
+  </sensor>
+</mujoco>

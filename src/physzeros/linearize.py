@@ -1,0 +1,614 @@
+r"""Any MJCF model -> :math:`(M, K, b, c)` through MuJoCo, with the checks that make it valid.
+
+.. math::
+
+    M q'' + K q = b u, \qquad y = c^T q
+
+is read from the compiled model at ``qpos0`` with zero velocity, never from the
+numbers a generator wrote:
+
+- :math:`M` is MuJoCo's joint-space inertia (``mj_fullM`` after ``mj_forward``),
+  joint armature included;
+- :math:`K = -\partial f / \partial q` with :math:`f = \text{qfrc\_passive} -
+  \text{qfrc\_bias}` at zero velocity (springs of joints and tendons, gravity
+  and gravity compensation), by central differences; for passive forces that
+  are exactly linear the differences are exact (the step is a power of two),
+  otherwise Richardson extrapolation gives :math:`O(h^4)` accuracy and the
+  result is flagged as linearised about ``qpos0``;
+- :math:`b` is the actuator's generalised force per unit control: its moment
+  row (``actuator_moment``, which already includes ``gear``) times its fixed
+  gain ``gainprm[0]``;
+- :math:`c = \partial y / \partial q`: a unit vector for ``jointpos``, the
+  tendon Jacobian ``ten_J`` for ``tendonpos``, the actuator's moment row for
+  ``actuatorpos``.
+
+Everything outside that linear, undamped, force-in / displacement-out picture is
+refused at this boundary with a one-line message (see :func:`linearize`).
+
+MuJoCo 4 notes
+--------------
+``mjData.qM`` is gone: ``mj_fullM(m, d, dst)`` densifies ``d.M``. The actuator
+moments are a CSR matrix over force outputs: row ``o = actuator_outadr[i]``
+holds ``moment_rownnz[o]`` entries from ``moment_rowadr[o]`` with columns
+``moment_colind``. ``ten_J`` is CSR too, with its pattern in the model
+(``ten_J_rownnz``, ``ten_J_rowadr``, ``ten_J_colind``). Tendon armature spanning two kinematic trees enters only the
+diagonal of ``mj_fullM`` (and of the dynamics), so it is refused rather than
+guessed.
+
+References
+----------
+.. [1] MuJoCo documentation, "Computation" (``mj_fullM``, passive forces,
+   actuator transmission), bundled with the ``mujoco`` package under ``doc/``.
+.. [2] THEORY.md section 1 (the modal model this linearisation feeds).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from physzeros.errors import LinearizationWarning, ModelError, UnsupportedModelError
+from physzeros.mjcf import select
+from physzeros.modal import ModalModel
+
+__all__ = ["FD_STEP", "LINEARITY_RTOL", "Linearization", "linearize", "analyze_model"]
+
+#: Central-difference step, m for slide and rad for hinge joints. A power of two,
+#: so that exactly linear forces give exact differences.
+FD_STEP = 2.0**-10
+#: Passive forces count as linear when the stiffness estimates from steps h and
+#: h/2 agree, and the second differences vanish, to this fraction of max|K|
+#: (rounding alone stays below 1e-12 of it for models of unit size).
+LINEARITY_RTOL = 1e-9
+#: A constant generalised force at qpos0 counts as zero below this fraction of
+#: max|K| * 1 (m or rad) + |g| * total mass (rounding of spring lengths).
+CONSTANT_FORCE_RTOL = 1e-12
+
+_OK_SENSORS = {
+    mujoco.mjtSensor.mjSENS_JOINTPOS: "jointpos",
+    mujoco.mjtSensor.mjSENS_TENDONPOS: "tendonpos",
+    mujoco.mjtSensor.mjSENS_ACTUATORPOS: "actuatorpos",
+}
+_OK_TRANSMISSIONS = (
+    mujoco.mjtTrn.mjTRN_JOINT,
+    mujoco.mjtTrn.mjTRN_JOINTINPARENT,
+    mujoco.mjtTrn.mjTRN_TENDON,
+)
+
+
+def _readonly(a) -> np.ndarray:
+    arr = np.array(a, dtype=float, copy=True)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """The linear model of one actuator/sensor pair, read through MuJoCo.
+
+    Attributes
+    ----------
+    M : (n, n) ndarray, kg (kg m^2 for hinge DoFs)
+        Joint-space inertia at ``qpos0``, symmetric positive definite.
+    K : (n, n) ndarray, N/m (N m/rad for hinge DoFs)
+        Stiffness ``-d(qfrc_passive - qfrc_bias)/dq`` at ``qpos0``, symmetrised.
+    b : (n,) ndarray
+        Generalised force per unit control (N or N m per unit ctrl).
+    c : (n,) ndarray
+        Sensor output per unit generalised displacement.
+    actuator, sensor : str
+        Names of the pair (``"actuator<i>"`` / ``"sensor<i>"`` when unnamed).
+    linear : bool
+        True when the passive forces are exactly linear in q; False when the
+        model was linearised about ``qpos0`` (then ``note`` says why).
+    note : str or None
+        What the linearisation assumed, None when nothing.
+    qpos0 : (n,) ndarray, m or rad
+        The configuration it was taken at.
+    dofs : tuple of str
+        The joint name of each DoF (``"joint<i>"`` when unnamed).
+    stiffness_asymmetry : float
+        ``max|K_fd - K_fd^T| / max|K_fd|`` before symmetrisation (0 for springs).
+    """
+
+    M: np.ndarray
+    K: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    actuator: str
+    sensor: str
+    linear: bool
+    note: str | None
+    qpos0: np.ndarray
+    dofs: tuple[str, ...] = field(default=())
+    stiffness_asymmetry: float = 0.0
+
+    def __post_init__(self):
+        for name in ("M", "K", "b", "c", "qpos0"):
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+
+    @property
+    def n_dofs(self) -> int:
+        """Number of degrees of freedom n."""
+        return int(self.b.size)
+
+
+def _name(model: mujoco.MjModel, objtype: mujoco.mjtObj, i: int, stem: str) -> str:
+    name = mujoco.mj_id2name(model, objtype, i)
+    return name if name else f"{stem}{i}"
+
+
+def _joint_name(model, j):
+    return _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+
+
+def _tendon_name(model, t):
+    return _name(model, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon")
+
+
+def _body_name(model, b):
+    return _name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+
+
+def _actuator_name(model, a):
+    return _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator")
+
+
+def _enum_name(enum, value) -> str:
+    try:
+        return enum(int(value)).name.split("_", 1)[1].lower()
+    except ValueError:  # pragma: no cover - a value MuJoCo does not name
+        return str(int(value))
+
+
+# ----------------------------------------------------------------- the checks
+def _check_structure(model: mujoco.MjModel) -> None:
+    """Joints, constraints, dissipation, fluid, flexes, plugins."""
+    if model.nv == 0:
+        raise ModelError("the model has no degrees of freedom: add slide or hinge joints")
+    for j in range(model.njnt):
+        jtype = int(model.jnt_type[j])
+        if jtype in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
+            kind = "free" if jtype == mujoco.mjtJoint.mjJNT_FREE else "ball"
+            raise UnsupportedModelError(
+                f"joint {_joint_name(model, j)!r} is a {kind} joint: only slide and hinge joints are supported"
+            )
+        if model.jnt_limited[j]:
+            lo, hi = model.jnt_range[j]
+            raise UnsupportedModelError(
+                f"joint {_joint_name(model, j)!r} has limits [{lo:.6g}, {hi:.6g}]: "
+                "joint limits are not supported, set limited=\"false\""
+            )
+    for i in range(model.nv):
+        j = int(model.dof_jntid[i])
+        damping = float(model.dof_damping[i])
+        if damping != 0.0 or np.any(model.dof_dampingpoly[i] != 0.0):
+            raise UnsupportedModelError(
+                f"joint {_joint_name(model, j)!r} has damping {damping:.6g}: damped models are not supported yet"
+            )
+        if model.dof_frictionloss[i] != 0.0:
+            raise UnsupportedModelError(
+                f"joint {_joint_name(model, j)!r} has frictionloss {float(model.dof_frictionloss[i]):.6g}: "
+                "damped models are not supported yet"
+            )
+    for t in range(model.ntendon):
+        name = _tendon_name(model, t)
+        if model.tendon_damping[t] != 0.0 or np.any(model.tendon_dampingpoly[t] != 0.0):
+            raise UnsupportedModelError(
+                f"tendon {name!r} has damping {float(model.tendon_damping[t]):.6g}: damped models are not supported yet"
+            )
+        if model.tendon_frictionloss[t] != 0.0:
+            raise UnsupportedModelError(
+                f"tendon {name!r} has frictionloss {float(model.tendon_frictionloss[t]):.6g}: "
+                "damped models are not supported yet"
+            )
+        if model.tendon_limited[t]:
+            raise UnsupportedModelError(
+                f"tendon {name!r} has length limits: tendon limits are not supported, set limited=\"false\""
+            )
+        if model.tendon_armature[t] != 0.0:
+            raise UnsupportedModelError(
+                f"tendon {name!r} has armature {float(model.tendon_armature[t]):.6g}: tendon armature is not "
+                "supported (MuJoCo adds only its diagonal across trees), put the inertia on bodies or joints"
+            )
+    if model.opt.viscosity != 0.0 or model.opt.density != 0.0:
+        raise UnsupportedModelError(
+            f"the medium has viscosity {model.opt.viscosity:.6g} and density {model.opt.density:.6g}: "
+            "fluid forces damp the model, set both to 0 (damped models are not supported yet)"
+        )
+    active = [e for e in range(model.neq) if model.eq_active0[e]]
+    if active:
+        name = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, active[0], "equality")
+        raise UnsupportedModelError(
+            f"the model has {len(active)} active equality constraint(s) (first: {name!r}): "
+            "equality constraints are not supported, remove them"
+        )
+    if model.nflex:
+        raise UnsupportedModelError(f"the model has {model.nflex} flex(es): deformables are not supported")
+    if model.nplugin:
+        raise UnsupportedModelError(f"the model has {model.nplugin} plugin instance(s): plugins are not supported")
+
+
+def _check_masses(model: mujoco.MjModel) -> None:
+    """Every moving body has a finite mass; every body that carries a joint a positive one."""
+    for bid in range(1, model.nbody):
+        if model.body_weldid[bid] == 0:
+            continue  # welded to the world: does not move
+        mass = float(model.body_mass[bid])
+        carries_joint = model.body_jntnum[bid] > 0
+        if not np.isfinite(mass) or mass < 0.0 or (carries_joint and mass <= 0.0):
+            raise ModelError(
+                f"body {_body_name(model, bid)!r} has mass {mass!r} kg: a moving body needs a positive finite mass"
+            )
+        inertia = model.body_inertia[bid]
+        if not np.all(np.isfinite(inertia)) or np.any(inertia < 0.0):
+            raise ModelError(
+                f"body {_body_name(model, bid)!r} has inertia {tuple(inertia.tolist())}: "
+                "a moving body needs a finite non-negative inertia"
+            )
+
+
+def _check_actuators(model: mujoco.MjModel, selected: int) -> None:
+    """The selected actuator is a pure force; no actuator adds stiffness, damping or inertia."""
+    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ACTUATION:
+        raise UnsupportedModelError("actuation is disabled (option/flag actuation=\"disable\"): enable it")
+    for a in range(model.nu):
+        name = _actuator_name(model, a)
+        biastype = int(model.actuator_biastype[a])
+        biasprm = model.actuator_biasprm[a]
+        if biastype != mujoco.mjtBias.mjBIAS_NONE and np.any(biasprm != 0.0):
+            if biastype == mujoco.mjtBias.mjBIAS_AFFINE and biasprm[1] != 0.0:
+                what = f"a position servo (kp = {-biasprm[1]:.6g})"
+            elif biastype == mujoco.mjtBias.mjBIAS_AFFINE and biasprm[2] != 0.0:
+                what = f"a velocity servo (kv = {-biasprm[2]:.6g})"
+            else:
+                what = f"biased (biastype {_enum_name(mujoco.mjtBias, biastype)})"
+            raise UnsupportedModelError(
+                f"actuator {name!r} is {what}: it is not a pure force, use a motor"
+            )
+        if model.actuator_damping[a] != 0.0 or np.any(model.actuator_dampingpoly[a] != 0.0):
+            raise UnsupportedModelError(
+                f"actuator {name!r} has damping {float(model.actuator_damping[a]):.6g}: "
+                "damped models are not supported yet"
+            )
+        if model.actuator_armature[a] != 0.0:
+            raise UnsupportedModelError(
+                f"actuator {name!r} has armature {float(model.actuator_armature[a]):.6g}: actuator armature is "
+                "not supported, put the inertia on the joint"
+            )
+        if model.actuator_delay[a] != 0.0 or model.actuator_history[a, 0] > 0:
+            raise UnsupportedModelError(
+                f"actuator {name!r} has delay {float(model.actuator_delay[a]):.6g} s and nsample "
+                f"{int(model.actuator_history[a, 0])}: delayed actuators are not supported, set both to 0"
+            )
+    a = selected
+    name = _actuator_name(model, a)
+    if model.actuator_ctrlnum[a] != 1 or model.actuator_outnum[a] != 1:
+        raise UnsupportedModelError(
+            f"actuator {name!r} has {int(model.actuator_ctrlnum[a])} controls and {int(model.actuator_outnum[a])} "
+            "force outputs: only single-input single-output actuators are supported"
+        )
+    if int(model.actuator_dyntype[a]) != mujoco.mjtDyn.mjDYN_NONE:
+        raise UnsupportedModelError(
+            f"actuator {name!r} has activation dynamics "
+            f"(dyntype {_enum_name(mujoco.mjtDyn, model.actuator_dyntype[a])}): it is not a pure force, use a motor"
+        )
+    if int(model.actuator_gaintype[a]) != mujoco.mjtGain.mjGAIN_FIXED:
+        raise UnsupportedModelError(
+            f"actuator {name!r} has gaintype {_enum_name(mujoco.mjtGain, model.actuator_gaintype[a])}: "
+            "it is not a pure force, use a motor (fixed gain)"
+        )
+    gain = float(model.actuator_gainprm[a, 0])
+    if gain == 0.0 or not np.isfinite(gain):
+        raise UnsupportedModelError(f"actuator {name!r} has gain {gain!r}: a motor needs a nonzero finite gain")
+    trn = int(model.actuator_trntype[a])
+    if trn not in _OK_TRANSMISSIONS:
+        raise UnsupportedModelError(
+            f"actuator {name!r} acts through a {_enum_name(mujoco.mjtTrn, trn)} transmission: "
+            "only joint and tendon transmissions are supported"
+        )
+
+
+def _check_sensor(model: mujoco.MjModel, s: int, name: str) -> None:
+    """The selected sensor reads a displacement, noise-free and without delay."""
+    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_SENSOR:
+        raise UnsupportedModelError("sensors are disabled (option/flag sensor=\"disable\"): enable them")
+    stype = int(model.sensor_type[s])
+    if stype not in _OK_SENSORS:
+        kind = _enum_name(mujoco.mjtSensor, stype)
+        raise UnsupportedModelError(
+            f"sensor {name!r} is a {kind} sensor, not a displacement: use jointpos, tendonpos or actuatorpos"
+        )
+    if model.sensor_noise[s] != 0.0:
+        raise UnsupportedModelError(
+            f"sensor {name!r} has noise {float(model.sensor_noise[s]):.6g}: "
+            "noisy sensors are not supported, set noise=\"0\""
+        )
+    if model.sensor_delay[s] != 0.0 or model.sensor_history[s, 0] > 0 or model.sensor_interval[s, 0] != 0.0:
+        raise UnsupportedModelError(
+            f"sensor {name!r} has delay {float(model.sensor_delay[s]):.6g} s, nsample {int(model.sensor_history[s, 0])}"
+            f" and interval {float(model.sensor_interval[s, 0]):.6g} s: sensor timing is not supported, set them to 0"
+        )
+
+
+def _structural_nonlinearities(model: mujoco.MjModel) -> list[str]:
+    """Springs whose law is not linear by construction (polynomial, plastic, dead band)."""
+    out = []
+    for j in range(model.njnt):
+        if np.any(model.jnt_stiffnesspoly[j] != 0.0):
+            out.append(f"joint {_joint_name(model, j)!r} has a polynomial spring")
+        if model.jnt_springyield[j] > 0.0:
+            out.append(f"joint {_joint_name(model, j)!r} has a plastic spring (springyield)")
+    for t in range(model.ntendon):
+        if np.any(model.tendon_stiffnesspoly[t] != 0.0):
+            out.append(f"tendon {_tendon_name(model, t)!r} has a polynomial spring")
+        if model.tendon_springyield[t] > 0.0:
+            out.append(f"tendon {_tendon_name(model, t)!r} has a plastic spring (springyield)")
+        lo, hi = model.tendon_lengthspring[t]
+        if model.tendon_stiffness[t] != 0.0 and lo != hi:
+            out.append(f"tendon {_tendon_name(model, t)!r} has a spring dead band [{lo:.6g}, {hi:.6g}]")
+    return out
+
+
+def _possible_contacts(model: mujoco.MjModel) -> str | None:
+    """A sentence naming two geoms that could collide later, or None."""
+    if model.opt.disableflags & (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT):
+        return None
+    if model.npair:
+        return f"the model has {model.npair} explicit contact pair(s)"
+    excluded = {int(sig) for sig in model.exclude_signature}
+    filter_parent = not (model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+    geoms = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    for ii, g1 in enumerate(geoms):
+        for g2 in geoms[ii + 1 :]:
+            b1, b2 = int(model.geom_bodyid[g1]), int(model.geom_bodyid[g2])
+            w1, w2 = int(model.body_weldid[b1]), int(model.body_weldid[b2])
+            if w1 == w2:
+                continue  # same rigid group: never collide
+            type1, aff1 = model.geom_contype[g1], model.geom_conaffinity[g1]
+            type2, aff2 = model.geom_contype[g2], model.geom_conaffinity[g2]
+            if not (type1 & aff2 or type2 & aff1):
+                continue
+            lo, hi = min(b1, b2), max(b1, b2)
+            if ((lo + 1) << 16) + hi + 1 in excluded:
+                continue
+            if filter_parent and w1 and w2 and (
+                int(model.body_weldid[model.body_parentid[w1]]) == w2
+                or int(model.body_weldid[model.body_parentid[w2]]) == w1
+            ):
+                continue
+            n1 = _name(model, mujoco.mjtObj.mjOBJ_GEOM, g1, "geom")
+            n2 = _name(model, mujoco.mjtObj.mjOBJ_GEOM, g2, "geom")
+            return f"geoms {n1!r} and {n2!r} can collide"
+    return None
+
+
+# -------------------------------------------------------------- the quantities
+def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    if not np.all(np.isfinite(M)):
+        raise ModelError("the mass matrix at qpos0 is not finite: check body masses and inertias")
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise ModelError(
+            "the mass matrix at qpos0 is not positive definite: every DoF needs a positive mass (or inertia)"
+        ) from None
+    return 0.5 * (M + M.T)
+
+
+def _force(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
+    """qfrc_passive - qfrc_bias at configuration q, zero velocity."""
+    data.qpos[:] = q
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    return data.qfrc_passive - data.qfrc_bias
+
+
+def _stiffness(model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray):
+    """(K, f0, linear, asymmetry) by central differences of the generalised force."""
+    n = model.nv
+    h = FD_STEP
+    f0 = _force(model, data, q0).copy()
+    K_h = np.zeros((n, n))
+    K_h2 = np.zeros((n, n))
+    second = np.zeros((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1.0
+        fp, fm = _force(model, data, q0 + h * e).copy(), _force(model, data, q0 - h * e).copy()
+        fp2, fm2 = _force(model, data, q0 + 0.5 * h * e).copy(), _force(model, data, q0 - 0.5 * h * e).copy()
+        K_h[:, j] = -(fp - fm) / (2.0 * h)
+        K_h2[:, j] = -(fp2 - fm2) / h
+        second[:, j] = fp + fm - 2.0 * f0
+    _force(model, data, q0)  # leave data at qpos0
+    scale = float(np.max(np.abs(K_h))) if n else 0.0
+    scale = max(scale, np.finfo(float).tiny)
+    linear = bool(
+        np.max(np.abs(K_h - K_h2)) <= LINEARITY_RTOL * scale and np.max(np.abs(second)) <= LINEARITY_RTOL * scale * h
+    )
+    K = K_h if linear else (4.0 * K_h2 - K_h) / 3.0
+    asym = float(np.max(np.abs(K - K.T))) / scale
+    return 0.5 * (K + K.T), f0, linear, asym
+
+
+def _check_constant_force(model: mujoco.MjModel, data: mujoco.MjData, f0: np.ndarray, K: np.ndarray) -> None:
+    gravity_on = not (model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY)
+    g = np.asarray(model.opt.gravity, dtype=float) if gravity_on else np.zeros(3)
+    gnorm = float(np.linalg.norm(g))
+    if gnorm > 0.0:
+        for j in range(model.njnt):
+            if int(model.jnt_type[j]) != mujoco.mjtJoint.mjJNT_SLIDE:
+                continue
+            along = float(g @ data.xaxis[j])
+            if abs(along) > CONSTANT_FORCE_RTOL * gnorm:
+                raise UnsupportedModelError(
+                    f"gravity {tuple(g.tolist())} has a component {along:.6g} m/s^2 along slide joint "
+                    f"{_joint_name(model, j)!r}: set gravity perpendicular to the slides, or to 0"
+                )
+    total_mass = float(np.sum(model.body_mass))
+    tol = CONSTANT_FORCE_RTOL * (float(np.max(np.abs(K), initial=0.0)) + gnorm * total_mass)
+    worst = int(np.argmax(np.abs(f0)))
+    if abs(f0[worst]) > tol:
+        j = int(model.dof_jntid[worst])
+        raise UnsupportedModelError(
+            f"a constant force {f0[worst]:.6g} acts along joint {_joint_name(model, j)!r} at qpos0 "
+            "(gravity or a pre-loaded spring): qpos0 must be an equilibrium, "
+            "set springref/springlength to the rest configuration"
+        )
+
+
+def _moment_row(model: mujoco.MjModel, data: mujoco.MjData, a: int) -> np.ndarray:
+    """Dense moment arm (d length / d q, gear included) of actuator ``a`` from MuJoCo 4's CSR layout."""
+    o = int(model.actuator_outadr[a])
+    start, nnz = int(data.moment_rowadr[o]), int(data.moment_rownnz[o])
+    row = np.zeros(model.nv)
+    row[data.moment_colind[start : start + nnz]] = data.actuator_moment[start : start + nnz]
+    return row
+
+
+def _tendon_row(model: mujoco.MjModel, data: mujoco.MjData, t: int) -> np.ndarray:
+    """Dense Jacobian of tendon ``t``'s length from MuJoCo 4's CSR ``ten_J`` (pattern in the model)."""
+    start, nnz = int(model.ten_J_rowadr[t]), int(model.ten_J_rownnz[t])
+    row = np.zeros(model.nv)
+    row[model.ten_J_colind[start : start + nnz]] = data.ten_J[start : start + nnz]
+    return row
+
+
+def _sensor_row(model: mujoco.MjModel, data: mujoco.MjData, s: int) -> np.ndarray:
+    stype = int(model.sensor_type[s])
+    obj = int(model.sensor_objid[s])
+    if stype == mujoco.mjtSensor.mjSENS_JOINTPOS:
+        row = np.zeros(model.nv)
+        row[int(model.jnt_dofadr[obj])] = 1.0
+        return row
+    if stype == mujoco.mjtSensor.mjSENS_TENDONPOS:
+        return _tendon_row(model, data, obj)
+    return _moment_row(model, data, obj)  # actuatorpos: actuator length = gear * transmission length
+
+
+def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None) -> Linearization:
+    if not isinstance(model, mujoco.MjModel):
+        raise ModelError(
+            f"expected a compiled mujoco.MjModel, got {type(model).__name__}: use physzeros.mjcf.load_model"
+        )
+    sel = select(model, actuator=actuator, sensor=sensor)
+    _check_structure(model)
+    _check_masses(model)
+    _check_actuators(model, sel.actuator_id)
+    _check_sensor(model, sel.sensor_id, sel.sensor)
+    reasons = _structural_nonlinearities(model)
+
+    data = mujoco.MjData(model)
+    q0 = np.array(model.qpos0, dtype=float)
+    data.ctrl[:] = 0.0
+    K, f0, linear_fd, asym = _stiffness(model, data, q0)
+    if data.ncon:
+        c0 = data.contact[0]
+        n1 = _name(model, mujoco.mjtObj.mjOBJ_GEOM, int(c0.geom[0]), "geom")
+        n2 = _name(model, mujoco.mjtObj.mjOBJ_GEOM, int(c0.geom[1]), "geom")
+        raise UnsupportedModelError(
+            f"{data.ncon} contact(s) are active at qpos0 (first: geoms {n1!r} and {n2!r}): "
+            "contacts are not supported, separate the geoms or set contype/conaffinity to 0"
+        )
+    M = _mass_matrix(model, data)
+    _check_constant_force(model, data, f0, K)
+    if not linear_fd:
+        reasons.append("the passive forces are not linear in q")
+    linear = not reasons
+    notes = []
+    if reasons:
+        notes.append("linearised about qpos0: " + "; ".join(reasons))
+    contact = _possible_contacts(model)
+    if contact is not None:
+        notes.append(f"valid only while no contact acts: {contact}")
+    b = _moment_row(model, data, sel.actuator_id) * float(model.actuator_gainprm[sel.actuator_id, 0])
+    c = _sensor_row(model, data, sel.sensor_id)
+    if not np.any(c):
+        raise UnsupportedModelError(f"sensor {sel.sensor!r} does not move with any DoF at qpos0: its c is zero")
+    if not np.any(b):
+        raise UnsupportedModelError(f"actuator {sel.actuator!r} moves no DoF at qpos0: its b is zero")
+    dofs = tuple(_joint_name(model, int(model.dof_jntid[i])) for i in range(model.nv))
+    return Linearization(
+        M=M,
+        K=K,
+        b=b,
+        c=c,
+        actuator=sel.actuator,
+        sensor=sel.sensor,
+        linear=linear,
+        note=". ".join(notes) if notes else None,
+        qpos0=q0,
+        dofs=dofs,
+        stiffness_asymmetry=asym,
+    )
+
+
+def linearize(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | None = None) -> Linearization:
+    r"""The linear model :math:`(M, K, b, c)` of one actuator/sensor pair, through MuJoCo.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        Compiled model (:func:`physzeros.mjcf.load_model`).
+    actuator, sensor : str or None
+        Names; None requires the model to have exactly one.
+
+    Returns
+    -------
+    Linearization
+
+    Raises
+    ------
+    SelectionError
+        No actuator or sensor, several without a name, an unknown name.
+    UnsupportedModelError
+        Free or ball joints; joint or tendon limits; equality constraints;
+        damping or friction loss anywhere (joints, tendons, actuators, fluid);
+        tendon or actuator armature; an actuator that is not a pure force
+        (activation dynamics, non-fixed gain, a bias such as a position or
+        velocity servo, delay), or a non joint/tendon transmission; a sensor
+        that is not a displacement (jointpos, tendonpos, actuatorpos), or has
+        noise, delay or an interval; gravity along a slide, or any constant
+        force at ``qpos0``; contacts active at ``qpos0``; flexes, plugins.
+    ModelError
+        Not an ``MjModel``; no DoF; a moving body with a non-positive or
+        non-finite mass; a mass matrix that is not positive definite.
+
+    Warns
+    -----
+    LinearizationWarning
+        The passive forces are not exactly linear (polynomial, plastic or
+        dead-band springs, geometric nonlinearity, gravity on a hinge), or
+        geoms could collide later: ``note`` says what was assumed.
+
+    Notes
+    -----
+    Control and force ranges are accepted: the model is linear inside them.
+    Gravity perpendicular to every slide is accepted; on hinges its
+    stiffness enters K (a hanging pendulum), linearised.
+    """
+    lin = _linearize(model, actuator, sensor)
+    if lin.note is not None:
+        warnings.warn(lin.note, LinearizationWarning, stacklevel=2)
+    return lin
+
+
+def analyze_model(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | None = None):
+    """The :class:`~physzeros.modal.ModalModel` of :func:`linearize`'s matrices.
+
+    Same parameters, errors and warnings as :func:`linearize`.
+
+    Returns
+    -------
+    ModalModel
+        All modes, cancelled ones included (``.minimal()`` drops them).
+    """
+    lin = _linearize(model, actuator, sensor)
+    if lin.note is not None:
+        warnings.warn(lin.note, LinearizationWarning, stacklevel=2)
+    return ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
