@@ -1,0 +1,104 @@
+"""The analytic side of one experiment: MJCF -> linearisation -> modal model -> zeros and the paper's view.
+
+:func:`analyze` is what ``physzeros analyze`` prints; :func:`model_files` lists
+the MJCF files of a folder the way every folder-taking command does.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+from physzeros.errors import InputError, LinearizationWarning, NotPaperSystemError
+from physzeros.linearize import Linearization, linearize
+from physzeros.mjcf import load_model
+from physzeros.modal import ModalModel
+from physzeros.paper import PaperView, paper_view
+
+__all__ = ["Analysis", "analyze", "analyze_mjmodel", "model_files"]
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The analytic view of one actuator/sensor pair of one model.
+
+    Attributes
+    ----------
+    model_name : str
+        The file's name (or the model's name when built in code).
+    linearization : Linearization
+        M (kg), K (N/m), b, c through MuJoCo, and whether it was exact.
+    modal : ModalModel
+        All modes, cancelled ones included (zeros come from its minimal form).
+    paper : PaperView or None
+        The seed paper's view; None when the model is not its system.
+    paper_reason : str or None
+        Why ``paper`` is None.
+    """
+
+    model_name: str
+    linearization: Linearization
+    modal: ModalModel
+    paper: PaperView | None
+    paper_reason: str | None
+
+    @property
+    def actuator(self) -> str:
+        return self.linearization.actuator
+
+    @property
+    def sensor(self) -> str:
+        return self.linearization.sensor
+
+    def to_dict(self) -> dict:
+        """The JSON object of ``physzeros analyze --json`` (the documented contract and more)."""
+        d = {"model": self.model_name, "actuator": self.actuator, "sensor": self.sensor}
+        d.update(self.modal.to_dict())
+        d["cancelled_omegas"] = [float(w) for w in self.modal.cancelled_omegas()]
+        d["paper"] = None if self.paper is None else self.paper.to_dict()
+        d["paper_reason"] = self.paper_reason
+        d["linear"] = bool(self.linearization.linear)
+        d["note"] = self.linearization.note
+        return d
+
+
+def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: str | None = None) -> Analysis:
+    """:func:`analyze` for a compiled ``mujoco.MjModel``."""
+    with warnings.catch_warnings():
+        # the non-linearity is reported in Analysis.linearization.note; the
+        # CLI prints it, library users read it there
+        warnings.simplefilter("ignore", LinearizationWarning)
+        lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
+    modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+    try:
+        view, reason = paper_view(modal), None
+    except NotPaperSystemError as exc:
+        view, reason = None, str(exc)
+    return Analysis(model_name=name, linearization=lin, modal=modal, paper=view, paper_reason=reason)
+
+
+def analyze(path: str | os.PathLike, *, actuator: str | None = None, sensor: str | None = None) -> Analysis:
+    """Linearise the MJCF file at ``path`` through MuJoCo and classify its zeros.
+
+    Raises
+    ------
+    ModelError, UnsupportedModelError, SelectionError
+        See :func:`physzeros.linearize.linearize`.
+    """
+    return analyze_mjmodel(load_model(path), name=Path(path).name, actuator=actuator, sensor=sensor)
+
+
+def model_files(folder: str | os.PathLike) -> list[Path]:
+    """The ``*.xml`` files directly in ``folder``, sorted by name.
+
+    Raises
+    ------
+    InputError
+        ``folder`` holds no ``.xml`` file.
+    """
+    files = sorted(p for p in Path(folder).glob("*.xml") if p.is_file())
+    if not files:
+        raise InputError(f"folder {os.fspath(folder)!r} holds no .xml model: give an MJCF file or a folder of them")
+    return files

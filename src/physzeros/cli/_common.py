@@ -1,0 +1,74 @@
+"""Shared pieces of the subcommands: argument types, JSON and table output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from physzeros.analysis import model_files
+from physzeros.errors import InputError
+
+__all__ = ["float_list", "add_selection_args", "model_paths", "print_json", "table", "fmt"]
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """argparse type for ``1,5,1``: a tuple of finite floats."""
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers, e.g. 1,5,1") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} contains a non-finite number")
+    return values
+
+
+def add_selection_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--actuator", metavar="NAME", help="the actuator to drive (required when the model has several)")
+    parser.add_argument("--sensor", metavar="NAME", help="the sensor to read (required when the model has several)")
+
+
+def model_paths(path: str) -> tuple[list[Path], bool]:
+    """``([files], is_folder)`` for a model file or a folder of them."""
+    p = Path(path)
+    if p.is_dir():
+        return model_files(p), True
+    if not p.exists():
+        raise InputError(f"{path!r} does not exist: give an MJCF file or a folder of them")
+    return [p], False
+
+
+def _clean(obj):
+    """JSON-safe: non-finite floats become null (strict JSON has no inf/NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def print_json(obj) -> None:
+    json.dump(_clean(obj), sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def fmt(x, digits: int = 6) -> str:
+    """A number for a table: ``-`` for None."""
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def table(headers: list[str], rows: list[list]) -> str:
+    """A plain aligned text table."""
+    cells = [[str(h) for h in headers]] + [[c if isinstance(c, str) else fmt(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
