@@ -1,0 +1,41 @@
+"""Reproduce the seed paper's Fig. 2: the zero loci of its four cases, both panels.
+
+    python scripts/reproduce_figure2.py [-o docs/figure2.png] [--eta 0.5]
+
+Writes the eight-panel figure (cases (a)-(d) by column, alpha_v > 0 and
+alpha_v < 0 by row, first quadrant as in the paper) and prints one sentence per
+case on what it shows, with the special values computed from the closed forms
+(THEORY.md section 3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from physzeros.errors import PhyszerosError
+from physzeros.locus import describe
+from physzeros.plot import plot_figure2
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "-o", "--output", default="docs/figure2.png", metavar="FILE", help="output figure (.png/.svg/.pdf)"
+    )
+    parser.add_argument("--eta", type=float, default=0.5, help="omega_u / omega_v, in (0, 1) (default 0.5)")
+    args = parser.parse_args(argv)
+    try:
+        loci = plot_figure2(args.output, eta=args.eta)
+    except PhyszerosError as exc:
+        print(f"reproduce_figure2: error: {exc}", file=sys.stderr)
+        return 2
+    for case in "abcd":
+        print(describe(loci[case]))
+        print()
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
