@@ -1,0 +1,144 @@
+"""Benchmark physzeros sweeps: analytic configurations per second (vectorised core and end to end,
+study file to Parquet), Dask LocalCluster against the local executor, and the validate depth with
+the share of its time inside MuJoCo.
+
+Usage: python scripts/bench_sweep.py [--configs N] [--validate-configs N] [--workers W] [--no-dask]
+
+Everything runs on this machine; the load average printed first says whether other processes
+compete for its cores (rates scale with the cores actually free).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from physzeros.study import load_study
+from physzeros.sweep import DaskExecutor, LocalExecutor, _chain_arrays, chain_modes, paper_columns, run_study
+
+ANALYTIC = """\
+name = "bench-analytic"
+depth = "analytic"
+chunk_size = 65536
+[base]
+masses = [1.0, 50.0, 1.0]
+k12 = 100.0
+k23 = 100.0
+b = [1.0, 0.0, 0.0]
+c = [0.0, 0.0, 1.0]
+[vary]
+m2 = {{ logspace = [2.0, 2000.0, {n1}] }}
+c1 = {{ linspace = [-0.5, 0.5, {n2}] }}
+"""
+
+VALIDATE = """\
+name = "bench-validate"
+depth = "validate"
+chunk_size = 32
+[base]
+masses = [1.0, 8.0, 1.0]
+k12 = 324.0
+k23 = 324.0
+b = [1.0, 0.0, 0.0]
+c = [0.0, -0.1, 1.0]
+timestep = 0.005   # omega_max dt ~ 0.13: the identifier inverts RK4's map, so short records lose nothing
+[vary]
+m2 = {{ linspace = [4.0, 12.0, {n1}] }}
+k12 = {{ linspace = [250.0, 400.0, {n2}] }}
+"""
+
+
+def best(fn, repeat=3):
+    out = None
+    t_best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        t_best = min(t_best, time.perf_counter() - t0)
+    return t_best, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--configs", type=int, default=2_000_000, help="analytic configurations (end to end)")
+    ap.add_argument("--validate-configs", type=int, default=512)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-dask", action="store_true")
+    args = ap.parse_args()
+    print(f"cpus: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    n1 = 1000
+    n2 = max(1, args.configs // n1)
+    study_file = tmp / "analytic.toml"
+    study_file.write_text(ANALYTIC.format(n1=n1, n2=n2))
+    study = load_study(study_file)
+
+    # 1. the vectorised core, one process, no I/O
+    start, stop = 0, min(study.n_configs, 1_000_000)
+    params = study.configurations(start, stop)
+    arr = _chain_arrays(study, params, stop - start)
+
+    def core():
+        om, res = chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"])
+        return paper_columns(om, res)
+
+    t_core, _ = best(core)
+    t_modes, _ = best(lambda: chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"]))
+    n = stop - start
+    print(f"analytic core (1 process, {n} configs): {n / t_core:,.0f} configs/s "
+          f"(eigh + residues alone {n / t_modes:,.0f} configs/s)")
+
+    # 2. end to end: the study file to Parquet files
+    rates = {}
+    for w in sorted({1, args.workers}):
+        def e2e():
+            s = load_study(study_file)
+            with LocalExecutor(workers=w) as ex:
+                return run_study(s, tmp / f"local{w}", executor=ex, overwrite=True)
+
+        t, r = best(e2e, repeat=2)
+        rates[w] = r.n_configs / t
+        print(f"analytic end to end, local executor, {w} worker(s), {r.n_configs} configs in {r.n_chunks} chunks: "
+              f"{rates[w]:,.0f} configs/s ({t:.2f} s)")
+
+    # 3. dask LocalCluster (2 workers) against the local executor on the same study
+    if not args.no_dask:
+        t0 = time.perf_counter()
+        with DaskExecutor("local") as ex:
+            t_start = time.perf_counter() - t0
+
+            def on_dask():
+                return run_study(load_study(study_file), tmp / "dask", executor=ex, overwrite=True)
+
+            t, r = best(on_dask, repeat=2)
+        rate = r.n_configs / t
+        ref = rates[args.workers]
+        print(f"analytic end to end, dask LocalCluster (2 workers; started in {t_start:.1f} s, not counted): "
+              f"{rate:,.0f} configs/s = {rate / ref:.2f} x local with {args.workers} workers")
+
+    # 4. validate: simulate (MuJoCo, a chunk at once), identify, compare
+    v_file = tmp / "validate.toml"
+    m = max(1, int(round(math.sqrt(args.validate_configs))))
+    v_file.write_text(VALIDATE.format(n1=m, n2=max(1, args.validate_configs // m)))
+    for w in sorted({1, args.workers}):
+        s = load_study(v_file)
+        with LocalExecutor(workers=w) as ex:
+            t0 = time.perf_counter()
+            r = run_study(s, tmp / f"validate{w}", executor=ex, overwrite=True)
+            t = time.perf_counter() - t0
+        print(f"validate, local executor, {w} worker(s), {r.n_configs} configs: {r.n_configs / t:,.1f} configs/s; "
+              f"inside MuJoCo {100 * r.mujoco_share:.0f} % of compute, identify+compare "
+              f"{100 * r.identify_seconds / r.compute_seconds:.0f} %")
+    import shutil
+
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

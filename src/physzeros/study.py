@@ -1,0 +1,863 @@
+r"""Sweep studies: a small TOML file, parsed and checked once into a frozen :class:`Study`.
+
+A study names a base system, the parameters to vary and how deep to go for
+each configuration. :mod:`physzeros.sweep` runs it; this module only reads and
+validates, and generates the parameter values of any range of configurations
+(deterministically, independent of how the run is chunked).
+
+The file format
+---------------
+::
+
+    name = "close-modes"          # optional, for people
+    depth = "analytic"            # "analytic" (linearise + classify) or "validate" (simulate, identify, compare)
+    chunk_size = 65536            # optional: configurations per chunk file
+
+    [base]                        # a generated chain (physzeros.chain.ChainSpec) ...
+    masses = [1.0, 50.0, 1.0]     # kg
+    k12 = 100.0                   # N/m
+    k23 = 100.0
+    k13 = 0.0                     # optional
+    b = [1.0, 0.0, 0.0]           # actuator weights
+    c = [0.0, 0.0, 1.0]           # sensor weights
+    timestep = 1e-3               # s, optional (used by "validate")
+    integrator = "RK4"            # optional
+    # ... or an MJCF file, relative to this file:
+    # mjcf = "../../models/close_modes_cnmp_quartet.xml"
+    # actuator = "drive"          # optional: needed when the model has several
+    # sensor = "pickup"
+
+    [vary]
+    combine = "grid"              # "grid" (full product, first parameter slowest) or "zip"
+    c1 = { linspace = [-1.0, 1.0, 201] }   # start, stop, number of values
+    m2 = { logspace = [1.0, 1000.0, 200] } # geometric: end VALUES (numpy.geomspace), not exponents
+    k13 = { values = [0.0, 10.0] }         # an explicit list (a bare list means the same)
+
+    # seeded random samples instead of a grid (all parameters random):
+    # [vary]
+    # count = 100000
+    # seed = 7
+    # m2 = { loguniform = [1.0, 1000.0] }
+    # c1 = { uniform = [-1.0, 1.0] }
+
+    [validate]                    # optional, for depth = "validate"
+    input = "pulse"               # physzeros.signals.INPUT_KINDS
+    periods = 3.0                 # record length, periods of the slowest flexible mode
+    seed = 0                      # configuration i uses seed + i for a random input
+
+Parameters of a chain base: ``m1 m2 m3`` (kg), ``k12 k23 k13`` (N/m), ``b1 b2
+b3`` and ``c1 c2 c3`` (actuator and sensor weights). Of an MJCF base: a body's
+name (its mass, kg), a tendon's or a joint's name (its stiffness); a name that
+is several of these is qualified as ``"body:NAME"``, ``"tendon:NAME"`` or
+``"joint:NAME"``.
+
+Every mistake raises :class:`~physzeros.errors.StudyError` with one line that
+names the file, the line and the key (``tomllib`` reports no line numbers for
+keys, so the line is found by scanning the text).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from physzeros.chain import INTEGRATORS, ChainSpec
+from physzeros.errors import InputError, ModelError, StudyError
+from physzeros.signals import DEFAULT_INPUT, DEFAULT_PERIODS, INPUT_KINDS
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "DEPTHS",
+    "COMBINES",
+    "RANGE_KINDS",
+    "CHAIN_PARAMETERS",
+    "DEFAULT_CHUNK_SIZE",
+    "SAMPLE_BLOCK",
+    "FORMAT_VERSION",
+    "Parameter",
+    "ChainBase",
+    "MjcfBase",
+    "ValidateOptions",
+    "Study",
+    "load_study",
+    "parse_study",
+]
+
+#: How deep a study goes per configuration.
+DEPTHS = ("analytic", "validate")
+#: How the parameters combine into configurations.
+COMBINES = ("grid", "zip", "random")
+#: Ways to give a parameter's values (the first three are grids, the last two random).
+RANGE_KINDS = ("linspace", "logspace", "values", "uniform", "loguniform")
+_GRID_KINDS = ("linspace", "logspace", "values")
+_RANDOM_KINDS = ("uniform", "loguniform")
+#: Parameters of a chain base: name -> (ChainSpec field, index or None).
+CHAIN_PARAMETERS = {
+    "m1": ("masses", 0),
+    "m2": ("masses", 1),
+    "m3": ("masses", 2),
+    "k12": ("k12", None),
+    "k23": ("k23", None),
+    "k13": ("k13", None),
+    "b1": ("b", 0),
+    "b2": ("b", 1),
+    "b3": ("b", 2),
+    "c1": ("c", 0),
+    "c2": ("c", 1),
+    "c3": ("c", 2),
+}
+#: Default configurations per chunk file, by depth: big chunks amortise the
+#: per-file cost of the vectorised path; small ones keep a validate run's
+#: progress and resume fine-grained.
+DEFAULT_CHUNK_SIZE = {"analytic": 65536, "validate": 64}
+#: Random samples are drawn in blocks of this many configurations, each block
+#: from its own seeded stream, so a configuration's values depend on the seed
+#: and its index only, never on the chunk size.
+SAMPLE_BLOCK = 65536
+#: Bumped whenever the meaning of a study or of its results changes; part of the hash.
+FORMAT_VERSION = 1
+
+_TOP_KEYS = ("name", "depth", "chunk_size", "base", "vary", "validate")
+_CHAIN_KEYS = ("masses", "k12", "k23", "k13", "b", "c", "timestep", "integrator", "name")
+_MJCF_KEYS = ("mjcf", "actuator", "sensor")
+_VARY_KEYS = ("combine", "count", "seed")
+_VALIDATE_KEYS = ("input", "periods", "seed")
+_MJCF_KINDS = ("body", "tendon", "joint")
+
+
+# --------------------------------------------------------------------------- lines
+class _Source:
+    """The study text and a way to find the line of a key in it."""
+
+    _HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+
+    def __init__(self, text: str, name: str):
+        self.name = name
+        self.lines = text.splitlines()
+        self.tables: list[str] = []  # the table each line is in
+        current = ""
+        for line in self.lines:
+            m = self._HEADER.match(line)
+            if m:
+                current = ".".join(_unquote(p) for p in _split_dotted(m.group(1)))
+            self.tables.append(current)
+
+    def line_of(self, table: str, key: str | None = None) -> int | None:
+        """1-based line of ``key`` in ``table`` (or of the table's header when key is None)."""
+        want_header = f"{table}.{key}" if (key is not None and table) else (key if key is not None else table)
+        key_re = None
+        if key is not None:
+            k = re.escape(key)
+            key_re = re.compile(rf"^\s*(?:{k}|\"{k}\"|'{k}')\s*[=.]")
+        for i, line in enumerate(self.lines):
+            m = self._HEADER.match(line)
+            if m and ".".join(_unquote(p) for p in _split_dotted(m.group(1))) == want_header:
+                return i + 1
+            if key_re is not None and self.tables[i] == table and not m and key_re.search(line):
+                return i + 1
+        if key is not None and table:  # a dotted key at an outer level: vary.m2 = ...
+            dotted = re.compile(rf"^\s*{re.escape(table)}\s*\.\s*(?:{re.escape(key)}|\"{re.escape(key)}\")\s*[=.]")
+            for i, line in enumerate(self.lines):
+                if dotted.search(line):
+                    return i + 1
+            return self.line_of("", table) if "." not in table else None
+        return None
+
+    def error(self, message: str, table: str = "", key: str | None = None) -> StudyError:
+        line = self.line_of(table, key) if (table or key) else None
+        where = f"{self.name}:{line}" if line else self.name
+        what = ".".join(p for p in (table, key) if p)
+        return StudyError(f"{where}: {what}: {message}" if what else f"{where}: {message}")
+
+
+def _split_dotted(s: str) -> list[str]:
+    parts, cur, quote = [], "", None
+    for ch in s:
+        if quote:
+            cur += ch
+            if ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+            cur += ch
+        elif ch == ".":
+            parts.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    parts.append(cur.strip())
+    return parts
+
+
+def _unquote(s: str) -> str:
+    return s[1:-1] if len(s) >= 2 and s[0] == s[-1] and s[0] in "\"'" else s
+
+
+# --------------------------------------------------------------------------- the types
+@dataclass(frozen=True)
+class Parameter:
+    """One varied parameter.
+
+    Attributes
+    ----------
+    name : str
+        As written in the study (the column name in the results).
+    kind : str
+        One of :data:`RANGE_KINDS`.
+    args : tuple of float
+        ``(start, stop, num)`` for linspace/logspace, the values for "values",
+        ``(low, high)`` for uniform/loguniform.
+    target : str
+        What it sets: a ChainSpec field ("masses", "k12", "k23", "k13", "b", "c")
+        or an MjModel field ("body_mass", "tendon_stiffness", "jnt_stiffness").
+    index : int
+        Index into that field (mass/weight index, body/tendon/joint id); -1 for a scalar field.
+    unit : str
+        "kg", "N/m", "N m/rad" or "" (weights).
+    """
+
+    name: str
+    kind: str
+    args: tuple[float, ...]
+    target: str
+    index: int
+    unit: str
+
+    @property
+    def is_random(self) -> bool:
+        return self.kind in _RANDOM_KINDS
+
+    def grid_values(self) -> np.ndarray:
+        """The values of a grid parameter, in order; read-only float64."""
+        if self.kind == "linspace":
+            v = np.linspace(self.args[0], self.args[1], int(self.args[2]))
+        elif self.kind == "logspace":
+            v = np.geomspace(self.args[0], self.args[1], int(self.args[2]))
+        elif self.kind == "values":
+            v = np.array(self.args, dtype=float)
+        else:
+            raise InputError(f"parameter {self.name!r} is random ({self.kind}): it has no grid values")
+        v.flags.writeable = False
+        return v
+
+    def bounds(self) -> tuple[float, float]:
+        """Smallest and largest value the parameter can take."""
+        if self.is_random:
+            return float(self.args[0]), float(self.args[1])
+        v = self.grid_values()
+        return float(v.min()), float(v.max())
+
+    def sample(self, seed: int, start: int, stop: int) -> np.ndarray:
+        """Random values of configurations ``start .. stop-1`` (uniform / loguniform)."""
+        out = np.empty(stop - start)
+        lo, hi = self.args
+        key = zlib.crc32(self.name.encode())
+        b0, b1 = start // SAMPLE_BLOCK, (stop - 1) // SAMPLE_BLOCK if stop > start else -1
+        pos = 0
+        for block in range(b0, b1 + 1):
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key, block)))
+            u = rng.random(SAMPLE_BLOCK)
+            a = max(start, block * SAMPLE_BLOCK) - block * SAMPLE_BLOCK
+            b = min(stop, (block + 1) * SAMPLE_BLOCK) - block * SAMPLE_BLOCK
+            out[pos : pos + b - a] = u[a:b]
+            pos += b - a
+        if self.kind == "uniform":
+            return lo + (hi - lo) * out
+        return np.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * out)
+
+    def canonical(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "args": [repr(float(a)) for a in self.args]}
+
+
+@dataclass(frozen=True)
+class ChainBase:
+    """A generated chain as the base: every configuration is this spec with parameters replaced.
+
+    Attributes
+    ----------
+    spec : ChainSpec
+    """
+
+    spec: ChainSpec
+
+    def canonical(self) -> dict:
+        s = self.spec
+        return {
+            "kind": "chain",
+            "masses": [repr(x) for x in s.masses],
+            "k12": repr(s.k12),
+            "k23": repr(s.k23),
+            "k13": repr(s.k13),
+            "b": [repr(x) for x in s.b],
+            "c": [repr(x) for x in s.c],
+            "timestep": repr(s.timestep),
+            "integrator": s.integrator,
+        }
+
+
+@dataclass(frozen=True)
+class MjcfBase:
+    """An MJCF file as the base.
+
+    Attributes
+    ----------
+    path : str
+        Absolute path of the file.
+    xml : str
+        Its text when the study was read (what is compiled, so a run never sees
+        a file edited behind its back).
+    sha256 : str
+        Hash of the text (part of the study's hash).
+    actuator, sensor : str or None
+        Names, None when the model has exactly one.
+    """
+
+    path: str
+    xml: str
+    sha256: str
+    actuator: str | None
+    sensor: str | None
+
+    def load(self):
+        """The compiled base model (``mujoco.MjModel``)."""
+        from physzeros.mjcf import load_model, load_model_string
+
+        if os.path.isfile(self.path):
+            with open(self.path, encoding="utf-8") as f:
+                if f.read() == self.xml:
+                    return load_model(self.path)  # relative assets resolve from the file
+        return load_model_string(self.xml)
+
+    def canonical(self) -> dict:
+        return {"kind": "mjcf", "sha256": self.sha256, "actuator": self.actuator, "sensor": self.sensor}
+
+
+@dataclass(frozen=True)
+class ValidateOptions:
+    """The experiment each configuration gets at depth "validate".
+
+    Attributes
+    ----------
+    input_kind : str
+        One of :data:`physzeros.signals.INPUT_KINDS`.
+    periods : float
+        Record length in periods of the configuration's slowest flexible mode.
+    seed : int
+        Configuration ``i`` seeds a random input with ``seed + i``.
+    """
+
+    input_kind: str = DEFAULT_INPUT
+    periods: float = DEFAULT_PERIODS
+    seed: int = 0
+
+    def canonical(self) -> dict:
+        return {"input": self.input_kind, "periods": repr(float(self.periods)), "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class Study:
+    """A parsed, checked sweep study.
+
+    Attributes
+    ----------
+    name : str
+        For people (not part of :attr:`hash`).
+    source : str
+        Where it was read from ("<string>" when parsed from text).
+    base : ChainBase or MjcfBase
+    parameters : tuple of Parameter
+        In the order of the file; for a grid the first varies slowest.
+    combine : str
+        One of :data:`COMBINES`.
+    count : int
+        Number of configurations.
+    seed : int
+        Seed of the random samples (0 for grids).
+    depth : str
+        One of :data:`DEPTHS`.
+    chunk_size : int
+        Configurations per chunk file.
+    validate : ValidateOptions
+    """
+
+    name: str
+    source: str
+    base: ChainBase | MjcfBase
+    parameters: tuple[Parameter, ...]
+    combine: str
+    count: int
+    seed: int
+    depth: str
+    chunk_size: int
+    validate: ValidateOptions = field(default_factory=ValidateOptions)
+
+    @property
+    def n_configs(self) -> int:
+        """Number of configurations."""
+        return self.count
+
+    @property
+    def n_chunks(self) -> int:
+        """Number of chunks, ``ceil(n_configs / chunk_size)``."""
+        return -(-self.count // self.chunk_size)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape (one axis per parameter) for ``combine == "grid"``, else ``(count,)``."""
+        if self.combine == "grid":
+            return tuple(p.grid_values().size for p in self.parameters)
+        return (self.count,)
+
+    def chunk_bounds(self, index: int) -> tuple[int, int]:
+        """``(start, stop)`` configuration indices of chunk ``index``."""
+        if not 0 <= index < self.n_chunks:
+            raise InputError(f"chunk index {index} is out of range: the study has {self.n_chunks} chunks")
+        start = index * self.chunk_size
+        return start, min(start + self.chunk_size, self.count)
+
+    def configurations(self, start: int, stop: int) -> dict[str, np.ndarray]:
+        """Parameter values of configurations ``start .. stop-1``.
+
+        Returns
+        -------
+        dict of str -> (stop - start,) float64 ndarray
+            One entry per parameter, in the file's order.
+        """
+        if not 0 <= start <= stop <= self.count:
+            raise InputError(f"configurations [{start}, {stop}) are out of range [0, {self.count})")
+        idx = np.arange(start, stop, dtype=np.int64)
+        out: dict[str, np.ndarray] = {}
+        if self.combine == "grid" and self.parameters:
+            subs = np.unravel_index(idx, self.shape)
+            for p, s in zip(self.parameters, subs):
+                out[p.name] = p.grid_values()[s]
+        elif self.combine == "zip":
+            for p in self.parameters:
+                out[p.name] = p.grid_values()[idx]
+        else:
+            for p in self.parameters:
+                out[p.name] = p.sample(self.seed, start, stop)
+        return out
+
+    def canonical(self) -> dict:
+        """Everything that determines the results, as plain JSON-able data."""
+        return {
+            "format": FORMAT_VERSION,
+            "base": self.base.canonical(),
+            "parameters": [p.canonical() for p in self.parameters],
+            "combine": self.combine,
+            "count": self.count,
+            "seed": self.seed,
+            "depth": self.depth,
+            "chunk_size": self.chunk_size,
+            "validate": self.validate.canonical() if self.depth == "validate" else None,
+        }
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 (hex) of :meth:`canonical`: equal for studies that give equal results."""
+        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+# --------------------------------------------------------------------------- parsing
+def load_study(path: str | os.PathLike) -> Study:
+    """Read and check the study file at ``path``.
+
+    Raises
+    ------
+    StudyError
+        The file is missing or unreadable, not TOML, or any check fails; the
+        message is one line with the file, the line and the key.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise StudyError(f"{os.fspath(path)}: study file does not exist: give the path of a .toml study") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StudyError(f"{os.fspath(path)}: cannot read the study file: {exc}") from None
+    return parse_study(text, source=os.fspath(path), base_dir=p.resolve().parent)
+
+
+def parse_study(text: str, *, source: str = "<string>", base_dir: str | os.PathLike = ".") -> Study:
+    """Parse and check a study given as TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document (see the module docstring).
+    source : str
+        Name used in messages.
+    base_dir : path-like
+        Folder that a relative ``mjcf`` path is relative to.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+    """
+    src = _Source(text, source)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        msg = " ".join(str(exc).split())
+        m = re.search(r"\(at line (\d+), column \d+\)", msg)
+        raise StudyError(f"{source}:{m.group(1)}: not valid TOML: {msg}" if m else f"{source}: not valid TOML: {msg}") from None
+    _unknown(src, doc, _TOP_KEYS, "")
+
+    depth = doc.get("depth", "analytic")
+    if depth not in DEPTHS:
+        raise src.error(f"depth {depth!r} does not exist: choose one of {', '.join(map(repr, DEPTHS))}", "", "depth")
+    name = doc.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise src.error(f"must be a string, got {name!r}", "", "name")
+    chunk_size = doc.get("chunk_size", DEFAULT_CHUNK_SIZE[depth])
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise src.error(f"must be an integer >= 1, got {chunk_size!r}", "", "chunk_size")
+
+    if "base" not in doc:
+        raise src.error(
+            "missing [base] table: give a chain (masses, k12, k23, b, c) or mjcf = \"file.xml\" (relative to the study)"
+        )
+    base_doc = _table(src, doc["base"], "", "base")
+    if "mjcf" in base_doc:
+        base = _mjcf_base(src, base_doc, Path(base_dir))
+    else:
+        base = _chain_base(src, base_doc)
+
+    vary = _table(src, doc.get("vary", {}), "", "vary")
+    parameters, combine, count, seed = _parameters(src, vary, base)
+    validate = _validate_options(src, _table(src, doc.get("validate", {}), "", "validate"))
+    return Study(
+        name=name,
+        source=source,
+        base=base,
+        parameters=parameters,
+        combine=combine,
+        count=count,
+        seed=seed,
+        depth=depth,
+        chunk_size=chunk_size,
+        validate=validate,
+    )
+
+
+def _table(src: _Source, value, table: str, key: str) -> dict:
+    if not isinstance(value, dict):
+        raise src.error(f"must be a table ([{key}]), got {value!r}", table, key)
+    return value
+
+
+def _unknown(src: _Source, d: dict, allowed, table: str, extra: str = "") -> None:
+    for k in d:
+        if k not in allowed:
+            raise src.error(f"unknown key {k!r}: allowed here are {', '.join(allowed)}{extra}", table, k)
+
+
+def _number(src: _Source, value, table: str, key: str, what: str = "a number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise src.error(f"must be {what}, got {value!r}", table, key)
+    return float(value)
+
+
+def _chain_base(src: _Source, d: dict) -> ChainBase:
+    _unknown(src, d, _CHAIN_KEYS + _MJCF_KEYS, "base", " (a chain; or give mjcf = \"file.xml\")")
+    for k in ("actuator", "sensor"):
+        if k in d:
+            raise src.error("only an mjcf base has named actuators and sensors", "base", k)
+    for k in ("masses", "k12", "k23", "b", "c"):
+        if k not in d:
+            raise src.error(
+                f"the chain base needs {k!r} (masses, k12, k23, b and c are required; or give mjcf = \"file.xml\")",
+                "base",
+            )
+    kw = {}
+    for k in ("masses", "b", "c"):
+        v = d[k]
+        if not isinstance(v, list) or len(v) != 3:
+            raise src.error(f"must be a list of 3 numbers, got {v!r}", "base", k)
+        kw[k] = tuple(_number(src, x, "base", k, "a list of 3 finite numbers") for x in v)
+    for k in ("k12", "k23", "k13", "timestep"):
+        if k in d:
+            kw[k] = _number(src, d[k], "base", k)
+    if "integrator" in d:
+        if d["integrator"] not in INTEGRATORS:
+            raise src.error(f"integrator {d['integrator']!r} is not known: choose one of {', '.join(INTEGRATORS)}", "base", "integrator")
+        kw["integrator"] = d["integrator"]
+    if "name" in d:
+        kw["name"] = d["name"]
+    try:
+        spec = ChainSpec(**kw)
+    except InputError as exc:
+        msg = str(exc)
+        key = next((k for k in _CHAIN_KEYS if msg.startswith(k) or msg.startswith(f"springs {k}")), None)
+        if msg.startswith("springs"):
+            key = "k12"
+        raise src.error(msg, "base", key) from None
+    return ChainBase(spec)
+
+
+def _mjcf_base(src: _Source, d: dict, base_dir: Path) -> MjcfBase:
+    _unknown(src, d, _MJCF_KEYS, "base", " (an mjcf base; the chain keys go without mjcf)")
+    rel = d["mjcf"]
+    if not isinstance(rel, str) or not rel:
+        raise src.error(f"must be a path (relative to the study file), got {rel!r}", "base", "mjcf")
+    path = (base_dir / rel).resolve()
+    if not path.is_file():
+        raise src.error(f"MJCF file {os.fspath(path)!r} does not exist (paths are relative to the study file)", "base", "mjcf")
+    xml = path.read_text(encoding="utf-8")
+    names = {}
+    for k in ("actuator", "sensor"):
+        v = d.get(k)
+        if v is not None and not isinstance(v, str):
+            raise src.error(f"must be a name (string), got {v!r}", "base", k)
+        names[k] = v
+    base = MjcfBase(
+        path=os.fspath(path), xml=xml, sha256=hashlib.sha256(xml.encode()).hexdigest(), **names
+    )
+    from physzeros.linearize import linearize
+    from physzeros.errors import LinearizationWarning
+    import warnings
+
+    try:
+        model = base.load()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LinearizationWarning)
+            linearize(model, actuator=base.actuator, sensor=base.sensor)
+    except ModelError as exc:
+        key = "actuator" if "actuator" in str(exc) and "actuator" in d else "sensor" if "sensor" in str(exc) and "sensor" in d else "mjcf"
+        raise src.error(" ".join(str(exc).split()), "base", key) from None
+    return base
+
+
+def _range(src: _Source, pname: str, spec) -> tuple[str, tuple[float, ...]]:
+    table = "vary"
+    if isinstance(spec, list):
+        spec = {"values": spec}
+    if not isinstance(spec, dict):
+        raise src.error(
+            f"must be a range such as {{ linspace = [start, stop, num] }}, {{ values = [...] }} "
+            f"or {{ uniform = [low, high] }}, got {spec!r}",
+            table,
+            pname,
+        )
+    kinds = [k for k in spec if k in RANGE_KINDS]
+    other = [k for k in spec if k not in RANGE_KINDS]
+    if other:
+        raise src.error(f"unknown range {other[0]!r}: choose one of {', '.join(RANGE_KINDS)}", table, pname)
+    if len(kinds) != 1:
+        raise src.error(f"give exactly one of {', '.join(RANGE_KINDS)}, got {len(kinds)}", table, pname)
+    kind = kinds[0]
+    v = spec[kind]
+    if not isinstance(v, list):
+        raise src.error(f"{kind} must be a list, got {v!r}", table, pname)
+    nums = tuple(_number(src, x, table, pname, f"{kind} of finite numbers") for x in v)
+    if kind in ("linspace", "logspace"):
+        if len(v) != 3:
+            raise src.error(f"{kind} must be [start, stop, num], got {v!r}", table, pname)
+        num = v[2]
+        if isinstance(num, bool) or not isinstance(num, int):
+            raise src.error(f"{kind}'s num must be an integer, got {num!r}", table, pname)
+        if num < 1:
+            raise src.error(f"empty range: {kind} {v!r} has num = {num}: give num >= 1", table, pname)
+        if kind == "logspace" and (nums[0] <= 0 or nums[1] <= 0):
+            raise src.error(
+                f"logspace {v!r} needs positive end values (it takes the values, like numpy.geomspace, not exponents)",
+                table,
+                pname,
+            )
+    elif kind == "values":
+        if not nums:
+            raise src.error("empty range: values = [] has no value", table, pname)
+    else:
+        if len(v) != 2:
+            raise src.error(f"{kind} must be [low, high], got {v!r}", table, pname)
+        if not nums[0] < nums[1]:
+            raise src.error(f"empty range: {kind} {v!r} needs low < high", table, pname)
+        if kind == "loguniform" and nums[0] <= 0:
+            raise src.error(f"loguniform {v!r} needs low > 0", table, pname)
+    return kind, nums
+
+
+def _chain_target(src: _Source, pname: str) -> tuple[str, int, str]:
+    if pname not in CHAIN_PARAMETERS:
+        raise src.error(
+            f"unknown parameter {pname!r}: a chain base has {', '.join(CHAIN_PARAMETERS)}", "vary", pname
+        )
+    target, index = CHAIN_PARAMETERS[pname]
+    unit = {"masses": "kg", "b": "", "c": ""}.get(target, "N/m")
+    return target, -1 if index is None else index, unit
+
+
+def _mjcf_target(src: _Source, pname: str, model) -> tuple[str, int, str]:
+    import mujoco
+
+    kinds = {
+        "body": (mujoco.mjtObj.mjOBJ_BODY, "body_mass"),
+        "tendon": (mujoco.mjtObj.mjOBJ_TENDON, "tendon_stiffness"),
+        "joint": (mujoco.mjtObj.mjOBJ_JOINT, "jnt_stiffness"),
+    }
+    if ":" in pname:
+        kind, _, name = pname.partition(":")
+        if kind not in kinds:
+            raise src.error(f"unknown qualifier {kind!r}: use body:NAME, tendon:NAME or joint:NAME", "vary", pname)
+        wanted = [kind]
+    else:
+        name, wanted = pname, list(kinds)
+    hits = []
+    for kind in wanted:
+        obj, fld = kinds[kind]
+        i = mujoco.mj_name2id(model, obj, name)
+        if i >= 0 and not (kind == "body" and i == 0):
+            hits.append((kind, fld, i))
+    if not hits:
+        avail = []
+        for kind, (obj, _) in kinds.items():
+            n = {"body": model.nbody, "tendon": model.ntendon, "joint": model.njnt}[kind]
+            avail += [mujoco.mj_id2name(model, obj, i) for i in range(1 if kind == "body" else 0, n)]
+        avail = [a for a in avail if a]
+        raise src.error(
+            f"unknown parameter {pname!r}: an MJCF base varies body masses and tendon/joint stiffnesses by name "
+            f"({', '.join(avail)})",
+            "vary",
+            pname,
+        )
+    if len(hits) > 1:
+        raise src.error(
+            f"{pname!r} names a {' and a '.join(h[0] for h in hits)}: qualify it as "
+            + " or ".join(f'"{h[0]}:{name}"' for h in hits),
+            "vary",
+            pname,
+        )
+    kind, fld, i = hits[0]
+    if kind == "joint":
+        unit = "N/m" if int(model.jnt_type[i]) == mujoco.mjtJoint.mjJNT_SLIDE else "N m/rad"
+    else:
+        unit = "kg" if kind == "body" else "N/m"
+    return fld, i, unit
+
+
+def _parameters(src: _Source, vary: dict, base) -> tuple[tuple[Parameter, ...], str, int, int]:
+    combine = vary.get("combine")
+    if combine is not None and combine not in COMBINES:
+        raise src.error(f"combine {combine!r} does not exist: choose one of {', '.join(COMBINES)}", "vary", "combine")
+    model = base.load() if isinstance(base, MjcfBase) else None
+    params = []
+    for pname, spec in vary.items():
+        if pname in _VARY_KEYS:
+            continue
+        kind, args = _range(src, pname, spec)
+        if model is None:
+            target, index, unit = _chain_target(src, pname)
+        else:
+            target, index, unit = _mjcf_target(src, pname, model)
+        if any(p.target == target and p.index == index for p in params):
+            raise src.error("varies the same quantity as another parameter", "vary", pname)
+        params.append(Parameter(name=pname, kind=kind, args=args, target=target, index=index, unit=unit))
+
+    random = [p for p in params if p.is_random]
+    grid = [p for p in params if not p.is_random]
+    if random and grid:
+        raise src.error(
+            f"mixes random ({random[0].name}: {random[0].kind}) and grid ({grid[0].name}: {grid[0].kind}) "
+            "parameters: make them all random or all grids",
+            "vary",
+            grid[0].name,
+        )
+    if random:
+        if combine not in (None, "random"):
+            raise src.error(f"combine = {combine!r} with random parameters: use combine = \"random\" or omit it", "vary", "combine")
+        combine = "random"
+        for k in ("count", "seed"):
+            if k not in vary:
+                raise src.error(f"random samples need {k} = ... (an integer) in [vary]", "vary")
+            v = vary[k]
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "count" else 0):
+                raise src.error(f"must be an integer >= {1 if k == 'count' else 0}, got {v!r}", "vary", k)
+        count, seed = vary["count"], vary["seed"]
+    else:
+        combine = combine or "grid"
+        if combine == "random":
+            raise src.error("combine = \"random\" needs uniform or loguniform parameters", "vary", "combine")
+        for k in ("count", "seed"):
+            if k in vary:
+                raise src.error(f"{k} only applies to random samples (uniform, loguniform)", "vary", k)
+        sizes = [p.grid_values().size for p in params]
+        if combine == "zip":
+            if not params:
+                raise src.error("combine = \"zip\" needs parameters to vary", "vary", "combine")
+            for p, n in zip(params, sizes):
+                if n != sizes[0]:
+                    raise src.error(
+                        f"has {n} values but {params[0].name} has {sizes[0]}: zipped parameters need equal lengths",
+                        "vary",
+                        p.name,
+                    )
+            count = sizes[0]
+        else:
+            count = int(np.prod(sizes, dtype=np.int64)) if params else 1
+        seed = 0
+    _check_ranges(src, params, base, model)
+    return tuple(params), combine, int(count), int(seed)
+
+
+def _check_ranges(src: _Source, params: list[Parameter], base, model) -> None:
+    for p in params:
+        lo, hi = p.bounds()
+        if p.target in ("masses", "body_mass") and lo <= 0:
+            raise src.error(
+                f"the mass goes non-positive inside the range ({p.kind} {list(p.args)} reaches {lo!r} kg): "
+                "every mass must stay > 0",
+                "vary",
+                p.name,
+            )
+        if p.target in ("k12", "k23", "k13", "tendon_stiffness", "jnt_stiffness") and lo < 0:
+            raise src.error(
+                f"the stiffness goes negative inside the range ({p.kind} {list(p.args)} reaches {lo!r} {p.unit}): "
+                "every spring must stay >= 0",
+                "vary",
+                p.name,
+            )
+    if isinstance(base, ChainBase):
+        lows = {k: getattr(base.spec, k) for k in ("k12", "k23", "k13")}
+        for p in params:
+            if p.target in lows:
+                lows[p.target] = p.bounds()[0]
+        if sum(v > 0 for v in lows.values()) < 2:
+            zero = next((p.name for p in params if p.target in lows and lows[p.target] <= 0), None)
+            raise src.error(
+                "the springs can leave a mass unconnected inside the ranges (at least two of k12, k23, k13 "
+                f"must stay > 0; lowest values {lows}): keep the range above 0",
+                "vary" if zero else "base",
+                zero or "k12",
+            )
+
+
+def _validate_options(src: _Source, d: dict) -> ValidateOptions:
+    _unknown(src, d, _VALIDATE_KEYS, "validate")
+    kind = d.get("input", DEFAULT_INPUT)
+    if kind not in INPUT_KINDS:
+        raise src.error(f"input {kind!r} is not known: choose one of {', '.join(INPUT_KINDS)}", "validate", "input")
+    periods = _number(src, d.get("periods", DEFAULT_PERIODS), "validate", "periods")
+    if periods <= 0:
+        raise src.error(f"must be > 0, got {periods!r}", "validate", "periods")
+    seed = d.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise src.error(f"must be an integer >= 0, got {seed!r}", "validate", "seed")
+    return ValidateOptions(input_kind=kind, periods=periods, seed=seed)

@@ -1,0 +1,389 @@
+"""Tests of physzeros.sweep (execution, resume, executors), physzeros.mapplot and the CLI.
+
+The vectorised analytic path is checked against its slow, obvious twin: a
+loop over configurations through ChainSpec -> chain_matrices ->
+ModalModel.from_matrices (scipy's generalised eigh, not numpy's batched one on
+the mass-normalised matrix) -> ModalModel.structure (roots of N(S), not the
+closed form) and paper_view. Executors and resume are checked bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pytest
+
+from physzeros.analysis import analyze_mjmodel
+from physzeros.chain import ChainSpec, chain_matrices, to_spec
+from physzeros.cli import main
+from physzeros.errors import StudyError
+from physzeros.mapplot import plot_structure_map
+from physzeros.modal import ModalModel
+from physzeros.paper import paper_view, structure_code
+from physzeros.study import load_study, parse_study
+from physzeros.sweep import (
+    MANIFEST,
+    DaskExecutor,
+    LocalExecutor,
+    chain_modes,
+    evaluate_chunk,
+    read_results,
+    run_study,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BASE = """\
+[base]
+masses = [1.0, 1.0, 1.0]
+k12 = 10.0
+k23 = 10.0
+k13 = 0.0
+b = [1.0, 0.0, 0.0]
+c = [0.0, 0.0, 1.0]
+"""
+
+RANDOM = BASE + textwrap.dedent(
+    """\
+    [vary]
+    count = 600
+    seed = 11
+    m1 = { loguniform = [0.1, 10.0] }
+    m2 = { loguniform = [0.1, 10.0] }
+    m3 = { loguniform = [0.1, 10.0] }
+    k12 = { loguniform = [1.0, 100.0] }
+    k23 = { loguniform = [1.0, 100.0] }
+    k13 = { uniform = [0.0, 50.0] }
+    b2 = { uniform = [-1.0, 1.0] }
+    c1 = { uniform = [-1.0, 1.0] }
+    c2 = { uniform = [-1.0, 1.0] }
+    """
+)
+
+# a grid that hits the non-paper rows exactly: c1 = 0 is a point force at one
+# end sensed at the other (a = b = 0: no zeros), c = (-1, 0, 1) on a symmetric
+# chain sees no rigid-body mode (alpha_R = 0), c = (1, 0, 1) cancels the
+# antisymmetric mode
+GRID = BASE + textwrap.dedent(
+    """\
+    [vary]
+    c1 = { linspace = [-1.0, 1.0, 9] }
+    c2 = { values = [0.0, 0.3, -2.0] }
+    """
+)
+
+
+def assert_tables_identical(a: pa.Table, b: pa.Table) -> None:
+    """Same columns, types and bits (NaN payloads and -0.0 included), row for row."""
+    assert a.schema.names == b.schema.names
+    assert a.schema.types == b.schema.types, (a.schema, b.schema)
+    assert a.num_rows == b.num_rows
+    for name in a.column_names:
+        x, y = a[name], b[name]
+        if pa.types.is_floating(x.type) or pa.types.is_integer(x.type) or pa.types.is_boolean(x.type):
+            xa, ya = x.to_numpy(zero_copy_only=False), y.to_numpy(zero_copy_only=False)
+            same = xa.view(np.uint8) == ya.view(np.uint8) if xa.dtype.kind == "f" else xa == ya
+            bad = np.flatnonzero(~np.asarray(same).reshape(xa.size, -1).all(axis=1))
+            assert bad.size == 0, f"column {name}: {bad.size} rows differ, first {bad[0]}: {xa[bad[0]]!r} vs {ya[bad[0]]!r}"
+        else:
+            assert x.to_pylist() == y.to_pylist(), f"column {name} differs"
+
+
+def chain_of(p: dict, i: int) -> ChainSpec:
+    g = lambda k, d: float(p[k][i]) if k in p else d  # noqa: E731
+    return ChainSpec(
+        masses=(g("m1", 1.0), g("m2", 1.0), g("m3", 1.0)),
+        k12=g("k12", 10.0),
+        k23=g("k23", 10.0),
+        k13=g("k13", 0.0),
+        b=(g("b1", 1.0), g("b2", 0.0), g("b3", 0.0)),
+        c=(g("c1", 0.0), g("c2", 0.0), g("c3", 1.0)),
+    )
+
+
+# ------------------------------------------------------------------ the analytic core vs a loop
+@pytest.mark.parametrize("text", [RANDOM, GRID], ids=["random", "grid-with-degenerate-rows"])
+def test_vectorised_rows_equal_a_loop_through_modal_and_paper_view(text):
+    s = parse_study(text)
+    t = evaluate_chunk(s, 0).table.to_pandas()
+    p = s.configurations(0, s.n_configs)
+    assert len(t) == s.n_configs
+    rows = t.to_dict("records")
+    for i in range(s.n_configs):
+        spec = chain_of(p, i)
+        model = ModalModel.from_matrices(*chain_matrices(spec))
+        row = pd.Series(rows[i])
+        om = row[["omega_1", "omega_2", "omega_3"]].to_numpy(float)
+        al = row[["alpha_1", "alpha_2", "alpha_3"]].to_numpy(float)
+        # two symmetric eigensolvers on the same numbers: modes agree to a few ulp of the largest
+        np.testing.assert_allclose(om, model.omegas, rtol=0, atol=1e-12 * model.omegas.max())
+        np.testing.assert_allclose(al, model.residues, rtol=0, atol=1e-12 * np.abs(model.residues).max())
+        # the structure from the roots of N(S); the closed form is what the row holds
+        assert row.structure_code == structure_code(model.structure()), (i, row.structure, model.structure())
+        try:
+            v = paper_view(model)
+        except Exception as exc:  # noqa: BLE001 - NotPaperSystemError: the row must say why
+            assert not row.paper and row.paper_reason == str(exc)
+            assert np.isnan(row.kappa) and pd.isna(row.case)
+            continue
+        assert row.paper and pd.isna(row.paper_reason)
+        # normalised quantities divide by alpha_R (and alpha_v): a residue error of
+        # 1e-14 * max|alpha| grows by max|alpha|/|alpha_R|, up to ~1e-11 on these draws
+        for col, ref in (("kappa", v.kappa), ("eta", v.eta), ("alpha_v", v.alpha_v), ("alpha_u", v.alpha_u)):
+            np.testing.assert_allclose(row[col], ref, rtol=1e-9, err_msg=col)
+        for col, ref in (("alpha_v_break_away", v.alpha_v_break_away), ("alpha_v_rejoin", v.alpha_v_rejoin),
+                         ("alpha_v_transition", v.alpha_v_transition), ("margin", v.margin)):
+            if ref is None:
+                assert np.isnan(row[col]), col
+            else:
+                np.testing.assert_allclose(row[col], ref, rtol=1e-9, err_msg=col)
+        assert (row.case, row.panel, row.nearest) == (v.case, v.panel, v.nearest)
+        assert bool(row.alternating_signs) == v.alternating_signs and bool(row.sign_flipped) == v.sign_flipped
+        assert row.structure == ("+".join(v.predicted) or "none")
+
+
+def test_grid_covers_the_degenerate_rows():
+    t = evaluate_chunk(parse_study(GRID), 0).table.to_pandas()
+    reasons = set(t.paper_reason.dropna())
+    assert any("rigid-body residue" in r for r in reasons)
+    assert any("minimal form has 2 modes" in r for r in reasons)
+    assert "none" in set(t.structure)
+
+
+def test_chain_through_mujoco_agrees():
+    """A few configurations through the MJCF and MuJoCo's linearisation (finite differences of
+    exactly linear springs are exact; to_spec rounds numbers to 12 digits: 1e-9 relative)."""
+    s = parse_study(RANDOM)
+    t = evaluate_chunk(s, 0).table.to_pandas()
+    p = s.configurations(0, 5)
+    for i in range(5):
+        a = analyze_mjmodel(to_spec(chain_of(p, i)).compile(), name="c")
+        np.testing.assert_allclose(t.loc[i, ["omega_1", "omega_2", "omega_3"]].to_numpy(float), a.modal.omegas,
+                                   rtol=1e-9, atol=1e-9 * a.modal.omegas.max())
+        np.testing.assert_allclose(t.loc[i, ["alpha_1", "alpha_2", "alpha_3"]].to_numpy(float), a.modal.residues,
+                                   rtol=0, atol=1e-9 * np.abs(a.modal.residues).max())
+
+
+def test_rigid_body_eigenvalue_is_exactly_zero():
+    om, _ = chain_modes(np.array([[1.0, 1e3, 1e-3]]), [1e6], [1.0], [0.0], [[1.0, 0, 0]], [[0, 0, 1.0]])
+    assert om[0, 0] == 0.0 and om[0, 1] > 0
+
+
+# ------------------------------------------------------------------ files, executors, resume
+def test_run_writes_chunks_manifest_and_reads_back(tmp_path):
+    s = parse_study(RANDOM.replace("count = 600", "count = 2500") + "", source="r.toml")
+    s = type(s)(**{**s.__dict__, "chunk_size": 1000})
+    calls = []
+    with LocalExecutor(workers=1) as ex:
+        r = run_study(s, tmp_path / "out", executor=ex, csv=True, progress=lambda d, n: calls.append((d, n)))
+    assert (r.n_chunks, r.chunks_run, r.chunks_skipped, r.configs_run) == (3, 3, 0, 2500)
+    assert calls[0] == (0, 2500) and calls[-1] == (2500, 2500) and [c[0] for c in calls] == sorted(c[0] for c in calls)
+    files = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert files == ["_manifest.json", "_results.csv", "chunk-000000.parquet", "chunk-000001.parquet", "chunk-000002.parquet"]
+    man = json.loads((tmp_path / "out" / MANIFEST).read_text())
+    assert man["study_hash"] == s.hash and man["chunk_size"] == 1000 and man["n_chunks"] == 3 and man["complete"]
+    df = pd.read_parquet(tmp_path / "out")  # the folder is the dataset, in configuration order
+    assert list(df.config) == list(range(2500))
+    assert_tables_identical(pa.Table.from_pandas(df, preserve_index=False), pa.Table.from_pandas(read_results(tmp_path / "out").to_pandas(), preserve_index=False))
+    csv = pd.read_csv(tmp_path / "out" / "_results.csv")
+    assert list(csv.columns) == list(df.columns) and len(csv) == 2500
+    np.testing.assert_array_equal(csv.kappa.to_numpy(), df.kappa.to_numpy())  # CSV keeps every digit
+    assert list(csv.structure) == list(df.structure.astype(str))
+
+
+def test_results_do_not_depend_on_chunk_size_or_workers(tmp_path):
+    s = parse_study(RANDOM)
+    ref = evaluate_chunk(s, 0).table
+    small = type(s)(**{**s.__dict__, "chunk_size": 700})
+    with LocalExecutor(workers=2) as ex:
+        run_study(small, tmp_path / "o", executor=ex)
+    assert_tables_identical(read_results(tmp_path / "o"), ref)
+
+
+def test_dask_local_cluster_equals_local_executor(tmp_path):
+    s = parse_study(RANDOM.replace("count = 600", "count = 6000"))
+    s = type(s)(**{**s.__dict__, "chunk_size": 1000})
+    with LocalExecutor(workers=1) as ex:
+        run_study(s, tmp_path / "local", executor=ex)
+    with DaskExecutor("local") as ex:  # a real LocalCluster of 2 processes on 127.0.0.1
+        assert ex.workers == 2
+        r = run_study(s, tmp_path / "dask", executor=ex)
+    assert r.chunks_run == 6
+    assert_tables_identical(read_results(tmp_path / "dask"), read_results(tmp_path / "local"))
+
+
+KILL_STUDY = "chunk_size = 2000\n" + BASE + textwrap.dedent(
+    """\
+    [vary]
+    count = 200000
+    seed = 5
+    m2 = { loguniform = [0.1, 10.0] }
+    c1 = { uniform = [-1.0, 1.0] }
+    c2 = { uniform = [-1.0, 1.0] }
+    """
+)
+
+
+def _sweep_cmd(study: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "physzeros", "sweep", str(study), "-o", str(out), "--workers", "1"]
+
+
+def test_resume_after_sigkill_is_bit_identical(tmp_path):
+    study = tmp_path / "kill.toml"
+    study.write_text(KILL_STUDY)
+    s = load_study(study)
+    assert s.chunk_size == 2000 and s.n_chunks == 100
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_sweep_cmd(study, out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while len(list(out.glob("chunk-*.parquet"))) < 3:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no chunk files after 60 s"
+        time.sleep(0.002)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = len(list(out.glob("chunk-*.parquet")))
+    assert 3 <= done_before < 100, f"{done_before} chunks: the run was not killed mid-way"
+    assert not json.loads((out / MANIFEST).read_text())["complete"]
+    # the same command again resumes
+    res = subprocess.run(_sweep_cmd(study, out), capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "chunks were done earlier" in res.stdout
+    skipped = int(res.stdout.split("; ")[1].split()[0])
+    assert skipped >= done_before - 1  # a chunk being renamed at the kill may or may not have landed
+    assert not list(out.glob(".*tmp*"))
+    # every configuration exactly once, bit-identical to an uninterrupted run
+    with LocalExecutor(workers=1) as ex:
+        run_study(s, tmp_path / "ref", executor=ex)
+    got = read_results(out)
+    assert np.array_equal(got["config"].to_numpy(), np.arange(200000))
+    assert_tables_identical(got, read_results(tmp_path / "ref"))
+
+
+def test_changed_study_is_refused(tmp_path, capsys):
+    study = tmp_path / "s.toml"
+    study.write_text(GRID)
+    out = tmp_path / "out"
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    # a comment changes nothing: the same study, nothing to redo
+    study.write_text("# tuned\n" + GRID)
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    assert "1 chunks were done earlier" in capsys.readouterr().out
+    study.write_text(GRID.replace("k12 = 10.0", "k12 = 11.0"))
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds results of a different study" in err[0] and "use another -o or --overwrite" in err[0]
+    with pytest.raises(StudyError, match="different study"):
+        run_study(load_study(study), out, executor=LocalExecutor(workers=1))
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet", "--overwrite"]) == 0
+    assert json.loads((out / MANIFEST).read_text())["study_hash"] == load_study(study).hash
+
+
+def test_cli_plain_progress_and_json(tmp_path, capsys):
+    study = tmp_path / "s.toml"
+    study.write_text(GRID)
+    assert main(["sweep", str(study), "-o", str(tmp_path / "o"), "--workers", "1", "--json"]) == 0
+    cap = capsys.readouterr()
+    summary = json.loads(cap.out)
+    assert summary["n_configs"] == 27 and sum(summary["structures"].values()) == 27
+    assert "physzeros sweep: s: 27/27 configurations (100.0 %)" in cap.err  # stderr is not a TTY here
+
+
+# ------------------------------------------------------------------ depth "validate"
+def test_validate_depth_agrees(tmp_path):
+    # a timestep of 5 ms (omega_max dt ~ 0.1): the identifier inverts RK4's map exactly, so a
+    # coarse step costs no accuracy and keeps the records short (THEORY.md section 6)
+    base = BASE.replace("k12 = 10.0", "k12 = 100.0").replace("k23 = 10.0", "k23 = 100.0")
+    text = 'depth = "validate"\n' + base + "timestep = 0.005\n" + textwrap.dedent(
+        """\
+        [vary]
+        m2 = [0.5, 4.0]
+        c2 = [-0.4, 0.3]
+        """
+    )
+    s = parse_study(text)
+    assert s.depth == "validate" and s.n_configs == 4
+    with LocalExecutor(workers=1) as ex:
+        r = run_study(s, tmp_path / "v", executor=ex)
+    assert r.mujoco_seconds > 0
+    t = read_results(tmp_path / "v").to_pandas()
+    assert t.agree.all(), t.reasons.tolist()
+    assert (t.identified_structure == t.structure.astype(str)).all()
+    assert (t.error_omega < 1e-6).all() and (t.error_residue < 1e-5).all()
+    # the analytic columns are those of the analytic depth
+    a = parse_study(text.replace('depth = "validate"', 'depth = "analytic"'))
+    ref = evaluate_chunk(a, 0).table
+    assert_tables_identical(read_results(tmp_path / "v").select(ref.column_names), ref)
+
+
+def test_validate_depth_mjcf_base(tmp_path):
+    src = ROOT / "models" / "close_modes_cnmp_quartet.xml"
+    s = parse_study(f'depth = "validate"\n[base]\nmjcf = "{src}"\n[vary]\nmass2 = [7.0, 9.0]\nspring12 = [324.0]\n')
+    t = evaluate_chunk(s, 0).table.to_pandas()
+    assert t.agree.all(), t.reasons.tolist()
+    assert "CMP-CNMP" in set(t.structure) and (t.identified_structure == t.structure.astype(str)).all()
+
+
+# ------------------------------------------------------------------ maps
+CLOSE = BASE.replace("masses = [1.0, 1.0, 1.0]", "masses = [1.0, 50.0, 1.0]") + textwrap.dedent(
+    """\
+    [vary]
+    m2 = { logspace = [2.0, 2000.0, 30] }
+    c1 = { linspace = [-0.3, 0.3, 41] }
+    """
+)
+
+
+def test_map_grid_is_deterministic_and_draws_boundaries(tmp_path):
+    s = parse_study(CLOSE)
+    with LocalExecutor(workers=1) as ex:
+        run_study(s, tmp_path / "o", executor=ex)
+    t = read_results(tmp_path / "o")
+    info = plot_structure_map(t, tmp_path / "a.png", x="c1", y="m2")
+    assert info["kind"] == "grid" and info["boundary_mode"] == "contour"
+    assert "CMP-CNMP" in info["counts"] and "re-join" in info["boundaries"]
+    plot_structure_map(t, tmp_path / "b.png", x="c1", y="m2")
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    plot_structure_map(t, tmp_path / "a.svg", x="c1", y="m2")
+    plot_structure_map(t, tmp_path / "b.svg", x="c1", y="m2")
+    assert (tmp_path / "a.svg").read_bytes() == (tmp_path / "b.svg").read_bytes()
+
+
+def test_map_in_the_paper_plane_draws_the_closed_forms(tmp_path):
+    # symmetric chain: eta is fixed by the masses, the sensor weights move kappa and alpha_v
+    s = parse_study(BASE.replace("masses = [1.0, 1.0, 1.0]", "masses = [1.0, 20.0, 1.0]") + textwrap.dedent(
+        """\
+        [vary]
+        c1 = { linspace = [-0.5, 0.5, 25] }
+        c2 = { linspace = [-0.5, 0.5, 25] }
+        """
+    ))
+    t = evaluate_chunk(s, 0).table
+    info = plot_structure_map(t, tmp_path / "p.png", x="kappa", y="alpha_v", xlim=(-4.0, 0.0), ylim=(0.0, 30.0))
+    assert info["kind"] == "scatter" and info["boundary_mode"] == "closed-form"
+    assert set(info["boundaries"]) == {"break-away", "re-join", "transition"}
+
+
+def test_map_cli_and_errors(tmp_path, capsys):
+    study = tmp_path / "s.toml"
+    study.write_text(GRID.replace('c2 = { values = [0.0, 0.3, -2.0] }', 'c2 = { values = [0.0, 0.3, -2.0] }\nk13 = [0.0, 1.0]'))
+    out = tmp_path / "o"
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    assert main(["map", str(out), "--x", "c1", "--y", "c2", "-o", str(tmp_path / "m.png")]) == 2
+    assert "k13 also vary" in capsys.readouterr().err
+    assert main(["map", str(out), "--x", "c1", "--y", "c2", "--where", "k13=1", "-o", str(tmp_path / "m.png")]) == 0
+    assert (tmp_path / "m.png").stat().st_size > 1000
+    assert main(["map", str(out), "--x", "c1", "--y", "nope", "-o", str(tmp_path / "m.png")]) == 2
+    assert "no column 'nope'" in capsys.readouterr().err
+    assert main(["map", str(out), "--x", "c1", "--y", "c2", "--where", "k13=1", "-o", str(tmp_path / "m.gif")]) == 2
