@@ -656,52 +656,20 @@ class LocalExecutor:
         yield from _windowed(lambda i: self._pool.submit(_evaluate, study, i, 1), indices, 2 * self.workers, cf.wait, cf.FIRST_COMPLETED)
 
 
-def _openblas_controls() -> list:
-    """``(get, set)`` thread-count functions of every OpenBLAS loaded in this process (Linux; else none)."""
-    import ctypes
-
-    out = []
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as f:
-            libs = sorted({ln.split()[-1] for ln in f if "openblas" in ln.lower() and ".so" in ln})
-    except OSError:  # pragma: no cover - not Linux
-        return out
-    for lib in libs:
-        try:
-            handle = ctypes.CDLL(lib)
-        except OSError:  # pragma: no cover
-            continue
-        for prefix, suffix in (("scipy_openblas", "64_"), ("openblas", "64_"), ("openblas", ""), ("scipy_openblas", "")):
-            get = getattr(handle, f"{prefix}_get_num_threads{suffix}", None)
-            put = getattr(handle, f"{prefix}_set_num_threads{suffix}", None)
-            if get is not None and put is not None:
-                out.append((get, put))
-                break
-    return out
-
-
 @contextlib.contextmanager
 def _one_blas_thread():
-    """Run the block with OpenBLAS on one thread, then restore its thread counts.
+    """Run the block with the BLAS libraries on one thread (threadpoolctl), then restore them.
 
     Parallelism here is across chunks. On the small matrices of a chunk
     (3x3 eigenproblems, the identifier's least squares on a few thousand
-    samples) OpenBLAS threads only contend: identify() ran 20x slower with two
-    BLAS threads on two cores than with one (measured), and two workers whose
-    BLAS threads spin share the cores badly. Dask's nanny already sets
-    ``OPENBLAS_NUM_THREADS=1``; a forked worker or this process is told
-    through OpenBLAS's API (as threadpoolctl does). Best effort: a process
-    without OpenBLAS is left as it is.
+    samples) BLAS threads only contend: identify() ran 20x slower with two
+    OpenBLAS threads while the other core was busy than with one (measured),
+    and two workers whose BLAS threads spin share the cores badly.
     """
-    controls = _openblas_controls()
-    saved = [int(get()) for get, _ in controls]
-    for _, put in controls:
-        put(1)
-    try:
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
         yield
-    finally:
-        for (_, put), n in zip(controls, saved):
-            put(n)
 
 
 def _mp_context():

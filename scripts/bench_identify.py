@@ -1,0 +1,246 @@
+"""Benchmark physzeros.identify against peer identification tools on simulated records.
+
+Records: 44 random seeded 3-DoF chains (one rigid-body and two flexible modes,
+eta in [0.2, 0.95], omega_v dt in [0.01, 0.05]), one-step pulse, simulated in
+MuJoCo (RK4) through physzeros.chain / physzeros.simulate when available, else
+the exact RK4 map of physzeros.discrete. Peers get 20 periods of the lowest
+flexible mode and the true model order; ours gets the first 2 periods (and,
+for reference, the 20), no order.
+
+Peers
+-----
+ERA       control.eigensys_realization on the pulse response (Markov parameters
+          y[1:]), default Hankel size (2r x 2r), and a hand-tuned variant on the
+          response decimated so omega_v dt_dec ~ 0.5 with a 40 x 40 Hankel
+LSCF      sdypy-EMA: LSCF poles on the FRF (FFT of y over FFT of u), selected
+          near the FFT peaks; residues then by least squares
+N4SID     nfoursid, 20 block rows, rank 6
+FFT       peak picking on the FFT of y with the rigid-body ramp removed by a
+          least-squares line fit, then least-squares residues
+
+Every peer's residues come from the same linear least squares on the record
+(exact held-force columns at the peer's frequencies, plus the rigid-body
+column), so peers differ only in their frequencies. Run: ``python
+scripts/bench_identify.py [--n 44]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from physzeros import discrete  # noqa: E402
+from physzeros.identify import identify  # noqa: E402
+from physzeros.modal import ModalModel  # noqa: E402
+
+
+def make_records(n: int, seed: int = 2024):
+    """(true ModalModel, u, y, dt, integrator, n_2periods) per chain."""
+    rng = np.random.default_rng(seed)
+    try:
+        import mujoco
+
+        from physzeros.chain import design_chain, to_xml
+        from physzeros.simulate import simulate
+
+        source = "MuJoCo RK4"
+    except Exception as exc:  # pragma: no cover - depends on the tree
+        mujoco = None
+        source = f"discrete.py RK4 map (simulator unavailable: {exc})"
+    out = []
+    for _ in range(n):
+        eta = rng.uniform(0.2, 0.95)
+        wv = rng.uniform(0.5, 5.0)
+        wu = eta * wv
+        res = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
+        dt = rng.uniform(0.01, 0.05) / wv
+        n20 = int(np.ceil(20 * 2 * np.pi / wu / dt))
+        n2 = int(np.ceil(2 * 2 * np.pi / wu / dt))
+        u = np.zeros(n20)
+        u[0] = 1.0
+        if mujoco is not None:
+            spec = design_chain(eta=eta, omega_v=wv, residues=res, integrator="RK4", timestep=dt)
+            model = mujoco.MjModel.from_xml_string(to_xml(spec))
+            rec = simulate(model, u)
+            y, dt, integ = rec.y, rec.dt, rec.integrator
+        else:
+            y = res @ discrete.mode_responses([0.0, wu, wv], u, dt, integrator="RK4")
+            integ = "RK4"
+        out.append((ModalModel(np.array([0.0, wu, wv]), res), u, y, dt, integ, n2))
+    return out, source
+
+
+def ls_residues(omegas_flex, u, y, dt, integrator):
+    """Residues by linear least squares at given flexible frequencies (+ rigid-body mode)."""
+    om = np.concatenate([[0.0], np.sort(np.abs(omegas_flex))])
+    Phi = discrete.mode_responses(om, u, dt, integrator=integrator).T
+    a = np.linalg.lstsq(Phi, y, rcond=None)[0]
+    return ModalModel(om, a)
+
+
+def flexible_from_discrete_poles(p, dt, k=2):
+    """The k upper-half-plane discrete poles with the largest angle, as rad/s (zoh: angle/dt)."""
+    p = np.asarray(p, dtype=complex)
+    up = p[p.imag > 1e-12]
+    if up.size < k:
+        raise RuntimeError(f"only {up.size} oscillating pole pairs in the realization")
+    ang = np.sort(np.angle(up))[-k:]
+    return ang / dt
+
+
+def peer_era_default(u, y, dt, integ):
+    import control
+
+    sysd, _ = control.eigensys_realization(y[1:], 6)
+    return ls_residues(flexible_from_discrete_poles(np.linalg.eigvals(sysd.A), dt), u, y, dt, integ)
+
+
+def peer_era_tuned(u, y, dt, integ, w_guess):
+    import control
+
+    q = max(1, int(round(0.5 / (w_guess * dt))))
+    yy = y[1::q]
+    sysd, _ = control.eigensys_realization(yy, 6, m=40, n=min(40, (yy.size - 1) // 2 - 1))
+    return ls_residues(flexible_from_discrete_poles(np.linalg.eigvals(sysd.A), q * dt), u, y, dt, integ)
+
+
+def fft_peaks(u, y, dt, k=2):
+    t = np.arange(y.size) * dt
+    A = np.column_stack([np.ones_like(t), t])
+    r = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+    nfft = 8 * y.size
+    Y = np.abs(np.fft.rfft(r * np.hanning(r.size), nfft))
+    w = 2 * np.pi * np.fft.rfftfreq(nfft, dt)
+    Y[w < 2 * np.pi / (y.size * dt)] = 0.0
+    peaks = [i for i in range(1, Y.size - 1) if Y[i] > Y[i - 1] and Y[i] >= Y[i + 1]]
+    if len(peaks) < k:
+        raise RuntimeError(f"only {len(peaks)} spectral peaks")
+    best = sorted(peaks, key=lambda i: Y[i])[-k:]
+    return np.sort(w[best])
+
+
+def peer_fft(u, y, dt, integ):
+    return ls_residues(fft_peaks(u, y, dt), u, y, dt, integ)
+
+
+def peer_lscf(u, y, dt, integ):
+    import sdypy.EMA as EMA
+
+    n = y.size
+    U = np.fft.rfft(u)
+    Y = np.fft.rfft(y)
+    f = np.fft.rfftfreq(n, dt)
+    guess_hz = fft_peaks(u, y, dt) / (2 * np.pi)
+    lo, hi = 0.5 * guess_hz[0], 1.5 * guess_hz[-1]
+    sel = (f >= lo) & (f <= hi)
+    model = EMA.Model(frf=(Y / U)[sel][None, :], freq=f[sel], lower=lo, upper=hi, pol_order_high=30, frf_form="receptance")
+    model.get_poles(show_progress=False)
+    # sdypy's stabilisation keeps only poles with damping > 0, none on undamped data;
+    # take the highest-order LSCF poles nearest the FFT peaks instead
+    poles = np.asarray(model.all_poles[-1])
+    poles = poles[np.isfinite(poles) & (poles.imag > 0)]
+    if poles.size < 2:
+        raise RuntimeError("LSCF returned fewer than 2 oscillating poles")
+    w = np.abs(poles)
+    pick = [w[np.argmin(np.abs(w - 2 * np.pi * g))] for g in guess_hz]
+    return ls_residues(np.array(pick), u, y, dt, integ)
+
+
+def peer_n4sid(u, y, dt, integ):
+    import pandas as pd
+    from nfoursid.nfoursid import NFourSID
+
+    df = pd.DataFrame({"u": u, "y": y})
+    sid = NFourSID(df, output_columns=["y"], input_columns=["u"], num_block_rows=20)
+    sid.subspace_identification()
+    ss, _ = sid.system_identification(rank=6)
+    return ls_residues(flexible_from_discrete_poles(np.linalg.eigvals(ss.a), dt), u, y, dt, integ)
+
+
+def errors(true: ModalModel, got: ModalModel):
+    """(max rel omega error, max residue error / max|residue|, max rel zero error, structure equal)."""
+    if got.n_modes != true.n_modes:
+        return np.inf, np.inf, np.inf, False
+    e_om = float(np.max(np.abs(got.omegas[1:] - true.omegas[1:]) / true.omegas[1:]))
+    e_al = float(np.max(np.abs(got.residues - true.residues)) / np.max(np.abs(true.residues)))
+    zt, zg = true.zeros(), got.zeros()
+    e_z = max((abs(a.s - b.s) / abs(a.s) for a, b in zip(zt, zg)), default=0.0) if len(zt) == len(zg) else np.inf
+    return e_om, e_al, float(e_z), got.structure() == true.structure()
+
+
+def _quiet() -> None:
+    """Peers warn and draw progress bars; keep the table readable."""
+    warnings.simplefilter("ignore")
+    os.environ.setdefault("TQDM_DISABLE", "1")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=44, help="number of chains")
+    args = ap.parse_args(argv)
+    _quiet()
+    recs, source = make_records(args.n)
+    print(f"{len(recs)} records from {source}; peers: 20 periods, order given; ours: 2 periods, order found\n")
+
+    def ours2(u, y, dt, integ, n2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return identify(u[:n2], y[:n2], dt, integrator=integ).model
+
+    def ours20(u, y, dt, integ, n2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return identify(u, y, dt, integrator=integ).model
+
+    tools = {
+        "physzeros (2 periods)": ours2,
+        "physzeros (20 periods)": ours20,
+        "ERA default": lambda u, y, dt, i, n2: peer_era_default(u, y, dt, i),
+        "ERA decimated": None,
+        "LSCF (sdypy-EMA)": lambda u, y, dt, i, n2: peer_lscf(u, y, dt, i),
+        "N4SID (nfoursid)": lambda u, y, dt, i, n2: peer_n4sid(u, y, dt, i),
+        "FFT peaks + LS": lambda u, y, dt, i, n2: peer_fft(u, y, dt, i),
+    }
+    header = f"{'tool':24s} {'ok':>5s} {'omega med':>10s} {'omega max':>10s} {'resid med':>10s} {'resid max':>10s} {'zeros med':>10s} {'zeros max':>10s} {'struct':>7s} {'ms/rec':>8s}"
+    print(header)
+    print("-" * len(header))
+    for name, fn in tools.items():
+        eo, ea, ez, st, times, fails = [], [], [], 0, [], {}
+        for true, u, y, dt, integ, n2 in recs:
+            t0 = time.perf_counter()
+            try:
+                if name == "ERA decimated":
+                    # the hand tuning: decimate by the (known) highest frequency
+                    got = peer_era_tuned(u, y, dt, integ, true.omegas[-1])
+                else:
+                    got = fn(u, y, dt, integ, n2)
+            except Exception as exc:  # a peer failing on one record is a result, not a crash
+                key = f"{type(exc).__name__}: {str(exc)[:60]}"
+                fails[key] = fails.get(key, 0) + 1
+                continue
+            times.append(time.perf_counter() - t0)
+            o, a, z, s = errors(true, got)
+            eo.append(o)
+            ea.append(a)
+            ez.append(z)
+            st += s
+        def fmt(v, f):
+            return f"{f(v):10.2e}" if v else f"{'-':>10s}"
+        print(
+            f"{name:24s} {len(eo):5d} {fmt(eo, np.median)} {fmt(eo, np.max)} {fmt(ea, np.median)} {fmt(ea, np.max)} "
+            f"{fmt(ez, np.median)} {fmt(ez, np.max)} {st:4d}/{len(recs):<2d} {1e3 * np.median(times) if times else float('nan'):8.2f}"
+        )
+        for key, count in fails.items():
+            print(f"{'':24s} failed on {count} records: {key}")
+
+
+if __name__ == "__main__":
+    main()

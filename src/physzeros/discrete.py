@@ -1,0 +1,439 @@
+r"""Exact discrete maps of one undamped mode under each simulator integrator.
+
+One mode of :math:`G(s) = \sum_i \alpha_i/(s^2 + \omega_i^2)` with unit residue is
+the oscillator :math:`\ddot\eta = -\omega^2\eta + f`, state
+:math:`x = (\eta, \dot\eta)`,
+
+.. math::
+
+    A = \begin{pmatrix} 0 & 1 \\ -\omega^2 & 0 \end{pmatrix}, \quad
+    B = \begin{pmatrix} 0 \\ 1 \end{pmatrix}, \quad C = (1, 0).
+
+With the force :math:`u_k` held over :math:`[t_k, t_k + \Delta t)` and the
+output sampled *before* step :math:`k` is integrated, an integrator's step is
+:math:`x_{k+1} = A_d x_k + B_d u_k`, :math:`y_k = C x_k`, :math:`x_0 = 0`, so
+:math:`y_k` depends on :math:`u_0, \dots, u_{k-1}` only. With
+:math:`x = \omega\Delta t`:
+
+``"zoh"`` (exact continuous dynamics, force held: the matrix exponential)
+
+.. math::
+
+    A_d = \begin{pmatrix} \cos x & \sin x/\omega \\ -\omega\sin x & \cos x \end{pmatrix},
+    \quad B_d = \begin{pmatrix} (1-\cos x)/\omega^2 \\ \sin x/\omega \end{pmatrix};
+
+``"Euler"``, ``"implicitfast"``, ``"implicit"`` (semi-implicit Euler; identical
+for undamped models): :math:`v^+ = v + \Delta t(-\omega^2 q + u)`,
+:math:`q^+ = q + \Delta t v^+`,
+
+.. math::
+
+    A_d = \begin{pmatrix} 1 - x^2 & \Delta t \\ -\omega^2\Delta t & 1 \end{pmatrix},
+    \quad B_d = \begin{pmatrix} \Delta t^2 \\ \Delta t \end{pmatrix};
+
+``"RK4"`` (classical Runge-Kutta, :math:`R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`)
+
+.. math::
+
+    A_d = R(\Delta t A), \quad
+    B_d = \Delta t\,(I + \Delta t A/2 + \Delta t^2 A^2/6 + \Delta t^3 A^3/24)\,B .
+
+Each map is the second-order recursion
+:math:`H(z) = (b_1 z^{-1} + b_2 z^{-2})/(1 + a_1 z^{-1} + a_2 z^{-2})` with
+:math:`a_1 = -\operatorname{tr} A_d`, :math:`a_2 = \det A_d`,
+:math:`b_1 = B_{d,1}`, :math:`b_2 = A_{d,12}B_{d,2} - A_{d,22}B_{d,1}`, which
+:func:`scipy.signal.lfilter` runs in C. The rigid-body mode is
+:math:`\omega = 0` of the same maps (a double pole at :math:`z = 1`). Derivatives
+with respect to :math:`\omega` come from the complex-step method (every
+coefficient is analytic in :math:`\omega`, and so is the recursion), exact to
+rounding with no step size to tune.
+
+This module is pure numpy/scipy: it knows nothing of MuJoCo, MJCF or matrices
+M, K (THEORY.md section 6).
+
+References
+----------
+.. [1] THEORY.md section 6 (the integrators' maps, checked against MuJoCo's
+   one-step map).
+.. [2] J. R. R. A. Martins, P. Sturdza, J. J. Alonso, "The complex-step
+   derivative approximation", ACM Trans. Math. Softw. 29(3), 245-262 (2003).
+.. [3] E. Hairer, G. Wanner, C. Lubich, *Geometric Numerical Integration*,
+   2nd ed., Springer (2006), Sec. I.1 (symplectic Euler).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import lfilter
+
+from physzeros.errors import InputError
+
+__all__ = [
+    "INTEGRATORS",
+    "canonical_integrator",
+    "mode_matrices",
+    "mode_coefficients",
+    "mode_eigenvalue",
+    "omegas_from_angles",
+    "mode_responses",
+    "mode_responses_and_derivatives",
+    "mode_responses_statespace",
+]
+
+#: Integrator names a record may carry (MuJoCo's names, plus "zoh" for the
+#: exact held-force map of a physical experiment).
+INTEGRATORS = ("zoh", "RK4", "Euler", "implicitfast", "implicit")
+
+_CANON = {"zoh": "zoh", "rk4": "rk4", "euler": "euler", "implicitfast": "euler", "implicit": "euler"}
+
+#: Complex-step size (relative to omega): far below rounding, so the real part
+#: is the value and imag/h the derivative, both to full precision.
+_CSTEP = 1e-30
+
+
+def canonical_integrator(integrator: str) -> str:
+    """The map an integrator name stands for: ``"zoh"``, ``"rk4"`` or ``"euler"``.
+
+    Names are matched case-insensitively; ``"implicitfast"`` and ``"implicit"``
+    are semi-implicit Euler for an undamped model.
+
+    Raises
+    ------
+    InputError
+        An unknown name.
+    """
+    key = str(integrator).lower() if isinstance(integrator, str) else None
+    if key not in _CANON:
+        raise InputError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    return _CANON[key]
+
+
+def _omegas(omegas) -> np.ndarray:
+    w = np.atleast_1d(np.asarray(omegas))
+    if w.ndim != 1:
+        raise InputError(f"omegas must be 1-D, got shape {w.shape}")
+    if not np.iscomplexobj(w):
+        w = w.astype(float)
+    return w
+
+
+def _dt(dt) -> float:
+    dt = float(dt)
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise InputError(f"dt must be a finite time step > 0 s, got {dt!r}")
+    return dt
+
+
+def _sinc(h):
+    """sin(h)/h, analytic (complex arguments allowed), exact at h = 0."""
+    h = np.asarray(h)
+    small = np.abs(h) < 1e-3
+    hs = np.where(small, 1.0, h)
+    h2 = h * h
+    return np.where(small, 1.0 - h2 / 6.0 + h2 * h2 / 120.0, np.sin(hs) / hs)
+
+
+def mode_matrices(omegas, dt: float, *, integrator: str) -> tuple[np.ndarray, np.ndarray]:
+    r"""The one-step map :math:`(A_d, B_d)` of unit modes.
+
+    Parameters
+    ----------
+    omegas : (n,) array_like, rad/s
+        Natural frequencies (0 for a rigid-body mode). Complex values are
+        allowed (complex-step differentiation).
+    dt : float, s
+        Time step.
+    integrator : str
+        One of :data:`INTEGRATORS`.
+
+    Returns
+    -------
+    Ad : (n, 2, 2) ndarray
+    Bd : (n, 2) ndarray
+        State ``(displacement, velocity)``; force input.
+    """
+    kind = canonical_integrator(integrator)
+    dt = _dt(dt)
+    w = _omegas(omegas)
+    x = w * dt
+    x2 = x * x
+    one = np.ones_like(x)
+    if kind == "zoh":
+        c = np.cos(x)
+        sx = dt * _sinc(x)  # sin(x)/omega
+        g = 0.5 * dt * dt * _sinc(0.5 * x) ** 2  # (1 - cos x)/omega^2
+        Ad = np.stack([np.stack([c, sx], -1), np.stack([-w * w * sx, c], -1)], -2)
+        Bd = np.stack([g, sx], -1)
+    elif kind == "euler":
+        Ad = np.stack([np.stack([1.0 - x2, dt * one], -1), np.stack([-w * w * dt, one], -1)], -2)
+        Bd = np.stack([dt * dt * one, dt * one], -1)
+    else:  # rk4: R(dt A) = c I + dt s A, with A^2 = -omega^2 I
+        c = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
+        s = 1.0 - x2 / 6.0
+        Ad = np.stack([np.stack([c, dt * s], -1), np.stack([-w * w * dt * s, c], -1)], -2)
+        Bd = np.stack([dt * dt * (0.5 - x2 / 24.0), dt * s], -1)
+    return Ad, Bd
+
+
+def mode_coefficients(omegas, dt: float, *, integrator: str) -> tuple[np.ndarray, np.ndarray]:
+    r"""Numerator and denominator of each unit mode's discrete transfer function.
+
+    .. math::
+
+        H(z) = \frac{b_1 z^{-1} + b_2 z^{-2}}{1 + a_1 z^{-1} + a_2 z^{-2}},
+
+    in closed form per integrator (zoh: :math:`a = (1, -2\cos x, 1)`,
+    :math:`b_1 = b_2 = (1-\cos x)/\omega^2`; Euler: :math:`a = (1, x^2 - 2, 1)`,
+    :math:`b = (0, \Delta t^2, 0)`; RK4 from :math:`A_d, B_d` above).
+
+    Parameters
+    ----------
+    omegas : (n,) array_like, rad/s (complex allowed)
+    dt : float, s
+    integrator : str
+
+    Returns
+    -------
+    b : (n, 3) ndarray
+        ``[0, b1, b2]`` (the leading 0: y_k is read before step k).
+    a : (n, 3) ndarray
+        ``[1, a1, a2]``.
+    """
+    Ad, Bd = mode_matrices(omegas, dt, integrator=integrator)
+    a1 = -(Ad[:, 0, 0] + Ad[:, 1, 1])
+    a2 = Ad[:, 0, 0] * Ad[:, 1, 1] - Ad[:, 0, 1] * Ad[:, 1, 0]
+    b1 = Bd[:, 0]
+    b2 = Ad[:, 0, 1] * Bd[:, 1] - Ad[:, 1, 1] * Bd[:, 0]
+    kind = canonical_integrator(integrator)
+    if kind in ("zoh", "euler"):
+        a2 = np.ones_like(a2)  # det = 1 exactly (area-preserving maps)
+    if kind == "zoh":
+        b2 = b1  # (1 - cos x)/omega^2 twice, exactly
+    zero = np.zeros_like(a1)
+    b = np.stack([zero, b1, b2], -1)
+    a = np.stack([np.ones_like(a1), a1, a2], -1)
+    return b, a
+
+
+def mode_eigenvalue(omegas, dt: float, *, integrator: str) -> np.ndarray:
+    r"""The discrete eigenvalue :math:`p` (upper half-plane) of each unit mode.
+
+    zoh: :math:`e^{jx}`; Euler: :math:`e^{j\theta}` with
+    :math:`\cos\theta = 1 - x^2/2`; RK4: :math:`R(jx)`.
+
+    Returns
+    -------
+    (n,) complex ndarray
+    """
+    kind = canonical_integrator(integrator)
+    x = _omegas(omegas).astype(float) * _dt(dt)
+    if kind == "zoh":
+        return np.exp(1j * x)
+    if kind == "euler":
+        return (1.0 - x * x / 2.0) + 1j * x * np.sqrt(np.maximum(1.0 - x * x / 4.0, 0.0))
+    z = 1j * x
+    return 1.0 + z + z**2 / 2.0 + z**3 / 6.0 + z**4 / 24.0
+
+
+def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
+    r"""Invert the integrator's map: the :math:`\omega` whose discrete eigenvalue has angle ``theta``.
+
+    zoh: :math:`\omega = \theta/\Delta t`; Euler: :math:`\omega = 2\sin(\theta/2)/\Delta t`;
+    RK4: Newton's method on :math:`\arg R(jx) = \theta`, started at :math:`x = \theta`
+    (angles are clipped to those of :math:`0 \le x \le 2.4`, where the angle increases).
+
+    Parameters
+    ----------
+    theta : (n,) array_like, rad per step, in [0, pi]
+    dt : float, s
+    integrator : str
+
+    Returns
+    -------
+    (n,) ndarray, rad/s
+    """
+    kind = canonical_integrator(integrator)
+    dt = _dt(dt)
+    th = np.abs(np.atleast_1d(np.asarray(theta, dtype=float)))
+    if kind == "zoh":
+        return th / dt
+    if kind == "euler":
+        return 2.0 * np.sin(np.minimum(th, np.pi) / 2.0) / dt
+    x_hi = _X_MAX_RK4
+    th = np.minimum(th, _angle_rk4(np.array([x_hi]))[0])
+    x = th.copy()
+    for _ in range(40):
+        x2 = x * x
+        re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
+        im = x - x2 * x / 6.0
+        # d arg R(jx)/dx = (re im' - im re') / |R|^2 > 0 on [0, x_hi]
+        d = (re * (1.0 - x2 / 2.0) - im * (-x + x2 * x / 6.0)) / (re * re + im * im)
+        step = (_angle_rk4(x) - th) / d
+        x = np.clip(x - step, 0.0, x_hi)
+        if np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x), 1e-300)):
+            break
+    return np.abs(x) / dt
+
+
+#: Largest omega*dt at which RK4's eigenvalue angle still increases with omega.
+_X_MAX_RK4 = 2.4
+
+
+def _angle_rk4(x):
+    x2 = x * x
+    return np.arctan2(x - x2 * x / 6.0, 1.0 - x2 / 2.0 + x2 * x2 / 24.0)
+
+
+def _inputs(u) -> np.ndarray:
+    u = np.asarray(u, dtype=float)
+    if u.ndim != 1:
+        raise InputError(f"u must be a 1-D force sequence, got shape {u.shape}")
+    return u
+
+
+#: Below this omega*dt a mode runs through the real second-order recursion
+#: (exact for the rigid-body mode, whose coefficients are integers times
+#: dt^2/2); above it, through the complex first-order form, whose pole angle is
+#: exact to rounding (the real form's a1 = -2 cos x fixes the angle only to
+#: eps/x, a relative frequency error of eps/x^2: 3e-11 at x = 0.002).
+_X_COMPLEX = 1e-6
+
+
+def _pole(x, dt: float, kind: str):
+    """Upper discrete eigenvalue p(x) and dp/domega, computed without cancellation."""
+    if kind == "zoh":
+        p = np.exp(1j * x)
+        return p, 1j * dt * p
+    if kind == "euler":
+        q = np.sqrt(1.0 - x * x / 4.0)
+        p = (1.0 - x * x / 2.0) + 1j * x * q
+        return p, dt * (-x + 1j * (1.0 - x * x / 2.0) / q)
+    x2 = x * x
+    p = (1.0 - x2 / 2.0 + x2 * x2 / 24.0) + 1j * (x - x2 * x / 6.0)
+    return p, dt * ((-x + x2 * x / 6.0) + 1j * (1.0 - x2 / 2.0))
+
+
+def _modal_form(w: np.ndarray, dt: float, kind: str, integrator: str):
+    r"""Pole p, residue r of :math:`H = r/(z-p) + ar r/(z-ar p)`, and their omega-derivatives."""
+    x = w * dt
+    p, dp = _pole(x, dt, kind)
+    eps = _CSTEP * np.maximum(np.abs(w), 1.0)
+    b, _ = mode_coefficients(w + 1j * eps, dt, integrator=integrator)
+    b1, b2 = b[:, 1].real, b[:, 2].real
+    db1, db2 = b[:, 1].imag / eps, b[:, 2].imag / eps
+    den = p - np.conj(p)  # 2j Im p, exact to rounding
+    dden = dp - np.conj(dp)
+    num = b1 * p + b2
+    dnum = db1 * p + b1 * dp + db2
+    r = num / den
+    dr = (dnum * den - num * dden) / den**2
+    return p, dp, r, dr
+
+
+def _check_omega(w: np.ndarray, dt: float, kind: str) -> None:
+    x = np.abs(w) * dt
+    lim = 2.0 if kind == "euler" else (_X_MAX_RK4 if kind == "rk4" else np.pi)
+    if np.any(x > lim):
+        raise InputError(
+            f"omega*dt must stay below {lim:g} for the {kind} map (an oscillating mode), got {x.max():.6g}"
+        )
+
+
+def mode_responses(omegas, u, dt: float, *, integrator: str) -> np.ndarray:
+    r"""Responses :math:`h_i = H_i(z)\,u` of unit modes to a held force sequence.
+
+    A mode with :math:`\omega\Delta t > 10^{-6}` runs as
+    :math:`g_k = p\,g_{k-1} + u_{k-1}`, :math:`h = 2\,\mathrm{Re}(r g)` (its
+    partial fractions, pole angle exact to rounding); slower modes, the
+    rigid-body mode included, run the real recursion of
+    :func:`mode_coefficients`.
+
+    Parameters
+    ----------
+    omegas : (n,) array_like, rad/s, >= 0
+    u : (N,) array_like, N (force held over each step)
+    dt : float, s
+    integrator : str
+
+    Returns
+    -------
+    (n, N) ndarray
+        Displacement per unit residue at the pre-step instants
+        :math:`t_k = k\Delta t`; ``h[:, 0] == 0``.
+    """
+    return _responses(omegas, u, dt, integrator, derivatives=False)[0]
+
+
+def mode_responses_and_derivatives(omegas, u, dt: float, *, integrator: str) -> tuple[np.ndarray, np.ndarray]:
+    r"""Responses of unit modes and their derivatives with respect to :math:`\omega`.
+
+    For the complex first-order form,
+    :math:`\partial h/\partial\omega = 2\,\mathrm{Re}(r' g + r p' G g)` with
+    :math:`G = z^{-1}/(1 - p z^{-1})` (since :math:`\partial G/\partial p = G^2`);
+    for the real form, one complex-step recursion
+    :math:`H(\omega + j\epsilon)u = h + j\epsilon\,\partial h/\partial\omega + O(\epsilon^2)`.
+
+    Parameters
+    ----------
+    omegas : (n,) array_like, rad/s
+    u : (N,) array_like, N
+    dt : float, s
+    integrator : str
+
+    Returns
+    -------
+    h : (n, N) ndarray
+        As :func:`mode_responses`.
+    dh : (n, N) ndarray
+        :math:`\partial h_i/\partial\omega_i`, displacement per unit residue per rad/s.
+    """
+    return _responses(omegas, u, dt, integrator, derivatives=True)
+
+
+def _responses(omegas, u, dt, integrator, *, derivatives: bool):
+    kind = canonical_integrator(integrator)
+    dt = _dt(dt)
+    u = _inputs(u)
+    w = np.abs(_omegas(omegas).astype(float))
+    _check_omega(w, dt, kind)
+    n = w.size
+    h = np.empty((n, u.size))
+    dh = np.empty((n, u.size)) if derivatives else None
+    cplx = w * dt > _X_COMPLEX
+    if np.any(cplx):
+        wc = w[cplx]
+        p, dp, r, dr = _modal_form(wc, dt, kind, integrator)
+        for j, i in enumerate(np.flatnonzero(cplx)):
+            den = np.array([1.0, -p[j]])
+            g = lfilter(_ONE_DELAY, den, u)
+            h[i] = 2.0 * (r[j] * g).real
+            if derivatives:
+                g2 = lfilter(_ONE_DELAY, den, g)
+                dh[i] = 2.0 * (dr[j] * g + r[j] * dp[j] * g2).real
+    for i in np.flatnonzero(~cplx):
+        eps = _CSTEP * max(w[i], 1.0)
+        b, a = mode_coefficients(np.array([w[i] + 1j * eps]), dt, integrator=integrator)
+        z = lfilter(b[0], a[0], u)
+        h[i] = z.real
+        if derivatives:
+            dh[i] = z.imag / eps
+    return h, dh
+
+
+_ONE_DELAY = np.array([0.0, 1.0])
+
+
+def mode_responses_statespace(omegas, u, dt: float, *, integrator: str) -> np.ndarray:
+    """The slow, obvious twin of :func:`mode_responses`: a loop over :math:`x_{k+1} = A_d x_k + B_d u_k`.
+
+    Same parameters and return value; for tests.
+    """
+    u = _inputs(u)
+    Ad, Bd = mode_matrices(_omegas(omegas).astype(float), dt, integrator=integrator)
+    n = Ad.shape[0]
+    out = np.zeros((n, u.size))
+    x = np.zeros((n, 2))
+    for k in range(u.size):
+        out[:, k] = x[:, 0]
+        x = np.einsum("nij,nj->ni", Ad, x) + Bd * u[k]
+    return out

@@ -1,0 +1,830 @@
+r"""Black-box identification of an undamped modal model from one force-displacement record.
+
+The record is a held force :math:`u_k` over :math:`[t_k, t_k + \Delta t)` and
+the displacement :math:`y_k` read at :math:`t_k`, before step :math:`k`, from
+rest. An undamped system's response is exactly
+
+.. math::
+
+    y_k = \sum_i \alpha_i\, h_k(\omega_i), \qquad h(\omega) = H_\omega(z)\,u,
+
+with :math:`H_\omega` the integrator's exact map of one unit mode
+(:mod:`physzeros.discrete`; the rigid-body mode is :math:`\omega = 0`). For fixed
+:math:`\omega` the residues are a linear least-squares problem, so:
+
+1. *Start.* A strided Hankel matrix of the free response (after the input
+   ends, or after differencing a step), or its projection orthogonal to the
+   input (MOESP) when the input never ends, gives the extended observability
+   matrix; shift invariance over ``m`` samples (ESPRIT) gives
+   :math:`p^m` precisely and over one sample gives :math:`p` without aliasing.
+   The stride ``m`` spreads the rows over half the record, so the crowded
+   poles near :math:`z = 1` of an oversampled record separate.
+2. *Refine.* Gauss-Newton on the variable-projection functional
+   :math:`\|y - \Phi(\omega)\Phi(\omega)^+ y\|^2` over the flexible
+   :math:`\omega` only (Kaufman's Jacobian), residues re-solved at every step.
+3. *Order.* Orders grow while an F-test says the residual drops by more than
+   noise could, up to the precision floor of noise-free data; the rigid-body
+   mode is kept when the pole pair at :math:`z = 1` turns by less than one
+   radian over the record.
+4. *Prune.* Modes whose residue is not significant (:math:`|\alpha| < 3\sigma_\alpha`)
+   are rejected and the rest refitted; standard errors come from
+   :math:`\mathrm{cov} = s^2 (J^TJ)^{-1}` of the final joint Jacobian.
+
+This module imports nothing that knows MJCF, M, K or MuJoCo.
+
+References
+----------
+.. [1] G. H. Golub, V. Pereyra, "The differentiation of pseudo-inverses and
+   nonlinear least squares problems whose variables separate", SIAM J. Numer.
+   Anal. 10(2), 413-432 (1973).
+.. [2] L. Kaufman, "A variable projection method for solving separable
+   nonlinear least squares problems", BIT 15, 49-57 (1975).
+.. [3] R. Roy, T. Kailath, "ESPRIT - estimation of signal parameters via
+   rotational invariance techniques", IEEE Trans. ASSP 37(7), 984-995 (1989).
+.. [4] Y. Hua, T. K. Sarkar, "Matrix pencil method for estimating parameters
+   of exponentially damped/undamped sinusoids in noise", IEEE Trans. ASSP
+   38(5), 814-824 (1990).
+.. [5] J.-N. Juang, R. S. Pappa, "An eigensystem realization algorithm for
+   modal parameter identification and model reduction", J. Guidance 8(5),
+   620-627 (1985).
+.. [6] M. Verhaegen, P. Dewilde, "Subspace model identification, Part 1: the
+   output-error state-space model identification class of algorithms",
+   Int. J. Control 56(5), 1187-1210 (1992).
+.. [7] THEORY.md section 6.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import fdtri
+
+from physzeros import discrete
+from physzeros.discrete import INTEGRATORS, canonical_integrator, mode_responses_and_derivatives, omegas_from_angles
+from physzeros.errors import IdentificationError, IdentificationWarning, InputError
+from physzeros.modal import ModalModel, Zero
+
+__all__ = [
+    "Identification",
+    "OrderTrial",
+    "RejectedMode",
+    "identify",
+    "PRECISION_FLOOR",
+]
+
+#: Relative RMS residual at which a noise-free record counts as fitted exactly
+#: (float64 simulation and the recursions agree to ~1e-13 over a few thousand
+#: steps; a mode contributing less than this is not resolvable).
+PRECISION_FLOOR = 1e-10
+#: False-alarm probability of the F-test that admits one more mode.
+_F_ALPHA = 1e-6
+#: A residue is significant when |alpha| >= _Z_RESIDUE * std(alpha).
+_Z_RESIDUE = 3.0
+#: Standard deviations of sum(alpha) inside which N(S) drops degree.
+_Z_DEGREE = 5.0
+#: A pole pair turning by less than this over the record is the rigid-body mode (rad).
+_RIGID_TURN = 1.0
+#: Rounding floor of the residual RMS, in units of sqrt(N) eps times RMS(y).
+_ROUNDING = 10.0
+#: Relative residual below which the misfit is rounding, not noise.
+_ROUNDING_REGIME = 1e-9
+#: Fewest samples per fitted parameter.
+_SAMPLES_PER_PARAM = 4
+
+
+def _readonly(a) -> np.ndarray:
+    arr = np.array(a, dtype=float, copy=True)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class RejectedMode:
+    """A mode the fit found but the data do not support.
+
+    Attributes
+    ----------
+    omega : float, rad/s
+    residue : float
+        Its fitted residue (units of the model's residues).
+    residue_std : float
+        Standard error of the residue.
+    reason : str
+        Why it was dropped.
+    """
+
+    omega: float
+    residue: float
+    residue_std: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class OrderTrial:
+    """One fitted order of the order search.
+
+    Attributes
+    ----------
+    n_modes : int
+        Modes fitted, the rigid-body mode included.
+    rigid_body : bool
+        Whether one of them is the rigid-body mode.
+    fit_residual : float
+        :math:`\\|y - \\hat y\\| / \\|y\\|`.
+    f_statistic : float
+        F statistic of this order against the previous one (nan for the first).
+    omegas : (n_modes,) ndarray, rad/s
+    """
+
+    n_modes: int
+    rigid_body: bool
+    fit_residual: float
+    f_statistic: float
+    omegas: np.ndarray
+
+
+@dataclass(frozen=True)
+class Identification:
+    r"""An identified modal model with its uncertainty and how it was chosen.
+
+    Attributes
+    ----------
+    model : ModalModel
+        Minimal form: only the modes the data support, ascending frequency.
+    omega_std : (n_modes,) ndarray, rad/s
+        Standard errors of ``model.omegas`` (0 for the rigid-body mode, whose
+        frequency is 0 by hypothesis).
+    residue_std : (n_modes,) ndarray
+        Standard errors of ``model.residues``.
+    covariance : (2 n_modes, 2 n_modes) ndarray
+        :math:`s^2 (J^TJ)^{-1}` of ``(omegas, residues)``, in that order.
+    fit_residual : float
+        :math:`\|y - \hat y\|/\|y\|` of the model's response to the same input.
+    noise_std : float
+        :math:`s = \|y - \hat y\|/\sqrt{N - n_p}`, units of y.
+    n_modes_selected : int
+        The order the search settled on (before rejected modes were dropped).
+    order_rule : str
+        How the order was chosen.
+    order_trials : tuple of OrderTrial
+        Residual against order, every order fitted.
+    rejected : tuple of RejectedMode
+    rigid_body : bool
+        Whether the model has the rigid-body mode.
+    degree_rtol : float
+        Tolerance for the degree drop of N(S):
+        :math:`5\,\sigma(\sum\alpha_i)/\sum|\alpha_i|` (at least 100 eps), the
+        relative size below which the leading coefficient is indistinguishable
+        from zero; pass it to ``model.numerator`` / ``zeros`` / ``structure``.
+    integrator : str
+    dt : float, s
+    n_samples : int
+    success : bool
+    status : int
+        1: converged, residual at the noise or precision floor; 2: converged
+        with a warning (see ``message``); 0: did not converge.
+    message : str
+    """
+
+    model: ModalModel
+    omega_std: np.ndarray
+    residue_std: np.ndarray
+    covariance: np.ndarray
+    fit_residual: float
+    noise_std: float
+    n_modes_selected: int
+    order_rule: str
+    order_trials: tuple
+    rejected: tuple
+    rigid_body: bool
+    degree_rtol: float
+    integrator: str
+    dt: float
+    n_samples: int
+    success: bool
+    status: int
+    message: str
+
+    def zeros(self) -> tuple[Zero, ...]:
+        """Zeros of the identified model, degree drop decided with :attr:`degree_rtol`."""
+        return self.model.zeros(degree_rtol=self.degree_rtol)
+
+    def structure(self) -> tuple[str, ...]:
+        """Zero structure of the identified model, decided with :attr:`degree_rtol`."""
+        return self.model.structure(degree_rtol=self.degree_rtol)
+
+    def numerator(self) -> np.ndarray:
+        """N(S) of the identified model, decided with :attr:`degree_rtol`."""
+        return self.model.numerator(degree_rtol=self.degree_rtol)
+
+    def response(self, u) -> np.ndarray:
+        """The identified model's response to the force ``u`` ((N,), held over each step).
+
+        Sampled as the record was (:attr:`dt`, :attr:`integrator`, pre-step
+        instants), so ``y - response(u)`` is the fit's residual; (N,) ndarray,
+        units of y.
+        """
+        u = np.asarray(u, dtype=float)
+        if self.model.n_modes == 0:
+            return np.zeros(u.size)
+        h = discrete.mode_responses(self.model.omegas, u, self.dt, integrator=self.integrator)
+        return self.model.residues @ h
+
+
+# ----------------------------------------------------------------- the start
+class _Subspace:
+    """Observability subspace of a record; poles at any rank from one SVD."""
+
+    def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int):
+        N = y.size
+        self.N = N
+        # the longest tail over which the force is constant: there the windows of the
+        # record are free responses plus one fixed forced response (zero for a zero force)
+        c = u[-1]
+        nz = np.flatnonzero(u != c)
+        k0 = int(nz[-1]) + 1 if nz.size else 0
+        L = N - k0
+        r = n_rows
+        if L >= max(N // 3, 4 * (r + 2)):
+            self.path = "free response" if c == 0.0 else "constant force"
+            z = y[k0:]
+            m = max(1, (L // 2 - 1) // r)
+            ncol = L - (r * m + 1)
+            self.m = m
+            He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
+            Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+            H = np.vstack([He, Ho])
+            # remove 1, j, j^2 along the columns: the fixed forced response of a constant
+            # force and the rigid-body mode's polynomial, which would otherwise dominate
+            # the subspace; the flexible modes' states keep full rank
+            jj = np.linspace(-1.0, 1.0, ncol)
+            P, _ = np.linalg.qr(np.column_stack([np.ones(ncol), jj, jj * jj]))
+            H = H - (H @ P) @ P.T
+        else:
+            self.path = "MOESP"
+            W = min(N // 4, 24 * r)
+            m = max(1, (W - 2) // r)
+            span = r * m + 2  # lags 0 .. r m + 1 in the output rows
+            ncol = N - span
+            if ncol < 2 * (2 * r + 2):
+                raise IdentificationError(
+                    f"record of {N} samples is too short for a subspace start with a persistent input"
+                )
+            self.m = m
+            He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
+            Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+            H = np.vstack([He, Ho])
+            U = np.stack([u[l : l + ncol] for l in range(span)])
+            # project the rows of H orthogonal to the row space of U
+            uu, su, _ = np.linalg.svd(U @ U.T, hermitian=True)
+            keep = su > su[0] * 1e-12 if su[0] > 0 else np.zeros_like(su, dtype=bool)
+            base = U.T @ uu[:, keep] / np.sqrt(su[keep])  # orthonormal basis of U's row space
+            H = H - (H @ base) @ base.T
+        self.r = r
+        # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
+        R = np.linalg.qr(H.T, mode="r")
+        Us, s, _ = np.linalg.svd(R.T)
+        self.U = Us
+        self.sv = s
+
+    def poles(self, q: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unaliased pole angles per sample (rad) and |pole| at rank q."""
+        r, m = self.r, self.m
+        G = self.U[:, :q]
+        Ge, Go = G[: r + 1], G[r + 1 :]
+        Pm = _tls(Ge[:-1], Ge[1:])
+        P1 = _tls(Ge, Go)
+        mu, V = np.linalg.eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
+        # rough unaliased poles in the same eigenbasis
+        try:
+            rough = np.diag(np.linalg.solve(V, P1.T @ V))
+        except np.linalg.LinAlgError:
+            rough = np.linalg.eigvals(P1.T)
+        ang_m = np.angle(mu)
+        ang_1 = np.angle(rough)
+        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
+        theta = (ang_m + 2 * np.pi * lbranch) / m
+        return theta, np.abs(mu) ** (1.0 / m)
+
+
+def _tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Total-least-squares solution X of A X = B (TLS-ESPRIT; Roy & Kailath 1989)."""
+    q = A.shape[1]
+    _, _, Vh = np.linalg.svd(np.hstack([A, B]))
+    V = Vh.T
+    V12, V22 = V[:q, q:], V[q:, q:]
+    try:
+        return -np.linalg.solve(V22.T, V12.T).T
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, B, rcond=None)[0]
+
+
+def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
+    """(rigid-body pair present, flexible angles) from pole angles per sample."""
+    near0 = np.abs(theta) * N < _RIGID_TURN
+    rigid = bool(np.any(near0))
+    flex = np.sort(theta[(~near0) & (theta > 0) & (theta < np.pi)])
+    return rigid, flex
+
+
+# ------------------------------------------------------------------ the fit
+@dataclass
+class _Fit:
+    omegas: np.ndarray  # flexible only, rad/s
+    rigid: bool
+    alpha: np.ndarray  # scaled units, rigid first
+    rss: float
+    J: np.ndarray
+    converged: bool
+    scale2: float = 1.0  # ||y||^2 of the fitted record
+
+
+def _columns(omegas, rigid_col, u, dt, integrator):
+    h, dh = mode_responses_and_derivatives(omegas, u, dt, integrator=integrator)
+    Phi = h.T if rigid_col is None else np.column_stack([rigid_col, h.T])
+    return Phi, dh.T
+
+
+def _solve(Phi, y):
+    sc = np.linalg.norm(Phi, axis=0)
+    sc[sc == 0] = 1.0
+    a = np.linalg.lstsq(Phi / sc, y, rcond=None)[0] / sc
+    r = y - Phi @ a
+    return a, r
+
+
+def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30):
+    """Gauss-Newton on the variable-projection functional over the flexible omegas."""
+    w = np.array(omegas0, dtype=float)
+    k = w.size
+    nr = 0 if rigid_col is None else 1
+    Phi, dPhi = _columns(w, rigid_col, u, dt, integrator)
+    a, r = _solve(Phi, y)
+    rss = float(r @ r)
+    converged = k == 0
+    for _ in range(max_iter if k else 0):
+        J = np.column_stack([dPhi * a[nr:], Phi])
+        sc = np.linalg.norm(J, axis=0)
+        sc[sc == 0] = 1.0
+        try:
+            step = np.linalg.lstsq(J / sc, r, rcond=None)[0] / sc
+        except np.linalg.LinAlgError:
+            break
+        dw = step[:k]
+        t = 1.0
+        accepted = False
+        for _ in range(8):
+            wt = np.abs(w + t * dw)
+            try:
+                with np.errstate(all="ignore"):
+                    Pt, dPt = _columns(wt, rigid_col, u, dt, integrator)
+                    if not (np.all(np.isfinite(Pt)) and np.all(np.isfinite(dPt))):
+                        raise FloatingPointError
+                    at, rt = _solve(Pt, y)
+            except (InputError, FloatingPointError, np.linalg.LinAlgError):
+                t *= 0.5
+                continue
+            rsst = float(rt @ rt)
+            if np.isfinite(rsst) and rsst <= rss:
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted:
+            converged = True  # no descent left: at the minimum to rounding
+            break
+        small = np.all(np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300))
+        w, Phi, dPhi, a, r = wt, Pt, dPt, at, rt
+        drop = (rss - rsst) / max(rss, 1e-300)
+        rss = rsst
+        if small or drop < 1e-10:
+            converged = True
+            break
+    J = np.column_stack([dPhi * a[nr:], Phi])
+    order = np.argsort(w)
+    w = w[order]
+    a = np.concatenate([a[:nr], a[nr:][order]])
+    J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr :][:, order]])
+    return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y))
+
+
+def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
+    """cov of (flexible omegas, residues) in scaled units and s^2."""
+    J = fit.J
+    p = J.shape[1]
+    # rounding floor: the record and the recursions each carry ~eps per step,
+    # accumulated like a random walk and far from white; without it a fit at
+    # machine precision would claim error bars below its actual error
+    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
+    sc = np.linalg.norm(J, axis=0)
+    sc[sc == 0] = 1.0
+    _, R = np.linalg.qr(J / sc)
+    try:
+        Ri = np.linalg.solve(R, np.eye(p))
+    except np.linalg.LinAlgError:
+        Ri = np.linalg.pinv(R)
+    cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
+    if fit.rss <= (_ROUNDING_REGIME**2) * float(fit.scale2):
+        # a residual at rounding level is no white noise: it is one accumulated error,
+        # correlated over the whole record, so it counts as ~1 sample, not N
+        cov = cov * n
+    return cov, s2
+
+
+# ------------------------------------------------------------- validation
+def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes):
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
+        raise InputError(f"u and y must be 1-D of one length, got shapes {u.shape} and {y.shape}")
+    dt = float(dt)
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt must be a finite time step > 0 s, got {dt!r}")
+    if not isinstance(integrator, str):
+        raise InputError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    canonical_integrator(integrator)
+    if n_modes is not None and (isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1):
+        raise InputError(f"n_modes must be a positive integer or None, got {n_modes!r}")
+    if rigid_body is not None and not isinstance(rigid_body, (bool, np.bool_)):
+        raise InputError(f"rigid_body must be True, False or None, got {rigid_body!r}")
+    if noise_floor is not None:
+        noise_floor = float(noise_floor)
+        if not (np.isfinite(noise_floor) and noise_floor >= 0):
+            raise InputError(f"noise_floor must be a finite RMS noise level >= 0 (units of y), got {noise_floor!r}")
+    if isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1:
+        raise InputError(f"max_modes must be a positive integer, got {max_modes!r}")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
+        bad = "u" if not np.all(np.isfinite(u)) else "y"
+        raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
+    N = y.size
+    if N < 16:
+        raise IdentificationError(f"record of {N} samples is too short: need at least 16")
+    if not np.any(u):
+        raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
+    if not np.any(y):
+        raise IdentificationError("the output y is zero throughout: nothing observable to identify")
+    for name, v in (("maximum", y.max()), ("minimum", y.min())):
+        if v == 0.0:
+            continue
+        eq = np.concatenate([[False], y == v, [False]])
+        edges = np.flatnonzero(np.diff(eq.astype(np.int8)))
+        runs = edges[1::2] - edges[::2]
+        if runs.size and runs.max() >= 3:
+            raise IdentificationError(
+                f"y sits at its {name} {v:.6g} for {int(runs.max())} consecutive samples: "
+                "the signal looks clipped or saturated"
+            )
+    return u, y, dt, noise_floor
+
+
+def _noise_hint(y: np.ndarray) -> float:
+    r"""Robust RMS of white noise on an oversampled record: the MAD of its 4th difference.
+
+    :math:`\Delta^4` of a smooth signal is :math:`O((\omega\Delta t)^4)`; of white
+    noise it has variance :math:`\binom{8}{4}\sigma^2 = 70\sigma^2`. An upper bound
+    for noise-free data; used only to steer the order search, never for error bars.
+    """
+    d4 = np.diff(y, 4)
+    return float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
+
+
+def _f_stat(rss0, rss1, dp, dof):
+    if rss1 <= 0:
+        return np.inf
+    return max(rss0 - rss1, 0.0) / dp / (rss1 / dof)
+
+
+# ------------------------------------------------------------------- public
+def identify(
+    u,
+    y,
+    dt: float,
+    *,
+    integrator: str = "zoh",
+    n_modes: int | None = None,
+    rigid_body: bool | None = None,
+    noise_floor: float | None = None,
+    max_modes: int = 6,
+) -> Identification:
+    r"""Identify :math:`G(s) = \sum_i \alpha_i/(s^2 + \omega_i^2)` from one record.
+
+    Parameters
+    ----------
+    u : (N,) array_like, N
+        Force held over :math:`[t_k, t_k + \Delta t)`.
+    y : (N,) array_like, m (any displacement unit)
+        Displacement at :math:`t_k`, before step k; from rest (:math:`y_0 = 0`).
+    dt : float, s
+        Time step.
+    integrator : str
+        The map that made the record: ``"zoh"`` (exact dynamics, a physical
+        experiment), ``"RK4"``, ``"Euler"``, ``"implicitfast"``, ``"implicit"``.
+    n_modes : int, optional
+        Number of modes to fit, the rigid-body mode included; automatic when None.
+    rigid_body : bool, optional
+        Force the rigid-body mode in (True) or out (False); detected when None.
+    noise_floor : float, optional
+        RMS of the measurement noise on y (units of y), when known; the order
+        search then stops at the first order whose residual reaches it.
+    max_modes : int
+        Largest order the automatic search tries.
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    InputError
+        Bad shapes, dt, integrator name or option.
+    IdentificationError
+        Non-finite or clipped data, an input or output that is zero throughout,
+        too short a record (fewer than 4 samples per parameter, or less than
+        half a period of the lowest flexible mode found), or no order that fits.
+
+    Warns
+    -----
+    IdentificationWarning
+        The residual stays above the noise floor at the largest order, the fit
+        did not converge, or the record does not start from rest.
+
+    Notes
+    -----
+    With :math:`\Phi(\omega)` the matrix of unit-mode responses (columns
+    :math:`h(\omega_i)`), the residues solve
+    :math:`\min_\alpha \|y - \Phi\alpha\|`, and the frequencies minimise the
+    variable-projection functional
+
+    .. math::
+
+        r(\omega) = \|(I - \Phi(\omega)\Phi(\omega)^+)\,y\|^2 .
+
+    Standard errors are :math:`\sqrt{\mathrm{diag}\,s^2(J^TJ)^{-1}}` with
+    :math:`J = [\partial\Phi/\partial\omega\,\alpha,\ \Phi]` and
+    :math:`s^2 = r/(N - n_p)`: white-noise theory, so they are as good as the
+    noise is white.
+
+    References
+    ----------
+    .. [1] Golub & Pereyra (1973); Kaufman (1975); Roy & Kailath (1989);
+       Hua & Sarkar (1990); Verhaegen & Dewilde (1992): see the module docstring.
+    """
+    u, y, dt, noise_floor = _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+    N = y.size
+    T = N * dt
+    warns: list[str] = []
+    uscale = float(np.max(np.abs(u)))
+    yscale = float(np.sqrt(np.mean(y * y)))
+    us, ys = u / uscale, y / yscale
+    ynorm = float(np.linalg.norm(ys))
+    sigma_known = None if noise_floor is None else noise_floor / yscale
+
+
+    target = None if n_modes is None else int(n_modes)
+    top = target if target is not None else int(max_modes)
+    n_rows = max(2 * top + 4, 12)
+    n_rows = min(n_rows, max(4, (N // 2 - 2) // 2))
+    try:
+        sub = _Subspace(us, ys, n_rows=n_rows)
+    except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
+        raise IdentificationError(f"the subspace start failed: {exc}") from None
+    rigid_col = mode_responses_and_derivatives([0.0], us, dt, integrator=integrator)[0][0]
+
+    # the rigid-body mode: its column is linear, so with rigid_body=None it is always
+    # fitted and kept only when its residue is significant (the pruning below)
+    rig_all = True if rigid_body is None else bool(rigid_body)
+    rcol = rigid_col if rig_all else None
+    nr_all = int(rig_all)
+
+    def start(n: int):
+        """Starting flexible omegas for n modes from the subspace."""
+        want = n - nr_all
+        if want < 0:
+            return None
+        if want == 0:
+            return np.zeros(0)
+        for q in (2 * n, 2 * n + 1, 2 * n + 2, 2 * n + 3):
+            if q > sub.r:
+                break
+            _, flex = _modes_from_poles(sub.poles(q)[0], N)
+            flex = flex[flex < 1.5]  # a pole near z = -1 is no oscillating mode of an oversampled record
+            if flex.size >= want:
+                w = omegas_from_angles(flex, dt, integrator=integrator)
+                return w if w.size == want else _pick(w, want, us, ys, dt, integrator, rcol)
+        return None
+
+    def p_of(fit: _Fit) -> int:
+        return fit.J.shape[1]
+
+    def f_crit(dp: int, dof: int) -> float:
+        # a new mode's frequency is searched over ~N/2 independent values: Bonferroni
+        return float(fdtri(dp, dof, 1 - _F_ALPHA / N))
+
+    def better(big: _Fit, small: _Fit) -> tuple[bool, float]:
+        """Is ``big`` (more parameters) significantly better than ``small``?"""
+        dp = p_of(big) - p_of(small)
+        if dp <= 0:
+            return False, np.nan
+        dof = max(N - p_of(big), 1)
+        if sigma_known is not None:
+            sig2 = max(big.rss / dof, sigma_known**2)
+            f = max(small.rss - big.rss, 0.0) / dp / sig2
+        else:
+            f = _f_stat(small.rss, big.rss, dp, dof)
+        if np.sqrt(small.rss) / ynorm <= PRECISION_FLOOR:
+            return False, f
+        return f > f_crit(dp, dof), f
+
+    sigma_hint = _noise_hint(ys) if sigma_known is None else sigma_known
+    still_drops = False
+    trials: list[OrderTrial] = []
+    fits: list[_Fit] = []
+    rule = ""
+    n_lo = 1 if target is None else target
+    n_hi = top if target is None else target
+    misses = 0
+    for n in range(n_lo, n_hi + 1):
+        w0 = start(n)
+        if w0 is None:
+            if target is not None:
+                raise IdentificationError(f"could not find starting values for n_modes={n} from the record")
+            continue
+        p_count = 2 * w0.size + nr_all
+        if N < _SAMPLES_PER_PARAM * p_count:
+            if target is not None or not fits:
+                raise IdentificationError(
+                    f"record of {N} samples is too short for {n} modes ({p_count} parameters): "
+                    f"need at least {_SAMPLES_PER_PARAM} samples per parameter"
+                )
+            rule = f"record length ({N} samples) limits the order to {fits[-1].omegas.size + nr_all} modes"
+            break
+        fit = _varpro(us, ys, dt, integrator, w0, rcol)
+        unexplained = np.sqrt(fit.rss / max(N - p_of(fit), 1)) > 2.0 * sigma_hint
+        if fits and unexplained and (fit.rss > 0.25 * fits[-1].rss or not better(fit, fits[-1])[0]) and w0.size > fits[-1].omegas.size:
+            # more starts: the previous order's frequencies plus the new pole farthest
+            # from them, and each previous mode split in two by half the Rayleigh
+            # resolution (close modes the subspace merged)
+            prev = fits[-1].omegas
+            starts = []
+            if prev.size:
+                tiny = np.finfo(float).tiny
+                dist = np.min(np.abs(np.log((w0[:, None] + tiny) / (prev[None, :] + tiny))), axis=1)
+                starts.append(np.append(prev, w0[np.argmax(dist)]))
+                for i, wi in enumerate(prev):
+                    d = min(0.5 * np.pi / T, 0.3 * wi)
+                    starts.append(np.concatenate([np.delete(prev, i), [wi - d, wi + d]]))
+            for s0 in starts:
+                alt = _varpro(us, ys, dt, integrator, np.sort(s0), rcol)
+                if alt.rss < fit.rss:
+                    fit = alt
+        nf = fit.omegas.size + nr_all
+        f = better(fit, fits[-1])[1] if fits else np.nan
+        rel = np.sqrt(fit.rss) / ynorm
+        trials.append(OrderTrial(nf, rig_all, float(rel), float(f), _readonly(np.concatenate([[0.0] * nr_all, fit.omegas]))))
+        if target is not None:
+            fits.append(fit)
+            rule = "n_modes given"
+            break
+        best_prev = min(fits, key=lambda g: g.rss) if fits else None
+        if best_prev is not None and not better(fit, best_prev)[0]:
+            misses += 1
+        else:
+            misses = 0
+        fits.append(fit)
+        if rel <= PRECISION_FLOOR:
+            rule = f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}"
+            break
+        if sigma_known is not None and np.sqrt(fit.rss / max(N - p_of(fit), 1)) <= 1.05 * sigma_known:
+            rule = "residual reached the given noise floor"
+            break
+        if misses >= (1 if np.sqrt(fit.rss / max(N - p_of(fit), 1)) <= 2.0 * sigma_hint else 2):
+            break
+    if not fits:
+        raise IdentificationError("no order could be fitted to the record")
+    # the smallest order that no larger order beats significantly
+    chosen = fits[-1]
+    for i, g in enumerate(fits):
+        if not any(better(h, g)[0] for h in fits[i + 1 :]):
+            chosen = g
+            break
+    if not rule:
+        if chosen is fits[-1] and target is None and len(fits) > 1 and better(fits[-1], fits[-2])[0]:
+            rule = f"largest order tried ({n_hi} modes)"
+            still_drops = True
+        else:
+            rule = f"F-test (false-alarm rate {_F_ALPHA:g}): more modes do not lower the residual beyond noise"
+
+    n_selected = chosen.omegas.size + int(chosen.rigid)
+
+    # prune modes with insignificant residues and refit
+    rejected: list[RejectedMode] = []
+    fit = chosen
+    for _ in range(n_selected):
+        cov, s2 = _covariance(fit, N)
+        k = fit.omegas.size
+        nr = int(fit.rigid)
+        a_std = np.sqrt(np.maximum(np.diag(cov)[k:], 0.0))
+        amax = np.max(np.abs(fit.alpha)) if fit.alpha.size else 0.0
+        z = np.abs(fit.alpha) / np.where(a_std > 0, a_std, np.finfo(float).tiny)
+        weak = (z < _Z_RESIDUE) | (np.abs(fit.alpha) <= 1e-12 * amax)
+        if not np.any(weak) or weak.sum() == weak.size:
+            break
+        i = int(np.argmin(z))
+        om_all = np.concatenate([[0.0] * nr, fit.omegas])
+        rejected.append(
+            RejectedMode(
+                float(om_all[i]),
+                float(fit.alpha[i] * yscale / uscale),
+                float(a_std[i] * yscale / uscale),
+                f"residue {fit.alpha[i] * yscale / uscale:.3g} is within {_Z_RESIDUE:g} standard errors "
+                f"({a_std[i] * yscale / uscale:.3g}) of zero: not supported by the data",
+            )
+        )
+        if i < nr:
+            fit = _varpro(us, ys, dt, integrator, fit.omegas, None)
+        else:
+            fit = _varpro(us, ys, dt, integrator, np.delete(fit.omegas, i - nr), rigid_col if fit.rigid else None)
+
+    cov, s2 = _covariance(fit, N)
+    k = fit.omegas.size
+    nr = int(fit.rigid)
+    if fit.omegas.size and fit.omegas[0] * T < np.pi:
+        raise IdentificationError(
+            f"the lowest flexible mode found, omega = {fit.omegas[0]:.6g} rad/s, completes "
+            f"{fit.omegas[0] * T / (2 * np.pi):.3g} periods in the record ({T:.6g} s): need at least half a period"
+        )
+    n_par = fit.J.shape[1]
+    if N < _SAMPLES_PER_PARAM * n_par:
+        raise IdentificationError(
+            f"record of {N} samples is too short for {n_par} parameters: need {_SAMPLES_PER_PARAM} samples per parameter"
+        )
+    if not fit.converged:
+        warns.append("Gauss-Newton stopped at its iteration limit before converging")
+
+    n = nr + k
+    ratio = yscale / uscale
+    omegas = np.concatenate([[0.0] * nr, fit.omegas])
+    residues = fit.alpha * ratio
+    # full covariance in (omegas incl. rigid, residues) order, physical units
+    C = np.zeros((2 * n, 2 * n))
+    idx = np.concatenate([np.arange(nr, n), np.arange(n, 2 * n)])  # flexible omegas, then residues
+    scale = np.concatenate([np.ones(k), np.full(n, ratio)])
+    C[np.ix_(idx, idx)] = cov * np.outer(scale, scale)
+    omega_std = np.sqrt(np.maximum(np.diag(C)[:n], 0.0))
+    residue_std = np.sqrt(np.maximum(np.diag(C)[n:], 0.0))
+    Ca = C[n:, n:]
+    sum_std = float(np.sqrt(max(np.sum(Ca), 0.0)))
+    denom = float(np.sum(np.abs(residues))) or 1.0
+    degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * np.finfo(float).eps)
+
+    rel = float(np.sqrt(fit.rss) / ynorm)
+    if still_drops and np.sqrt(s2) > 2.0 * sigma_hint and rel > PRECISION_FLOOR:
+        warns.append(
+            f"the residual still drops at {n_hi} modes and stays above the noise: the order may be higher than max_modes"
+        )
+    noise_std = float(np.sqrt(s2) * yscale)
+    if sigma_known is not None and noise_std > 3 * noise_floor and rel > PRECISION_FLOOR:
+        warns.append(f"residual RMS {noise_std:.3g} is above 3x the given noise floor {noise_floor:.3g}")
+    if abs(y[0]) > max(5 * noise_std, 1e-6 * np.max(np.abs(y)), 5 * (noise_floor or 0.0)):
+        warns.append(f"y[0] = {y[0]:.6g} is not 0 (noise {noise_std:.3g}): the record may not start from rest")
+    model = ModalModel(omegas, residues)
+    status = 1 if not warns else 2
+    if not fit.converged:
+        status = 0
+    msg = "; ".join(warns) if warns else f"identified {n} modes; {rule}"
+    for w in warns:
+        warnings.warn(w, IdentificationWarning, stacklevel=2)
+    return Identification(
+        model=model,
+        omega_std=_readonly(omega_std),
+        residue_std=_readonly(residue_std),
+        covariance=_readonly(C),
+        fit_residual=rel,
+        noise_std=noise_std,
+        n_modes_selected=n_selected,
+        order_rule=rule,
+        order_trials=tuple(trials),
+        rejected=tuple(rejected),
+        rigid_body=bool(nr),
+        degree_rtol=float(degree_rtol),
+        integrator=str(integrator),
+        dt=dt,
+        n_samples=N,
+        success=status > 0,
+        status=status,
+        message=msg,
+    )
+
+
+def _pick(w: np.ndarray, want: int, u, y, dt, integrator, rigid_col) -> np.ndarray:
+    r"""The ``want`` candidate frequencies that carry most of the record's energy.
+
+    One linear least-squares fit of all candidates' residues; each candidate's
+    weight is :math:`|\alpha_i|\,\|h(\omega_i)\|`.
+    """
+    h = mode_responses_and_derivatives(w, u, dt, integrator=integrator)[0]
+    Phi = h.T if rigid_col is None else np.column_stack([h.T, rigid_col])
+    a, _ = _solve(Phi, y)
+    weight = np.abs(a[: w.size]) * np.linalg.norm(h, axis=1)
+    return np.sort(w[np.argsort(weight)[::-1][:want]])
