@@ -1,0 +1,77 @@
+"""``physzeros identify data.csv``: the modal model of a measured or simulated record."""
+
+from __future__ import annotations
+
+from physzeros.cli._common import fmt, print_json, table
+from physzeros.errors import NotPaperSystemError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="identify frequencies, residues and zeros from a response file",
+        description="Black-box identification from a record alone (CSV columns time_s, force_N, displacement_m, "
+        "or our NPZ): the force is taken as held over each sample interval and displacement[k] as measured at "
+        "time[k]. The record's integrator (from our files) or --integrator tells how it was sampled; data from "
+        "elsewhere is taken as exact samples of the continuous system ('zoh').",
+    )
+    p.add_argument("data", help="a .csv or .npz response file")
+    p.add_argument("--integrator", default=None, choices=["zoh", "RK4", "Euler", "implicitfast", "implicit"],
+                   help="how the record was sampled (default: the file's, else zoh)")
+    p.add_argument("--n-modes", type=int, default=None, help="number of modes (default: found from the data)")
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def identification_dict(ident, response) -> dict:
+    """JSON object of one identification."""
+    from physzeros.paper import paper_view
+
+    m = ident.model
+    d = {
+        "data": response.model,
+        "dt": response.dt,
+        "steps": response.n_steps,
+        "integrator": response.integrator if ident.integrator is None else ident.integrator,
+        "modes": [
+            {"omega": float(w), "residue": float(a), "omega_std": float(sw), "residue_std": float(sa)}
+            for w, a, sw, sa in zip(m.omegas, m.residues, ident.omega_std, ident.residue_std)
+        ],
+        "zeros": [z.to_dict() for z in m.zeros(degree_rtol=ident.degree_rtol)],
+        "structure": list(m.structure(degree_rtol=ident.degree_rtol)),
+        "fit_residual": float(ident.fit_residual),
+        "message": ident.message,
+    }
+    try:
+        d["paper"], d["paper_reason"] = paper_view(m).to_dict(), None
+    except NotPaperSystemError as exc:
+        d["paper"], d["paper_reason"] = None, str(exc)
+    return d
+
+
+def run(args) -> int:
+    from physzeros.identify import identify
+    from physzeros.simulate import load_response
+
+    resp = load_response(args.data)
+    integrator = args.integrator or (resp.integrator if resp.integrator != "unknown" else "zoh")
+    ident = identify(resp.u, resp.y, resp.dt, integrator=integrator, n_modes=args.n_modes)
+    d = identification_dict(ident, resp)
+    d["integrator"] = integrator
+    if args.json:
+        print_json(d)
+        return 0
+    print(f"{args.data}: {resp.n_steps} samples, dt = {fmt(resp.dt)} s, sampled as {integrator}")
+    print(table(["mode", "omega [rad/s]", "std", "residue", "std"],
+                [[str(i + 1), x["omega"], x["omega_std"], x["residue"], x["residue_std"]] for i, x in enumerate(d["modes"])]))
+    if d["zeros"]:
+        print(table(["zero", "re [rad/s]", "im [rad/s]", "type"], [[str(i + 1), z["re"], z["im"], z["type"]] for i, z in enumerate(d["zeros"])]))
+    print("structure: " + (", ".join(d["structure"]) or "none") + f"; fit residual {fmt(d['fit_residual'], 3)}")
+    if d["paper"] is not None:
+        p = d["paper"]
+        print(f"paper view: kappa = {fmt(p['kappa'])}, eta = {fmt(p['eta'])}, alpha_v = {fmt(p['alpha_v'])}, case ({p['case']}), {p['panel']} panel")
+    else:
+        print(f"paper view: not applicable: {d['paper_reason']}")
+    if ident.message:
+        print(ident.message)
+    return 0

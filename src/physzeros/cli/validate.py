@@ -1,0 +1,113 @@
+"""``physzeros validate [MODEL.xml|DIR]``: simulate in MuJoCo, identify, compare with the analytic zeros."""
+
+from __future__ import annotations
+
+import sys
+
+from physzeros.cli._common import add_selection_args, fmt, model_paths, print_json, table
+from physzeros.cli.analyze import render as render_analysis
+from physzeros.errors import InputError
+from physzeros.simulate import DEFAULT_INPUT, DEFAULT_PERIODS, INPUT_KINDS, INTEGRATORS
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "validate",
+        help="simulate, identify from the data alone, and compare with the analytic zeros",
+        description="Simulate a force-to-displacement experiment in MuJoCo, identify the modal model from the "
+        "simulated input and output alone, and compare frequencies, residues, zeros and structure with the "
+        "analytic classification. Exit 0 when they agree, 1 when they do not, 2 on bad input.",
+    )
+    p.add_argument("model", nargs="?", default=None, help="an MJCF file or a folder of them (default: the shipped models/)")
+    add_selection_args(p)
+    p.add_argument("--input", default=DEFAULT_INPUT, choices=INPUT_KINDS, help=f"force input (default {DEFAULT_INPUT})")
+    p.add_argument("--periods", type=float, default=DEFAULT_PERIODS, help=f"record length in periods of the slowest flexible mode (default {DEFAULT_PERIODS:g})")
+    p.add_argument("--integrator", choices=INTEGRATORS, default=None, help="override the model's integrator")
+    p.add_argument("--timestep", type=float, default=None, help="override the model's timestep, s")
+    p.add_argument("--noise-snr", type=float, default=None, metavar="DB", help="add white noise to the displacement at this SNR (dB)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random input and the noise")
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON on stdout")
+    p.add_argument("--plot", metavar="FILE", help="write the overlay figure (.png/.svg/.pdf); one model only")
+    p.set_defaults(func=run)
+
+
+def shipped_models():
+    """The repository's ``models/`` folder."""
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[3] / "models"
+    if not here.is_dir():
+        raise InputError("the shipped models/ folder is not found next to this installation: give a model file or folder")
+    return here
+
+
+def render(v) -> str:
+    """Side-by-side report of one validation."""
+    a = v.analysis
+    out = [render_analysis(a), ""]
+    r = v.response
+    out.append(f"simulation: {r.integrator}, dt = {fmt(r.dt)} s, {r.n_steps} steps, {r.input_kind} input")
+    true, got = a.modal.minimal(), v.identified
+    ident = v.identification
+    rows = []
+    for i in range(max(true.n_modes, got.n_modes)):
+        rows.append([
+            str(i + 1),
+            float(true.omegas[i]) if i < true.n_modes else None,
+            float(got.omegas[i]) if i < got.n_modes else None,
+            float(ident.omega_std[i]) if i < got.n_modes else None,
+            float(true.residues[i]) if i < true.n_modes else None,
+            float(got.residues[i]) if i < got.n_modes else None,
+            float(ident.residue_std[i]) if i < got.n_modes else None,
+        ])
+    out.append(table(["mode", "omega", "omega id.", "std", "residue", "residue id.", "std"], rows))
+    zi = got.zeros(degree_rtol=ident.degree_rtol)
+    if zi:
+        out.append(table(["id. zero", "re [rad/s]", "im [rad/s]", "type"], [[str(i + 1), z.s.real, z.s.imag, z.type] for i, z in enumerate(zi)]))
+    out.append(f"identified structure: {', '.join(v.identified_structure) or 'none'}; fit residual {fmt(float(ident.fit_residual), 3)}")
+    out.append("verdict: " + v.summary())
+    return "\n".join(out)
+
+
+def run(args) -> int:
+    from physzeros.validate import validate
+
+    target = args.model if args.model is not None else str(shipped_models())
+    paths, is_dir = model_paths(target)
+    if args.plot and is_dir:
+        raise InputError("--plot takes one model file, not a folder")
+    results = []
+    for p in paths:
+        results.append(
+            validate(
+                p,
+                actuator=args.actuator,
+                sensor=args.sensor,
+                input_kind=args.input,
+                periods=args.periods,
+                integrator=args.integrator,
+                timestep=args.timestep,
+                noise_snr_db=args.noise_snr,
+                seed=args.seed,
+            )
+        )
+    if args.plot:
+        from physzeros.plot import plot_validation
+
+        plot_validation(results[0], args.plot)
+    if args.json:
+        print_json([v.to_dict() for v in results] if is_dir else results[0].to_dict())
+    elif is_dir:
+        rows = [
+            [v.model_name, ", ".join(v.analytic_structure) or "none", ", ".join(v.identified_structure) or "none",
+             v.errors.omega, v.errors.residue, v.errors.zeros, str(v.steps), ("agree" if v.agree else "DISAGREE") + (" (near boundary)" if v.near_boundary else "")]
+            for v in results
+        ]
+        print(table(["model", "analytic", "identified", "err omega", "err residue", "err zeros", "steps", "verdict"], rows))
+        n_ok = sum(v.agree for v in results)
+        print(f"\n{n_ok} of {len(results)} models agree")
+    else:
+        print(render(results[0]))
+    if args.plot:
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0 if all(v.agree for v in results) else 1

@@ -1,0 +1,479 @@
+"""Validation: the analytic zeros against those identified from a MuJoCo simulation.
+
+For one model: linearise and classify (:mod:`physzeros.analysis`), simulate a
+force -> displacement experiment in MuJoCo (:mod:`physzeros.simulate`),
+identify the modal model from the record alone (:mod:`physzeros.identify`),
+and compare (:func:`compare`): modes matched one to one, zeros with
+multiplicity, structures, and the paper's closed form.
+
+The verdict holds each error to ``max(base tolerance, sigmas * standard
+error)``: noise-free records meet the base tolerances by orders of magnitude,
+noisy ones are judged against their own uncertainty. A model whose structure
+the uncertainty cannot decide (a perturbation of the identified parameters by
+``sigmas`` standard errors changes it, or the analytic model sits on a special
+value of alpha_v) is flagged ``near_boundary`` and judged on its zeros, not on a
+type flip.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from physzeros.analysis import Analysis, analyze_mjmodel
+from physzeros.errors import InputError
+from physzeros.identify import Identification, identify
+from physzeros.mjcf import load_model
+from physzeros.modal import ModalModel, numerator_coefficients
+from physzeros.simulate import (
+    DEFAULT_INPUT,
+    DEFAULT_PERIODS,
+    Response,
+    default_steps,
+    make_input,
+    simulate,
+    simulate_models,
+    with_noise,
+)
+from physzeros.testing import match_zeros
+
+__all__ = ["Tolerances", "ValidationErrors", "Validation", "compare", "validate", "validate_mjmodel", "validate_many"]
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """What "agree" means.
+
+    Attributes
+    ----------
+    omega : float
+        Relative error of each frequency (a rigid-body mode: against the largest).
+    residue : float
+        Error of each residue relative to the largest ``|residue|``.
+    zeros : float
+        Relative error of each zero.
+    sigmas : float
+        An error within this many standard errors also agrees (noisy records).
+
+    The base values sit three orders of magnitude above what noise-free RK4
+    records give (1e-9 / 1e-8, see ``scripts/bench_identify.py``) and far below
+    what a changed spring does (a 1 % stiffness change moves a frequency by 0.5 %).
+    """
+
+    omega: float = 1e-6
+    residue: float = 1e-5
+    zeros: float = 1e-5
+    sigmas: float = 6.0
+
+
+@dataclass(frozen=True)
+class ValidationErrors:
+    """Largest errors, identified vs analytic (inf when the counts differ).
+
+    Attributes
+    ----------
+    omega : float
+        max relative error of the frequencies.
+    residue : float
+        max residue error relative to the largest analytic ``|residue|``.
+    zeros : float
+        max relative error of the zeros (0 when neither side has zeros).
+    """
+
+    omega: float
+    residue: float
+    zeros: float
+
+    def to_dict(self) -> dict:
+        return {"omega": self.omega, "residue": self.residue, "zeros": self.zeros}
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The outcome of validating one model.
+
+    Attributes
+    ----------
+    analysis : Analysis
+        The analytic side.
+    response : Response
+        The simulated record (noise included when asked for).
+    identification : Identification
+        What the identifier found from the record alone.
+    y_fit : (n,) ndarray, m
+        The identified model's response to the same input.
+    errors : ValidationErrors
+    thresholds : ValidationErrors
+        The limits the errors were held to (base tolerance or uncertainty, whichever is larger).
+    analytic_structure, identified_structure : tuple of str
+    structure_agrees : bool
+    closed_form_agrees : bool or None
+        The paper's closed form equals the roots of N(S) (analytic side; None when not a paper system).
+    near_boundary : bool
+        The structure is within the uncertainty of a change.
+    agree : bool
+        The verdict.
+    reasons : tuple of str
+        Why ``agree`` is False (empty when it is True).
+    """
+
+    analysis: Analysis
+    response: Response
+    identification: Identification
+    y_fit: np.ndarray
+    errors: ValidationErrors
+    thresholds: ValidationErrors
+    analytic_structure: tuple[str, ...]
+    identified_structure: tuple[str, ...]
+    structure_agrees: bool
+    closed_form_agrees: bool | None
+    near_boundary: bool
+    agree: bool
+    reasons: tuple[str, ...] = field(default=())
+
+    @property
+    def model_name(self) -> str:
+        return self.analysis.model_name
+
+    @property
+    def identified(self) -> ModalModel:
+        """The identified modal model (minimal form)."""
+        return self.identification.model
+
+    @property
+    def steps(self) -> int:
+        return self.response.n_steps
+
+    def summary(self) -> str:
+        """One line: verdict, errors and why."""
+        e = self.errors
+        head = "agree" if self.agree else "DISAGREE"
+        tail = "" if self.agree else ": " + "; ".join(self.reasons)
+        nb = " (near boundary)" if self.near_boundary else ""
+        return (
+            f"{head}{nb}: omega {e.omega:.2g}, residue {e.residue:.2g}, zeros {e.zeros:.2g}; "
+            f"structure {list(self.analytic_structure)} vs {list(self.identified_structure)}{tail}"
+        )
+
+    def to_dict(self) -> dict:
+        """The JSON object of ``physzeros validate --json``: analyze's fields plus the comparison."""
+        d = self.analysis.to_dict()
+        ident = self.identification
+        r = self.response
+        d["simulation"] = {
+            "integrator": r.integrator,
+            "timestep": r.dt,
+            "steps": r.n_steps,
+            "input": r.input_kind,
+        }
+        m = ident.model
+        d["identified"] = {
+            "modes": [
+                {"omega": float(w), "residue": float(a), "omega_std": float(sw), "residue_std": float(sa)}
+                for w, a, sw, sa in zip(m.omegas, m.residues, ident.omega_std, ident.residue_std)
+            ],
+            "zeros": [z.to_dict() for z in m.zeros(degree_rtol=ident.degree_rtol)],
+            "structure": list(self.identified_structure),
+            "fit_residual": float(ident.fit_residual),
+        }
+        d["errors"] = self.errors.to_dict()
+        d["thresholds"] = self.thresholds.to_dict()
+        d["structure_agrees"] = self.structure_agrees
+        d["closed_form_agrees"] = self.closed_form_agrees
+        d["near_boundary"] = self.near_boundary
+        d["agree"] = self.agree
+        d["reasons"] = list(self.reasons)
+        return d
+
+
+# ---------------------------------------------------------------- comparison
+
+
+def _match_modes(a: ModalModel, b: ModalModel):
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.abs(a.omegas[:, None] - b.omegas[None, :])
+    return linear_sum_assignment(cost)
+
+
+def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndarray:
+    """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences."""
+    base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
+    if base.size == 0:
+        return np.zeros(0)
+    var = np.zeros(base.size)
+    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+        for i, sd in enumerate(stds):
+            if not np.isfinite(sd):
+                return np.full(base.size, np.inf)
+            if sd == 0.0:
+                continue
+            om, al = model.omegas.copy(), model.residues.copy()
+            if which == "omega":
+                om[i] += sd
+            else:
+                al[i] += sd
+            coef = numerator_coefficients(om, al, degree_rtol=degree_rtol)
+            pert = np.array([z.s for z in ModalModel(om, al).zeros(degree_rtol=degree_rtol)]) if coef.size else np.zeros(0)
+            if pert.size != base.size:
+                return np.full(base.size, np.inf)  # the degree itself is uncertain
+            ia, ib, _ = match_zeros(pert, base)
+            dz = np.zeros(base.size)
+            dz[ib] = np.abs(pert[ia] - base[ib])
+            var += dz**2
+    return np.sqrt(var)
+
+
+def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas) -> bool:
+    """Whether moving any one parameter by +-sigmas standard errors changes the structure."""
+    ref = model.structure(degree_rtol=degree_rtol)
+    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+        for i, sd in enumerate(stds):
+            for sign in (-1.0, 1.0):
+                om, al = model.omegas.copy(), model.residues.copy()
+                if which == "omega":
+                    om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
+                else:
+                    al[i] += sign * sigmas * sd
+                if ModalModel(om, al).structure(degree_rtol=degree_rtol) != ref:
+                    return True
+    return False
+
+
+def compare(
+    analysis: Analysis,
+    response: Response,
+    identification: Identification,
+    *,
+    tolerances: Tolerances = Tolerances(),
+) -> Validation:
+    """Compare the analytic model of ``analysis`` with ``identification``.
+
+    Parameters
+    ----------
+    analysis : Analysis
+        The analytic side.
+    response : Response
+        The record the identification was made from.
+    identification : Identification
+        The identified side.
+    tolerances : Tolerances
+        What counts as agreement.
+
+    Returns
+    -------
+    Validation
+    """
+    tol = tolerances
+    true = analysis.modal.minimal()
+    ident = identification
+    got = ident.model
+    reasons: list[str] = []
+
+    a_struct = true.structure()
+    i_struct = got.structure(degree_rtol=ident.degree_rtol)
+
+    # modes, one to one
+    w_max = float(np.max(true.omegas)) if true.n_modes else 1.0
+    r_max = float(np.max(np.abs(true.residues))) if true.n_modes else 1.0
+    if got.n_modes != true.n_modes:
+        e_w = e_r = np.inf
+        t_w, t_r = tol.omega, tol.residue
+        reasons.append(f"{got.n_modes} modes identified, {true.n_modes} in the model")
+    else:
+        ia, ib = _match_modes(got, true)
+        scale_w = np.where(true.omegas[ib] > 0, true.omegas[ib], w_max)
+        err_w = np.abs(got.omegas[ia] - true.omegas[ib]) / scale_w
+        err_r = np.abs(got.residues[ia] - true.residues[ib]) / r_max
+        lim_w = np.maximum(tol.omega, tol.sigmas * ident.omega_std[ia] / scale_w)
+        lim_r = np.maximum(tol.residue, tol.sigmas * ident.residue_std[ia] / r_max)
+        e_w, e_r = float(err_w.max()), float(err_r.max())
+        t_w, t_r = float(lim_w[np.argmax(err_w / lim_w)]), float(lim_r[np.argmax(err_r / lim_r)])
+        if np.any(err_w > lim_w):
+            reasons.append(f"omega error {e_w:.3g} > {t_w:.3g}")
+        if np.any(err_r > lim_r):
+            reasons.append(f"residue error {e_r:.3g} > {t_r:.3g}")
+
+    # zeros, with multiplicity
+    za = np.array([z.s for z in true.zeros()])
+    zi = np.array([z.s for z in got.zeros(degree_rtol=ident.degree_rtol)])
+    if za.size != zi.size:
+        e_z, t_z = np.inf, tol.zeros
+        reasons.append(f"{zi.size} zeros identified, {za.size} in the model")
+    elif za.size == 0:
+        e_z, t_z = 0.0, tol.zeros
+    else:
+        zstd = _zero_std(got, ident.omega_std, ident.residue_std, ident.degree_rtol)
+        ii, ia_, _ = match_zeros(zi, za)
+        err_z = np.abs(zi[ii] - za[ia_]) / np.abs(za[ia_])
+        lim_z = np.maximum(tol.zeros, tol.sigmas * zstd[ii] / np.abs(za[ia_]))
+        e_z = float(err_z.max())
+        t_z = float(lim_z[np.argmax(err_z / lim_z)])
+        if np.any(err_z > lim_z):
+            reasons.append(f"zero error {e_z:.3g} > {t_z:.3g}")
+
+    near = bool(
+        (analysis.paper is not None and analysis.paper.margin is not None and analysis.paper.margin <= 1e-6)
+        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas)
+    )
+    structure_agrees = a_struct == i_struct
+    if not structure_agrees and not near:
+        reasons.append(f"structure {list(i_struct)} identified, {list(a_struct)} in the model")
+    closed = None
+    if analysis.paper is not None:
+        closed = tuple(analysis.paper.predicted) == a_struct
+        if not closed:
+            reasons.append(f"closed form predicts {list(analysis.paper.predicted)}, roots give {list(a_struct)}")
+
+    y_fit = ident.response(response.u)
+    return Validation(
+        analysis=analysis,
+        response=response,
+        identification=ident,
+        y_fit=y_fit,
+        errors=ValidationErrors(e_w, e_r, e_z),
+        thresholds=ValidationErrors(t_w, t_r, t_z),
+        analytic_structure=a_struct,
+        identified_structure=i_struct,
+        structure_agrees=structure_agrees,
+        closed_form_agrees=closed,
+        near_boundary=near,
+        agree=not reasons,
+        reasons=tuple(reasons),
+    )
+
+
+# ---------------------------------------------------------------- the experiment
+
+
+def _experiment(analysis: Analysis, dt: float, *, input_kind: str, periods: float, seed: int) -> np.ndarray:
+    omegas = analysis.modal.minimal().omegas
+    if omegas.size == 0 or not np.any(omegas > 0):
+        raise InputError(
+            f"model {analysis.model_name!r} has no flexible mode its actuator/sensor pair sees: nothing to validate"
+        )
+    n = default_steps(omegas, dt, periods=periods)
+    return make_input(input_kind, n, dt, omegas=omegas[omegas > 0], rng=np.random.default_rng(seed))
+
+
+def validate_mjmodel(
+    mjmodel,
+    *,
+    name: str,
+    actuator: str | None = None,
+    sensor: str | None = None,
+    input_kind: str = DEFAULT_INPUT,
+    periods: float = DEFAULT_PERIODS,
+    integrator: str | None = None,
+    timestep: float | None = None,
+    noise_snr_db: float | None = None,
+    seed: int = 0,
+    analytic: Analysis | None = None,
+    tolerances: Tolerances = Tolerances(),
+) -> Validation:
+    """:func:`validate` for a compiled ``mujoco.MjModel``.
+
+    ``analytic`` replaces the model's own analysis (to check a model against
+    what it was meant to be: a regression test, or a test that edits the MJCF
+    behind the analytic side's back).
+    """
+    analysis = analytic if analytic is not None else analyze_mjmodel(mjmodel, name=name, actuator=actuator, sensor=sensor)
+    dt = float(timestep) if timestep is not None else float(mjmodel.opt.timestep)
+    u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed)
+    resp = simulate(mjmodel, u, actuator=actuator, sensor=sensor, integrator=integrator, timestep=timestep, input_kind=input_kind)
+    if noise_snr_db is not None:
+        resp = with_noise(resp, snr_db=noise_snr_db, rng=np.random.default_rng(seed + 1))
+    ident = identify(resp.u, resp.y, resp.dt, integrator=resp.integrator)
+    return compare(analysis, resp, ident, tolerances=tolerances)
+
+
+def validate(
+    path: str | os.PathLike,
+    *,
+    actuator: str | None = None,
+    sensor: str | None = None,
+    input_kind: str = DEFAULT_INPUT,
+    periods: float = DEFAULT_PERIODS,
+    integrator: str | None = None,
+    timestep: float | None = None,
+    noise_snr_db: float | None = None,
+    seed: int = 0,
+    tolerances: Tolerances = Tolerances(),
+) -> Validation:
+    """Validate the MJCF model at ``path``: simulate, identify, compare.
+
+    Parameters
+    ----------
+    path : path-like
+        An MJCF file with (or with named) one actuator and one sensor.
+    actuator, sensor : str, optional
+        Names, required when the model has several.
+    input_kind : str
+        "pulse" (default), "step", "chirp", "multisine" or "random".
+    periods : float
+        Record length in periods of the slowest flexible mode (default 3).
+    integrator, timestep : optional
+        Override the model's own (s for the timestep).
+    noise_snr_db : float, optional
+        White measurement noise on the displacement at this SNR (dB).
+    seed : int
+        Seeds the random input and the noise.
+    tolerances : Tolerances
+
+    Returns
+    -------
+    Validation
+    """
+    return validate_mjmodel(
+        load_model(path),
+        name=Path(path).name,
+        actuator=actuator,
+        sensor=sensor,
+        input_kind=input_kind,
+        periods=periods,
+        integrator=integrator,
+        timestep=timestep,
+        noise_snr_db=noise_snr_db,
+        seed=seed,
+        tolerances=tolerances,
+    )
+
+
+def validate_many(
+    mjmodels,
+    *,
+    names,
+    input_kind: str = DEFAULT_INPUT,
+    periods: float = DEFAULT_PERIODS,
+    nthread: int = 0,
+    tolerances: Tolerances = Tolerances(),
+) -> list[Validation]:
+    """Validate many models of equal sizes at once (MuJoCo steps them on ``nthread`` threads).
+
+    Each model's record is as long as the longest any of them needs (so one
+    input array serves all); its own actuator and sensor must be the only ones.
+    Results equal a loop of :func:`validate_mjmodel` with that record length.
+    """
+    mjmodels = list(mjmodels)
+    names = list(names)
+    if len(names) != len(mjmodels):
+        raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
+    if not mjmodels:
+        return []
+    analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
+    dts = {float(m.opt.timestep) for m in mjmodels}
+    if len(dts) != 1:
+        raise InputError(f"models have different timesteps {sorted(dts)}: batch models of one timestep")
+    dt = dts.pop()
+    inputs = [_experiment(a, dt, input_kind=input_kind, periods=periods, seed=0) for a in analyses]
+    n = max(u.size for u in inputs)
+    u = make_input(input_kind, n, dt, omegas=np.concatenate([a.modal.minimal().omegas for a in analyses]), rng=np.random.default_rng(0))
+    responses = simulate_models(mjmodels, np.broadcast_to(u, (len(mjmodels), n)), nthread=nthread, input_kind=input_kind)
+    out = []
+    for a, r in zip(analyses, responses):
+        ident = identify(r.u, r.y, r.dt, integrator=r.integrator)
+        out.append(compare(a, r, ident, tolerances=tolerances))
+    return out
