@@ -75,6 +75,7 @@ __all__ = [
     "default_steps",
     "noise",
     "with_noise",
+    "vibration_part",
     "save_response",
     "load_response",
 ]
@@ -583,14 +584,13 @@ def simulate_models(
 # --------------------------------------------------------------------------- noise
 
 
-def noise(y: np.ndarray, *, snr_db: float, rng: np.random.Generator) -> np.ndarray:
+def noise(y: np.ndarray, *, snr_db: float, rng: np.random.Generator, signal: np.ndarray | None = None) -> np.ndarray:
     """Add white Gaussian noise at a signal-to-noise ratio over the record.
 
-    .. math:: \\mathrm{SNR} = 10 \\log_{10} \\frac{\\overline{y^2}}{\\sigma^2}
+    .. math:: \\mathrm{SNR} = 10 \\log_{10} \\frac{\\overline{s^2}}{\\sigma^2}
 
-    The signal power is the mean square of the whole record, rigid-body drift
-    included: for a free chain, whose pulse response is dominated by that
-    ramp, the flexible modes see a lower effective SNR than ``snr_db``.
+    with ``s = signal`` (default: ``y`` itself, the whole record, rigid-body
+    drift included; :func:`with_noise` passes the vibration part instead).
 
     Parameters
     ----------
@@ -613,16 +613,42 @@ def noise(y: np.ndarray, *, snr_db: float, rng: np.random.Generator) -> np.ndarr
         raise InputError(f"snr_db = {snr_db!r} is out of range: it must be a finite number of dB")
     if not isinstance(rng, np.random.Generator):
         raise InputError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    power = float(np.mean(a**2))
+    ref = a if signal is None else np.asarray(signal, dtype=np.float64)
+    if ref.shape != a.shape:
+        raise InputError(f"signal has shape {ref.shape}, y has {a.shape}: they must match")
+    power = float(np.mean(ref**2))
     if power == 0.0:
-        raise InputError("y is identically zero: a signal-to-noise ratio is undefined")
+        raise InputError("the signal is identically zero: a signal-to-noise ratio is undefined")
     sigma = math.sqrt(power / 10.0 ** (snr / 10.0))
     return a + sigma * rng.standard_normal(a.size)
 
 
+def vibration_part(response: Response) -> np.ndarray:
+    """``y`` less its least-squares fit by the rigid-body response to ``u``.
+
+    The rigid-body response is that of a mode with omega = 0 under the
+    record's integrator (:func:`physzeros.discrete.mode_responses`), so this
+    is computed from the record alone. For a free chain it is the part of the
+    displacement that carries the flexible modes: the rigid-body drift (a ramp
+    for a pulse, a parabola for a step) would otherwise dominate any
+    signal-power measure and grow with the record's length.
+    """
+    from physzeros import discrete
+
+    integrator = response.integrator if response.integrator in discrete.INTEGRATORS else ZOH
+    h = discrete.mode_responses(np.zeros(1), response.u, response.dt, integrator=integrator)[0]
+    hh = float(h @ h)
+    return response.y - (float(h @ response.y) / hh) * h if hh > 0 else response.y.copy()
+
+
 def with_noise(response: Response, *, snr_db: float, rng: np.random.Generator) -> Response:
-    """``response`` with :func:`noise` added to ``y`` (all else unchanged)."""
-    return dataclasses.replace(response, y=noise(response.y, snr_db=snr_db, rng=rng))
+    """``response`` with :func:`noise` added to ``y`` (all else unchanged).
+
+    The SNR is that of the vibration (:func:`vibration_part`): at 60 dB the
+    noise is 1e-3 of the RMS of the flexible motion, whatever the record's
+    length and the rigid-body drift.
+    """
+    return dataclasses.replace(response, y=noise(response.y, snr_db=snr_db, rng=rng, signal=vibration_part(response)))
 
 
 # --------------------------------------------------------------------------- I/O

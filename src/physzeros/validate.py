@@ -40,7 +40,7 @@ from physzeros.simulate import (
 )
 from physzeros.testing import match_zeros
 
-__all__ = ["Tolerances", "ValidationErrors", "Validation", "compare", "validate", "validate_mjmodel", "validate_many"]
+__all__ = ["Tolerances", "ValidationErrors", "Validation", "compare", "record_steps", "validate", "validate_mjmodel", "validate_many"]
 
 
 @dataclass(frozen=True)
@@ -349,13 +349,33 @@ def compare(
 # ---------------------------------------------------------------- the experiment
 
 
-def _experiment(analysis: Analysis, dt: float, *, input_kind: str, periods: float, seed: int) -> np.ndarray:
+def record_steps(omegas: np.ndarray, dt: float, *, periods: float, noisy: bool) -> int:
+    """Record length (steps of ``dt``) of a validation experiment.
+
+    ``periods`` periods of the slowest flexible mode; with noise, also
+    ``periods`` periods of the beat between the two closest modes (frequency
+    spacing ``d omega`` needs ``T >~ 2 pi / d omega`` to be resolved against
+    noise; noise-free records are exact and need no resolution).
+    """
+    n = default_steps(omegas, dt, periods=periods)
+    if noisy:
+        gaps = np.diff(np.sort(omegas))
+        gaps = gaps[gaps > 0]
+        if gaps.size:
+            n = max(n, int(np.ceil(periods * 2.0 * np.pi / float(gaps.min()) / dt)))
+    return n
+
+
+def _experiment(analysis: Analysis, dt: float, *, input_kind: str, periods: float, seed: int, noisy: bool,
+                steps: int | None = None) -> np.ndarray:
     omegas = analysis.modal.minimal().omegas
     if omegas.size == 0 or not np.any(omegas > 0):
         raise InputError(
             f"model {analysis.model_name!r} has no flexible mode its actuator/sensor pair sees: nothing to validate"
         )
-    n = default_steps(omegas, dt, periods=periods)
+    n = record_steps(omegas, dt, periods=periods, noisy=noisy) if steps is None else int(steps)
+    if n < 2:
+        raise InputError(f"steps = {n} is too few: a record needs at least 2 steps")
     return make_input(input_kind, n, dt, omegas=omegas[omegas > 0], rng=np.random.default_rng(seed))
 
 
@@ -371,6 +391,7 @@ def validate_mjmodel(
     timestep: float | None = None,
     noise_snr_db: float | None = None,
     seed: int = 0,
+    steps: int | None = None,
     analytic: Analysis | None = None,
     tolerances: Tolerances = Tolerances(),
 ) -> Validation:
@@ -382,7 +403,8 @@ def validate_mjmodel(
     """
     analysis = analytic if analytic is not None else analyze_mjmodel(mjmodel, name=name, actuator=actuator, sensor=sensor)
     dt = float(timestep) if timestep is not None else float(mjmodel.opt.timestep)
-    u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed)
+    u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noise_snr_db is not None,
+                    steps=steps)
     resp = simulate(mjmodel, u, actuator=actuator, sensor=sensor, integrator=integrator, timestep=timestep, input_kind=input_kind)
     if noise_snr_db is not None:
         resp = with_noise(resp, snr_db=noise_snr_db, rng=np.random.default_rng(seed + 1))
@@ -401,6 +423,7 @@ def validate(
     timestep: float | None = None,
     noise_snr_db: float | None = None,
     seed: int = 0,
+    steps: int | None = None,
     tolerances: Tolerances = Tolerances(),
 ) -> Validation:
     """Validate the MJCF model at ``path``: simulate, identify, compare.
@@ -414,13 +437,17 @@ def validate(
     input_kind : str
         "pulse" (default), "step", "chirp", "multisine" or "random".
     periods : float
-        Record length in periods of the slowest flexible mode (default 3).
+        Record length in periods of the slowest flexible mode (default 3);
+        with noise, also in periods of the beat of the closest two modes
+        (see :func:`record_steps`).
     integrator, timestep : optional
         Override the model's own (s for the timestep).
     noise_snr_db : float, optional
         White measurement noise on the displacement at this SNR (dB).
     seed : int
         Seeds the random input and the noise.
+    steps : int, optional
+        Record length in steps, instead of ``periods``.
     tolerances : Tolerances
 
     Returns
@@ -438,6 +465,7 @@ def validate(
         timestep=timestep,
         noise_snr_db=noise_snr_db,
         seed=seed,
+        steps=steps,
         tolerances=tolerances,
     )
 
@@ -455,7 +483,8 @@ def validate_many(
 
     Each model's record is as long as the longest any of them needs (so one
     input array serves all); its own actuator and sensor must be the only ones.
-    Results equal a loop of :func:`validate_mjmodel` with that record length.
+    Results equal a loop of :func:`validate_mjmodel` with ``steps`` set to that
+    record length, bit for bit (MuJoCo's batch is bit-identical to a loop).
     """
     mjmodels = list(mjmodels)
     names = list(names)
@@ -468,7 +497,7 @@ def validate_many(
     if len(dts) != 1:
         raise InputError(f"models have different timesteps {sorted(dts)}: batch models of one timestep")
     dt = dts.pop()
-    inputs = [_experiment(a, dt, input_kind=input_kind, periods=periods, seed=0) for a in analyses]
+    inputs = [_experiment(a, dt, input_kind=input_kind, periods=periods, seed=0, noisy=False) for a in analyses]
     n = max(u.size for u in inputs)
     u = make_input(input_kind, n, dt, omegas=np.concatenate([a.modal.minimal().omegas for a in analyses]), rng=np.random.default_rng(0))
     responses = simulate_models(mjmodels, np.broadcast_to(u, (len(mjmodels), n)), nthread=nthread, input_kind=input_kind)

@@ -22,6 +22,7 @@ def register(sub) -> None:
     add_selection_args(p)
     p.add_argument("--input", default=DEFAULT_INPUT, choices=INPUT_KINDS, help=f"force input (default {DEFAULT_INPUT})")
     p.add_argument("--periods", type=float, default=DEFAULT_PERIODS, help=f"record length in periods of the slowest flexible mode (default {DEFAULT_PERIODS:g})")
+    p.add_argument("--steps", type=int, default=None, help="record length in steps (instead of --periods)")
     p.add_argument("--integrator", choices=INTEGRATORS, default=None, help="override the model's integrator")
     p.add_argument("--timestep", type=float, default=None, help="override the model's timestep, s")
     p.add_argument("--noise-snr", type=float, default=None, metavar="DB", help="add white noise to the displacement at this SNR (dB)")
@@ -89,6 +90,7 @@ def run(args) -> int:
                 timestep=args.timestep,
                 noise_snr_db=args.noise_snr,
                 seed=args.seed,
+                steps=args.steps,
             )
         )
     if args.plot:
