@@ -165,16 +165,23 @@ def numerator_coefficients(
     n = omegas.size
     if n == 0:
         return np.zeros(0)
-    lam = omegas**2
-    terms = np.zeros((n, n))  # row i: alpha_i * prod_{j != i} (S + lam_j)
-    for i in range(n):
-        terms[i] = residues[i] * np.poly(np.delete(-lam, i)) if n > 1 else residues[i]
-    coef = terms.sum(axis=0)
-    scale = np.abs(terms).sum(axis=0)
+    lam = (omegas**2).tolist()
+    al = residues.tolist()
+    coef = [0.0] * n
+    scale = [0.0] * n
+    for i in range(n):  # alpha_i * prod_{j != i} (S + lam_j), in plain floats (n is small)
+        p = [1.0]
+        for j in range(n):
+            if j != i:
+                p = [a + lam[j] * b for a, b in zip(p + [0.0], [0.0] + p)]
+        for k in range(n):
+            t = al[i] * p[k]
+            coef[k] += t
+            scale[k] += abs(t)
     k = 0
     while k < n and abs(coef[k]) <= degree_rtol * scale[k]:
         k += 1
-    return coef[k:]
+    return np.array(coef[k:])
 
 
 def _roots(coef: np.ndarray) -> np.ndarray:
