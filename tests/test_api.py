@@ -15,6 +15,8 @@ def test_all_names_exist_and_are_unique():
 def test_no_export_shadows_a_submodule():
     # `import physzeros.validate as v` must give the module, not a function of the same name
     for info in pkgutil.iter_modules(physzeros.__path__):
+        if info.name.startswith("_"):
+            continue  # __main__ runs the CLI on import
         mod = importlib.import_module(f"physzeros.{info.name}")
         assert getattr(physzeros, info.name) is mod, info.name
 
