@@ -43,19 +43,17 @@ References
 
 from __future__ import annotations
 
-import contextlib
 import os
-from pathlib import Path
 
 import numpy as np
 
 from physzeros.errors import InputError
 from physzeros.paper import STRUCTURES
+from physzeros.plot import FORMATS, figure_file
 
 __all__ = ["FORMATS", "STRUCTURE_STYLE", "PAPER_AXES", "plot_structure_map", "boundary_functions", "raw_boundary_functions"]
 
 #: File endings :func:`plot_structure_map` writes.
-FORMATS = (".png", ".svg", ".pdf")
 #: The paper's coordinates, for which the boundaries are closed forms.
 PAPER_AXES = ("kappa", "eta", "alpha_v")
 _NAMES = tuple("+".join(s) if s else "none" for s in STRUCTURES)
@@ -75,24 +73,8 @@ _LINES = {
     "transition": {"color": "black", "linestyle": ":", "linewidth": 2.0},
     "alpha_R = 0": {"color": "#555555", "linestyle": "-.", "linewidth": 1.2},
 }
-_RC = {
-    "font.family": "DejaVu Sans",
-    "font.size": 9.0,
-    "axes.titlesize": 9.5,
-    "legend.fontsize": 8.0,
-    "hatch.linewidth": 0.6,
-    "hatch.color": "#404040",
-    "svg.hashsalt": "physzeros",
-    "svg.fonttype": "path",
-    "savefig.dpi": 110,
-    "figure.dpi": 100,
-    "axes.unicode_minus": True,
-}
-_METADATA = {
-    ".png": {"Software": None},
-    ".svg": {"Date": None, "Creator": None},
-    ".pdf": {"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None},
-}
+#: rcParams over :mod:`physzeros.plot`'s: the hatching that keeps regions apart in grey print.
+_RC = {"hatch.linewidth": 0.6, "hatch.color": "#404040"}
 _REL = 1e-9  # two values equal to this relative tolerance are one grid value
 
 
@@ -157,24 +139,6 @@ def raw_boundary_functions(omegas, residues) -> dict[str, np.ndarray]:
         "transition": A,
         "alpha_R = 0": aR,
     }
-
-
-@contextlib.contextmanager
-def _figure(path, figsize):
-    import matplotlib
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    ending = Path(os.fspath(path)).suffix.lower()
-    if ending not in FORMATS:
-        raise InputError(
-            f"cannot write a map to {os.fspath(path)!r}: ending {ending or 'none'!r}; allowed: {', '.join(FORMATS)}"
-        )
-    with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=figsize, layout="constrained")
-        FigureCanvasAgg(fig)
-        yield fig
-        fig.savefig(os.fspath(path), format=ending[1:], metadata=_METADATA[ending])
 
 
 def _column(table, name: str) -> np.ndarray:
@@ -336,7 +300,7 @@ def plot_structure_map(
 
     cmap = ListedColormap([s["color"] for s in STRUCTURE_STYLE])
     norm = BoundaryNorm(np.arange(-0.5, len(STRUCTURE_STYLE)), cmap.N)
-    with _figure(path, (7.6, 5.2)) as fig:
+    with figure_file(path, (7.6, 5.2), rc=_RC) as fig:
         ax = fig.add_subplot(1, 1, 1)
         logx, logy = (_is_log(ux) if grid else _is_log(np.sort(xs))), (_is_log(uy) if grid else _is_log(np.sort(ys)))
         if grid:

@@ -31,6 +31,7 @@ from physzeros.locus import Locus, figure2_loci
 from physzeros.modal import ZERO_TYPES, ModalModel
 
 __all__ = [
+    "figure_file",
     "FORMATS",
     "ZERO_STYLE",
     "plot_locus",
@@ -97,14 +98,24 @@ def _ending(path) -> str:
 
 
 @contextlib.contextmanager
-def _figure(path, figsize: tuple[float, float]):
-    """A fresh Figure under the fixed rcParams, saved to ``path`` on exit."""
+def figure_file(path, figsize: tuple[float, float], *, rc: dict | None = None):
+    """A fresh Figure under physzeros' fixed rcParams (plus ``rc``), saved to ``path`` on exit.
+
+    The format follows the path's ending (:data:`FORMATS`); dates and creator
+    fields are left out and the SVG hash salt is fixed, so the same figure
+    gives the same bytes. No pyplot state is touched.
+
+    Raises
+    ------
+    InputError
+        An ending other than .png, .svg or .pdf (nothing is written).
+    """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     ending = _ending(path)
-    with matplotlib.rc_context(_RC):
+    with matplotlib.rc_context({**_RC, **(rc or {})}):
         fig = Figure(figsize=figsize, layout="constrained")
         FigureCanvasAgg(fig)
         yield fig
@@ -296,7 +307,7 @@ def plot_locus(locus: Locus, path, *, first_quadrant: bool = False) -> None:
     _ending(path)
     panels = locus.panels
     extent = _locus_extent(locus)
-    with _figure(path, (5.0 * len(panels) + 2.6, 6.6)) as fig:
+    with figure_file(path, (5.0 * len(panels) + 2.6, 6.6)) as fig:
         axes = fig.subplots(1, len(panels), squeeze=False)[0]
         seen: set[str] = set()
         for ax, panel in zip(axes, panels):
@@ -353,7 +364,7 @@ def plot_figure2(path, *, eta: float = 0.5, kappas: dict | None = None) -> dict[
     _ending(path)
     loci = figure2_loci(eta=eta, kappas=kappas)
     extent = max(_locus_extent(L) for L in loci.values())
-    with _figure(path, (15.0, 8.6)) as fig:
+    with figure_file(path, (15.0, 8.6)) as fig:
         axes = fig.subplots(2, 4)
         seen: set[str] = set()
         for j, (case, L) in enumerate(loci.items()):
@@ -499,7 +510,7 @@ def plot_analysis(analysis, path) -> None:
     """
     _ending(path)
     model: ModalModel = analysis.modal
-    with _figure(path, (12.0, 5.2)) as fig:
+    with figure_file(path, (12.0, 5.2)) as fig:
         ax_pz, ax_frf = fig.subplots(1, 2, width_ratios=[1.0, 1.45])
         zeros, types = _poles_zeros(ax_pz, model)
         gone = model.cancelled_omegas()
@@ -562,7 +573,7 @@ def plot_validation(validation, path) -> None:
         raise InputError(f"t, y and y_fit must have one shape, got {t.shape}, {y.shape} and {y_fit.shape}")
     from matplotlib.lines import Line2D
 
-    with _figure(path, (12.0, 6.0)) as fig:
+    with figure_file(path, (12.0, 6.0)) as fig:
         grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.45], height_ratios=[1.6, 1.0])
         ax_pz = fig.add_subplot(grid[:, 0])
         ax_y = fig.add_subplot(grid[0, 1])
