@@ -126,3 +126,14 @@ def test_console_script_runs_as_a_program(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().startswith("physzeros analyze: error:")
+
+
+def test_folder_with_a_bad_file_reports_the_rest_and_exits_2(tmp_path, capsys):
+    (tmp_path / "good.xml").write_text((MODELS / "collocated.xml").read_text())
+    (tmp_path / "bad.xml").write_text("<mujoco/>")
+    status, out, err = run_cli(capsys, "analyze", str(tmp_path), "--json")
+    rows = json.loads(out)
+    assert status == 2
+    assert [r["model"] for r in rows] == ["bad.xml", "good.xml"]
+    assert "no actuator" in rows[0]["error"] and rows[1]["structure"] == ["MMP", "MMP"]
+    assert err.strip() == "physzeros analyze: error: bad.xml: the model has no actuator: add one actuator to the MJCF file"

@@ -11,7 +11,7 @@ from pathlib import Path
 from physzeros.analysis import model_files
 from physzeros.errors import InputError
 
-__all__ = ["float_list", "add_selection_args", "model_paths", "print_json", "table", "fmt"]
+__all__ = ["float_list", "add_selection_args", "model_paths", "each_model", "print_json", "table", "fmt"]
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -38,6 +38,25 @@ def model_paths(path: str) -> tuple[list[Path], bool]:
     if not p.exists():
         raise InputError(f"{path!r} does not exist: give an MJCF file or a folder of them")
     return [p], False
+
+
+def each_model(paths: list[Path], fn, *, command: str) -> tuple[list, list[dict]]:
+    """``fn(path)`` for every model of a folder, carrying on past bad files.
+
+    Returns ``(results, failures)``; each failure is ``{"model": name, "error":
+    message}`` and is also printed as one line on stderr, so one bad file in a
+    folder does not hide the others' results (the exit status is then 2).
+    """
+    from physzeros.errors import PhyszerosError
+
+    results, failures = [], []
+    for p in paths:
+        try:
+            results.append(fn(p))
+        except PhyszerosError as exc:
+            failures.append({"model": p.name, "error": str(exc)})
+            print(f"physzeros {command}: error: {p.name}: {exc}", file=sys.stderr)
+    return results, failures
 
 
 def _clean(obj):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 
 from physzeros.analysis import Analysis, analyze
-from physzeros.cli._common import add_selection_args, fmt, model_paths, print_json, table
+from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, print_json, table
+from physzeros.errors import InputError
 
 
 def register(sub) -> None:
@@ -62,19 +63,20 @@ def render(a: Analysis) -> str:
 
 def run(args) -> int:
     paths, is_dir = model_paths(args.model)
-    results = [analyze(p, actuator=args.actuator, sensor=args.sensor) for p in paths]
+    if args.plot and is_dir:
+        raise InputError("--plot takes one model file, not a folder")
+    if not is_dir:
+        results, failures = [analyze(paths[0], actuator=args.actuator, sensor=args.sensor)], []
+    else:
+        results, failures = each_model(paths, lambda p: analyze(p, actuator=args.actuator, sensor=args.sensor), command="analyze")
     if args.plot:
         from physzeros.plot import plot_analysis
 
-        if is_dir:
-            from physzeros.errors import InputError
-
-            raise InputError("--plot takes one model file, not a folder")
         plot_analysis(results[0], args.plot)
     if args.json:
-        print_json([r.to_dict() for r in results] if is_dir else results[0].to_dict())
+        print_json(sorted([r.to_dict() for r in results] + failures, key=lambda d: d["model"]) if is_dir else results[0].to_dict())
     else:
         print("\n\n".join(render(r) for r in results))
         if args.plot:
             print(f"\nwrote {args.plot}", file=sys.stderr)
-    return 0
+    return 2 if failures else 0

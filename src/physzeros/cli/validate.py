@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from physzeros.cli._common import add_selection_args, fmt, model_paths, print_json, table
+from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, print_json, table
 from physzeros.cli.analyze import render as render_analysis
 from physzeros.errors import InputError
 from physzeros.simulate import DEFAULT_INPUT, DEFAULT_PERIODS, INPUT_KINDS, INTEGRATORS
@@ -77,28 +77,27 @@ def run(args) -> int:
     paths, is_dir = model_paths(target)
     if args.plot and is_dir:
         raise InputError("--plot takes one model file, not a folder")
-    results = []
-    for p in paths:
-        results.append(
-            validate(
-                p,
-                actuator=args.actuator,
-                sensor=args.sensor,
-                input_kind=args.input,
-                periods=args.periods,
-                integrator=args.integrator,
-                timestep=args.timestep,
-                noise_snr_db=args.noise_snr,
-                seed=args.seed,
-                steps=args.steps,
-            )
+    def one(p):
+        return validate(
+            p,
+            actuator=args.actuator,
+            sensor=args.sensor,
+            input_kind=args.input,
+            periods=args.periods,
+            integrator=args.integrator,
+            timestep=args.timestep,
+            noise_snr_db=args.noise_snr,
+            seed=args.seed,
+            steps=args.steps,
         )
+
+    results, failures = each_model(paths, one, command="validate") if is_dir else ([one(paths[0])], [])
     if args.plot:
         from physzeros.plot import plot_validation
 
         plot_validation(results[0], args.plot)
     if args.json:
-        print_json([v.to_dict() for v in results] if is_dir else results[0].to_dict())
+        print_json(sorted([v.to_dict() for v in results] + failures, key=lambda d: d["model"]) if is_dir else results[0].to_dict())
     elif is_dir:
         rows = [
             [v.model_name, ", ".join(v.analytic_structure) or "none", ", ".join(v.identified_structure) or "none",
@@ -107,9 +106,12 @@ def run(args) -> int:
         ]
         print(table(["model", "analytic", "identified", "err omega", "err residue", "err zeros", "steps", "verdict"], rows))
         n_ok = sum(v.agree for v in results)
-        print(f"\n{n_ok} of {len(results)} models agree")
+        bad = f"; {len(failures)} could not be validated (see the errors above)" if failures else ""
+        print(f"\n{n_ok} of {len(results) + len(failures)} models agree{bad}")
     else:
         print(render(results[0]))
     if args.plot:
         print(f"wrote {args.plot}", file=sys.stderr)
+    if failures:
+        return 2
     return 0 if all(v.agree for v in results) else 1
