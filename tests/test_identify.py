@@ -325,3 +325,73 @@ def test_mujoco_record():
         res = identify(rec.u, rec.y, rec.dt, integrator=rec.integrator)
     # design_chain rounds its MJCF numbers: the written chain matches the request to ~1e-12
     assert_modes_match(res, np.array([0.0, 1.2, 2.0]), residues, omega_rtol=1e-9, residue_atol_rel=1e-8)
+
+
+# ------------------------------------------------------- fast paths and their twins
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_lean_coefficients_are_mode_coefficients_bit_for_bit(integrator):
+    # the same operations in the same order, without the 2x2 matrices; complex
+    # arguments too (the complex-step derivative runs through them)
+    w = np.array([0.0, 1e-3, 0.2, 1.0, 3.0]) + 1j * 1e-30 * np.array([1.0, 1.0, 1.0, 1.0, 3.0])
+    b, _ = discrete.mode_coefficients(w, 0.01, integrator=integrator)
+    b1, b2 = discrete._b_coefficients(w, 0.01, discrete.canonical_integrator(integrator))
+    np.testing.assert_array_equal(b1, b[:, 1])
+    np.testing.assert_array_equal(b2, b[:, 2])
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("head", [1, 3, 16])
+def test_free_tail_matches_the_recursion(integrator, head):
+    # a force that ends after `head` steps: powers of the pole after it (the fast
+    # path) against one lfilter per mode (its twin) and the state-space loop
+    u = np.zeros(1500)
+    u[:head] = np.random.default_rng(head).standard_normal(head)
+    omegas = np.array([0.0, 0.2, 1.0, 3.0])
+    dt = 0.01
+    h, dh = discrete._responses(omegas, u, dt, integrator, derivatives=True)
+    h0, dh0 = discrete._responses(omegas, u, dt, integrator, derivatives=True, closed_form=False)
+    slow = discrete.mode_responses_statespace(omegas, u, dt, integrator=integrator)
+    rel = lambda a, b: np.abs(a - b).max(axis=1) / np.abs(b).max(axis=1)  # noqa: E731
+    # both make the same multiplications by p after the head: rounding level apart;
+    # the derivative's j p^(j-1) g_m sums in another order (~1e-15 each, 1500 steps)
+    assert np.all(rel(h, h0) < 1e-14), rel(h, h0)
+    assert np.all(rel(dh[1:], dh0[1:]) < 1e-13), rel(dh[1:], dh0[1:])
+    assert np.all(rel(h, slow)[1:] < 1e-13), rel(h, slow)
+    np.testing.assert_array_equal(h[0], h0[0])  # the rigid-body mode runs the real recursion either way
+
+
+def test_r_factor_is_numpys_qr():
+    A = np.random.default_rng(3).standard_normal((480, 34))
+    R = np.linalg.qr(A, mode="r")
+    # one LAPACK routine (dgeqrf) either way; only the memory order of the input differs
+    np.testing.assert_allclose(identify_module()._r_factor(A), R, rtol=0, atol=1e-13 * np.abs(R).max())
+
+
+def test_one_blas_thread_nests_and_restores():
+    from threadpoolctl import threadpool_info
+
+    guard = identify_module()._one_blas_thread
+    before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    with guard:
+        with guard:
+            assert all(i["num_threads"] == 1 for i in threadpool_info() if i["user_api"] == "blas")
+        assert all(i["num_threads"] == 1 for i in threadpool_info() if i["user_api"] == "blas")
+    assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
+
+
+def test_short_free_response_takes_fewer_rows():
+    # omega_max dt = 0.3 and 2 periods of the slowest mode: 63 samples, too few for
+    # the 16 Hankel rows sized for max_modes = 6 (they need 72); the start now takes
+    # the rows the free response allows
+    omegas, residues = np.array([0.0, 2.0, 3.0]), np.array([1.0, -0.5, 0.8])
+    dt = 0.3 / omegas.max()
+    u, y = _record(omegas, residues, dt, integrator="RK4")
+    assert u.size < 4 * (16 + 2)
+    res = identify(u, y, dt, integrator="RK4")
+    assert_modes_match(res, omegas, residues)
+
+
+def identify_module():
+    import importlib
+
+    return importlib.import_module("physzeros.identify")  # the package re-exports the function under this name

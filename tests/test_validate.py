@@ -229,3 +229,93 @@ def test_cli_validate_errors_exit_2(tmp_path, capsys, argv, phrase):
     err = capsys.readouterr().err
     assert status == 2, err
     assert phrase in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+# ------------------------------------------------------- fast paths and their twins
+
+
+def assert_same(a, b, path="result"):
+    """Equal bit for bit, field by field (dataclasses, arrays, tuples, floats); raises with the path."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), f"{path}: {type(a).__name__} vs {type(b).__name__}"
+        for f in dataclasses.fields(a):
+            assert_same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, np.ndarray):
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True), f"{path}: {a} vs {b}"
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b), f"{path}: {len(a)} vs {len(b)} items"
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), f"{path}: nan vs {b}"
+    else:
+        assert a == b, f"{path}: {a!r} vs {b!r}"
+
+
+def test_perturbed_roots_are_modal_models_bit_for_bit():
+    from physzeros.validate import _roots_of
+
+    rng = np.random.default_rng(5)
+    cases = [(rng.uniform(0, 30, n), rng.normal(size=n)) for n in (1, 2, 3, 4, 5) for _ in range(40)]
+    cases += [
+        (np.array([0.0, 10.0, 10.0]), np.array([1.0, 0.5, 0.5])),  # equal frequencies merge
+        (np.array([0.0, 10.0, 20.0]), np.array([1.0, 1e-14, 0.5])),  # a negligible residue
+        (np.array([20.0, 0.0, 10.0]), np.array([0.2, 1.0, -0.4])),  # unsorted
+        (np.array([0.0, 10.0, 20.0]), np.array([1.0, -3.0, 2.0])),  # degree drop
+    ]
+    for om, al in cases:
+        got = _roots_of(om, al, 1e-9)
+        want = ModalModel(om, al).S_roots(degree_rtol=1e-9)
+        np.testing.assert_array_equal(got, want, err_msg=f"omegas {om}, residues {al}")
+
+
+@pytest.mark.parametrize("name", ["case_b_top_cnmp_quartet.xml", "degree_drop_real_pair.xml", "case_c_top_two_real_pairs.xml"])
+def test_zero_std_and_structure_check_equal_their_twins(name):
+    from physzeros.validate import _structure_uncertain, _structure_uncertain_reference, _zero_std, _zero_std_reference
+
+    ident = validate(MODELS / name).identification
+    m, rtol = ident.model, ident.degree_rtol
+    for k in (1.0, 1e3, 1e6):  # noise-free errors bars, then ones that reach a degree drop or a type change
+        sw, sa = ident.omega_std * k, ident.residue_std * k
+        np.testing.assert_array_equal(_zero_std(m, sw, sa, rtol), _zero_std_reference(m, sw, sa, rtol))
+        assert _structure_uncertain(m, sw, sa, rtol, 6.0) == _structure_uncertain_reference(m, sw, sa, rtol, 6.0)
+
+
+def test_validate_many_workers_equal_the_serial_path_and_a_loop():
+    # each chain at its own timestep and record length; the batch groups similar
+    # lengths, the workers take chunks: every field comes out bit for bit the same
+    models = [random_chain(np.random.default_rng(s)) for s in range(6)]
+    names = [f"chain{s}" for s in range(6)]
+    serial = validate_many(models, names=names, periods=2.0)
+    pooled = validate_many(models, names=names, periods=2.0, workers=2)
+    assert_same(pooled, serial)
+    assert len({v.steps for v in serial}) > 1 and len({v.response.dt for v in serial}) > 1
+    for m, n, v in zip(models, names, serial):
+        assert v.agree, v.summary()
+        assert_same(validate_mjmodel(m, name=n, periods=2.0), v, n)
+
+
+def test_validate_many_timestep_override():
+    models = [random_chain(np.random.default_rng(s)) for s in (7, 8)]
+    batch = validate_many(models, names=["a", "b"], timestep=2e-3, input_kind="chirp", nthread=1)
+    for m, n, v in zip(models, ["a", "b"], batch):
+        assert v.response.dt == 2e-3 and v.agree, v.summary()
+        assert_same(validate_mjmodel(m, name=n, timestep=2e-3, input_kind="chirp"), v, n)
+
+
+@pytest.mark.parametrize("kw, phrase", [({"workers": -1}, "workers"), ({"workers": 1.5}, "workers"), ({"timestep": 0.0}, "timestep")])
+def test_validate_many_rejects_bad_options(kw, phrase):
+    from physzeros.errors import InputError
+
+    with pytest.raises(InputError, match=phrase):
+        validate_many([random_chain(np.random.default_rng(0))], names=["a"], **kw)
+
+
+def test_cli_validate_folder_with_a_bad_file_exits_2(tmp_path, capsys):
+    (tmp_path / "good.xml").write_text((MODELS / "collocated.xml").read_text())
+    (tmp_path / "bad.xml").write_text("<mujoco/>")
+    status = main(["validate", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert status == 2
+    assert "1 of 2 models agree; 1 could not be validated" in out
+    assert "bad.xml" in err and len(err.strip().splitlines()) == 1

@@ -313,14 +313,34 @@ def _pole(x, dt: float, kind: str):
     return p, dt * ((-x + x2 * x / 6.0) + 1j * (1.0 - x2 / 2.0))
 
 
+def _b_coefficients(w: np.ndarray, dt: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(b1, b2)`` of :func:`mode_coefficients` in closed form, with the same operations.
+
+    The lean twin of ``mode_coefficients(w, dt)[0][:, 1:]`` (no 2x2 matrices
+    are built); bit-identical to it, real or complex ``w`` (tested).
+    """
+    x = w * dt
+    if kind == "zoh":
+        b1 = 0.5 * dt * dt * _sinc(0.5 * x) ** 2
+        return b1, b1
+    if kind == "euler":
+        b1 = dt * dt * np.ones_like(x)
+        return b1, np.zeros_like(x)  # dt dt - dt dt: exactly 0
+    x2 = x * x
+    c = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
+    s = 1.0 - x2 / 6.0
+    b1 = dt * dt * (0.5 - x2 / 24.0)
+    return b1, (dt * s) * (dt * s) - c * b1
+
+
 def _modal_form(w: np.ndarray, dt: float, kind: str, integrator: str):
-    r"""Pole p, residue r of :math:`H = r/(z-p) + ar r/(z-ar p)`, and their omega-derivatives."""
+    r"""Pole p, residue r of :math:`H = r/(z-p) + \bar r/(z-\bar p)`, and their omega-derivatives."""
     x = w * dt
     p, dp = _pole(x, dt, kind)
     eps = _CSTEP * np.maximum(np.abs(w), 1.0)
-    b, _ = mode_coefficients(w + 1j * eps, dt, integrator=integrator)
-    b1, b2 = b[:, 1].real, b[:, 2].real
-    db1, db2 = b[:, 1].imag / eps, b[:, 2].imag / eps
+    b1c, b2c = _b_coefficients(w + 1j * eps, dt, kind)
+    b1, b2 = b1c.real, b2c.real
+    db1, db2 = b1c.imag / eps, b2c.imag / eps
     den = p - np.conj(p)  # 2j Im p, exact to rounding
     dden = dp - np.conj(dp)
     num = b1 * p + b2
@@ -390,7 +410,12 @@ def mode_responses_and_derivatives(omegas, u, dt: float, *, integrator: str) -> 
     return _responses(omegas, u, dt, integrator, derivatives=True)
 
 
-def _responses(omegas, u, dt, integrator, *, derivatives: bool):
+#: Longest input head (samples before the force ends) the closed-form free
+#: response takes; longer heads run the recursion in lfilter.
+_HEAD_MAX = 16
+
+
+def _responses(omegas, u, dt, integrator, *, derivatives: bool, closed_form: bool = True):
     kind = canonical_integrator(integrator)
     dt = _dt(dt)
     u = _inputs(u)
@@ -401,15 +426,17 @@ def _responses(omegas, u, dt, integrator, *, derivatives: bool):
     dh = np.empty((n, u.size)) if derivatives else None
     cplx = w * dt > _X_COMPLEX
     if np.any(cplx):
-        wc = w[cplx]
-        p, dp, r, dr = _modal_form(wc, dt, kind, integrator)
-        for j, i in enumerate(np.flatnonzero(cplx)):
-            den = np.array([1.0, -p[j]])
-            g = lfilter(_ONE_DELAY, den, u)
-            h[i] = 2.0 * (r[j] * g).real
-            if derivatives:
-                g2 = lfilter(_ONE_DELAY, den, g)
-                dh[i] = 2.0 * (dr[j] * g + r[j] * dp[j] * g2).real
+        idx = np.flatnonzero(cplx)
+        p, dp, r, dr = _modal_form(w[idx], dt, kind, integrator)
+        nz = np.flatnonzero(u)
+        head = int(nz[-1]) + 1 if nz.size else 0
+        if closed_form and head <= _HEAD_MAX and u.size > head:
+            g, g2 = _free_tail(p, u, head, derivatives)
+        else:
+            g, g2 = _recursion(p, u, derivatives)
+        h[idx] = 2.0 * (r[:, None] * g).real
+        if derivatives:
+            dh[idx] = 2.0 * (dr[:, None] * g + (r * dp)[:, None] * g2).real
     for i in np.flatnonzero(~cplx):
         eps = _CSTEP * max(w[i], 1.0)
         b, a = mode_coefficients(np.array([w[i] + 1j * eps]), dt, integrator=integrator)
@@ -418,6 +445,51 @@ def _responses(omegas, u, dt, integrator, *, derivatives: bool):
         if derivatives:
             dh[i] = z.imag / eps
     return h, dh
+
+
+def _recursion(p: np.ndarray, u: np.ndarray, derivatives: bool):
+    r""":math:`g = G u` and :math:`g_2 = G g`, :math:`G = z^{-1}/(1 - p z^{-1})`, one lfilter per pole."""
+    g = np.empty((p.size, u.size), dtype=complex)
+    g2 = np.empty_like(g) if derivatives else None
+    for j in range(p.size):
+        den = np.array([1.0, -p[j]])
+        g[j] = lfilter(_ONE_DELAY, den, u)
+        if derivatives:
+            g2[j] = lfilter(_ONE_DELAY, den, g[j])
+    return g, g2
+
+
+def _free_tail(p: np.ndarray, u: np.ndarray, head: int, derivatives: bool):
+    r""":func:`_recursion` for a force that ends: ``u[k] == 0`` for ``k >= head``.
+
+    The first ``head`` steps run the recursion for all poles at once; after
+    them the response is free, :math:`g_{m+j} = p^j g_m` and
+    :math:`g_{2,m+j} = p^j g_{2,m} + j\,p^{j-1} g_m` (:math:`m` = ``head``),
+    with the powers from one running product per pole (``cumprod``: the same
+    multiplications the recursion makes).
+    """
+    n, N = p.size, u.size
+    g = np.empty((n, N), dtype=complex)
+    g2 = np.empty_like(g) if derivatives else None
+    gk = np.zeros(n, dtype=complex)
+    g2k = np.zeros(n, dtype=complex)
+    for k in range(head):
+        g[:, k] = gk
+        if derivatives:
+            g2[:, k] = g2k
+            g2k = p * g2k + gk
+        gk = p * gk + u[k]
+    P = np.empty((n, N - head), dtype=complex)
+    P[:, 0] = 1.0
+    P[:, 1:] = p[:, None]
+    np.cumprod(P, axis=1, out=P)
+    g[:, head:] = gk[:, None] * P
+    if derivatives:
+        g2[:, head:] = g2k[:, None] * P
+        if N - head > 1:
+            j = np.arange(1, N - head)
+            g2[:, head + 1 :] += (j * gk[:, None]) * P[:, :-1]
+    return g, g2
 
 
 _ONE_DELAY = np.array([0.0, 1.0])

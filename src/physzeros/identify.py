@@ -55,10 +55,12 @@ References
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.special import fdtri
 
 from physzeros import discrete
@@ -233,6 +235,49 @@ class Identification:
         return self.model.residues @ h
 
 
+# ------------------------------------------------------------- BLAS threads
+class _OneBlasThread:
+    """A context in which BLAS runs on one thread (threadpoolctl), re-entrant and thread-safe.
+
+    The identifier's matrices are a few hundred by a few tens: there OpenBLAS's
+    threads cost more than they give, and far more when the other cores are
+    busy (a QR of 480 x 34: 0.17 ms on one thread, 1.2 ms on two, 24 ms on two
+    with the other core loaded; measured on a 2-core machine). The first of
+    overlapping entries (any thread) limits BLAS, the last one out restores it;
+    the controller is built once, on first use (~1 ms), and each entry then
+    costs a few microseconds.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._limiter = None
+        self._controller = None
+
+    def __enter__(self):
+        with self._lock:
+            if self._depth == 0:
+                if self._controller is None:
+                    from threadpoolctl import ThreadpoolController
+
+                    self._controller = ThreadpoolController()
+                self._limiter = self._controller.limit(limits=1, user_api="blas")
+            self._depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self._limiter.restore_original_limits()
+                self._limiter = None
+        return False
+
+
+#: Enter around numerical work on small matrices (identify does, for its whole call).
+_one_blas_thread = _OneBlasThread()
+
+
 # ----------------------------------------------------------------- the start
 class _Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
@@ -246,7 +291,10 @@ class _Subspace:
         nz = np.flatnonzero(u != c)
         k0 = int(nz[-1]) + 1 if nz.size else 0
         L = N - k0
-        r = n_rows
+        # a short free tail takes fewer rows (each row needs ~4 samples of it); the
+        # order search then stops at the rank they allow
+        r_free = min(n_rows, L // 4 - 2)
+        r = r_free if (L >= N // 3 and r_free >= 4) else n_rows
         if L >= max(N // 3, 4 * (r + 2)):
             self.path = "free response" if c == 0.0 else "constant force"
             z = y[k0:]
@@ -284,7 +332,7 @@ class _Subspace:
             H = H - (H @ base) @ base.T
         self.r = r
         # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
-        R = np.linalg.qr(H.T, mode="r")
+        R = _r_factor(H.T)
         Us, s, _ = np.linalg.svd(R.T)
         self.U = Us
         self.sv = s
@@ -307,6 +355,20 @@ class _Subspace:
         lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
         theta = (ang_m + 2 * np.pi * lbranch) / m
         return theta, np.abs(mu) ** (1.0 / m)
+
+
+def _r_factor(A: np.ndarray) -> np.ndarray:
+    """R of ``A = QR`` for a tall ``A`` (LAPACK's dgeqrf on A's own Fortran-ordered memory, no Q).
+
+    The lean twin of ``numpy.linalg.qr(A, mode="r")`` (equal up to rounding, tested):
+    it skips numpy's copy into Fortran order, which costs as much as the
+    factorisation at these sizes.
+    """
+    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A))
+    if info != 0:  # pragma: no cover - only for invalid arguments
+        raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
+    p = A.shape[1]
+    return np.triu(qr[:p, :p])
 
 
 def _tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -571,6 +633,11 @@ def identify(
        Hua & Sarkar (1990); Verhaegen & Dewilde (1992): see the module docstring.
     """
     u, y, dt, noise_floor = _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+    with _one_blas_thread:
+        return _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+
+
+def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes) -> Identification:
     N = y.size
     T = N * dt
     warns: list[str] = []
@@ -794,7 +861,7 @@ def identify(
         status = 0
     msg = "; ".join(warns) if warns else f"identified {n} modes; {rule}"
     for w in warns:
-        warnings.warn(w, IdentificationWarning, stacklevel=2)
+        warnings.warn(w, IdentificationWarning, stacklevel=3)  # the caller of identify()
     return Identification(
         model=model,
         omega_std=_readonly(omega_std),

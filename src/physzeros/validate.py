@@ -17,7 +17,10 @@ type flip.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,8 +29,17 @@ import numpy as np
 from physzeros.analysis import Analysis, analyze_mjmodel
 from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
+from physzeros.identify import _one_blas_thread  # BLAS on one thread, re-entrant
 from physzeros.mjcf import load_model
-from physzeros.modal import ModalModel, numerator_coefficients
+from physzeros.modal import (
+    OMEGA_RTOL,
+    RESIDUE_RTOL,
+    ModalModel,
+    classify_roots,
+    numerator_coefficients,
+    structure_of_roots,
+)
+from physzeros.modal import _roots as _poly_roots  # the solver ModalModel.S_roots uses
 from physzeros.simulate import (
     DEFAULT_INPUT,
     DEFAULT_PERIODS,
@@ -199,8 +211,37 @@ def _match_modes(a: ModalModel, b: ModalModel):
     return linear_sum_assignment(cost)
 
 
+def _roots_of(omegas: np.ndarray, residues: np.ndarray, degree_rtol: float) -> np.ndarray:
+    """``ModalModel(omegas, residues).S_roots(degree_rtol=...)``, without building models.
+
+    The fast path for the perturbation loops below: the modes are sorted as
+    ``ModalModel`` sorts them and, when they are already minimal (no equal
+    frequencies, no negligible residue, all finite and >= 0: the case of an
+    identified model moved by its standard errors), N(S) comes from
+    :func:`~physzeros.modal.numerator_coefficients` and its roots from the same
+    solver, so the result is bit-identical to its twin; any other case is
+    handed to the twin itself (tested).
+    """
+    om = np.asarray(omegas, dtype=float).tolist()  # plain floats: n is a handful, numpy calls cost more
+    al = np.asarray(residues, dtype=float).tolist()
+    if not om or not all(math.isfinite(v) for v in om + al) or min(om) < 0.0:
+        return ModalModel(omegas, residues).S_roots(degree_rtol=degree_rtol)
+    order = sorted(range(len(om)), key=om.__getitem__)  # stable, as ModalModel's argsort
+    om = [om[i] for i in order]
+    al = [al[i] for i in order]
+    top, amax = om[-1], max(abs(a) for a in al)
+    if any(b - a <= OMEGA_RTOL * top for a, b in zip(om, om[1:])) or any(abs(a) <= RESIDUE_RTOL * amax for a in al):
+        return ModalModel(omegas, residues).S_roots(degree_rtol=degree_rtol)
+    return _poly_roots(numerator_coefficients(np.array(om), np.array(al), degree_rtol=degree_rtol))
+
+
 def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndarray:
-    """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences."""
+    """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences.
+
+    Each parameter in turn is moved by one standard error; the zeros, matched
+    with multiplicity, move by ``dz_i``; the standard error is
+    ``sqrt(sum over parameters of dz^2)`` (inf when a move changes the degree).
+    """
     base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
     if base.size == 0:
         return np.zeros(0)
@@ -216,8 +257,7 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndar
                 om[i] += sd
             else:
                 al[i] += sd
-            coef = numerator_coefficients(om, al, degree_rtol=degree_rtol)
-            pert = np.array([z.s for z in ModalModel(om, al).zeros(degree_rtol=degree_rtol)]) if coef.size else np.zeros(0)
+            pert = np.array([z.s for z in classify_roots(_roots_of(om, al, degree_rtol))])
             if pert.size != base.size:
                 return np.full(base.size, np.inf)  # the degree itself is uncertain
             ia, ib, _ = match_zeros(pert, base)
@@ -229,6 +269,49 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndar
 
 def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas) -> bool:
     """Whether moving any one parameter by +-sigmas standard errors changes the structure."""
+    ref = model.structure(degree_rtol=degree_rtol)
+    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+        for i, sd in enumerate(stds):
+            for sign in (-1.0, 1.0):
+                om, al = model.omegas.copy(), model.residues.copy()
+                if which == "omega":
+                    om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
+                else:
+                    al[i] += sign * sigmas * sd
+                if structure_of_roots(_roots_of(om, al, degree_rtol)) != ref:
+                    return True
+    return False
+
+
+def _zero_std_reference(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndarray:
+    """The slow, obvious twin of :func:`_zero_std`: one ``ModalModel`` per perturbation (for tests)."""
+    base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
+    if base.size == 0:
+        return np.zeros(0)
+    var = np.zeros(base.size)
+    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+        for i, sd in enumerate(stds):
+            if not np.isfinite(sd):
+                return np.full(base.size, np.inf)
+            if sd == 0.0:
+                continue
+            om, al = model.omegas.copy(), model.residues.copy()
+            if which == "omega":
+                om[i] += sd
+            else:
+                al[i] += sd
+            pert = np.array([z.s for z in ModalModel(om, al).zeros(degree_rtol=degree_rtol)])
+            if pert.size != base.size:
+                return np.full(base.size, np.inf)
+            ia, ib, _ = match_zeros(pert, base)
+            dz = np.zeros(base.size)
+            dz[ib] = np.abs(pert[ia] - base[ib])
+            var += dz**2
+    return np.sqrt(var)
+
+
+def _structure_uncertain_reference(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas) -> bool:
+    """The slow, obvious twin of :func:`_structure_uncertain` (for tests)."""
     ref = model.structure(degree_rtol=degree_rtol)
     for which, stds in (("omega", omega_std), ("residue", residue_std)):
         for i, sd in enumerate(stds):
@@ -476,33 +559,137 @@ def validate_many(
     names,
     input_kind: str = DEFAULT_INPUT,
     periods: float = DEFAULT_PERIODS,
+    timestep: float | None = None,
     nthread: int = 0,
+    workers: int = 1,
     tolerances: Tolerances = Tolerances(),
 ) -> list[Validation]:
-    """Validate many models of equal sizes at once (MuJoCo steps them on ``nthread`` threads).
+    """Validate many models of equal sizes at once.
 
-    Each model's record is as long as the longest any of them needs (so one
-    input array serves all); its own actuator and sensor must be the only ones.
-    Results equal a loop of :func:`validate_mjmodel` with ``steps`` set to that
-    record length, bit for bit (MuJoCo's batch is bit-identical to a loop).
+    Each model gets the experiment :func:`validate_mjmodel` would give it (its
+    own timestep unless ``timestep`` is given, its own record length), and the
+    results equal a loop of :func:`validate_mjmodel` bit for bit, whatever
+    ``workers`` is: MuJoCo's batch is bit-identical to a loop, and models whose
+    records are of similar lengths are stepped together as long as the longest
+    of them (the input held at its last value) and cut back to their own
+    lengths, which changes no sample (a sample depends on earlier forces only).
+
+    Parameters
+    ----------
+    mjmodels : sequence of mujoco.MjModel
+        Compiled from one structure (same sizes), each with one actuator and
+        one sensor; never modified. Their timesteps may differ.
+    names : sequence of str
+        One per model.
+    input_kind, periods
+        As in :func:`validate`.
+    timestep : float, optional
+        Simulate every model at this step (s) instead of its own.
+    nthread : int
+        With ``workers=1``: threads MuJoCo steps each batch on (0: every CPU).
+    workers : int
+        Processes to validate on. 1 (default): this process. ``n > 1``: the
+        models are split into contiguous chunks, each linearised, simulated
+        (MuJoCo on one thread), identified and compared in one of ``n`` worker
+        processes (forked where the platform allows, else spawned), and
+        warnings are re-raised here; 0: one per CPU. BLAS runs on one thread
+        throughout (its matrices are small: threads only contend).
+    tolerances : Tolerances
+
+    Returns
+    -------
+    list of Validation
+        In the order of ``mjmodels``.
     """
     mjmodels = list(mjmodels)
     names = list(names)
     if len(names) != len(mjmodels):
         raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 0:
+        raise InputError(f"workers = {workers!r} is out of range: it must be an integer >= 0 (0: every CPU)")
+    if timestep is not None:
+        h = float(timestep)
+        if not (np.isfinite(h) and h > 0):
+            raise InputError(f"timestep = {timestep!r} is out of range: it must be a finite number > 0 (s)")
     if not mjmodels:
         return []
-    analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
-    dts = {float(m.opt.timestep) for m in mjmodels}
-    if len(dts) != 1:
-        raise InputError(f"models have different timesteps {sorted(dts)}: batch models of one timestep")
-    dt = dts.pop()
-    inputs = [_experiment(a, dt, input_kind=input_kind, periods=periods, seed=0, noisy=False) for a in analyses]
-    n = max(u.size for u in inputs)
-    u = make_input(input_kind, n, dt, omegas=np.concatenate([a.modal.minimal().omegas for a in analyses]), rng=np.random.default_rng(0))
-    responses = simulate_models(mjmodels, np.broadcast_to(u, (len(mjmodels), n)), nthread=nthread, input_kind=input_kind)
+    workers = min(int(workers) or (os.cpu_count() or 1), len(mjmodels))
+    job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances)
+    if workers == 1:
+        out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
+        _reissue(caught)
+        return out
+    import concurrent.futures as cf
+
+    # two chunks per worker: a slow chunk (another process on the core) holds back less
+    bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
+    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    with cf.ProcessPoolExecutor(workers, mp_context=_mp_context()) as pool:
+        futures = [pool.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
+        parts = [f.result() for f in futures]
     out = []
-    for a, r in zip(analyses, responses):
-        ident = identify(r.u, r.y, r.dt, integrator=r.integrator)
-        out.append(compare(a, r, ident, tolerances=tolerances))
+    for part, caught in parts:
+        out.extend(part)
+        _reissue(caught)
     return out
+
+
+#: Records whose lengths differ by at most this factor are simulated in one batch.
+_BATCH_LENGTH_RATIO = 1.25
+
+
+def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances):
+    """Validate a chunk of models in this process: (validations, warnings raised as (category, message))."""
+    with warnings.catch_warnings(record=True) as caught, _one_blas_thread:
+        warnings.simplefilter("always")
+        analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
+        dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]
+        inputs = [
+            _experiment(a, dt, input_kind=input_kind, periods=periods, seed=0, noisy=False)
+            for a, dt in zip(analyses, dts)
+        ]
+        responses = _simulate_grouped(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind)
+        out = []
+        for a, r in zip(analyses, responses):
+            ident = identify(r.u, r.y, r.dt, integrator=r.integrator)
+            out.append(compare(a, r, ident, tolerances=tolerances))
+    return out, [(w.category, str(w.message)) for w in caught]
+
+
+def _simulate_grouped(mjmodels, inputs, *, timestep, nthread, input_kind) -> list[Response]:
+    """``simulate(m, u)`` for each pair, in MuJoCo batches of records of similar lengths.
+
+    A batch runs as long as its longest record, each input held at its last
+    value after its end, and each response is cut back to its own input's
+    length: the samples kept are those of ``simulate`` (tested).
+    """
+    lengths = np.array([u.size for u in inputs])
+    order = np.argsort(lengths, kind="stable")
+    out: list[Response | None] = [None] * len(inputs)
+    start = 0
+    while start < order.size:
+        stop = start + 1
+        while stop < order.size and lengths[order[stop]] <= _BATCH_LENGTH_RATIO * lengths[order[start]]:
+            stop += 1
+        group = order[start:stop]
+        n = int(lengths[group].max())
+        U = np.stack([np.concatenate([inputs[i], np.full(n - inputs[i].size, inputs[i][-1])]) for i in group])
+        rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread, input_kind=input_kind)
+        for i, r in zip(group, rs):
+            k = inputs[i].size
+            out[i] = r if k == n else dataclasses.replace(r, t=r.t[:k], u=r.u[:k], y=r.y[:k])
+        start = stop
+    return out
+
+
+def _reissue(caught) -> None:
+    for category, message in caught:
+        warnings.warn(message, category, stacklevel=3)
+
+
+def _mp_context():
+    """fork where the platform has it (workers start in milliseconds), else spawn."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")

@@ -1,0 +1,205 @@
+"""Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
+
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick]
+
+Prints three tables (timings are medians of R repeats, in this process, after import):
+
+(a) every shipped model (models/*.xml) at its own timestep: steps, ms per
+    ``validate(path)`` (MJCF load included), errors omega / residue / zeros;
+(b) steps against accuracy: the shipped models at ``dt = x / omega_max`` for
+    x = omega_max * dt in {0.02, 0.05, 0.1, 0.2, 0.3} and records of 2 and 3
+    periods of the slowest mode: median steps, worst errors, agree count, median
+    ms; and the setting of fewest steps that meets the targets (noise-free RK4:
+    omega 1e-9, residues 1e-8 of the largest, zeros 1e-8 relative, every model agrees);
+(c) ``validate_many`` on N seeded random 3-mass chains at that setting (each
+    chain's timestep x / its omega_max), with 1 and 2 worker processes:
+    validations/s, the share of the workers' core-time spent inside MuJoCo's
+    stepping (the batch rollouts alone, timed separately on one thread), agree
+    count, and the speed-up over a plain loop of ``validate_mjmodel`` in this
+    process (the baseline, the same records; its results must be equal), the
+    CPU time per validation (this process and the workers) and the 1-minute
+    load average (other processes on the machine share its cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import batch as mj_batch
+
+from physzeros.analysis import analyze_mjmodel
+from physzeros.chain import ChainSpec, to_xml
+from physzeros.mjcf import load_model, load_model_string
+from physzeros.validate import validate, validate_many, validate_mjmodel
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+#: The issue's noise-free RK4 targets: omega, residue (of the largest), zeros (relative).
+TARGETS = (1e-9, 1e-8, 1e-8)
+X_GRID = (0.02, 0.05, 0.1, 0.2, 0.3)
+PERIODS = (2.0, 3.0)
+
+
+def median_time(fn, repeat: int):
+    """(median seconds of ``repeat`` calls after one warm-up, last result)."""
+    out = fn()
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts)), out
+
+
+def meets(v) -> bool:
+    e = v.errors
+    return v.agree and e.omega <= TARGETS[0] and e.residue <= TARGETS[1] and e.zeros <= TARGETS[2]
+
+
+def shipped_models(repeat: int) -> None:
+    print("(a) shipped models at their own timestep (RK4, pulse, 3 periods)")
+    print(f"{'model':36s} {'dt':>8s} {'steps':>6s} {'ms':>7s} {'omega':>9s} {'residue':>9s} {'zeros':>9s} agree")
+    for path in sorted(MODELS.glob("*.xml")):
+        t, v = median_time(lambda: validate(path), repeat)
+        e = v.errors
+        print(f"{path.name:36s} {v.response.dt:8.2g} {v.steps:6d} {t * 1e3:7.2f} {e.omega:9.2g} {e.residue:9.2g} "
+              f"{e.zeros:9.2g} {'yes' if v.agree else 'NO'}")
+    print()
+
+
+def steps_vs_accuracy(repeat: int) -> tuple[float, float]:
+    print("(b) steps against accuracy, shipped models at dt = x / omega_max (worst errors over the models)")
+    models = [(p.name, load_model(p)) for p in sorted(MODELS.glob("*.xml"))]
+    w_max = {name: float(analyze_mjmodel(m, name=name).modal.omegas.max()) for name, m in models}
+    print(f"{'x=w*dt':>7s} {'periods':>7s} {'steps':>6s} {'omega':>9s} {'residue':>9s} {'zeros':>9s} "
+          f"{'agree':>6s} {'meet':>5s} {'ms':>7s}")
+    best = None
+    for x in X_GRID:
+        for periods in PERIODS:
+            steps, errs, agree, ok, ms = [], [], 0, 0, []
+            for name, m in models:
+                dt = x / w_max[name]
+                t, v = median_time(lambda: validate_mjmodel(m, name=name, timestep=dt, periods=periods), repeat)
+                steps.append(v.steps)
+                errs.append((v.errors.omega, v.errors.residue, v.errors.zeros))
+                agree += v.agree
+                ok += meets(v)
+                ms.append(t * 1e3)
+            worst = np.max(np.array(errs), axis=0)
+            med = float(np.median(steps))
+            print(f"{x:7.2f} {periods:7.0f} {med:6.0f} {worst[0]:9.2g} {worst[1]:9.2g} {worst[2]:9.2g} "
+                  f"{agree:3d}/{len(models):<2d} {ok:2d}/{len(models):<2d} {np.median(ms):7.2f}")
+            if ok == len(models) and (best is None or med < best[0]):
+                best = (med, x, periods)
+    if best is None:
+        raise SystemExit("no setting meets the targets on every shipped model")
+    print(f"fewest steps meeting the targets on every model: omega_max*dt = {best[1]:g}, "
+          f"{best[2]:g} periods ({best[0]:.0f} steps, median)\n")
+    return best[1], best[2]
+
+
+def random_chains(n: int, seed: int = 0) -> list[mujoco.MjModel]:
+    """Seeded 3-mass chains with generic masses, springs and weights (as tests/test_validate.py's)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        masses = tuple(rng.uniform(0.5, 5.0, 3).round(6))
+        k12, k23 = rng.uniform(20.0, 400.0, 2).round(6)
+        b = tuple(rng.normal(size=3).round(6))
+        c = tuple(rng.normal(size=3).round(6))
+        out.append(load_model_string(to_xml(ChainSpec(masses=masses, k12=k12, k23=k23, b=b, c=c, integrator="RK4"))))
+    return out
+
+
+def stepping_time(validations, repeat: int) -> float:
+    """Seconds inside MuJoCo's batch rollout alone, on one thread, for the same records.
+
+    One batch per record length (the models' own timesteps and inputs, the
+    actuator being each chain's only one).
+    """
+    by_length: dict[int, list] = {}
+    for v, m in validations:
+        by_length.setdefault(v.steps, []).append((v, m))
+    batches = []
+    for n, items in by_length.items():
+        ms = []
+        for v, m in items:
+            m = copy.copy(m)
+            m.opt.timestep = v.response.dt
+            m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)  # as simulate() does: no constraints here
+            ms.append(m)
+        control = np.stack([v.response.u for v, _ in items])[:, :, None]
+        batches.append((n, ms, control))
+
+    def run():
+        for n, ms, control in batches:
+            b = mj_batch.Batch(ms[0], len(ms), 1)
+            b.set_models(ms)
+            b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.rollout(n, control, record=("sensordata",))
+
+    return median_time(run, repeat)[0]
+
+
+def cpu_seconds() -> float:
+    """CPU seconds of this process and of its waited-for children (the worker processes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def throughput(n: int, x: float, periods: float, repeat: int) -> None:
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())  # (b)'s setting, per chain
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    print(f"(c) validate_many on {n} random 3-mass chains, each at dt = {x:g} / its omega_max, {periods:g} periods, "
+          f"{os.cpu_count()} CPUs")
+    t_loop, loop = median_time(lambda: [validate_mjmodel(m, name=nm, periods=periods) for m, nm in zip(models, names)],
+                               repeat)
+    steps = np.array([v.steps for v in loop])
+    t_step = stepping_time(list(zip(loop, models)), repeat)
+    print(f"steps per validation: median {np.median(steps):.0f} (range {steps.min()}..{steps.max()}); "
+          f"worst errors omega {max(v.errors.omega for v in loop):.2g}, residue {max(v.errors.residue for v in loop):.2g}, "
+          f"zeros {max(v.errors.zeros for v in loop):.2g}")
+    print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
+          f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
+    print(f"{'workers':>7s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} {'vs loop':>8s} {'== loop':>8s} "
+          f"{'CPU ms':>8s} {'load':>5s}")
+    for workers in (1, 2):
+        cpu0 = cpu_seconds()
+        t, out = median_time(lambda: validate_many(models, names=names, periods=periods, workers=workers), repeat)
+        cpu = (cpu_seconds() - cpu0) / (repeat + 1)  # this process and its workers, per call
+        same = all(np.array_equal(a.identified.omegas, b.identified.omegas)
+                   and np.array_equal(a.identified.residues, b.identified.residues)
+                   and np.array_equal(a.response.y, b.response.y) for a, b in zip(out, loop))
+        agree = sum(v.agree for v in out)
+        share = t_step / (t * workers)  # of the core-time the workers had
+        print(f"{workers:7d} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
+              f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
+        if workers == 2:
+            print(f"target >= 200 validations/s on 2 cores: {'met' if n / t >= 200 else 'NOT met'} ({n / t:.0f}/s "
+                  f"measured; {2 * n / cpu:.0f}/s if both cores were ours: 2 / CPU time per validation)")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
+    ap.add_argument("--chains", type=int, default=200, help="random chains in the batch")
+    ap.add_argument("--quick", action="store_true", help="skip (a) and (b); use x = 0.3, 2 periods")
+    args = ap.parse_args(argv)
+    if args.quick:
+        x, periods = 0.3, 2.0
+    else:
+        shipped_models(args.repeat)
+        x, periods = steps_vs_accuracy(max(1, args.repeat // 2))
+    throughput(args.chains, x, periods, args.repeat)
+
+
+if __name__ == "__main__":
+    main()
