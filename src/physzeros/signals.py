@@ -38,6 +38,7 @@ __all__ = [
     "INPUT_KINDS",
     "DEFAULT_INPUT",
     "DEFAULT_PERIODS",
+    "VALIDATION_PERIODS",
 ]
 
 #: Names :func:`chirp` accepts for ``sweep``.
@@ -49,6 +50,10 @@ INPUT_KINDS = ("pulse", "step", "chirp", "multisine", "random")
 DEFAULT_INPUT = "pulse"
 #: Periods of the slowest flexible mode in a default record.
 DEFAULT_PERIODS = 3.0
+#: Periods of the slowest flexible mode in a validation record: the identifier
+#: models each integrator exactly, so 2 periods meet the accuracy targets at
+#: any step size (scripts/bench_validate.py), and fewer steps is faster.
+VALIDATION_PERIODS = 2.0
 
 
 def _n_steps(n_steps: int) -> int:

@@ -42,7 +42,7 @@ The file format
 
     [validate]                    # optional, for depth = "validate"
     input = "pulse"               # physzeros.signals.INPUT_KINDS
-    periods = 3.0                 # record length, periods of the slowest flexible mode
+    periods = 2.0                 # record length, periods of the slowest flexible mode (default 2)
     seed = 0                      # configuration i uses seed + i for a random input
 
 Parameters of a chain base: ``m1 m2 m3`` (kg), ``k12 k23 k13`` (N/m), ``b1 b2
@@ -71,7 +71,7 @@ import numpy as np
 
 from physzeros.chain import INTEGRATORS, ChainSpec
 from physzeros.errors import InputError, ModelError, StudyError
-from physzeros.signals import DEFAULT_INPUT, DEFAULT_PERIODS, INPUT_KINDS
+from physzeros.signals import DEFAULT_INPUT, INPUT_KINDS, VALIDATION_PERIODS
 
 try:  # Python >= 3.11
     import tomllib
@@ -359,7 +359,7 @@ class ValidateOptions:
     """
 
     input_kind: str = DEFAULT_INPUT
-    periods: float = DEFAULT_PERIODS
+    periods: float = VALIDATION_PERIODS
     seed: int = 0
 
     def canonical(self) -> dict:
@@ -854,7 +854,7 @@ def _validate_options(src: _Source, d: dict) -> ValidateOptions:
     kind = d.get("input", DEFAULT_INPUT)
     if kind not in INPUT_KINDS:
         raise src.error(f"input {kind!r} is not known: choose one of {', '.join(INPUT_KINDS)}", "validate", "input")
-    periods = _number(src, d.get("periods", DEFAULT_PERIODS), "validate", "periods")
+    periods = _number(src, d.get("periods", VALIDATION_PERIODS), "validate", "periods")
     if periods <= 0:
         raise src.error(f"must be > 0, got {periods!r}", "validate", "periods")
     seed = d.get("seed", 0)

@@ -31,6 +31,7 @@ from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
 from physzeros.identify import _one_blas_thread  # BLAS on one thread, re-entrant
 from physzeros.mjcf import load_model
+from physzeros.signals import VALIDATION_PERIODS
 from physzeros.modal import (
     OMEGA_RTOL,
     RESIDUE_RTOL,
@@ -42,7 +43,6 @@ from physzeros.modal import (
 from physzeros.modal import _roots as _poly_roots  # the solver ModalModel.S_roots uses
 from physzeros.simulate import (
     DEFAULT_INPUT,
-    DEFAULT_PERIODS,
     Response,
     default_steps,
     make_input,
@@ -469,7 +469,7 @@ def validate_mjmodel(
     actuator: str | None = None,
     sensor: str | None = None,
     input_kind: str = DEFAULT_INPUT,
-    periods: float = DEFAULT_PERIODS,
+    periods: float = VALIDATION_PERIODS,
     integrator: str | None = None,
     timestep: float | None = None,
     noise_snr_db: float | None = None,
@@ -501,7 +501,7 @@ def validate(
     actuator: str | None = None,
     sensor: str | None = None,
     input_kind: str = DEFAULT_INPUT,
-    periods: float = DEFAULT_PERIODS,
+    periods: float = VALIDATION_PERIODS,
     integrator: str | None = None,
     timestep: float | None = None,
     noise_snr_db: float | None = None,
@@ -520,7 +520,7 @@ def validate(
     input_kind : str
         "pulse" (default), "step", "chirp", "multisine" or "random".
     periods : float
-        Record length in periods of the slowest flexible mode (default 3);
+        Record length in periods of the slowest flexible mode (default 2);
         with noise, also in periods of the beat of the closest two modes
         (see :func:`record_steps`).
     integrator, timestep : optional
@@ -558,7 +558,7 @@ def validate_many(
     *,
     names,
     input_kind: str = DEFAULT_INPUT,
-    periods: float = DEFAULT_PERIODS,
+    periods: float = VALIDATION_PERIODS,
     timestep: float | None = None,
     nthread: int = 0,
     workers: int = 1,
