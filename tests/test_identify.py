@@ -10,9 +10,11 @@ import pytest
 import scipy.linalg
 
 from physzeros import discrete
+from physzeros.blas import one_blas_thread
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.identify import Identification, identify
 from physzeros.modal import ModalModel
+from physzeros.subspace import r_factor
 
 INTEGRATORS = ("zoh", "RK4", "Euler", "implicitfast", "implicit")
 #: Three-mode chains (rigid body + two flexible), (omegas rad/s, residues, dt s).
@@ -364,13 +366,13 @@ def test_r_factor_is_numpys_qr():
     A = np.random.default_rng(3).standard_normal((480, 34))
     R = np.linalg.qr(A, mode="r")
     # one LAPACK routine (dgeqrf) either way; only the memory order of the input differs
-    np.testing.assert_allclose(identify_module()._r_factor(A), R, rtol=0, atol=1e-13 * np.abs(R).max())
+    np.testing.assert_allclose(r_factor(A), R, rtol=0, atol=1e-13 * np.abs(R).max())
 
 
 def test_one_blas_thread_nests_and_restores():
     from threadpoolctl import threadpool_info
 
-    guard = identify_module()._one_blas_thread
+    guard = one_blas_thread
     before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
     with guard:
         with guard:

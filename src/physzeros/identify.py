@@ -55,18 +55,18 @@ References
 
 from __future__ import annotations
 
-import threading
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 from scipy.special import fdtri
 
 from physzeros import discrete
+from physzeros.blas import one_blas_thread
 from physzeros.discrete import INTEGRATORS, canonical_integrator, mode_responses_and_derivatives, omegas_from_angles
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.modal import ModalModel, Zero
+from physzeros.subspace import Subspace
 
 __all__ = [
     "Identification",
@@ -233,154 +233,6 @@ class Identification:
             return np.zeros(u.size)
         h = discrete.mode_responses(self.model.omegas, u, self.dt, integrator=self.integrator)
         return self.model.residues @ h
-
-
-# ------------------------------------------------------------- BLAS threads
-class _OneBlasThread:
-    """A context in which BLAS runs on one thread (threadpoolctl), re-entrant and thread-safe.
-
-    The identifier's matrices are a few hundred by a few tens: there OpenBLAS's
-    threads cost more than they give, and far more when the other cores are
-    busy (a QR of 480 x 34: 0.17 ms on one thread, 1.2 ms on two, 24 ms on two
-    with the other core loaded; measured on a 2-core machine). The first of
-    overlapping entries (any thread) limits BLAS, the last one out restores it;
-    the controller is built once, on first use (~1 ms), and each entry then
-    costs a few microseconds.
-    """
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._depth = 0
-        self._limiter = None
-        self._controller = None
-
-    def __enter__(self):
-        with self._lock:
-            if self._depth == 0:
-                if self._controller is None:
-                    from threadpoolctl import ThreadpoolController
-
-                    self._controller = ThreadpoolController()
-                self._limiter = self._controller.limit(limits=1, user_api="blas")
-            self._depth += 1
-        return self
-
-    def __exit__(self, *exc):
-        with self._lock:
-            self._depth -= 1
-            if self._depth == 0:
-                self._limiter.restore_original_limits()
-                self._limiter = None
-        return False
-
-
-#: Enter around numerical work on small matrices (identify does, for its whole call).
-_one_blas_thread = _OneBlasThread()
-
-
-# ----------------------------------------------------------------- the start
-class _Subspace:
-    """Observability subspace of a record; poles at any rank from one SVD."""
-
-    def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int):
-        N = y.size
-        self.N = N
-        # the longest tail over which the force is constant: there the windows of the
-        # record are free responses plus one fixed forced response (zero for a zero force)
-        c = u[-1]
-        nz = np.flatnonzero(u != c)
-        k0 = int(nz[-1]) + 1 if nz.size else 0
-        L = N - k0
-        # a short free tail takes fewer rows (each row needs ~4 samples of it); the
-        # order search then stops at the rank they allow
-        r_free = min(n_rows, L // 4 - 2)
-        r = r_free if (L >= N // 3 and r_free >= 4) else n_rows
-        if L >= max(N // 3, 4 * (r + 2)):
-            self.path = "free response" if c == 0.0 else "constant force"
-            z = y[k0:]
-            m = max(1, (L // 2 - 1) // r)
-            ncol = L - (r * m + 1)
-            self.m = m
-            He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
-            Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-            H = np.vstack([He, Ho])
-            # remove 1, j, j^2 along the columns: the fixed forced response of a constant
-            # force and the rigid-body mode's polynomial, which would otherwise dominate
-            # the subspace; the flexible modes' states keep full rank
-            jj = np.linspace(-1.0, 1.0, ncol)
-            P, _ = np.linalg.qr(np.column_stack([np.ones(ncol), jj, jj * jj]))
-            H = H - (H @ P) @ P.T
-        else:
-            self.path = "MOESP"
-            W = min(N // 4, 24 * r)
-            m = max(1, (W - 2) // r)
-            span = r * m + 2  # lags 0 .. r m + 1 in the output rows
-            ncol = N - span
-            if ncol < 2 * (2 * r + 2):
-                raise IdentificationError(
-                    f"record of {N} samples is too short for a subspace start with a persistent input"
-                )
-            self.m = m
-            He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
-            Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-            H = np.vstack([He, Ho])
-            U = np.stack([u[l : l + ncol] for l in range(span)])
-            # project the rows of H orthogonal to the row space of U
-            uu, su, _ = np.linalg.svd(U @ U.T, hermitian=True)
-            keep = su > su[0] * 1e-12 if su[0] > 0 else np.zeros_like(su, dtype=bool)
-            base = U.T @ uu[:, keep] / np.sqrt(su[keep])  # orthonormal basis of U's row space
-            H = H - (H @ base) @ base.T
-        self.r = r
-        # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
-        R = _r_factor(H.T)
-        Us, s, _ = np.linalg.svd(R.T)
-        self.U = Us
-        self.sv = s
-
-    def poles(self, q: int) -> tuple[np.ndarray, np.ndarray]:
-        """Unaliased pole angles per sample (rad) and |pole| at rank q."""
-        r, m = self.r, self.m
-        G = self.U[:, :q]
-        Ge, Go = G[: r + 1], G[r + 1 :]
-        Pm = _tls(Ge[:-1], Ge[1:])
-        P1 = _tls(Ge, Go)
-        mu, V = np.linalg.eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
-        # rough unaliased poles in the same eigenbasis
-        try:
-            rough = np.diag(np.linalg.solve(V, P1.T @ V))
-        except np.linalg.LinAlgError:
-            rough = np.linalg.eigvals(P1.T)
-        ang_m = np.angle(mu)
-        ang_1 = np.angle(rough)
-        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
-        theta = (ang_m + 2 * np.pi * lbranch) / m
-        return theta, np.abs(mu) ** (1.0 / m)
-
-
-def _r_factor(A: np.ndarray) -> np.ndarray:
-    """R of ``A = QR`` for a tall ``A`` (LAPACK's dgeqrf on A's own Fortran-ordered memory, no Q).
-
-    The lean twin of ``numpy.linalg.qr(A, mode="r")`` (equal up to rounding, tested):
-    it skips numpy's copy into Fortran order, which costs as much as the
-    factorisation at these sizes.
-    """
-    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A))
-    if info != 0:  # pragma: no cover - only for invalid arguments
-        raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
-    p = A.shape[1]
-    return np.triu(qr[:p, :p])
-
-
-def _tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Total-least-squares solution X of A X = B (TLS-ESPRIT; Roy & Kailath 1989)."""
-    q = A.shape[1]
-    _, _, Vh = np.linalg.svd(np.hstack([A, B]))
-    V = Vh.T
-    V12, V22 = V[:q, q:], V[q:, q:]
-    try:
-        return -np.linalg.solve(V22.T, V12.T).T
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(A, B, rcond=None)[0]
 
 
 def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
@@ -633,7 +485,7 @@ def identify(
        Hua & Sarkar (1990); Verhaegen & Dewilde (1992): see the module docstring.
     """
     u, y, dt, noise_floor = _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
-    with _one_blas_thread:
+    with one_blas_thread:
         return _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
 
 
@@ -653,7 +505,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     n_rows = max(2 * top + 4, 12)
     n_rows = min(n_rows, max(4, (N // 2 - 2) // 2))
     try:
-        sub = _Subspace(us, ys, n_rows=n_rows)
+        sub = Subspace(us, ys, n_rows=n_rows)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
     rigid_col = mode_responses_and_derivatives([0.0], us, dt, integrator=integrator)[0][0]

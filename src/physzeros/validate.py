@@ -29,7 +29,7 @@ import numpy as np
 from physzeros.analysis import Analysis, analyze_mjmodel
 from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
-from physzeros.identify import _one_blas_thread  # BLAS on one thread, re-entrant
+from physzeros.blas import one_blas_thread
 from physzeros.mjcf import load_model
 from physzeros.signals import VALIDATION_PERIODS
 from physzeros.modal import (
@@ -640,7 +640,7 @@ _BATCH_LENGTH_RATIO = 1.25
 
 def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances):
     """Validate a chunk of models in this process: (validations, warnings raised as (category, message))."""
-    with warnings.catch_warnings(record=True) as caught, _one_blas_thread:
+    with warnings.catch_warnings(record=True) as caught, one_blas_thread:
         warnings.simplefilter("always")
         analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
         dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]

@@ -1,0 +1,132 @@
+r"""The identifier's starting frequencies: poles from a Hankel subspace of the record.
+
+Heavily oversampled records crowd every discrete pole near z = 1, where
+default-size realisations fail. The subspace here uses a strided Hankel matrix
+(stride m samples) for precise pole angles and a one-sample shift for the
+branch of each angle (the alias), after projecting out what is not free
+response: the rigid-body polynomial and a constant force's response, or, for
+a persistent input, the input's row space (MOESP).
+
+References
+----------
+.. [1] Juang, J.-N., Pappa, R. S. (1985). An eigensystem realization algorithm
+   for modal parameter identification. J. Guidance 8(5), 620-627.
+.. [2] Verhaegen, M., Dewilde, P. (1992). Subspace model identification, part 1:
+   the output-error state-space model identification class of algorithms
+   (MOESP). Int. J. Control 56(5), 1187-1210.
+.. [3] Roy, R., Kailath, T. (1989). ESPRIT: estimation of signal parameters via
+   rotational invariance techniques. IEEE Trans. ASSP 37(7), 984-995.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from physzeros.errors import IdentificationError
+
+__all__ = ["Subspace", "r_factor", "tls"]
+
+
+class Subspace:
+    """Observability subspace of a record; poles at any rank from one SVD."""
+
+    def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int):
+        N = y.size
+        self.N = N
+        # the longest tail over which the force is constant: there the windows of the
+        # record are free responses plus one fixed forced response (zero for a zero force)
+        c = u[-1]
+        nz = np.flatnonzero(u != c)
+        k0 = int(nz[-1]) + 1 if nz.size else 0
+        L = N - k0
+        # a short free tail takes fewer rows (each row needs ~4 samples of it); the
+        # order search then stops at the rank they allow
+        r_free = min(n_rows, L // 4 - 2)
+        r = r_free if (L >= N // 3 and r_free >= 4) else n_rows
+        if L >= max(N // 3, 4 * (r + 2)):
+            self.path = "free response" if c == 0.0 else "constant force"
+            z = y[k0:]
+            m = max(1, (L // 2 - 1) // r)
+            ncol = L - (r * m + 1)
+            self.m = m
+            He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
+            Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+            H = np.vstack([He, Ho])
+            # remove 1, j, j^2 along the columns: the fixed forced response of a constant
+            # force and the rigid-body mode's polynomial, which would otherwise dominate
+            # the subspace; the flexible modes' states keep full rank
+            jj = np.linspace(-1.0, 1.0, ncol)
+            P, _ = np.linalg.qr(np.column_stack([np.ones(ncol), jj, jj * jj]))
+            H = H - (H @ P) @ P.T
+        else:
+            self.path = "MOESP"
+            W = min(N // 4, 24 * r)
+            m = max(1, (W - 2) // r)
+            span = r * m + 2  # lags 0 .. r m + 1 in the output rows
+            ncol = N - span
+            if ncol < 2 * (2 * r + 2):
+                raise IdentificationError(
+                    f"record of {N} samples is too short for a subspace start with a persistent input"
+                )
+            self.m = m
+            He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
+            Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+            H = np.vstack([He, Ho])
+            U = np.stack([u[l : l + ncol] for l in range(span)])
+            # project the rows of H orthogonal to the row space of U
+            uu, su, _ = np.linalg.svd(U @ U.T, hermitian=True)
+            keep = su > su[0] * 1e-12 if su[0] > 0 else np.zeros_like(su, dtype=bool)
+            base = U.T @ uu[:, keep] / np.sqrt(su[keep])  # orthonormal basis of U's row space
+            H = H - (H @ base) @ base.T
+        self.r = r
+        # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
+        R = r_factor(H.T)
+        Us, s, _ = np.linalg.svd(R.T)
+        self.U = Us
+        self.sv = s
+
+    def poles(self, q: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unaliased pole angles per sample (rad) and |pole| at rank q."""
+        r, m = self.r, self.m
+        G = self.U[:, :q]
+        Ge, Go = G[: r + 1], G[r + 1 :]
+        Pm = tls(Ge[:-1], Ge[1:])
+        P1 = tls(Ge, Go)
+        mu, V = np.linalg.eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
+        # rough unaliased poles in the same eigenbasis
+        try:
+            rough = np.diag(np.linalg.solve(V, P1.T @ V))
+        except np.linalg.LinAlgError:
+            rough = np.linalg.eigvals(P1.T)
+        ang_m = np.angle(mu)
+        ang_1 = np.angle(rough)
+        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
+        theta = (ang_m + 2 * np.pi * lbranch) / m
+        return theta, np.abs(mu) ** (1.0 / m)
+
+
+def r_factor(A: np.ndarray) -> np.ndarray:
+    """R of ``A = QR`` for a tall ``A`` (LAPACK's dgeqrf on A's own Fortran-ordered memory, no Q).
+
+    The lean twin of ``numpy.linalg.qr(A, mode="r")`` (equal up to rounding, tested):
+    it skips numpy's copy into Fortran order, which costs as much as the
+    factorisation at these sizes.
+    """
+    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A))
+    if info != 0:  # pragma: no cover - only for invalid arguments
+        raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
+    p = A.shape[1]
+    return np.triu(qr[:p, :p])
+
+
+def tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Total-least-squares solution X of A X = B (TLS-ESPRIT; Roy & Kailath 1989)."""
+    q = A.shape[1]
+    _, _, Vh = np.linalg.svd(np.hstack([A, B]))
+    V = Vh.T
+    V12, V22 = V[:q, q:], V[q:, q:]
+    try:
+        return -np.linalg.solve(V22.T, V12.T).T
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, B, rcond=None)[0]
