@@ -1,6 +1,7 @@
-"""Benchmark physzeros sweeps: analytic configurations per second (vectorised core and end to end,
-study file to Parquet), Dask LocalCluster against the local executor, and the validate depth with
-the share of its time inside MuJoCo.
+"""Benchmark physzeros sweeps: analytic configurations per second (the closed-form modes against
+their eigh twin, the core with the paper's view, end to end from the study file to Parquet), Dask
+LocalCluster against the local executor, and the validate depth with the share of its time inside
+MuJoCo.
 
 Usage: python scripts/bench_sweep.py [--configs N] [--validate-configs N] [--workers W] [--no-dask]
 
@@ -17,10 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
+from physzeros.chunk import chain_arrays, paper_columns
 from physzeros.study import load_study
-from physzeros.sweep import DaskExecutor, LocalExecutor, _chain_arrays, chain_modes, paper_columns, run_study
+from physzeros.sweep import DaskExecutor, LocalExecutor, chain_modes, chain_modes_eigh, run_study
 
 ANALYTIC = """\
 name = "bench-analytic"
@@ -82,17 +82,18 @@ def main() -> None:
     # 1. the vectorised core, one process, no I/O
     start, stop = 0, min(study.n_configs, 1_000_000)
     params = study.configurations(start, stop)
-    arr = _chain_arrays(study, params, stop - start)
+    arr = chain_arrays(study, params, stop - start)
 
-    def core():
-        om, res = chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"])
-        return paper_columns(om, res)
-
-    t_core, _ = best(core)
-    t_modes, _ = best(lambda: chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"]))
+    args_modes = (arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"])
     n = stop - start
-    print(f"analytic core (1 process, {n} configs): {n / t_core:,.0f} configs/s "
-          f"(eigh + residues alone {n / t_modes:,.0f} configs/s)")
+    t_fast, _ = best(lambda: chain_modes(*args_modes))
+    t_eigh, _ = best(lambda: chain_modes_eigh(*args_modes))
+    t_core, _ = best(lambda: paper_columns(*chain_modes(*args_modes)))
+    t_core_eigh, _ = best(lambda: paper_columns(*chain_modes_eigh(*args_modes)))
+    print(f"modes alone (1 process, {n} configs): closed form {n / t_fast:,.0f} configs/s, "
+          f"eigh twin {n / t_eigh:,.0f} configs/s ({t_eigh / t_fast:.1f}x)")
+    print(f"analytic core = modes + paper_columns (1 process): {n / t_core:,.0f} configs/s "
+          f"(with the eigh twin {n / t_core_eigh:,.0f} configs/s, {t_core_eigh / t_core:.2f}x)")
 
     # 2. end to end: the study file to Parquet files
     rates = {}
@@ -107,8 +108,13 @@ def main() -> None:
         print(f"analytic end to end, local executor, {w} worker(s), {r.n_configs} configs in {r.n_chunks} chunks: "
               f"{rates[w]:,.0f} configs/s ({t:.2f} s)")
 
-    # 3. dask LocalCluster (2 workers) against the local executor on the same study
+    # 3. dask LocalCluster (2 workers) against the local executor on the same study, interleaved
+    #    (other processes on a shared machine move both; the best of each is the comparable pair)
     if not args.no_dask:
+        def local_run():
+            with LocalExecutor(workers=args.workers) as lx:
+                return run_study(load_study(study_file), tmp / "local-ref", executor=lx, overwrite=True)
+
         t0 = time.perf_counter()
         with DaskExecutor("local") as ex:
             t_start = time.perf_counter() - t0
@@ -116,11 +122,15 @@ def main() -> None:
             def on_dask():
                 return run_study(load_study(study_file), tmp / "dask", executor=ex, overwrite=True)
 
-            t, r = best(on_dask, repeat=2)
-        rate = r.n_configs / t
-        ref = rates[args.workers]
-        print(f"analytic end to end, dask LocalCluster (2 workers; started in {t_start:.1f} s, not counted): "
-              f"{rate:,.0f} configs/s = {rate / ref:.2f} x local with {args.workers} workers")
+            t_cold, r = best(on_dask, repeat=1)
+            t_dask = t_local = math.inf
+            for _ in range(3):
+                t_local = min(t_local, best(local_run, repeat=1)[0])
+                t_dask = min(t_dask, best(on_dask, repeat=1)[0])
+        print(f"analytic end to end, dask LocalCluster (2 workers; started in {t_start:.1f} s, not counted; "
+              f"first run {r.n_configs / t_cold:,.0f} configs/s): {r.n_configs / t_dask:,.0f} configs/s = "
+              f"{t_local / t_dask:.2f} x local with {args.workers} workers ({r.n_configs / t_local:,.0f} configs/s), "
+              "best of 3 interleaved")
 
     # 4. validate: simulate (MuJoCo, a chunk at once), identify, compare
     v_file = tmp / "validate.toml"

@@ -36,7 +36,9 @@ from physzeros.sweep import (
     DaskExecutor,
     LocalExecutor,
     chain_modes,
+    chain_modes_eigh,
     evaluate_chunk,
+    paper_columns,
     read_results,
     run_study,
 )
@@ -141,13 +143,25 @@ def test_vectorised_rows_equal_a_loop_through_modal_and_paper_view(text):
         # 1e-14 * max|alpha| grows by max|alpha|/|alpha_R|, up to ~1e-11 on these draws
         for col, ref in (("kappa", v.kappa), ("eta", v.eta), ("alpha_v", v.alpha_v), ("alpha_u", v.alpha_u)):
             np.testing.assert_allclose(row[col], ref, rtol=1e-9, err_msg=col)
-        for col, ref in (("alpha_v_break_away", v.alpha_v_break_away), ("alpha_v_rejoin", v.alpha_v_rejoin),
-                         ("alpha_v_transition", v.alpha_v_transition), ("margin", v.margin)):
+        # margins are relative distances (alpha_v - v)/|v|: on a boundary (the grid has rows
+        # exactly on one) they are rounding-level numbers, compared absolutely
+        for col, ref, atol in (("alpha_v_break_away", v.alpha_v_break_away, 0.0), ("alpha_v_rejoin", v.alpha_v_rejoin, 0.0),
+                               ("margin", v.margin, 1e-9)):
             if ref is None:
                 assert np.isnan(row[col]), col
             else:
-                np.testing.assert_allclose(row[col], ref, rtol=1e-9, err_msg=col)
-        assert (row.case, row.panel, row.nearest) == (v.case, v.panel, v.nearest)
+                np.testing.assert_allclose(row[col], ref, rtol=1e-9, atol=atol, err_msg=col)
+        # -1/(1 + kappa) has condition 1/|1 + kappa|: at kappa = -1 exactly (the grid has such
+        # rows) each solver lands within rounding of it and the value is +-1e15 or none; its
+        # reciprocal -(1 + kappa) is what both know to kappa's accuracy
+        recip = lambda x: 0.0 if x is None or np.isnan(x) else -1.0 / x  # noqa: E731
+        np.testing.assert_allclose(recip(row.alpha_v_transition), recip(v.alpha_v_transition), rtol=0,
+                                   atol=1e-9 * max(1.0, abs(v.kappa)), err_msg="1/alpha_v_transition")
+        assert (row.case, row.panel) == (v.case, v.panel)
+        if row.nearest != v.nearest:  # a tie (|margin| equal to rounding, as on a grid row) picks either
+            col = {"break-away": "margin_break_away", "re-join": "margin_rejoin", "transition": "margin_transition"}
+            np.testing.assert_allclose(abs(row[col[row.nearest]]), abs(row[col[v.nearest]]), rtol=0, atol=1e-9,
+                                       err_msg=f"nearest {row.nearest} vs {v.nearest}")
         assert bool(row.alternating_signs) == v.alternating_signs and bool(row.sign_flipped) == v.sign_flipped
         assert row.structure == ("+".join(v.predicted) or "none")
 
@@ -174,9 +188,138 @@ def test_chain_through_mujoco_agrees():
                                    rtol=0, atol=1e-9 * np.abs(a.modal.residues).max())
 
 
-def test_rigid_body_eigenvalue_is_exactly_zero():
-    om, _ = chain_modes(np.array([[1.0, 1e3, 1e-3]]), [1e6], [1.0], [0.0], [[1.0, 0, 0]], [[0, 0, 1.0]])
+@pytest.mark.parametrize("modes", [chain_modes, chain_modes_eigh], ids=["closed-form", "eigh"])
+def test_rigid_body_eigenvalue_is_exactly_zero(modes):
+    om, _ = modes(np.array([[1.0, 1e3, 1e-3]]), [1e6], [1.0], [0.0], [[1.0, 0, 0]], [[0, 0, 1.0]])
     assert om[0, 0] == 0.0 and om[0, 1] > 0
+
+
+# ------------------------------------------------------------------ the closed form vs its twins
+def _draws(n, rng, *, masses, k12, k23, k13, b=None):
+    """(n, 3) masses, springs, weights: b and c uniform in [-1, 1] unless b is given."""
+    b = rng.uniform(-1, 1, (n, 3)) if b is None else b
+    return dict(masses=masses, k12=k12, k23=k23, k13=k13, b=b, c=rng.uniform(-1, 1, (n, 3)))
+
+
+def _family(name: str, n: int = 400):
+    rng = np.random.default_rng(sum(map(ord, name)))  # a seed per family, stable across runs
+    lu = lambda lo, hi, size=n: np.exp(rng.uniform(np.log(lo), np.log(hi), size))  # noqa: E731
+    ones = np.ones(n)
+    if name == "cross spring":
+        return _draws(n, rng, masses=lu(0.1, 10, (n, 3)), k12=lu(1, 100), k23=lu(1, 100), k13=rng.uniform(0, 50, n))
+    if name == "serial":
+        return _draws(n, rng, masses=lu(0.1, 10, (n, 3)), k12=lu(1, 100), k23=lu(1, 100), k13=0 * ones)
+    if name == "heavy middle, eta -> 1":  # eta^2 = 1/(1 + 2m/mu): gap 2e-5 of omega_v^2 at mu = 1e5
+        m = np.column_stack([ones, lu(1e2, 1e5), ones * (1 + rng.uniform(-1e-3, 1e-3, n))])
+        return _draws(n, rng, masses=m, k12=10 * ones, k23=10 * (1 + rng.uniform(-1e-3, 1e-3, n)), k13=0 * ones)
+    if name == "triangle, nearly double":  # equal masses, k13 = k (1 + delta): gap ~ delta
+        return _draws(n, rng, masses=np.ones((n, 3)), k12=ones, k23=ones, k13=1 + lu(1e-7, 1e-2))
+    if name == "symmetric, symmetric drive":  # the antisymmetric mode is not driven: its residue is 0
+        m, mu, k = lu(0.1, 10), lu(0.1, 10), lu(1, 100)
+        b1, b2 = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+        return _draws(n, rng, masses=np.column_stack([m, mu, m]), k12=k, k23=k, k13=rng.uniform(0, 50, n),
+                      b=np.column_stack([b1, b2, b1]))
+    raise KeyError(name)
+
+
+FAMILIES = ["cross spring", "serial", "heavy middle, eta -> 1", "triangle, nearly double", "symmetric, symmetric drive"]
+
+
+def assert_modes_match(om, al, om_ref, al_ref, *, what: str) -> None:
+    """Frequencies to 1e-12 of the largest; residues to 1e-14 of the largest times the conditioning
+    of the reference's mode shapes, omega_v^2 / (smallest gap between the eigenvalues 0, lam_u,
+    lam_v): an eigensolver's mode shapes are that sensitive (Golub & Van Loan, 8.1.2), and the
+    residues of two nearly coincident modes with them. 1e-14 to 1e-10 relative on these draws."""
+    lam = om_ref**2
+    gap = np.minimum(lam[:, 1] - lam[:, 0], lam[:, 2] - lam[:, 1])
+    cond = np.maximum(1.0, lam[:, 2] / np.maximum(gap, 1e-300))
+    d_om = np.abs(om - om_ref).max(axis=1) / om_ref[:, 2]
+    d_al = np.abs(al - al_ref).max(axis=1) / np.abs(al_ref).max(axis=1)
+    bad = np.flatnonzero((d_om > 1e-12) | (d_al > 1e-14 * cond))
+    assert bad.size == 0, (f"{what}: {bad.size} rows differ, first {bad[0]}: omegas {om[bad[0]]} vs {om_ref[bad[0]]}, "
+                           f"residues {al[bad[0]]} vs {al_ref[bad[0]]} (allowed {1e-14 * cond[bad[0]]:.1e} relative)")
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_closed_form_modes_equal_the_eigh_twin_and_a_loop(family):
+    d = _family(family)
+    om, al = chain_modes(**d)
+    om_e, al_e = chain_modes_eigh(**d)
+    assert np.all(np.diff(om, axis=1) >= 0) and np.all(om[:, 0] == 0.0)
+    assert_modes_match(om, al, om_e, al_e, what="closed form vs batched eigh")
+    # a per-configuration loop through ChainSpec, chain_matrices and scipy's generalised eigh
+    for i in range(40):
+        spec = ChainSpec(masses=tuple(d["masses"][i]), k12=float(d["k12"][i]), k23=float(d["k23"][i]),
+                         k13=float(d["k13"][i]), b=tuple(d["b"][i]), c=tuple(d["c"][i]))
+        model = ModalModel.from_matrices(*chain_matrices(spec))
+        assert_modes_match(om[i: i + 1], al[i: i + 1], model.omegas[None], model.residues[None], what=f"row {i} vs a loop")
+
+
+def _exact_modes(d: dict, i: int, mp) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``i`` of ``d`` in 40-digit arithmetic (mpmath's Jacobi eigensolver)."""
+    m = [mp.mpf(float(x)) for x in d["masses"][i]]
+    K = mp.zeros(3)
+    for (a, b), key in (((0, 1), "k12"), ((1, 2), "k23"), ((0, 2), "k13")):
+        k = mp.mpf(float(d[key][i]))
+        K[a, a] += k
+        K[b, b] += k
+        K[a, b] -= k
+        K[b, a] -= k
+    h = mp.diag([1 / mp.sqrt(x) for x in m])
+    lam, V = mp.eigsy(h * K * h)
+    order = sorted(range(3), key=lambda j: lam[j])
+    phi = h * V
+    res = [mp.fsum(d["c"][i][r] * phi[r, j] for r in range(3)) * mp.fsum(d["b"][i][r] * phi[r, j] for r in range(3))
+           for j in order]
+    return np.array([float(mp.sqrt(max(lam[j], 0))) for j in order]), np.array([float(x) for x in res])
+
+
+@pytest.mark.parametrize("family", ["cross spring", "heavy middle, eta -> 1", "triangle, nearly double"])
+def test_closed_form_against_exact_arithmetic(family):
+    """The closed form is backward stable, like a symmetric eigensolver: residues to 1e-15 of the
+    largest times the conditioning (assert_modes_match). Where the near coincidence comes from k13
+    alone (the triangle: k13 enters one entry of the projected 2x2) it keeps every digit, where
+    eigh loses them as 1/gap (2e-9 at a gap of 1e-7)."""
+    mp = pytest.importorskip("mpmath")
+    mp.mp.dps = 40
+    d = _family(family, n=20)
+    om, al = chain_modes(**d)
+    for i in range(20):
+        om_x, al_x = _exact_modes(d, i, mp)
+        lam = om_x**2
+        cond = lam[2] / min(lam[1], lam[2] - lam[1])
+        err = np.abs(al[i] - al_x).max() / np.abs(al_x).max()
+        allowed = 1e-15 * (1.0 if family.startswith("triangle") else max(1.0, cond))
+        assert err <= allowed, f"{family} row {i}: residues {al[i]} vs {al_x}: {err:.1e} > {allowed:.1e}"
+        np.testing.assert_allclose(om[i, 1:], om_x[1:], rtol=1e-15 * 4)
+
+
+def test_exactly_double_flexible_mode():
+    # the triangle m = 1, k12 = k23 = k13 = 1: lam_u = lam_v = 3; the two residues are not
+    # unique, their sum is (what ModalModel.minimal keeps of one mode)
+    args = dict(masses=[[1.0, 1.0, 1.0]], k12=[1.0], k23=[1.0], k13=[1.0], b=[[1.0, 0.2, 0.0]], c=[[0.0, 0.3, 1.0]])
+    om, al = chain_modes(**args)
+    om_e, al_e = chain_modes_eigh(**args)
+    np.testing.assert_allclose(om, om_e, rtol=0, atol=1e-15 * 3)
+    np.testing.assert_allclose(al[0, 1] + al[0, 2], al_e[0, 1] + al_e[0, 2], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(al[0, 0], al_e[0, 0], rtol=1e-15)
+
+
+def test_symmetric_drive_gives_a_rounding_level_residue_that_modal_drops():
+    d = _family("symmetric, symmetric drive", n=200)
+    om, al = chain_modes(**d)
+    # the chain m -k- mu -k- m with k13: the antisymmetric mode (1, 0, -1) has lam = (k + 2 k13)/m,
+    # the symmetric flexible one lam = k (1/m + 2/mu); k13 raises only the first, so either is lower
+    m, mu, k, k13 = d["masses"][:, 0], d["masses"][:, 1], d["k12"], d["k13"]
+    lam_anti = (k + 2 * k13) / m
+    lam_sym = k * (1 / m + 2 / mu)
+    anti = np.where(lam_anti < lam_sym, 1, 2)
+    a_anti = al[np.arange(200), anti]
+    assert np.all(np.abs(a_anti) <= 1e-15 * np.abs(al).max(axis=1)), np.abs(a_anti).max()
+    np.testing.assert_allclose(om[np.arange(200), anti], np.sqrt(lam_anti), rtol=1e-14)
+    cols = paper_columns(om, al)
+    assert not cols["paper"].any()
+    assert all("minimal form has 2 modes" in r for r in cols["paper_reason"].to_pylist())
 
 
 # ------------------------------------------------------------------ files, executors, resume
@@ -216,10 +359,13 @@ def test_dask_local_cluster_equals_local_executor(tmp_path):
     with LocalExecutor(workers=1) as ex:
         run_study(s, tmp_path / "local", executor=ex)
     with DaskExecutor("local") as ex:  # a real LocalCluster of 2 processes on 127.0.0.1
-        assert ex.workers == 2
+        assert ex.workers == 2 and ex.workers_write  # same machine: the workers write, receipts come back
         r = run_study(s, tmp_path / "dask", executor=ex)
-    assert r.chunks_run == 6
+        ex.workers_write = False  # as for a remote cluster: the rows come back, this process writes
+        r2 = run_study(s, tmp_path / "dask-rows", executor=ex)
+    assert r.chunks_run == r2.chunks_run == 6 and r.write_seconds > 0
     assert_tables_identical(read_results(tmp_path / "dask"), read_results(tmp_path / "local"))
+    assert_tables_identical(read_results(tmp_path / "dask-rows"), read_results(tmp_path / "local"))
 
 
 KILL_STUDY = "chunk_size = 2000\n" + BASE + textwrap.dedent(

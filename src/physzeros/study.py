@@ -127,7 +127,7 @@ DEFAULT_CHUNK_SIZE = {"analytic": 65536, "validate": 64}
 #: and its index only, never on the chunk size.
 SAMPLE_BLOCK = 65536
 #: Bumped whenever the meaning of a study or of its results changes; part of the hash.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 _TOP_KEYS = ("name", "depth", "chunk_size", "base", "vary", "validate")
 _CHAIN_KEYS = ("masses", "k12", "k23", "k13", "b", "c", "timestep", "integrator", "name")

@@ -1,0 +1,329 @@
+r"""The rows of one chunk of a sweep: a pure function of the study and the chunk's index.
+
+:func:`evaluate_chunk` computes them wherever an executor
+(:mod:`physzeros.executors`) puts it; :mod:`physzeros.chunkio` writes them.
+For a chain base the modes of the whole chunk come from the closed form of
+:func:`physzeros.chainmodes.chain_modes`; for an MJCF base every
+configuration is linearised through MuJoCo. Then :func:`paper_columns` gives
+the paper's view of every row, vectorised:
+
+.. math::
+
+    \kappa = \alpha_u/\alpha_v, \quad \eta = \omega_u/\omega_v, \quad
+    \alpha_{v,\mathrm{break}} = \frac{1-\eta^2}{(\eta + \sqrt{-\kappa})^2}, \quad
+    \alpha_{v,\mathrm{rejoin}} = \frac{1-\eta^2}{(\eta - \sqrt{-\kappa})^2}, \quad
+    \alpha_{v,\mathrm{trans}} = \frac{-1}{1+\kappa},
+
+and the structure by :func:`physzeros.paper.classify_closed_form`. Rows that
+are not the paper's system (a cancelled mode, equal frequencies,
+alpha_R = 0) are finished one by one through :class:`~physzeros.modal.ModalModel`
+and :func:`~physzeros.paper.paper_view`, exactly as a loop would. The
+columns are listed in :mod:`physzeros.sweep`; depth "validate" adds those of
+:mod:`physzeros.chunk_validate`.
+
+References
+----------
+.. [1] "On the zeros of an undamped three-DoF flexible system" (the seed paper),
+   THEORY.md sections 3 and 4.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from physzeros.chainmodes import chain_modes
+from physzeros.errors import NotPaperSystemError
+from physzeros.modal import OMEGA_RTOL, RESIDUE_RTOL, ModalModel
+from physzeros.paper import STRUCTURES, classify_closed_form, paper_view, structure_code
+from physzeros.study import ChainBase, Study
+
+__all__ = [
+    "STRUCTURE_NAMES",
+    "ChunkResult",
+    "evaluate_chunk",
+    "paper_columns",
+    "chain_arrays",
+    "mjcf_fields",
+]
+
+#: The ``structure`` strings, indexed by ``structure_code``.
+STRUCTURE_NAMES = tuple("+".join(s) if s else "none" for s in STRUCTURES)
+_CASES = ("a", "b", "c", "d")
+_PANELS = ("top", "bottom")
+_NEAREST = ("break-away", "re-join", "transition")
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """The rows of one chunk and what they cost.
+
+    Attributes
+    ----------
+    index : int
+        Chunk index.
+    table : pyarrow.Table
+        One row per configuration of the chunk, in order.
+    seconds : float, s
+        Wall time of :func:`evaluate_chunk`.
+    mujoco_seconds : float, s
+        Of which inside MuJoCo (linearisation or simulation).
+    identify_seconds : float, s
+        Of which identifying and comparing (depth "validate").
+    """
+
+    index: int
+    table: pa.Table
+    seconds: float
+    mujoco_seconds: float = 0.0
+    identify_seconds: float = 0.0
+
+
+def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult:
+    """Compute the rows of chunk ``index`` of ``study`` (a pure function of both).
+
+    Parameters
+    ----------
+    study : Study
+    index : int
+        ``0 <= index < study.n_chunks``.
+    nthread : int
+        Threads MuJoCo may use for a batch of simulations (depth "validate").
+
+    Returns
+    -------
+    ChunkResult
+    """
+    t0 = time.perf_counter()
+    start, stop = study.chunk_bounds(index)
+    n = stop - start
+    params = study.configurations(start, stop)
+    cols: dict[str, object] = {"config": np.arange(start, stop, dtype=np.int64)}
+    cols.update(params)
+    t_mj = 0.0
+    analyses = None
+    if isinstance(study.base, ChainBase):
+        arr = chain_arrays(study, params, n)
+        omegas, residues = chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"])
+    else:
+        from physzeros.analysis import analyze_mjmodel
+
+        base_model = study.base.load()
+        analyses = []
+        t1 = time.perf_counter()
+        for i in range(n):
+            m = _mjcf_model_for(base_model, study, params, i)
+            analyses.append(analyze_mjmodel(m, name=Path(study.base.path).name, actuator=study.base.actuator, sensor=study.base.sensor))
+        t_mj += time.perf_counter() - t1
+        omegas = np.array([a.modal.omegas for a in analyses])
+        residues = np.array([a.modal.residues for a in analyses])
+    for j in range(omegas.shape[1]):
+        cols[f"omega_{j + 1}"] = omegas[:, j]
+    for j in range(omegas.shape[1]):
+        cols[f"alpha_{j + 1}"] = residues[:, j]
+    cols.update(paper_columns(omegas, residues))
+    t_id = 0.0
+    if study.depth == "validate":
+        from physzeros.chunk_validate import validate_columns  # simulate and identify: only at this depth
+
+        vcols, t_sim, t_id = validate_columns(study, params, omegas, residues, start, analyses, nthread)
+        t_mj += t_sim
+        cols.update(vcols)
+    table = pa.table(cols)
+    return ChunkResult(index=index, table=table, seconds=time.perf_counter() - t0, mujoco_seconds=t_mj, identify_seconds=t_id)
+
+
+
+# --------------------------------------------------------------------------- the paper's view, vectorised
+def _dictionary(codes: np.ndarray, names: tuple[str, ...]) -> pa.DictionaryArray:
+    """A dictionary-encoded string column with a fixed dictionary; code -1 is null."""
+    codes = np.ascontiguousarray(codes, dtype=np.int8)
+    n = codes.size
+    mask = codes < 0
+    if mask.any():
+        valid = pa.py_buffer(np.packbits(~mask, bitorder="little"))
+        idx = pa.Array.from_buffers(pa.int8(), n, [valid, pa.py_buffer(np.where(mask, 0, codes).astype(np.int8))])
+    else:
+        idx = pa.Array.from_buffers(pa.int8(), n, [None, pa.py_buffer(codes)])
+    return pa.DictionaryArray.from_arrays(idx, pa.array(names, type=pa.string()))
+
+
+def paper_columns(omegas: np.ndarray, residues: np.ndarray) -> dict[str, pa.Array | np.ndarray]:
+    """The paper's view and the zero structure of many modal models, vectorised.
+
+    Parameters
+    ----------
+    omegas : (n, n_modes) ndarray, rad/s, ascending per row (0 for a rigid-body mode)
+    residues : (n, n_modes) ndarray
+
+    Returns
+    -------
+    dict of column name -> (n,) array
+        The columns ``paper`` .. ``paper_reason`` listed in :mod:`physzeros.sweep`.
+
+    Notes
+    -----
+    Rows with three distinct modes, a rigid-body mode first and no residue
+    below :data:`physzeros.modal.RESIDUE_RTOL` of the largest are the paper's
+    system and are classified by the closed form; every other row goes
+    through ``ModalModel(...)`` (roots of the minimal N(S)) and
+    :func:`~physzeros.paper.paper_view`, one by one.
+    """
+    omegas = np.asarray(omegas, dtype=float)
+    residues = np.asarray(residues, dtype=float)
+    n, nm = omegas.shape
+    if nm == 3:
+        w0, w_u, w_v = omegas[:, 0], omegas[:, 1], omegas[:, 2]
+        aR, au, av = residues[:, 0], residues[:, 1], residues[:, 2]
+        thr = RESIDUE_RTOL * np.maximum(np.maximum(np.abs(aR), np.abs(au)), np.abs(av))
+        gap = OMEGA_RTOL * w_v
+        fast = (w0 == 0.0) & (w_u - w0 > gap) & (w_v - w_u > gap) & (np.abs(aR) > thr) & (np.abs(au) > thr) & (np.abs(av) > thr)
+    else:
+        fast = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(fast)
+    if idx.size == n:  # the common case: every row is the paper's system, no scatter
+        out = _closed_form_rows(omegas, residues)
+    else:
+        f = np.full
+        out = {
+            "paper": np.zeros(n, dtype=bool),
+            "sign_flipped": np.zeros(n, dtype=bool),
+            **{k: f(n, np.nan) for k in ("alpha_u", "alpha_v", "kappa", "eta")},
+            "structure_code": np.zeros(n, dtype=np.int8),
+            "case": f(n, -1, dtype=np.int8),
+            "panel": f(n, -1, dtype=np.int8),
+            **{f"alpha_v_{k}": f(n, np.nan) for k in ("break_away", "rejoin", "transition")},
+            **{f"margin_{k}": f(n, np.nan) for k in ("break_away", "rejoin", "transition")},
+            "margin": f(n, np.nan),
+            "nearest": f(n, -1, dtype=np.int8),
+            "alternating_signs": np.zeros(n, dtype=bool),
+        }
+        if idx.size:
+            for k, v in _closed_form_rows(omegas[idx], residues[idx]).items():
+                out[k][idx] = v
+    reasons = None
+    slow = np.flatnonzero(~fast)
+    if slow.size:
+        reasons = np.full(n, None, dtype=object)
+        for i in slow:
+            _slow_row(out, reasons, i, ModalModel(omegas[i], residues[i]))
+    out["structure"] = _dictionary(out["structure_code"], STRUCTURE_NAMES)
+    out["case"] = _dictionary(out["case"], _CASES)
+    out["panel"] = _dictionary(out["panel"], _PANELS)
+    out["nearest"] = _dictionary(out["nearest"], _NEAREST)
+    out["paper_reason"] = pa.nulls(n, pa.string()) if reasons is None else pa.array(reasons, type=pa.string())
+    return out
+
+
+def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.ndarray]:
+    """The columns ``paper`` .. ``alternating_signs`` of rows that are all the paper's system."""
+    aR, au, av = residues[:, 0], residues[:, 1], residues[:, 2]
+    alpha_u, alpha_v = au / aR, av / aR
+    kappa = alpha_u / alpha_v
+    eta = omegas[:, 1] / omegas[:, 2]
+    e2 = eta * eta
+    neg = kappa < 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.sqrt(np.where(neg, -kappa, 0.0))
+        brk = np.where(neg, (1 - e2) / (eta + r) ** 2, np.nan)
+        rej = np.where(neg & (eta != r), (1 - e2) / (eta - r) ** 2, np.nan)
+        trans = np.where(kappa != -1.0, -1.0 / (1.0 + kappa), np.nan)
+        margins = [(alpha_v - v) / np.abs(v) for v in (brk, rej, trans)]
+    absm = [np.abs(m) for m in margins]
+    mmin = np.fmin(np.fmin(absm[0], absm[1]), absm[2])  # NaN only where none exists
+    # the first of the smallest, as argmin over (NaN -> inf) would pick
+    near = np.where(absm[0] == mmin, 0, np.where(absm[1] == mmin, 1, 2)).astype(np.int8)
+    near[np.isnan(mmin)] = -1
+    return {
+        "paper": np.ones(aR.size, dtype=bool),
+        "sign_flipped": aR < 0,
+        "alpha_u": alpha_u,
+        "alpha_v": alpha_v,
+        "kappa": kappa,
+        "eta": eta,
+        "structure_code": classify_closed_form(kappa, eta, alpha_v),
+        "case": np.where(kappa > 0, 0, np.where(kappa >= -e2, 1, np.where(kappa >= -1.0, 2, 3))).astype(np.int8),
+        "panel": np.where(alpha_v > 0, 0, 1).astype(np.int8),
+        "alpha_v_break_away": brk,
+        "alpha_v_rejoin": rej,
+        "alpha_v_transition": trans,
+        "margin_break_away": margins[0],
+        "margin_rejoin": margins[1],
+        "margin_transition": margins[2],
+        "margin": mmin,
+        "nearest": near,
+        "alternating_signs": (alpha_u < 0) & (alpha_v > 0),
+    }
+
+
+def _slow_row(out: dict, reasons: np.ndarray, i: int, model: ModalModel) -> None:
+    """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any."""
+    out["structure_code"][i] = structure_code(model.structure())
+    try:
+        v = paper_view(model)
+    except NotPaperSystemError as exc:
+        reasons[i] = str(exc)
+        return
+    nan = float("nan")
+    out["paper"][i] = True
+    out["sign_flipped"][i] = v.sign_flipped
+    out["alpha_u"][i] = v.alpha_u
+    out["alpha_v"][i] = v.alpha_v
+    out["kappa"][i] = v.kappa
+    out["eta"][i] = v.eta
+    out["structure_code"][i] = structure_code(v.predicted)
+    out["case"][i] = _CASES.index(v.case)
+    out["panel"][i] = _PANELS.index(v.panel)
+    for col, val in (("break_away", v.alpha_v_break_away), ("rejoin", v.alpha_v_rejoin), ("transition", v.alpha_v_transition)):
+        out[f"alpha_v_{col}"][i] = nan if val is None else val
+        out[f"margin_{col}"][i] = nan if val is None else (v.alpha_v - val) / abs(val)
+    out["margin"][i] = nan if v.margin is None else v.margin
+    out["nearest"][i] = -1 if v.nearest is None else _NEAREST.index(v.nearest)
+    out["alternating_signs"][i] = v.alternating_signs
+
+
+
+# --------------------------------------------------------------------------- configurations
+def chain_arrays(study: Study, params: dict[str, np.ndarray], n: int) -> dict[str, np.ndarray]:
+    """Full (n, 3) masses, b, c and (n,) springs of a chain base with the parameters applied."""
+    spec = study.base.spec
+    arr = {
+        "masses": np.tile(np.array(spec.masses), (n, 1)),
+        "b": np.tile(np.array(spec.b), (n, 1)),
+        "c": np.tile(np.array(spec.c), (n, 1)),
+        "k12": np.full(n, spec.k12),
+        "k23": np.full(n, spec.k23),
+        "k13": np.full(n, spec.k13),
+    }
+    for p in study.parameters:
+        if p.index >= 0:
+            arr[p.target][:, p.index] = params[p.name]
+        else:
+            arr[p.target][:] = params[p.name]
+    return arr
+
+
+def _mjcf_model_for(base_model, study: Study, params: dict[str, np.ndarray], i: int):
+    """A copy of the MJCF base with configuration ``i``'s values (mj_setConst rerun)."""
+    import mujoco
+
+    m = copy.copy(base_model)
+    for p in study.parameters:
+        getattr(m, p.target)[p.index] = params[p.name][i]
+    mujoco.mj_setConst(m, mujoco.MjData(m))
+    return m
+
+
+def mjcf_fields(base_model, study: Study, params: dict[str, np.ndarray], n: int) -> dict[str, np.ndarray]:
+    """Per-simulation body_mass / tendon_stiffness / jnt_stiffness arrays (only the varied fields)."""
+    out = {}
+    for p in study.parameters:
+        if p.target not in out:
+            out[p.target] = np.tile(np.array(getattr(base_model, p.target), dtype=float), (n, 1))
+        out[p.target][:, p.index] = params[p.name]
+    return out
