@@ -18,9 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from physzeros.chunk import chain_arrays, paper_columns
 from physzeros.study import load_study
-from physzeros.sweep import DaskExecutor, LocalExecutor, chain_modes, chain_modes_eigh, run_study
+from physzeros.sweep import DaskExecutor, LocalExecutor, chain_modes, chain_modes_eigh, read_results, run_study
 
 ANALYTIC = """\
 name = "bench-analytic"
@@ -47,7 +49,7 @@ k12 = 324.0
 k23 = 324.0
 b = [1.0, 0.0, 0.0]
 c = [0.0, -0.1, 1.0]
-timestep = 0.005   # omega_max dt ~ 0.13: the identifier inverts RK4's map, so short records lose nothing
+timestep = 0.015   # omega_max dt ~ 0.3, the fewest steps meeting the targets (bench_validate.py): the identifier inverts RK4's map exactly
 [vary]
 m2 = {{ linspace = [4.0, 12.0, {n1}] }}
 k12 = {{ linspace = [250.0, 400.0, {n2}] }}
@@ -142,9 +144,13 @@ def main() -> None:
             t0 = time.perf_counter()
             r = run_study(s, tmp / f"validate{w}", executor=ex, overwrite=True)
             t = time.perf_counter() - t0
+        rows = read_results(tmp / f"validate{w}")
+        worst = {k: float(np.nanmax(rows.column(f"error_{k}").to_numpy())) for k in ("omega", "residue", "zeros")}
         print(f"validate, local executor, {w} worker(s), {r.n_configs} configs: {r.n_configs / t:,.1f} configs/s; "
               f"inside MuJoCo {100 * r.mujoco_share:.0f} % of compute, identify+compare "
-              f"{100 * r.identify_seconds / r.compute_seconds:.0f} %")
+              f"{100 * r.identify_seconds / r.compute_seconds:.0f} %; agree {int(rows.column('agree').to_numpy().sum())}/"
+              f"{r.n_configs}, worst errors omega {worst['omega']:.1e}, residue {worst['residue']:.1e}, "
+              f"zeros {worst['zeros']:.1e}")
     import shutil
 
     shutil.rmtree(tmp, ignore_errors=True)

@@ -36,6 +36,7 @@ from mujoco import batch as mj_batch
 from physzeros.analysis import analyze_mjmodel
 from physzeros.chain import ChainSpec, to_xml
 from physzeros.mjcf import load_model, load_model_string
+from physzeros.signals import VALIDATION_PERIODS
 from physzeros.validate import validate, validate_many, validate_mjmodel
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -62,7 +63,7 @@ def meets(v) -> bool:
 
 
 def shipped_models(repeat: int) -> None:
-    print("(a) shipped models at their own timestep (RK4, pulse, 3 periods)")
+    print(f"(a) shipped models at their own timestep (RK4, pulse, the default {VALIDATION_PERIODS:g} periods)")
     print(f"{'model':36s} {'dt':>8s} {'steps':>6s} {'ms':>7s} {'omega':>9s} {'residue':>9s} {'zeros':>9s} agree")
     for path in sorted(MODELS.glob("*.xml")):
         t, v = median_time(lambda: validate(path), repeat)

@@ -253,7 +253,7 @@ def assert_same(a, b, path="result"):
 
 
 def test_perturbed_roots_are_modal_models_bit_for_bit():
-    from physzeros.validate import _roots_of
+    from physzeros.validate import _model_roots, _roots_of
 
     rng = np.random.default_rng(5)
     cases = [(rng.uniform(0, 30, n), rng.normal(size=n)) for n in (1, 2, 3, 4, 5) for _ in range(40)]
@@ -265,20 +265,21 @@ def test_perturbed_roots_are_modal_models_bit_for_bit():
     ]
     for om, al in cases:
         got = _roots_of(om, al, 1e-9)
-        want = ModalModel(om, al).S_roots(degree_rtol=1e-9)
+        want = _model_roots(om, al, 1e-9)
         np.testing.assert_array_equal(got, want, err_msg=f"omegas {om}, residues {al}")
 
 
 @pytest.mark.parametrize("name", ["case_b_top_cnmp_quartet.xml", "degree_drop_real_pair.xml", "case_c_top_two_real_pairs.xml"])
 def test_zero_std_and_structure_check_equal_their_twins(name):
-    from physzeros.validate import _structure_uncertain, _structure_uncertain_reference, _zero_std, _zero_std_reference
+    from physzeros.validate import _model_roots, _structure_uncertain, _zero_std
 
     ident = validate(MODELS / name).identification
     m, rtol = ident.model, ident.degree_rtol
     for k in (1.0, 1e3, 1e6):  # noise-free errors bars, then ones that reach a degree drop or a type change
         sw, sa = ident.omega_std * k, ident.residue_std * k
-        np.testing.assert_array_equal(_zero_std(m, sw, sa, rtol), _zero_std_reference(m, sw, sa, rtol))
-        assert _structure_uncertain(m, sw, sa, rtol, 6.0) == _structure_uncertain_reference(m, sw, sa, rtol, 6.0)
+        slow = {"roots": _model_roots}  # the twin: one ModalModel per perturbation
+        np.testing.assert_array_equal(_zero_std(m, sw, sa, rtol), _zero_std(m, sw, sa, rtol, **slow))
+        assert _structure_uncertain(m, sw, sa, rtol, 6.0) == _structure_uncertain(m, sw, sa, rtol, 6.0, **slow)
 
 
 def test_validate_many_workers_equal_the_serial_path_and_a_loop():

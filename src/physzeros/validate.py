@@ -235,12 +235,19 @@ def _roots_of(omegas: np.ndarray, residues: np.ndarray, degree_rtol: float) -> n
     return _poly_roots(numerator_coefficients(np.array(om), np.array(al), degree_rtol=degree_rtol))
 
 
-def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndarray:
+def _model_roots(omegas: np.ndarray, residues: np.ndarray, degree_rtol: float) -> np.ndarray:
+    """The slow, obvious twin of :func:`_roots_of`: through a ``ModalModel``."""
+    return ModalModel(omegas, residues).S_roots(degree_rtol=degree_rtol)
+
+
+def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_roots_of) -> np.ndarray:
     """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences.
 
     Each parameter in turn is moved by one standard error; the zeros, matched
     with multiplicity, move by ``dz_i``; the standard error is
     ``sqrt(sum over parameters of dz^2)`` (inf when a move changes the degree).
+    ``roots`` solves N(S) of the moved model (:func:`_model_roots` is the twin
+    the tests compare with).
     """
     base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
     if base.size == 0:
@@ -257,7 +264,7 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndar
                 om[i] += sd
             else:
                 al[i] += sd
-            pert = np.array([z.s for z in classify_roots(_roots_of(om, al, degree_rtol))])
+            pert = np.array([z.s for z in classify_roots(roots(om, al, degree_rtol))])
             if pert.size != base.size:
                 return np.full(base.size, np.inf)  # the degree itself is uncertain
             ia, ib, _ = match_zeros(pert, base)
@@ -267,7 +274,7 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndar
     return np.sqrt(var)
 
 
-def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas) -> bool:
+def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas, *, roots=_roots_of) -> bool:
     """Whether moving any one parameter by +-sigmas standard errors changes the structure."""
     ref = model.structure(degree_rtol=degree_rtol)
     for which, stds in (("omega", omega_std), ("residue", residue_std)):
@@ -278,50 +285,7 @@ def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol,
                     om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
                 else:
                     al[i] += sign * sigmas * sd
-                if structure_of_roots(_roots_of(om, al, degree_rtol)) != ref:
-                    return True
-    return False
-
-
-def _zero_std_reference(model: ModalModel, omega_std, residue_std, degree_rtol) -> np.ndarray:
-    """The slow, obvious twin of :func:`_zero_std`: one ``ModalModel`` per perturbation (for tests)."""
-    base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
-    if base.size == 0:
-        return np.zeros(0)
-    var = np.zeros(base.size)
-    for which, stds in (("omega", omega_std), ("residue", residue_std)):
-        for i, sd in enumerate(stds):
-            if not np.isfinite(sd):
-                return np.full(base.size, np.inf)
-            if sd == 0.0:
-                continue
-            om, al = model.omegas.copy(), model.residues.copy()
-            if which == "omega":
-                om[i] += sd
-            else:
-                al[i] += sd
-            pert = np.array([z.s for z in ModalModel(om, al).zeros(degree_rtol=degree_rtol)])
-            if pert.size != base.size:
-                return np.full(base.size, np.inf)
-            ia, ib, _ = match_zeros(pert, base)
-            dz = np.zeros(base.size)
-            dz[ib] = np.abs(pert[ia] - base[ib])
-            var += dz**2
-    return np.sqrt(var)
-
-
-def _structure_uncertain_reference(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas) -> bool:
-    """The slow, obvious twin of :func:`_structure_uncertain` (for tests)."""
-    ref = model.structure(degree_rtol=degree_rtol)
-    for which, stds in (("omega", omega_std), ("residue", residue_std)):
-        for i, sd in enumerate(stds):
-            for sign in (-1.0, 1.0):
-                om, al = model.omegas.copy(), model.residues.copy()
-                if which == "omega":
-                    om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
-                else:
-                    al[i] += sign * sigmas * sd
-                if ModalModel(om, al).structure(degree_rtol=degree_rtol) != ref:
+                if structure_of_roots(roots(om, al, degree_rtol)) != ref:
                     return True
     return False
 
