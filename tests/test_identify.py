@@ -310,9 +310,7 @@ def test_not_from_rest_warns(good):
 
 
 def test_mujoco_record():
-    pytest.importorskip("mujoco")
-    chain = pytest.importorskip("physzeros.chain")
-    simulate = pytest.importorskip("physzeros.simulate")
+    from physzeros import chain, simulate
     import mujoco
 
     residues = np.array([1.0, -0.4, 0.6])

@@ -130,7 +130,7 @@ def test_validation_with_mismatched_lengths(tmp_path):
 
 
 # ------------------------------------------------------------------------- CLI
-cli = pytest.importorskip("physzeros.cli")
+from physzeros import cli  # noqa: E402
 
 
 def test_cli_locus_summary_json_and_plot(tmp_path, capsys):

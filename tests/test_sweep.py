@@ -280,7 +280,7 @@ def test_closed_form_against_exact_arithmetic(family):
     largest times the conditioning (assert_modes_match). Where the near coincidence comes from k13
     alone (the triangle: k13 enters one entry of the projected 2x2) it keeps every digit, where
     eigh loses them as 1/gap (2e-9 at a gap of 1e-7)."""
-    mp = pytest.importorskip("mpmath")
+    import mpmath as mp  # a test dependency (pyproject [test])
     mp.mp.dps = 40
     d = _family(family, n=20)
     om, al = chain_modes(**d)

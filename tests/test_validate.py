@@ -320,3 +320,11 @@ def test_cli_validate_folder_with_a_bad_file_exits_2(tmp_path, capsys):
     assert status == 2
     assert "1 of 2 models agree; 1 could not be validated" in out
     assert "bad.xml" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", ["chirp", "multisine", "random"])
+def test_noisy_persistent_inputs_validate_with_the_default_noisy_length(kind):
+    # 2 periods are exact without noise; at 60 dB these inputs need the longer
+    # default record (NOISY_VALIDATION_PERIODS) to resolve the modes
+    v = validate(MODELS / "case_c_top_cnmp_quartet.xml", input_kind=kind, noise_snr_db=60.0, seed=3)
+    assert v.agree and list(v.identified_structure) == ["CMP-CNMP"], v.summary()

@@ -39,6 +39,7 @@ __all__ = [
     "DEFAULT_INPUT",
     "DEFAULT_PERIODS",
     "VALIDATION_PERIODS",
+    "NOISY_VALIDATION_PERIODS",
 ]
 
 #: Names :func:`chirp` accepts for ``sweep``.
@@ -54,6 +55,9 @@ DEFAULT_PERIODS = 3.0
 #: models each integrator exactly, so 2 periods meet the accuracy targets at
 #: any step size (scripts/bench_validate.py), and fewer steps is faster.
 VALIDATION_PERIODS = 2.0
+#: The same for a noisy validation record: chirp and multisine records at 60 dB
+#: need about 5 periods to come out right (measured on the shipped models).
+NOISY_VALIDATION_PERIODS = 5.0
 
 
 def _n_steps(n_steps: int) -> int:

@@ -31,7 +31,7 @@ from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
 from physzeros.blas import one_blas_thread
 from physzeros.mjcf import load_model
-from physzeros.signals import VALIDATION_PERIODS
+from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.modal import (
     OMEGA_RTOL,
     RESIDUE_RTOL,
@@ -433,7 +433,7 @@ def validate_mjmodel(
     actuator: str | None = None,
     sensor: str | None = None,
     input_kind: str = DEFAULT_INPUT,
-    periods: float = VALIDATION_PERIODS,
+    periods: float | None = None,
     integrator: str | None = None,
     timestep: float | None = None,
     noise_snr_db: float | None = None,
@@ -450,7 +450,10 @@ def validate_mjmodel(
     """
     analysis = analytic if analytic is not None else analyze_mjmodel(mjmodel, name=name, actuator=actuator, sensor=sensor)
     dt = float(timestep) if timestep is not None else float(mjmodel.opt.timestep)
-    u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noise_snr_db is not None,
+    noisy = noise_snr_db is not None
+    if periods is None:
+        periods = NOISY_VALIDATION_PERIODS if noisy else VALIDATION_PERIODS
+    u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noisy,
                     steps=steps)
     resp = simulate(mjmodel, u, actuator=actuator, sensor=sensor, integrator=integrator, timestep=timestep, input_kind=input_kind)
     if noise_snr_db is not None:
@@ -465,7 +468,7 @@ def validate(
     actuator: str | None = None,
     sensor: str | None = None,
     input_kind: str = DEFAULT_INPUT,
-    periods: float = VALIDATION_PERIODS,
+    periods: float | None = None,
     integrator: str | None = None,
     timestep: float | None = None,
     noise_snr_db: float | None = None,
@@ -483,9 +486,10 @@ def validate(
         Names, required when the model has several.
     input_kind : str
         "pulse" (default), "step", "chirp", "multisine" or "random".
-    periods : float
-        Record length in periods of the slowest flexible mode (default 2);
-        with noise, also in periods of the beat of the closest two modes
+    periods : float, optional
+        Record length in periods of the slowest flexible mode; with noise,
+        also in periods of the beat of the closest two modes. Default 2
+        noise-free (exact data), 5 with noise (more samples against it)
         (see :func:`record_steps`).
     integrator, timestep : optional
         Override the model's own (s for the timestep).

@@ -7,7 +7,7 @@ import sys
 from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, print_json, table
 from physzeros.cli.analyze import render as render_analysis
 from physzeros.errors import InputError
-from physzeros.signals import VALIDATION_PERIODS
+from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.simulate import DEFAULT_INPUT, INPUT_KINDS, INTEGRATORS
 
 
@@ -22,7 +22,9 @@ def register(sub) -> None:
     p.add_argument("model", nargs="?", default=None, help="an MJCF file or a folder of them (default: the shipped models/)")
     add_selection_args(p)
     p.add_argument("--input", default=DEFAULT_INPUT, choices=INPUT_KINDS, help=f"force input (default {DEFAULT_INPUT})")
-    p.add_argument("--periods", type=float, default=VALIDATION_PERIODS, help=f"record length in periods of the slowest flexible mode (default {VALIDATION_PERIODS:g})")
+    p.add_argument("--periods", type=float, default=None,
+                   help=f"record length in periods of the slowest flexible mode (default {VALIDATION_PERIODS:g}; "
+                   f"{NOISY_VALIDATION_PERIODS:g} with --noise-snr)")
     p.add_argument("--steps", type=int, default=None, help="record length in steps (instead of --periods)")
     p.add_argument("--integrator", choices=INTEGRATORS, default=None, help="override the model's integrator")
     p.add_argument("--timestep", type=float, default=None, help="override the model's timestep, s")
