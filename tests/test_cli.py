@@ -137,3 +137,34 @@ def test_folder_with_a_bad_file_reports_the_rest_and_exits_2(tmp_path, capsys):
     assert [r["model"] for r in rows] == ["bad.xml", "good.xml"]
     assert "no actuator" in rows[0]["error"] and rows[1]["structure"] == ["MMP", "MMP"]
     assert err.strip() == "physzeros analyze: error: bad.xml: the model has no actuator: add one actuator to the MJCF file"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "{models}/collocated.xml", "-o", "{missing}/r.csv"],
+        ["analyze", "{models}/collocated.xml", "--plot", "{missing}/x.png"],
+        ["locus", "--kappa", "-0.5", "--eta", "0.5", "--plot", "{missing}/l.png"],
+        ["validate", "{models}/collocated.xml", "--plot", "{missing}/v.png"],
+        ["generate", "--masses", "1,1,1", "--springs", "1,1", "-o", "{missing}/g.xml"],
+    ],
+)
+def test_unwritable_output_is_refused_before_any_work(tmp_path, capsys, argv):
+    argv = [a.replace("{models}", str(MODELS)).replace("{missing}", str(tmp_path / "no" / "such")) for a in argv]
+    status, _, err = run_cli(capsys, *argv)
+    assert status == 2 and "does not exist" in err and len(err.strip().splitlines()) == 1
+
+
+def test_force_limited_motor_is_not_clipped_silently(tmp_path, capsys):
+    xml = (MODELS / "collocated.xml").read_text().replace('forcelimited="false"', 'forcelimited="true" forcerange="-0.1 0.1"')
+    f = tmp_path / "limited.xml"
+    f.write_text(xml)
+    status, _, err = run_cli(capsys, "validate", str(f))
+    assert status == 2 and "forcerange" in err
+    # within the range the record is honest and validates
+    assert run_cli(capsys, "validate", str(f), "--amplitude", "0.05")[0] == 0
+
+
+def test_locus_refuses_kappa_zero(capsys):
+    status, _, err = run_cli(capsys, "locus", "--kappa", "0", "--eta", "0.5")
+    assert status == 2 and "alpha_u = 0" in err

@@ -395,3 +395,11 @@ def identify_module():
     import importlib
 
     return importlib.import_module("physzeros.identify")  # the package re-exports the function under this name
+
+
+def test_constant_offset_warns_even_though_it_inflates_the_residual(good):
+    # an encoder offset on every sample: the fit's residual grows with it, so the
+    # check on y[0] must use the noise seen in the data, not the residual
+    u, y, dt = good
+    with pytest.warns(IdentificationWarning, match="not start from rest"):
+        identify(u, y + 0.04 * np.abs(y).max(), dt)

@@ -181,3 +181,14 @@ def test_structure_codes():
         assert structure_code(s) == i
     with pytest.raises(InputError, match="not one the paper"):
         structure_code(["CMP-CNMP", "MMP"])
+
+
+def test_margin_counts_only_the_own_panels_special_values():
+    # case (a), top: the transition is negative, out of reach of alpha_v > 0
+    v = paper_view(ModalModel([0.0, 1.0, 2.0], [1.0, 0.5, 0.5]))
+    assert (v.case, v.panel) == ("a", "top") and v.alpha_v_transition < 0
+    assert v.margin is None and v.nearest is None
+    # case (c), top: break-away and re-join are positive, the transition negative
+    v = paper_view(ModalModel([0.0, 1.0, 2.0], [1.0, -1.5, 3.0]))
+    assert v.nearest == "re-join"
+    np.testing.assert_allclose(v.margin, abs(3.0 - v.alpha_v_rejoin) / v.alpha_v_rejoin, rtol=1e-12)

@@ -158,7 +158,9 @@ def test_vectorised_rows_equal_a_loop_through_modal_and_paper_view(text):
         np.testing.assert_allclose(recip(row.alpha_v_transition), recip(v.alpha_v_transition), rtol=0,
                                    atol=1e-9 * max(1.0, abs(v.kappa)), err_msg="1/alpha_v_transition")
         assert (row.case, row.panel) == (v.case, v.panel)
-        if row.nearest != v.nearest:  # a tie (|margin| equal to rounding, as on a grid row) picks either
+        row_nearest = None if pd.isna(row.nearest) else row.nearest
+        assert (row_nearest is None) == (v.nearest is None)  # no special value in alpha_v's panel
+        if row_nearest != v.nearest:  # a tie (|margin| equal to rounding, as on a grid row) picks either
             col = {"break-away": "margin_break_away", "re-join": "margin_rejoin", "transition": "margin_transition"}
             np.testing.assert_allclose(abs(row[col[row.nearest]]), abs(row[col[v.nearest]]), rtol=0, atol=1e-9,
                                        err_msg=f"nearest {row.nearest} vs {v.nearest}")

@@ -234,7 +234,10 @@ def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.
         rej = np.where(neg & (eta != r), (1 - e2) / (eta - r) ** 2, np.nan)
         trans = np.where(kappa != -1.0, -1.0 / (1.0 + kappa), np.nan)
         margins = [(alpha_v - v) / np.abs(v) for v in (brk, rej, trans)]
-    absm = [np.abs(m) for m in margins]
+    # the overall margin counts only special values of alpha_v's own panel (sign), as
+    # paper_view does: those alpha_v can reach without passing through 0
+    top = alpha_v > 0
+    absm = [np.where((v > 0) == top, np.abs(m), np.nan) for v, m in zip((brk, rej, trans), margins)]
     mmin = np.fmin(np.fmin(absm[0], absm[1]), absm[2])  # NaN only where none exists
     # the first of the smallest, as argmin over (NaN -> inf) would pick
     near = np.where(absm[0] == mmin, 0, np.where(absm[1] == mmin, 1, 2)).astype(np.int8)

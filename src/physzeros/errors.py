@@ -18,7 +18,6 @@ __all__ = [
     "DataError",
     "PhyszerosWarning",
     "LinearizationWarning",
-    "IllConditionedWarning",
     "IdentificationWarning",
 ]
 
@@ -73,10 +72,6 @@ class PhyszerosWarning(UserWarning):
 class LinearizationWarning(PhyszerosWarning):
     """The passive forces are not exactly linear in q: the model was linearised
     about qpos0."""
-
-
-class IllConditionedWarning(PhyszerosWarning):
-    """A numerical result is close to the edge of what float64 resolves."""
 
 
 class IdentificationWarning(PhyszerosWarning):

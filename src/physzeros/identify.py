@@ -705,8 +705,14 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     noise_std = float(np.sqrt(s2) * yscale)
     if sigma_known is not None and noise_std > 3 * noise_floor and rel > PRECISION_FLOOR:
         warns.append(f"residual RMS {noise_std:.3g} is above 3x the given noise floor {noise_floor:.3g}")
-    if abs(y[0]) > max(5 * noise_std, 1e-6 * np.max(np.abs(y)), 5 * (noise_floor or 0.0)):
-        warns.append(f"y[0] = {y[0]:.6g} is not 0 (noise {noise_std:.3g}): the record may not start from rest")
+    # judged against the noise seen in the data itself (sigma_hint), not the fit's residual:
+    # an offset inflates the residual and would hide itself
+    noise_seen = min(noise_std, float(sigma_hint) * yscale)
+    if abs(y[0]) > max(5 * noise_seen, 1e-6 * np.max(np.abs(y)), 5 * (noise_floor or 0.0)):
+        warns.append(
+            f"y[0] = {y[0]:.6g} is not 0 (noise {noise_seen:.3g}): the record may not start from rest "
+            "(subtract the initial displacement, or start the record before the force)"
+        )
     model = ModalModel(omegas, residues)
     status = 1 if not warns else 2
     if not fit.converged:

@@ -75,8 +75,8 @@ SPECIAL_NAMES = ("break-away", "re-join", "transition")
 #: The kappa range of each case, as text (eta = omega_u / omega_v).
 CASE_RANGES = {
     "a": "kappa > 0",
-    "b": "-eta^2 < kappa < 0",
-    "c": "-1 < kappa < -eta^2",
+    "b": "-eta^2 <= kappa < 0",
+    "c": "-1 <= kappa < -eta^2",
     "d": "kappa < -1",
 }
 
@@ -593,6 +593,11 @@ def zero_locus(
     .. [1] The seed paper, Section 4, Eqs. 6-8, Fig. 2; THEORY.md section 3.
     """
     kappa = _check("kappa", kappa, "kappa = alpha_u / alpha_v is any real number")
+    if kappa == 0.0:
+        raise InputError(
+            "kappa = 0 means alpha_u = 0: the u-mode cancels and the system has two modes, not the paper's three; "
+            "give a nonzero kappa (the locus tends to that of two modes as kappa -> 0)"
+        )
     eta = _check("eta", eta, "eta = omega_u / omega_v lies in (0, 1)")
     if not 0.0 < eta < 1.0:
         raise InputError(f"eta must lie in (0, 1) (eta = omega_u / omega_v, omega_u < omega_v), got {eta!r}")

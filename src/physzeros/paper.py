@@ -110,7 +110,9 @@ class PaperView:
     alternating_signs : bool
         alpha_R > 0, alpha_u < 0, alpha_v > 0 after the flip: necessary for CNMP zeros.
     margin : float or None
-        Smallest relative distance :math:`|\alpha_v - v|/|v|` to an existing special value v.
+        Smallest relative distance :math:`|\alpha_v - v|/|v|` to a special value v
+        of the same panel (sign) as alpha_v; None when the panel has none (the
+        structure then holds for every alpha_v of that sign).
     nearest : str or None
         Which special value that is ("break-away", "re-join", "transition").
     """
@@ -160,7 +162,12 @@ class PaperView:
 
 
 def case_of(kappa: float, eta: float) -> str:
-    """The paper's case letter for ``kappa`` and ``eta`` (see :class:`PaperView`)."""
+    """The paper's case letter for ``kappa`` and ``eta`` (see :class:`PaperView`).
+
+    The paper's cases are open intervals; a boundary value is assigned to the
+    case on its right: kappa = -eta^2 to (b) (re-join at infinity there) and
+    kappa = -1 to (c) (no transition there). kappa = 0 is no case (alpha_u = 0).
+    """
     if kappa > 0:
         return "a"
     if kappa >= -eta * eta:
@@ -216,6 +223,12 @@ def classify_closed_form(kappa, eta, alpha_v) -> np.ndarray:
 
     Notes
     -----
+    kappa = 0 (alpha_u = 0) is not the paper's system: the u-mode cancels and
+    one pair remains, while these codes, like the formulas, keep the factor
+    (S + omega_u^2) and give that of the limit kappa -> 0 (one extra MMP pair).
+    Callers classifying residues check for a cancelled mode first
+    (:func:`paper_view` does, through the minimal form).
+
     The rules in order: a = 0 (within :data:`physzeros.modal.DEGREE_RTOL`) ->
     one pair (MMP if b > 0, RMP-RNMP if b < 0, none if b = 0 too); alpha_v
     strictly between break-away and re-join -> a CMP-CNMP quartet; a < 0 -> MMP
@@ -317,7 +330,13 @@ def paper_view(model: ModalModel) -> PaperView:
     eta = omega_u / omega_v
     brk, rej, trans = special_values(kappa, eta)
     a, b, c = (float(x) for x in _coefficients(kappa, eta, alpha_v, omega_v))
-    specials = [(v, n) for v, n in ((brk, "break-away"), (rej, "re-join"), (trans, "transition")) if v is not None]
+    # only the special values of alpha_v's own panel (its sign): those it can reach without
+    # passing through alpha_v = 0, where the system stops being the paper's
+    specials = [
+        (v, n)
+        for v, n in ((brk, "break-away"), (rej, "re-join"), (trans, "transition"))
+        if v is not None and (v > 0) == (alpha_v > 0)
+    ]
     if specials:
         margin, nearest = min((abs(alpha_v - v) / abs(v), n) for v, n in specials)
     else:

@@ -277,14 +277,26 @@ def _check_u(u: np.ndarray, ndim: int) -> np.ndarray:
 
 
 def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> None:
-    """MuJoCo would clamp the control silently; then Response.u would lie."""
+    """MuJoCo would clamp the control or the actuator force silently; then Response.u would lie."""
+    i = sel.actuator_id
     clamp_off = model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
-    if model.actuator_ctrllimited[sel.actuator_id] and not clamp_off:
-        lo, hi = model.actuator_ctrlrange[sel.actuator_id]
-        if u.min() < lo or u.max() > hi:
+    umin, umax = float(u.min()), float(u.max())
+    if model.actuator_ctrllimited[i] and not clamp_off:
+        lo, hi = (float(x) for x in model.actuator_ctrlrange[i])
+        if umin < lo or umax > hi:
             raise InputError(
-                f"u spans [{u.min()!r}, {u.max()!r}] but actuator {sel.actuator!r} has ctrlrange "
-                f"[{lo!r}, {hi!r}]: MuJoCo would clamp it; scale the input or widen ctrlrange"
+                f"u spans [{umin:g}, {umax:g}] but actuator {sel.actuator!r} has ctrlrange "
+                f"[{lo:g}, {hi:g}]: MuJoCo would clamp it; scale the input or widen ctrlrange"
+            )
+    if model.actuator_forcelimited[i]:
+        # a pure-force actuator's force is gain * ctrl (linearize refuses any other kind)
+        gain = float(model.actuator_gainprm[i, 0])
+        fmin, fmax = sorted((gain * umin, gain * umax))
+        lo, hi = (float(x) for x in model.actuator_forcerange[i])
+        if fmin < lo or fmax > hi:
+            raise InputError(
+                f"the force spans [{fmin:g}, {fmax:g}] but actuator {sel.actuator!r} has forcerange "
+                f"[{lo:g}, {hi:g}]: MuJoCo would clip it; scale the input (--amplitude) or widen forcerange"
             )
 
 
@@ -701,14 +713,14 @@ def _finish(p: str, t: np.ndarray, u: np.ndarray, y: np.ndarray, meta: dict) -> 
         except ValueError:
             raise DataError(f"response file {p!r}: dt = {meta['dt']!r} is not a number") from None
     else:
-        dt = float((t[-1] - t[0]) / (t.size - 1))
+        dt = float(np.median(steps))  # robust to the one bad row the check below names
     if not (math.isfinite(dt) and dt > 0):
         raise DataError(f"response file {p!r}: time step {dt!r} s is not > 0: time_s must increase")
     dev = np.abs(steps - dt)
     if dev.max() > DT_RTOL * dt:
         k = int(np.argmax(dev))
         raise DataError(
-            f"response file {p!r}: time step {steps[k]!r} s at row {k + 1} differs from dt = {dt!r} s "
+            f"response file {p!r}: time step {float(steps[k]):g} s at row {k + 1} differs from dt = {dt:g} s "
             f"by more than {DT_RTOL:g} * dt: samples must be uniform"
         )
     integrator = meta.get("integrator", ZOH)

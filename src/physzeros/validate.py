@@ -414,7 +414,7 @@ def record_steps(omegas: np.ndarray, dt: float, *, periods: float, noisy: bool) 
 
 
 def _experiment(analysis: Analysis, dt: float, *, input_kind: str, periods: float, seed: int, noisy: bool,
-                steps: int | None = None) -> np.ndarray:
+                steps: int | None = None, amplitude: float = 1.0) -> np.ndarray:
     omegas = analysis.modal.minimal().omegas
     if omegas.size == 0 or not np.any(omegas > 0):
         raise InputError(
@@ -423,7 +423,7 @@ def _experiment(analysis: Analysis, dt: float, *, input_kind: str, periods: floa
     n = record_steps(omegas, dt, periods=periods, noisy=noisy) if steps is None else int(steps)
     if n < 2:
         raise InputError(f"steps = {n} is too few: a record needs at least 2 steps")
-    return make_input(input_kind, n, dt, omegas=omegas[omegas > 0], rng=np.random.default_rng(seed))
+    return make_input(input_kind, n, dt, omegas=omegas[omegas > 0], amplitude=amplitude, rng=np.random.default_rng(seed))
 
 
 def validate_mjmodel(
@@ -439,6 +439,7 @@ def validate_mjmodel(
     noise_snr_db: float | None = None,
     seed: int = 0,
     steps: int | None = None,
+    amplitude: float = 1.0,
     analytic: Analysis | None = None,
     tolerances: Tolerances = Tolerances(),
 ) -> Validation:
@@ -454,7 +455,7 @@ def validate_mjmodel(
     if periods is None:
         periods = NOISY_VALIDATION_PERIODS if noisy else VALIDATION_PERIODS
     u = _experiment(analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noisy,
-                    steps=steps)
+                    steps=steps, amplitude=amplitude)
     resp = simulate(mjmodel, u, actuator=actuator, sensor=sensor, integrator=integrator, timestep=timestep, input_kind=input_kind)
     if noise_snr_db is not None:
         resp = with_noise(resp, snr_db=noise_snr_db, rng=np.random.default_rng(seed + 1))
@@ -474,6 +475,7 @@ def validate(
     noise_snr_db: float | None = None,
     seed: int = 0,
     steps: int | None = None,
+    amplitude: float = 1.0,
     tolerances: Tolerances = Tolerances(),
 ) -> Validation:
     """Validate the MJCF model at ``path``: simulate, identify, compare.
@@ -499,6 +501,8 @@ def validate(
         Seeds the random input and the noise.
     steps : int, optional
         Record length in steps, instead of ``periods``.
+    amplitude : float
+        Force amplitude, N (within a force-limited actuator's forcerange).
     tolerances : Tolerances
 
     Returns
@@ -517,6 +521,7 @@ def validate(
         noise_snr_db=noise_snr_db,
         seed=seed,
         steps=steps,
+        amplitude=amplitude,
         tolerances=tolerances,
     )
 

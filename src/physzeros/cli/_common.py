@@ -11,7 +11,7 @@ from pathlib import Path
 from physzeros.analysis import model_files
 from physzeros.errors import InputError
 
-__all__ = ["float_list", "add_selection_args", "model_paths", "each_model", "print_json", "table", "fmt"]
+__all__ = ["float_list", "add_selection_args", "model_paths", "each_model", "output_path", "print_json", "table", "fmt"]
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -38,6 +38,17 @@ def model_paths(path: str) -> tuple[list[Path], bool]:
     if not p.exists():
         raise InputError(f"{path!r} does not exist: give an MJCF file or a folder of them")
     return [p], False
+
+
+def output_path(path: str | None, flag: str) -> None:
+    """Check, before any work, that ``path`` (given with ``flag``) can be written: a file in an existing folder."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{flag} {path!r} is a folder: give a file name inside it")
+    if not p.parent.exists():
+        raise InputError(f"{flag} {path!r}: folder {str(p.parent)!r} does not exist; create it or write elsewhere")
 
 
 def each_model(paths: list[Path], fn, *, command: str) -> tuple[list, list[dict]]:

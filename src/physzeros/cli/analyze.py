@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from physzeros.analysis import Analysis, analyze
-from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, print_json, table
+from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, output_path, print_json, table
 from physzeros.errors import InputError
 
 
@@ -56,12 +56,15 @@ def render(a: Analysis) -> str:
         )
         if v.nearest is not None:
             out.append(f"  nearest special value: {v.nearest}, relative margin {fmt(v.margin, 3)}")
+        else:
+            out.append(f"  no special value in the {v.panel} panel: this structure holds for every alpha_v of this sign")
         agree = "agrees with" if tuple(v.predicted) == tuple(a.modal.structure()) else "DISAGREES with"
         out.append(f"  predicted structure: {', '.join(v.predicted) or 'none'} ({agree} the roots of N(S))")
     return "\n".join(out)
 
 
 def run(args) -> int:
+    output_path(args.plot, "--plot")
     paths, is_dir = model_paths(args.model)
     if args.plot and is_dir:
         raise InputError("--plot takes one model file, not a folder")

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from physzeros.chain import INTEGRATORS, ChainSpec, design_chain, to_xml
-from physzeros.cli._common import float_list
+from physzeros.cli._common import float_list, output_path
 from physzeros.errors import InputError
 
 
@@ -47,11 +47,8 @@ def _common_chain_args(p) -> None:
 
 
 def _write(spec: ChainSpec, output: str) -> int:
+    output_path(output, "-o")
     path = Path(output)
-    if path.is_dir():
-        raise InputError(f"-o {output!r} is a folder: give a file name such as {output.rstrip('/')}/chain.xml")
-    if not path.parent.exists():
-        raise InputError(f"folder {str(path.parent)!r} does not exist: create it or write elsewhere")
     path.write_text(to_xml(spec))
     print(f"wrote {path}", file=sys.stderr)
     return 0

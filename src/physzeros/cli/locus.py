@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from physzeros.cli._common import fmt, print_json, table
+from physzeros.cli._common import fmt, output_path, print_json, table
 from physzeros.locus import CASE_RANGES, Locus, describe, zero_locus
 
 
@@ -68,6 +68,7 @@ def render(locus: Locus) -> str:
 
 
 def run(args) -> int:
+    output_path(args.plot, "--plot")
     locus = zero_locus(
         args.kappa,
         args.eta,

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from physzeros.cli._common import add_selection_args
+from physzeros.cli._common import add_selection_args, output_path
 from physzeros.errors import InputError
 from physzeros.simulate import DEFAULT_INPUT, DEFAULT_PERIODS, INPUT_KINDS, INTEGRATORS
 
@@ -35,6 +35,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    output_path(args.output, "-o")
     from pathlib import Path
 
     from physzeros.analysis import analyze_mjmodel

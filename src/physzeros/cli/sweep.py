@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from physzeros.cli._common import float_list, fmt, print_json
+from physzeros.cli._common import float_list, fmt, output_path, print_json
 from physzeros.errors import InputError
 
 #: Seconds between the plain progress lines when stderr is not a terminal.
@@ -157,6 +157,7 @@ def _plot(out, path, *, x, y, where, parameters, title=None, xlim=None, ylim=Non
 
 
 def run(args) -> int:
+    output_path(args.plot, "--plot")
     import dataclasses
 
     from physzeros.study import load_study
@@ -218,6 +219,7 @@ def run(args) -> int:
 
 
 def run_map(args) -> int:
+    output_path(args.out, "-o")
     import json as _json
 
     from physzeros.sweep import MANIFEST

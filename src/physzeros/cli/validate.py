@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, print_json, table
+from physzeros.cli._common import add_selection_args, each_model, fmt, model_paths, output_path, print_json, table
 from physzeros.cli.analyze import render as render_analysis
 from physzeros.errors import InputError
 from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
@@ -26,6 +26,7 @@ def register(sub) -> None:
                    help=f"record length in periods of the slowest flexible mode (default {VALIDATION_PERIODS:g}; "
                    f"{NOISY_VALIDATION_PERIODS:g} with --noise-snr)")
     p.add_argument("--steps", type=int, default=None, help="record length in steps (instead of --periods)")
+    p.add_argument("--amplitude", type=float, default=1.0, help="force amplitude, N (default 1)")
     p.add_argument("--integrator", choices=INTEGRATORS, default=None, help="override the model's integrator")
     p.add_argument("--timestep", type=float, default=None, help="override the model's timestep, s")
     p.add_argument("--noise-snr", type=float, default=None, metavar="DB", help="add white noise to the displacement at this SNR (dB)")
@@ -74,6 +75,7 @@ def render(v) -> str:
 
 
 def run(args) -> int:
+    output_path(args.plot, "--plot")
     from physzeros.validate import validate
 
     target = args.model if args.model is not None else str(shipped_models())
@@ -92,6 +94,7 @@ def run(args) -> int:
             noise_snr_db=args.noise_snr,
             seed=args.seed,
             steps=args.steps,
+            amplitude=args.amplitude,
         )
 
     results, failures = each_model(paths, one, command="validate") if is_dir else ([one(paths[0])], [])
