@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg
 
 from physzeros import discrete
-from physzeros.blas import one_blas_thread
+from physzeros.parallel import one_blas_thread
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.identify import Identification, identify
 from physzeros.modal import ModalModel

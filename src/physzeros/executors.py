@@ -33,7 +33,7 @@ import os
 import warnings
 from collections.abc import Iterable, Iterator
 
-from physzeros.blas import one_blas_thread
+from physzeros.parallel import mp_context, one_blas_thread
 from physzeros.chunk import ChunkResult, evaluate_chunk
 from physzeros.chunkio import ChunkReceipt, write_chunk
 from physzeros.errors import InputError
@@ -49,7 +49,7 @@ def _uses_blas(study: Study) -> bool:
 
 
 def _evaluate(study: Study, index: int, nthread: int = 1) -> ChunkResult:
-    # Parallelism is across chunks: BLAS threads inside one only contend (physzeros.blas).
+    # Parallelism is across chunks: BLAS threads inside one only contend (physzeros.parallel).
     # An analytic chunk of chains calls no BLAS at all: limit only where it matters
     with warnings.catch_warnings(), one_blas_thread if _uses_blas(study) else contextlib.nullcontext():
         warnings.simplefilter("ignore")
@@ -73,14 +73,6 @@ def _preload() -> None:
 
 def _evaluate_and_write(study: Study, index: int, out: str) -> ChunkReceipt:
     return write_chunk(out, study, _evaluate(study, index))
-
-
-def _mp_context():
-    """fork where the platform has it (workers start in milliseconds and need no importable __main__), else spawn."""
-    import multiprocessing
-
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
 
 
 def _windowed(submit, indices: Iterable[int], window: int, wait, first_completed) -> Iterator:
@@ -138,7 +130,7 @@ class LocalExecutor:
 
         if self._pool is None:
             _preload()
-            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=_mp_context())
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp_context())
         yield from _windowed(lambda i: self._pool.submit(fn, study, i, *args), indices, 2 * self.workers, cf.wait,
                              cf.FIRST_COMPLETED)
 

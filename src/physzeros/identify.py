@@ -62,7 +62,7 @@ import numpy as np
 from scipy.special import fdtri
 
 from physzeros import discrete
-from physzeros.blas import one_blas_thread
+from physzeros.parallel import one_blas_thread
 from physzeros.discrete import INTEGRATORS, canonical_integrator, mode_responses_and_derivatives, omegas_from_angles
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.modal import ModalModel, Zero

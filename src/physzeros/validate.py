@@ -29,7 +29,7 @@ import numpy as np
 from physzeros.analysis import Analysis, analyze_mjmodel
 from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
-from physzeros.blas import one_blas_thread
+from physzeros.parallel import mp_context, one_blas_thread
 from physzeros.mjcf import load_model
 from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.modal import (
@@ -597,7 +597,7 @@ def validate_many(
     # two chunks per worker: a slow chunk (another process on the core) holds back less
     bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
     chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
-    with cf.ProcessPoolExecutor(workers, mp_context=_mp_context()) as pool:
+    with cf.ProcessPoolExecutor(workers, mp_context=mp_context()) as pool:
         futures = [pool.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
     out = []
@@ -658,11 +658,3 @@ def _simulate_grouped(mjmodels, inputs, *, timestep, nthread, input_kind) -> lis
 def _reissue(caught) -> None:
     for category, message in caught:
         warnings.warn(message, category, stacklevel=3)
-
-
-def _mp_context():
-    """fork where the platform has it (workers start in milliseconds), else spawn."""
-    import multiprocessing
-
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")

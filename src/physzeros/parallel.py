@@ -1,6 +1,7 @@
-"""BLAS on one thread around numerical work on small matrices.
+"""How physzeros uses the cores: BLAS on one thread, and worker processes.
 
-The identifier's and a sweep chunk's matrices are a few hundred by a few tens:
+Parallelism in physzeros is across records or chunks (worker processes), never
+inside one. The identifier's and a sweep chunk's matrices are a few hundred by a few tens:
 there OpenBLAS's threads cost more than they give, and far more when the other
 cores are busy (a QR of 480 x 34: 0.17 ms on one thread, 1.2 ms on two, 24 ms
 on two with the other core loaded; measured on a 2-core machine).
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import threading
 
-__all__ = ["OneBlasThread", "one_blas_thread"]
+__all__ = ["OneBlasThread", "one_blas_thread", "mp_context"]
 
 
 class OneBlasThread:
@@ -50,3 +51,12 @@ class OneBlasThread:
 
 #: The process's guard: ``with one_blas_thread: ...``.
 one_blas_thread = OneBlasThread()
+
+
+def mp_context():
+    """The multiprocessing context for worker pools: fork where the platform has it
+    (workers start in milliseconds and need no importable ``__main__``), else spawn."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
