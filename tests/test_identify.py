@@ -401,5 +401,9 @@ def test_constant_offset_warns_even_though_it_inflates_the_residual(good):
     # an encoder offset on every sample: the fit's residual grows with it, so the
     # check on y[0] must use the noise seen in the data, not the residual
     u, y, dt = good
-    with pytest.warns(IdentificationWarning, match="not start from rest"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         identify(u, y + 0.04 * np.abs(y).max(), dt)
+    messages = [str(w.message) for w in caught if issubclass(w.category, IdentificationWarning)]
+    # the offset also keeps the residual dropping with the order: a second, expected warning
+    assert any("not start from rest" in m for m in messages), messages
