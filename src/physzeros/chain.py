@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from physzeros._checks import finite_number
 from physzeros.errors import InputError
 
 __all__ = [
@@ -108,16 +109,6 @@ def _vector3(value, field: str) -> tuple[float, float, float]:
     return tuple(float(v) + 0.0 for v in arr)  # + 0.0 turns -0.0 into 0.0
 
 
-def _scalar(value, field: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{field} must be a real number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{field} must be finite, got {x!r}")
-    return x
-
-
 @dataclass(frozen=True, kw_only=True)
 class ChainSpec:
     """The numbers of a free three-mass chain with one actuator and one sensor.
@@ -163,7 +154,7 @@ class ChainSpec:
             raise InputError(f"masses must be positive (kg), got {masses}")
         springs = {}
         for field in ("k12", "k23", "k13"):
-            k = _scalar(getattr(self, field), field)
+            k = finite_number(getattr(self, field), field)
             if k < 0.0:
                 raise InputError(f"{field} must be >= 0 N/m, got {k!r}")
             springs[field] = k + 0.0
@@ -178,7 +169,7 @@ class ChainSpec:
             raise InputError(f"b must not be all zero (the actuator would apply no force), got {b}")
         if not any(c):
             raise InputError(f"c must not be all zero (the sensor would read nothing), got {c}")
-        dt = _scalar(self.timestep, "timestep")
+        dt = finite_number(self.timestep, "timestep")
         if dt <= 0.0:
             raise InputError(f"timestep must be positive (s), got {dt!r}")
         if self.integrator not in INTEGRATORS:
@@ -400,13 +391,13 @@ def design_chain(
     ----------
     .. [1] THEORY.md section 4 (the symmetric chain as a base for inverse design).
     """
-    eta = _scalar(eta, "eta")
+    eta = finite_number(eta, "eta")
     if not 0.0 < eta < 1.0:
         raise InputError(f"eta = omega_u/omega_v must be strictly between 0 and 1, got {eta!r}")
-    omega_v = _scalar(omega_v, "omega_v")
+    omega_v = finite_number(omega_v, "omega_v")
     if omega_v <= 0.0:
         raise InputError(f"omega_v must be positive (rad/s), got {omega_v!r}")
-    mass = _scalar(mass, "mass")
+    mass = finite_number(mass, "mass")
     if mass <= 0.0:
         raise InputError(f"mass must be positive (kg), got {mass!r}")
     try:

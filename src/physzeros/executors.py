@@ -33,10 +33,10 @@ import os
 import warnings
 from collections.abc import Iterable, Iterator
 
-from physzeros.parallel import mp_context, one_blas_thread
 from physzeros.chunk import ChunkResult, evaluate_chunk
 from physzeros.chunkio import ChunkReceipt, write_chunk
 from physzeros.errors import InputError
+from physzeros.parallel import mp_context, one_blas_thread
 from physzeros.study import ChainBase, Study
 
 __all__ = ["LocalExecutor", "DaskExecutor"]

@@ -62,10 +62,16 @@ import numpy as np
 from scipy.special import fdtri
 
 from physzeros import discrete
-from physzeros.parallel import one_blas_thread
-from physzeros.discrete import INTEGRATORS, canonical_integrator, mode_responses_and_derivatives, omegas_from_angles
+from physzeros._checks import readonly as _readonly
+from physzeros.discrete import (
+    INTEGRATORS,
+    canonical_integrator,
+    mode_responses_and_derivatives,
+    omegas_from_angles,
+)
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.modal import ModalModel, Zero
+from physzeros.parallel import one_blas_thread
 from physzeros.subspace import Subspace
 
 __all__ = [
@@ -94,12 +100,6 @@ _ROUNDING = 10.0
 _ROUNDING_REGIME = 1e-9
 #: Fewest samples per fitted parameter.
 _SAMPLES_PER_PARAM = 4
-
-
-def _readonly(a) -> np.ndarray:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True)

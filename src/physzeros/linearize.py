@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from physzeros._checks import readonly as _readonly
 from physzeros.errors import LinearizationWarning, ModelError, UnsupportedModelError
 from physzeros.mjcf import select
 from physzeros.modal import ModalModel
@@ -77,12 +78,6 @@ _OK_TRANSMISSIONS = (
     mujoco.mjtTrn.mjTRN_JOINTINPARENT,
     mujoco.mjtTrn.mjTRN_TENDON,
 )
-
-
-def _readonly(a) -> np.ndarray:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True)

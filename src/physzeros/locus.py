@@ -49,6 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from physzeros._checks import finite_number
+from physzeros._checks import readonly as _readonly
 from physzeros.errors import InputError
 from physzeros.modal import DEGREE_RTOL
 from physzeros.paper import case_of, predicted_structure, special_values
@@ -106,12 +108,6 @@ _ROUNDS = 12
 _MIN_CAP = 3000
 # A zero beyond this many times the scale next to a transition is "at infinity".
 _FAR = 10.0
-
-
-def _readonly(a, dtype=None) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 def _cdict(z: complex | None) -> dict:
@@ -461,7 +457,7 @@ def _branches(
                         panel=panel,
                         alpha_v=_readonly(alpha[lo:hi], float),
                         s=_readonly(z[lo:hi, i], complex),
-                        types=_readonly(t[lo:hi, i]),
+                        types=_readonly(t[lo:hi, i], None),
                     )
                 )
     return out
@@ -527,16 +523,6 @@ def _intervals(kappa, eta, panel, lo, hi, values) -> list[Interval]:
     return out
 
 
-def _check(name: str, value, allowed: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise InputError(f"{name} must be finite, got {x!r}; {allowed}")
-    return x
-
-
 def zero_locus(
     kappa: float,
     eta: float,
@@ -592,16 +578,16 @@ def zero_locus(
     ----------
     .. [1] The seed paper, Section 4, Eqs. 6-8, Fig. 2; THEORY.md section 3.
     """
-    kappa = _check("kappa", kappa, "kappa = alpha_u / alpha_v is any real number")
+    kappa = finite_number(kappa, "kappa", "kappa = alpha_u / alpha_v is any real number")
     if kappa == 0.0:
         raise InputError(
             "kappa = 0 means alpha_u = 0: the u-mode cancels and the system has two modes, not the paper's three; "
             "give a nonzero kappa (the locus tends to that of two modes as kappa -> 0)"
         )
-    eta = _check("eta", eta, "eta = omega_u / omega_v lies in (0, 1)")
+    eta = finite_number(eta, "eta", "eta = omega_u / omega_v lies in (0, 1)")
     if not 0.0 < eta < 1.0:
         raise InputError(f"eta must lie in (0, 1) (eta = omega_u / omega_v, omega_u < omega_v), got {eta!r}")
-    omega_v = _check("omega_v", omega_v, "omega_v is a frequency in rad/s, > 0")
+    omega_v = finite_number(omega_v, "omega_v", "omega_v is a frequency in rad/s, > 0")
     if omega_v <= 0.0:
         raise InputError(f"omega_v must be > 0 rad/s, got {omega_v!r}")
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)):
@@ -615,8 +601,8 @@ def zero_locus(
     mags = [abs(v) for _, v in named]
     big = _SPAN * max([1.0] + mags)
     small = min([1.0] + mags) / _SPAN
-    lo = -big if alpha_v_min is None else _check("alpha_v_min", alpha_v_min, "give a finite lower bound")
-    hi = big if alpha_v_max is None else _check("alpha_v_max", alpha_v_max, "give a finite upper bound")
+    lo = -big if alpha_v_min is None else finite_number(alpha_v_min, "alpha_v_min", "give a finite lower bound")
+    hi = big if alpha_v_max is None else finite_number(alpha_v_max, "alpha_v_max", "give a finite upper bound")
     if lo >= hi:
         raise InputError(f"alpha_v_min must be < alpha_v_max, got {lo!r} >= {hi!r}")
 
@@ -686,12 +672,12 @@ def figure2_loci(*, eta: float = 0.5, kappas: dict | None = None, points: int = 
     kappas = dict(FIGURE2_KAPPAS if kappas is None else kappas)
     if sorted(kappas) != ["a", "b", "c", "d"]:
         raise InputError(f"kappas must have exactly the cases a, b, c, d, got {sorted(kappas)}")
-    eta = _check("eta", eta, "eta = omega_u / omega_v lies in (0, 1)")
+    eta = finite_number(eta, "eta", "eta = omega_u / omega_v lies in (0, 1)")
     if not 0.0 < eta < 1.0:
         raise InputError(f"eta must lie in (0, 1) (eta = omega_u / omega_v, omega_u < omega_v), got {eta!r}")
     out = {}
     for case in "abcd":
-        k = _check(f"kappa of case ({case})", kappas[case], CASE_RANGES[case])
+        k = finite_number(kappas[case], f"kappa of case ({case})", CASE_RANGES[case])
         if case_of(k, eta) != case:
             raise InputError(
                 f"kappa = {k!r} is in case ({case_of(k, eta)}), not ({case}) ({CASE_RANGES[case]}, eta = {eta:g})"

@@ -31,6 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
+from physzeros._checks import readonly as _readonly
 from physzeros.errors import InputError, ModelError
 
 __all__ = [
@@ -62,12 +63,6 @@ OMEGA_RTOL = 1e-10
 #: compared with the sum of the magnitudes of its terms, so this is a bound on
 #: the cancellation, not on the coefficient's size.
 DEGREE_RTOL = 1e-9
-
-
-def _readonly(a) -> np.ndarray:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True)

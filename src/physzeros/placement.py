@@ -79,6 +79,7 @@ from typing import Sequence
 
 import numpy as np
 
+from physzeros._checks import readonly as _readonly
 from physzeros.errors import InputError, NotPaperSystemError
 from physzeros.modal import ModalModel
 from physzeros.paper import STRUCTURES, PaperView, classify_closed_form, paper_view
@@ -110,12 +111,6 @@ _COLLOCATED_RTOL = 1e-12
 
 _NMP_TYPES = ("RNMP", "CNMP")
 _NMP_KINDS = ("RMP-RNMP", "CMP-CNMP")
-
-
-def _readonly(a) -> np.ndarray:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.flags.writeable = False
-    return arr
 
 
 def lambda_grid(lambda_min: float, lambda_max: float, steps: int) -> np.ndarray:

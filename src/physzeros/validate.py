@@ -29,9 +29,7 @@ import numpy as np
 from physzeros.analysis import Analysis, analyze_mjmodel
 from physzeros.errors import InputError
 from physzeros.identify import Identification, identify
-from physzeros.parallel import mp_context, one_blas_thread
 from physzeros.mjcf import load_model
-from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.modal import (
     OMEGA_RTOL,
     RESIDUE_RTOL,
@@ -41,6 +39,8 @@ from physzeros.modal import (
     structure_of_roots,
 )
 from physzeros.modal import _roots as _poly_roots  # the solver ModalModel.S_roots uses
+from physzeros.parallel import mp_context, one_blas_thread
+from physzeros.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.simulate import (
     DEFAULT_INPUT,
     Response,
