@@ -407,3 +407,12 @@ def test_constant_offset_warns_even_though_it_inflates_the_residual(good):
     messages = [str(w.message) for w in caught if issubclass(w.category, IdentificationWarning)]
     # the offset also keeps the residual dropping with the order: a second, expected warning
     assert any("not start from rest" in m for m in messages), messages
+
+
+def test_to_dict_carries_the_model_and_its_standard_errors(good):
+    u, y, dt = good
+    ident = identify(u, y, dt)
+    d = ident.to_dict()
+    np.testing.assert_array_equal([m["omega"] for m in d["modes"]], ident.model.omegas)
+    np.testing.assert_array_equal([m["residue_std"] for m in d["modes"]], ident.residue_std)
+    assert d["structure"] == list(ident.structure()) and len(d["zeros"]) == len(ident.zeros())

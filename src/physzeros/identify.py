@@ -221,6 +221,21 @@ class Identification:
         """N(S) of the identified model, decided with :attr:`degree_rtol`."""
         return self.model.numerator(degree_rtol=self.degree_rtol)
 
+    def to_dict(self) -> dict:
+        """``{"modes": [{"omega", "residue", "omega_std", "residue_std"}, ...], "zeros", "structure",
+        "fit_residual", "message"}``: the ``identified`` object of the JSON outputs."""
+        m = self.model
+        return {
+            "modes": [
+                {"omega": float(w), "residue": float(a), "omega_std": float(sw), "residue_std": float(sa)}
+                for w, a, sw, sa in zip(m.omegas, m.residues, self.omega_std, self.residue_std)
+            ],
+            "zeros": [z.to_dict() for z in self.zeros()],
+            "structure": list(self.structure()),
+            "fit_residual": float(self.fit_residual),
+            "message": self.message,
+        }
+
     def response(self, u) -> np.ndarray:
         """The identified model's response to the force ``u`` ((N,), held over each step).
 

@@ -181,16 +181,7 @@ class Validation:
             "steps": r.n_steps,
             "input": r.input_kind,
         }
-        m = ident.model
-        d["identified"] = {
-            "modes": [
-                {"omega": float(w), "residue": float(a), "omega_std": float(sw), "residue_std": float(sa)}
-                for w, a, sw, sa in zip(m.omegas, m.residues, ident.omega_std, ident.residue_std)
-            ],
-            "zeros": [z.to_dict() for z in m.zeros(degree_rtol=ident.degree_rtol)],
-            "structure": list(self.identified_structure),
-            "fit_residual": float(ident.fit_residual),
-        }
+        d["identified"] = ident.to_dict()
         d["errors"] = self.errors.to_dict()
         d["thresholds"] = self.thresholds.to_dict()
         d["structure_agrees"] = self.structure_agrees

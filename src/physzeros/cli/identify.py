@@ -27,23 +27,15 @@ def identification_dict(ident, response) -> dict:
     """JSON object of one identification."""
     from physzeros.paper import paper_view
 
-    m = ident.model
     d = {
         "data": response.model,
         "dt": response.dt,
         "steps": response.n_steps,
-        "integrator": response.integrator if ident.integrator is None else ident.integrator,
-        "modes": [
-            {"omega": float(w), "residue": float(a), "omega_std": float(sw), "residue_std": float(sa)}
-            for w, a, sw, sa in zip(m.omegas, m.residues, ident.omega_std, ident.residue_std)
-        ],
-        "zeros": [z.to_dict() for z in m.zeros(degree_rtol=ident.degree_rtol)],
-        "structure": list(m.structure(degree_rtol=ident.degree_rtol)),
-        "fit_residual": float(ident.fit_residual),
-        "message": ident.message,
+        "integrator": response.integrator,  # how the record says it was sampled; run() sets what was used
+        **ident.to_dict(),
     }
     try:
-        d["paper"], d["paper_reason"] = paper_view(m).to_dict(), None
+        d["paper"], d["paper_reason"] = paper_view(ident.model).to_dict(), None
     except NotPaperSystemError as exc:
         d["paper"], d["paper_reason"] = None, str(exc)
     return d
