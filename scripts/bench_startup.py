@@ -21,6 +21,13 @@ own start, which is not physzeros's, so it is not the command timed here.
 With ``--importtime`` the script also runs ``python -X importtime -m physzeros
 validate`` once and prints the modules the CLI imports beyond ``base``'s, largest
 cumulative first (cost in ms under the load average printed beside it).
+
+With ``--lfilter`` it times, per call on a 2,500-sample record, the identifier's
+recursions (physzeros.identify.recursion, numpy only) against
+``scipy.signal.lfilter`` making the same ones, interleaved in this process (best
+of 7 rounds of 200 calls each, BLAS on one thread as in the identifier): the
+all-poles form against one lfilter per pole (and per derivative), and single
+filters of the kinds discrete.py and damped.py run.
 """
 
 from __future__ import annotations
@@ -103,10 +110,59 @@ def imports_beyond_base() -> list[tuple[str, float, float]]:
     return out
 
 
+def lfilter_speed(rounds: int = 7, calls: int = 200) -> None:
+    """Microseconds per call: our recursions against scipy.signal.lfilter, same inputs, interleaved."""
+    import numpy as np
+    from scipy.signal import lfilter as scipy_lfilter
+
+    from physzeros.cores import one_blas_thread
+    from physzeros.identify.recursion import lfilter, pole_responses
+
+    u = np.random.default_rng(0).standard_normal(2500)
+    one_delay = np.array([0.0, 1.0])
+
+    def per_pole(p, derivatives):
+        # discrete._recursion before: one lfilter per pole, and one more per derivative
+        g = [scipy_lfilter(one_delay, [1.0, -q], u) for q in p]
+        return g, ([scipy_lfilter(one_delay, [1.0, -q], gq) for q, gq in zip(p, g)] if derivatives else None)
+
+    cases = []
+    for P in (2, 6):
+        p = 0.9999 * np.exp(1j * np.linspace(0.05, 1.5, P))
+        for d in (False, True):
+            cases.append((f"{P} poles{', with g2' if d else ''}",
+                          (lambda p=p, d=d: pole_responses(p, u, derivatives=d)), (lambda p=p, d=d: per_pole(p, d))))
+    eps = 1e-30
+    singles = [
+        ("rigid-body mode, complex step (order 2)", [0.0, 5e-5 + eps * 1j, 5e-5], [1.0, -2.0 + eps * 1j, 1.0], u),
+        ("one complex pole, real input (order 1)", [0.0, 1.0], [1.0, -np.exp(0.3j)], u),
+        ("one complex pole, complex input", [0.0, 0.3j], [1.0, -0.999 * np.exp(0.2j)], u.astype(complex)),
+        ("one real pole (order 1)", [0.0, 0.01], [1.0, -0.999], u),
+        ("implicit damped pair (order 2, real)", [0.0, 1e-4, -0.9e-4], [1.0, -1.998, 0.999], u),
+    ]
+    for name, b, a, x in singles:
+        cases.append((name, (lambda b=b, a=a, x=x: lfilter(b, a, x)), (lambda b=b, a=a, x=x: scipy_lfilter(b, a, x))))
+    best = {name: [np.inf, np.inf] for name, _, _ in cases}
+    with one_blas_thread:
+        for _ in range(rounds):
+            for name, ours, theirs in cases:
+                for k, fn in enumerate((ours, theirs)):
+                    t0 = time.perf_counter()
+                    for _ in range(calls):
+                        fn()
+                    best[name][k] = min(best[name][k], (time.perf_counter() - t0) / calls)
+    print(f"\nrecursions per call, 2,500 samples, best of {rounds} x {calls} ({load()}):")
+    print(f"  {'':42s} {'ours us':>8s} {'lfilter us':>10s} {'ratio':>6s}")
+    for name, (o, t) in best.items():
+        print(f"  {name:42s} {1e6 * o:8.1f} {1e6 * t:10.1f} {o / t:6.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds (default 5)")
     ap.add_argument("--importtime", action="store_true", help="also list the CLI's imports beyond the floor")
+    ap.add_argument("--lfilter", action="store_true",
+                    help="also time the identifier's recursions against scipy.signal.lfilter per call")
     args = ap.parse_args()
     print(f"cpus: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     once, n_models = validations()
@@ -142,6 +198,8 @@ def main() -> None:
         for m in mods:
             cost = statistics.median(extra[m]) - f0
             print(f"  {m}: {1e3 * cost:+.0f} ms; the CLI without it: ratio about {(c - cost) / (b + w):.2f}")
+    if args.lfilter:
+        lfilter_speed()
 
 
 if __name__ == "__main__":

@@ -346,7 +346,7 @@ def test_lean_coefficients_are_mode_coefficients_bit_for_bit(integrator):
 @pytest.mark.parametrize("head", [1, 3, 16])
 def test_free_tail_matches_the_recursion(integrator, head):
     # a force that ends after `head` steps: powers of the pole after it (the fast
-    # path) against one lfilter per mode (its twin) and the state-space loop
+    # path) against the blocked recursion of all poles (its twin) and the state-space loop
     u = np.zeros(1500)
     u[:head] = np.random.default_rng(head).standard_normal(head)
     omegas = np.array([0.0, 0.2, 1.0, 3.0])

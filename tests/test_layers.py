@@ -42,6 +42,21 @@ def test_pure_entry_points_load_no_heavy_module(code):
     assert _loaded(code) == []
 
 
+def test_a_validation_loads_neither_scipy_signal_nor_python_control():
+    # scipy.signal cost 0.7-0.9 s of `physzeros validate`'s start (scripts/bench_startup.py);
+    # the identifier's recursions are numpy's (physzeros.identify.recursion), and python-control
+    # (which imports scipy.signal) is for the algebra's optional cross-checks only
+    model = MODELS / "case_a_top_two_mmp.xml"
+    probe = (
+        "import sys\nfrom physzeros.validate import validate\n"
+        f"r = validate({str(model)!r})\nassert r.verdict, r\n"
+        "print(' '.join(m for m in ('scipy.signal', 'control') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert out.stdout.split() == [], out.stdout
+
+
 def test_the_lazy_root_still_gives_every_export():
     # the names resolve on first access, to the objects of their homes
     out = subprocess.run(

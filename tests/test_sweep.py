@@ -379,7 +379,8 @@ def test_dask_local_cluster_equals_local_executor(tmp_path):
 
 def test_workers_preload_by_depth():
     # A fresh process: an analytic sweep's preload must stay free of MuJoCo (its workers never simulate);
-    # a validate sweep's must import what the first chunk would otherwise import inside its timing
+    # a validate sweep's must import what the first chunk would otherwise import inside its timing,
+    # and nothing a chunk never uses (the identifier's recursions need no scipy.signal)
     code = textwrap.dedent(
         """\
         import sys
@@ -387,7 +388,8 @@ def test_workers_preload_by_depth():
         _preload()
         assert "mujoco" not in sys.modules and "scipy.signal" not in sys.modules, "analytic preload"
         _preload("validate")
-        assert {"mujoco", "scipy.signal", "physzeros.studies.validation"} <= set(sys.modules), "validate preload"
+        assert {"mujoco", "physzeros.studies.validation"} <= set(sys.modules), "validate preload"
+        assert "scipy.signal" not in sys.modules, "validate preload loads scipy.signal"
         """
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})

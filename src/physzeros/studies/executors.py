@@ -63,11 +63,11 @@ def _preload(depth: str = "analytic") -> None:
 
     pyarrow imports pandas (0.25 s) the first time it converts anything to an
     array; done in the parent before the pool forks, the workers inherit it.
-    At depth "validate" also MuJoCo, the identifier and scipy.signal (whose
-    ``lfilter`` the identifier imports on first use: 0.7-2.5 s on the 2-core
-    machine, measured by ``scripts/bench_startup.py``), so that neither a
-    forked worker nor a Dask worker (a fresh process) pays it inside its first
-    chunk, where it would count as that chunk's compute time.
+    At depth "validate" also MuJoCo and the identifier, so that neither a
+    forked worker nor a Dask worker (a fresh process) pays them inside its first
+    chunk, where they would count as that chunk's compute time. (The
+    identifier's recursions need no ``scipy.signal``, whose import took 0.7-2.5 s
+    on the 2-core machine.)
     """
     import pyarrow as pa
     import pyarrow.parquet  # noqa: F401
@@ -77,8 +77,6 @@ def _preload(depth: str = "analytic") -> None:
 
     pa.array(["warm"], type=pa.string())
     if depth == "validate":
-        import scipy.signal  # noqa: F401
-
         import physzeros.studies.validation  # noqa: F401
 
 
