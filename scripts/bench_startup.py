@@ -22,12 +22,11 @@ With ``--importtime`` the script also runs ``python -X importtime -m physzeros
 validate`` once and prints the modules the CLI imports beyond ``base``'s, largest
 cumulative first (cost in ms under the load average printed beside it).
 
-With ``--lfilter`` it times, per call on a 2,500-sample record, the identifier's
-recursions (physzeros.identify.recursion, numpy only) against
-``scipy.signal.lfilter`` making the same ones, interleaved in this process (best
-of 7 rounds of 200 calls each, BLAS on one thread as in the identifier): the
-all-poles form against one lfilter per pole (and per derivative), and single
-filters of the kinds discrete.py and damped.py run.
+With ``--lfilter`` it times, per call on a 2,500-sample record, the
+identifier's ``lfilter`` (physzeros.identify.recursion: scipy's compiled filter
+loaded without ``scipy.signal``) against ``scipy.signal.lfilter`` on the same
+filters, interleaved in this process (best of 7 rounds of 200 calls each), for
+the kinds discrete.py and damped.py run, and checks that the bits are the same.
 """
 
 from __future__ import annotations
@@ -111,50 +110,35 @@ def imports_beyond_base() -> list[tuple[str, float, float]]:
 
 
 def lfilter_speed(rounds: int = 7, calls: int = 200) -> None:
-    """Microseconds per call: our recursions against scipy.signal.lfilter, same inputs, interleaved."""
+    """Microseconds per call: the identifier's lfilter against scipy.signal.lfilter, same filters, interleaved."""
     import numpy as np
     from scipy.signal import lfilter as scipy_lfilter
 
-    from physzeros.cores import one_blas_thread
-    from physzeros.identify.recursion import lfilter, pole_responses
+    from physzeros.identify.recursion import compiled_filter_in_use, lfilter
 
     u = np.random.default_rng(0).standard_normal(2500)
-    one_delay = np.array([0.0, 1.0])
-
-    def per_pole(p, derivatives):
-        # discrete._recursion before: one lfilter per pole, and one more per derivative
-        g = [scipy_lfilter(one_delay, [1.0, -q], u) for q in p]
-        return g, ([scipy_lfilter(one_delay, [1.0, -q], gq) for q, gq in zip(p, g)] if derivatives else None)
-
-    cases = []
-    for P in (2, 6):
-        p = 0.9999 * np.exp(1j * np.linspace(0.05, 1.5, P))
-        for d in (False, True):
-            cases.append((f"{P} poles{', with g2' if d else ''}",
-                          (lambda p=p, d=d: pole_responses(p, u, derivatives=d)), (lambda p=p, d=d: per_pole(p, d))))
     eps = 1e-30
-    singles = [
+    cases = [
         ("rigid-body mode, complex step (order 2)", [0.0, 5e-5 + eps * 1j, 5e-5], [1.0, -2.0 + eps * 1j, 1.0], u),
         ("one complex pole, real input (order 1)", [0.0, 1.0], [1.0, -np.exp(0.3j)], u),
         ("one complex pole, complex input", [0.0, 0.3j], [1.0, -0.999 * np.exp(0.2j)], u.astype(complex)),
         ("one real pole (order 1)", [0.0, 0.01], [1.0, -0.999], u),
         ("implicit damped pair (order 2, real)", [0.0, 1e-4, -0.9e-4], [1.0, -1.998, 0.999], u),
     ]
-    for name, b, a, x in singles:
-        cases.append((name, (lambda b=b, a=a, x=x: lfilter(b, a, x)), (lambda b=b, a=a, x=x: scipy_lfilter(b, a, x))))
-    best = {name: [np.inf, np.inf] for name, _, _ in cases}
-    with one_blas_thread:
-        for _ in range(rounds):
-            for name, ours, theirs in cases:
-                for k, fn in enumerate((ours, theirs)):
-                    t0 = time.perf_counter()
-                    for _ in range(calls):
-                        fn()
-                    best[name][k] = min(best[name][k], (time.perf_counter() - t0) / calls)
-    print(f"\nrecursions per call, 2,500 samples, best of {rounds} x {calls} ({load()}):")
-    print(f"  {'':42s} {'ours us':>8s} {'lfilter us':>10s} {'ratio':>6s}")
+    best = {name: [np.inf, np.inf] for name, *_ in cases}
+    same = all(np.array_equal(lfilter(b, a, x), scipy_lfilter(b, a, x)) for _, b, a, x in cases)
+    for _ in range(rounds):
+        for name, b, a, x in cases:
+            for k, fn in enumerate((lfilter, scipy_lfilter)):
+                t0 = time.perf_counter()
+                for _ in range(calls):
+                    fn(b, a, x)
+                best[name][k] = min(best[name][k], (time.perf_counter() - t0) / calls)
+    print(f"\nlfilter per call, 2,500 samples, best of {rounds} x {calls} ({load()}); compiled filter "
+          f"without scipy.signal: {compiled_filter_in_use()}; same bits as scipy.signal.lfilter: {same}")
+    print(f"  {'':42s} {'ours us':>8s} {'scipy us':>9s} {'ratio':>6s}")
     for name, (o, t) in best.items():
-        print(f"  {name:42s} {1e6 * o:8.1f} {1e6 * t:10.1f} {o / t:6.2f}")
+        print(f"  {name:42s} {1e6 * o:8.1f} {1e6 * t:9.1f} {o / t:6.2f}")
 
 
 def main() -> None:

@@ -42,8 +42,8 @@ Each map is the second-order recursion
 :math:`H(z) = (b_1 z^{-1} + b_2 z^{-2})/(1 + a_1 z^{-1} + a_2 z^{-2})` with
 :math:`a_1 = -\operatorname{tr} A_d`, :math:`a_2 = \det A_d`,
 :math:`b_1 = B_{d,1}`, :math:`b_2 = A_{d,12}B_{d,2} - A_{d,22}B_{d,1}`, which
-:func:`physzeros.identify.recursion.lfilter` runs (a blocked scan in numpy:
-``scipy.signal`` is not imported). The rigid-body mode is
+scipy's compiled ``lfilter`` runs (:func:`physzeros.identify.recursion.lfilter`,
+loaded without the rest of ``scipy.signal``). The rigid-body mode is
 :math:`\omega = 0` of the same maps (a double pole at :math:`z = 1`). Derivatives
 with respect to :math:`\omega` come from the complex-step method (every
 coefficient is analytic in :math:`\omega`, and so is the recursion), exact to
@@ -68,7 +68,7 @@ import numpy as np
 
 from physzeros.algebra.integrators import canonical_integrator
 from physzeros.errors import InputError
-from physzeros.identify.recursion import lfilter, pole_responses
+from physzeros.identify.recursion import lfilter
 
 __all__ = [
     "mode_matrices",
@@ -391,7 +391,7 @@ def mode_responses_and_derivatives(omegas, u, dt: float, *, integrator: str) -> 
 
 
 #: Longest input head (samples before the force ends) the closed-form free
-#: response takes; longer heads run the blocked recursion of :func:`pole_responses`.
+#: response takes; longer heads run the recursion in lfilter.
 _HEAD_MAX = 16
 
 
@@ -430,9 +430,16 @@ def _responses(omegas, u, dt, integrator, *, derivatives: bool, closed_form: boo
 
 
 def _recursion(p: np.ndarray, u: np.ndarray, derivatives: bool):
-    r""":math:`g = G u` and :math:`g_2 = G g`, :math:`G = z^{-1}/(1 - p z^{-1})`, all poles in one blocked scan
-    (:func:`physzeros.identify.recursion.pole_responses`)."""
-    return pole_responses(p, u, derivatives=derivatives)
+    r""":math:`g = G u` and :math:`g_2 = G g`, :math:`G = z^{-1}/(1 - p z^{-1})`, one lfilter per pole."""
+    g = np.empty((p.size, u.size), dtype=complex)
+    g2 = np.empty_like(g) if derivatives else None
+    for j in range(p.size):
+        den = np.array([1.0, -p[j]])
+        g[j] = lfilter(_ONE_DELAY, den, u)
+        if derivatives:
+            assert g2 is not None
+            g2[j] = lfilter(_ONE_DELAY, den, g[j])
+    return g, g2
 
 
 def _free_tail(p: np.ndarray, u: np.ndarray, head: int, derivatives: bool):
@@ -468,6 +475,9 @@ def _free_tail(p: np.ndarray, u: np.ndarray, head: int, derivatives: bool):
             j = np.arange(1, N - head)
             g2[:, head + 1 :] += (j * gk[:, None]) * P[:, :-1]
     return g, g2
+
+
+_ONE_DELAY = np.array([0.0, 1.0])
 
 
 def mode_responses_statespace(omegas, u, dt: float, *, integrator: str) -> np.ndarray:
