@@ -25,7 +25,7 @@ cumulative first (cost in ms under the load average printed beside it).
 With ``--lfilter`` it times, per call on a 2,500-sample record, the
 identifier's ``lfilter`` (physzeros.identify.recursion: scipy's compiled filter
 loaded without ``scipy.signal``) against ``scipy.signal.lfilter`` on the same
-filters, interleaved in this process (best of 7 rounds of 200 calls each), for
+filters, interleaved in this process (best of 50 rounds of 20 calls each), for
 the kinds discrete.py and damped.py run, and checks that the bits are the same.
 """
 
@@ -109,7 +109,7 @@ def imports_beyond_base() -> list[tuple[str, float, float]]:
     return out
 
 
-def lfilter_speed(rounds: int = 7, calls: int = 200) -> None:
+def lfilter_speed(rounds: int = 50, calls: int = 20) -> None:
     """Microseconds per call: the identifier's lfilter against scipy.signal.lfilter, same filters, interleaved."""
     import numpy as np
     from scipy.signal import lfilter as scipy_lfilter

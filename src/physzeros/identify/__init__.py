@@ -6,6 +6,7 @@ samples and the name of the discrete map that made them.
 Modules
 -------
 discrete   the integrators' exact one-step maps of a mode, and their inverses
+recursion  lfilter: scipy's compiled filter, loaded without importing scipy.signal
 subspace   the Hankel (shift-invariance) start
 fit        variable projection, the order search, pruning and uncertainty
 damped     the damped identifier
