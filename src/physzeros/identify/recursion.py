@@ -4,8 +4,9 @@ The identifier runs every mode through a first- or second-order recursion
 (:mod:`physzeros.identify.discrete`, :mod:`physzeros.identify.damped`), which
 ``scipy.signal.lfilter`` does in C. Importing ``scipy.signal`` costs 0.7-0.9 s
 in a fresh process (it loads scipy.special, scipy.optimize, scipy.interpolate,
-scipy.fft and parses their docstrings), more than the validations of the
-shipped models themselves; ``physzeros validate`` paid it on every start.
+scipy.integrate, scipy.stats, scipy.sparse, scipy.spatial, scipy.ndimage and
+scipy.fft), more than the validations of the shipped models themselves;
+``physzeros validate`` paid it on every start.
 ``lfilter`` itself is a thin layer over one compiled function,
 ``scipy.signal._sigtools._linear_filter`` (direct form II transposed). This
 module loads that extension from its file, without running
