@@ -419,3 +419,30 @@ def test_to_dict_carries_the_model_and_its_standard_errors(good):
     np.testing.assert_array_equal([m["omega"] for m in d["modes"]], ident.model.omegas)
     np.testing.assert_array_equal([m["residue_std"] for m in d["modes"]], ident.residue_std)
     assert d["structure"] == list(ident.structure()) and len(d["zeros"]) == len(ident.zeros())
+
+
+def test_rk4_angle_inversion_stops_at_a_two_cycle_with_the_same_bits():
+    # the angles of the subspace start of 3-mass records at omega dt <= 0.45: some alternate between two
+    # neighbouring floats for ever, so the slow twin runs its 40 iterations; the fast one must return the
+    # very float that the 40th iteration does
+    th = np.random.default_rng(5).uniform(1e-3, 0.45, (400, 3))
+    cycled = 0
+    for row in th:
+        fast = discrete._newton_rk4(row, discrete._X_MAX_RK4)
+        slow = discrete._newton_rk4(row, discrete._X_MAX_RK4, cycles=False)
+        np.testing.assert_array_equal(fast, slow)
+        calls = []
+        x = row.copy()
+        for _ in range(discrete._NEWTON_RK4):  # count the rows the slow twin iterates to the end
+            calls.append(x)
+            x2 = x * x
+            re, im = 1.0 - x2 / 2.0 + x2 * x2 / 24.0, x - x2 * x / 6.0
+            d = (re * (1.0 - x2 / 2.0) - im * (-x + x2 * x / 6.0)) / (re * re + im * im)
+            step = (discrete._angle_rk4(x) - row) / d
+            xn = np.clip(x - step, 0.0, discrete._X_MAX_RK4)
+            if np.array_equal(xn, x) or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(xn), 1e-300)):
+                break
+            x = xn
+        else:
+            cycled += 1
+    assert cycled >= 20, cycled  # the case the shortcut is for does occur in this sample

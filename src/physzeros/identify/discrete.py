@@ -244,8 +244,25 @@ def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
         return 2.0 * np.sin(np.minimum(th, np.pi) / 2.0) / dt
     x_hi = _X_MAX_RK4
     th = np.minimum(th, _angle_rk4(np.array([x_hi]))[0])
+    return np.abs(_newton_rk4(th, x_hi)) / dt
+
+
+#: Newton iterations of the RK4 angle inversion at most.
+_NEWTON_RK4 = 40
+
+
+def _newton_rk4(th: np.ndarray, x_hi: float, *, cycles: bool = True) -> np.ndarray:
+    """Newton's method on arg R(jx) = th from x = th, at most ``_NEWTON_RK4`` iterations.
+
+    The iteration is a fixed map of x, so once an iterate repeats the one two
+    iterations back (rounding makes some angles alternate between two
+    neighbouring floats for ever) the rest is known: the iterate of the last
+    iteration is the one of the same parity. ``cycles=False`` is the slow twin
+    that runs every iteration (bit-identical, tested).
+    """
     x = th.copy()
-    for _ in range(40):
+    prev = None
+    for it in range(_NEWTON_RK4):
         x2 = x * x
         re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
         im = x - x2 * x / 6.0
@@ -254,11 +271,14 @@ def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
         step = (_angle_rk4(x) - th) / d
         x_new = np.clip(x - step, 0.0, x_hi)
         # at a fixed point every later iteration returns the same x: stop there too
-        fixed = np.array_equal(x_new, x)
-        x = x_new
-        if fixed or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x), 1e-300)):
-            break
-    return np.abs(x) / dt
+        if np.array_equal(x_new, x) or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300)):
+            return x_new
+        if cycles and prev is not None and np.array_equal(x_new, prev):
+            # a 2-cycle (the stopping tests above repeat with it, so they never pass): the
+            # remaining iterations alternate x, x_new, x, ...; the last one is of this parity
+            return x_new if (_NEWTON_RK4 - 1 - it) % 2 == 0 else x
+        prev, x = x, x_new
+    return x
 
 
 #: Largest omega*dt at which RK4's eigenvalue angle still increases with omega.
