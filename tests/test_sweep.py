@@ -507,6 +507,29 @@ def test_validate_depth_mjcf_base(tmp_path):
     assert "CMP-CNMP" in set(t.structure) and (t.identified_structure == t.structure.astype(str)).all()
 
 
+@pytest.mark.parametrize("base", ("chain", "mjcf"))
+def test_validate_depth_one_model_batch_is_its_twin(base, monkeypatch):
+    # the configurations' masses and springs as per-simulation fields of one MuJoCo batch against a model
+    # copy per configuration with its own mj_setConst: every column the same bits (lengths vary, so
+    # several groups run)
+    import functools
+
+    from physzeros.studies import validation
+
+    if base == "chain":
+        text = 'depth = "validate"\n' + BASE.replace("k12 = 10.0", "k12 = 100.0").replace("k23 = 10.0", "k23 = 100.0")
+        text += "timestep = 0.005\n[vary]\nm2 = [0.5, 1.5, 4.0]\nk12 = [60.0, 140.0]\n"
+    else:
+        src = ROOT / "models" / "close_modes_cnmp_quartet.xml"
+        text = f'depth = "validate"\n[base]\nmjcf = "{src}"\n[vary]\nmass2 = [7.0, 9.0]\nspring12 = [300.0, 324.0]\n'
+    s = study_of(text)
+    fast = evaluate_chunk(s, 0).table
+    monkeypatch.setattr(validation, "validate_columns", functools.partial(validation.validate_columns, one_model=False))
+    slow = evaluate_chunk(s, 0).table
+    assert fast.column("n_steps").to_numpy().min() < fast.column("n_steps").to_numpy().max()
+    assert_tables_identical(fast, slow)
+
+
 # ------------------------------------------------------------------ maps
 CLOSE = BASE.replace("masses = [1.0, 1.0, 1.0]", "masses = [1.0, 50.0, 1.0]") + textwrap.dedent(
     """\

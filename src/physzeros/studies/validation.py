@@ -9,8 +9,10 @@ amplitude). The batch pipeline is ``validate_many``'s
 (:func:`~physzeros.validate.experiment.record_plan`: a configuration that no
 flexible mode reaches, or whose :math:`\omega_{max}\,dt` is beyond 90 % of the
 integrator's limit, is not simulated and its ``reasons`` say why), one grouped
-MuJoCo simulation (:func:`~physzeros.validate.experiment.simulate_grouped`, each
-configuration its own model copy with its numbers), one identify + compare step
+MuJoCo simulation (:func:`~physzeros.validate.experiment.simulate_grouped`: the
+configurations' masses and stiffnesses as per-simulation fields of one model,
+or, when a chain's weights vary, each configuration its own model copy with its
+numbers), one identify + compare step
 (:func:`~physzeros.validate.experiment.identify_and_compare`).
 
 The columns: ``n_steps``, ``identified_modes``, ``identified_omega_1 ..``,
@@ -89,6 +91,10 @@ def _chain_truths(omegas: np.ndarray, residues: np.ndarray, n: int) -> list[tupl
     return out
 
 
+#: Model fields a MuJoCo batch of one model takes per simulation (``simulate_many``).
+_BATCH_FIELDS = ("body_mass", "tendon_stiffness", "jnt_stiffness")
+
+
 def _with_fields(base, fields: dict[str, np.ndarray], r: int):
     """A copy of the MJCF base with row ``r`` of the varied fields (masses, stiffnesses) written in."""
     m = copy.copy(base)
@@ -99,8 +105,32 @@ def _with_fields(base, fields: dict[str, np.ndarray], r: int):
     return m
 
 
-def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int):
-    """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying)."""
+def _chain_fields(study: Study, m, arr: dict[str, np.ndarray], rows) -> dict[str, np.ndarray] | None:
+    """What :func:`_set_chain` writes, as per-record ``body_mass`` and ``tendon_stiffness`` rows; None when
+    a weight (b, c: the tendons' wrap coefficients) is varied, which no batch field holds."""
+    if any(p.target in ("b", "c") for p in study.parameters):
+        return None
+    rows = np.asarray(rows, dtype=int)
+    mass = np.tile(np.array(m.body_mass, dtype=float), (rows.size, 1))
+    for j in range(3):
+        mass[:, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"mass{j + 1}")] = arr["masses"][rows, j]
+    stiff = np.tile(np.array(m.tendon_stiffness, dtype=float), (rows.size, 1))
+    for name, f in (("spring12", "k12"), ("spring23", "k23"), ("spring13", "k13")):
+        t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, name)
+        if t >= 0:
+            stiff[:, t] = arr[f][rows]
+    return {"body_mass": mass, "tendon_stiffness": stiff}
+
+
+def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int, *,
+                     one_model: bool = True):
+    """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying).
+
+    With ``one_model`` the configurations' numbers go into one MuJoCo batch of
+    the base model as per-simulation fields (masses, stiffnesses), where they
+    can (no chain weight varied); ``one_model=False`` is its slow twin, a model
+    copy per configuration with its own ``mj_setConst`` (same bits, tested).
+    """
     n, nm = omegas.shape
     opts = study.validate
     if isinstance(study.base, ChainBase):
@@ -127,20 +157,31 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
     responses = {}
     t_sim = 0.0
     if sims:
+        batch_fields: dict[str, np.ndarray] | None = None
         if isinstance(study.base, MjcfBase):
             fields = mjcf_fields(base_model, study, {k: v[sims] for k, v in params.items()}, len(sims))
-            models = [_with_fields(base_model, fields, r) for r in range(len(sims))]
             names = dict(actuator=study.base.actuator, sensor=study.base.sensor)
+            if one_model and set(fields) <= set(_BATCH_FIELDS):
+                batch_fields = fields
+            else:
+                models = [_with_fields(base_model, fields, r) for r in range(len(sims))]
         else:
-            models = []
-            for i in sims:
-                m = copy.copy(base_model)
-                _set_chain(m, arr, i)
-                mujoco.mj_setConst(m, mujoco.MjData(m))
-                models.append(m)
             names = {}
+            batch_fields = _chain_fields(study, base_model, arr, sims) if one_model else None
+            if batch_fields is None:
+                models = []
+                for i in sims:
+                    m = copy.copy(base_model)
+                    _set_chain(m, arr, i)
+                    mujoco.mj_setConst(m, mujoco.MjData(m))
+                    models.append(m)
         t1 = time.perf_counter()
-        rs = simulate_grouped(models, [inputs[i] for i in sims], nthread=nthread, input_kind=opts.input_kind, **names)
+        if batch_fields is not None:
+            rs = simulate_grouped(base_model, [inputs[i] for i in sims], nthread=nthread, input_kind=opts.input_kind,
+                                  fields=batch_fields, **names)
+        else:
+            rs = simulate_grouped(models, [inputs[i] for i in sims], nthread=nthread, input_kind=opts.input_kind,
+                                  **names)
         t_sim = time.perf_counter() - t1
         responses = dict(zip(sims, rs))
     f = np.full

@@ -921,6 +921,8 @@ def validate_many(
 
 #: Records whose lengths differ by at most this factor are simulated in one batch.
 _BATCH_LENGTH_RATIO = 1.25
+#: The per-record model fields :func:`simulate_grouped` passes to ``simulate_many`` (its keyword for each).
+_SIM_MANY_FIELDS = {"body_mass": "body_mass", "tendon_stiffness": "tendon_stiffness", "jnt_stiffness": "joint_stiffness"}
 
 
 def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances):
@@ -963,12 +965,19 @@ def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAU
 
 
 def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="custom", actuator=None,
-                     sensor=None) -> list[Response]:
+                     sensor=None, fields: dict[str, np.ndarray] | None = None) -> list[Response]:
     """``simulate(m, u)`` for each pair, in MuJoCo batches of records of similar lengths.
 
     A batch runs as long as its longest record, each input held at its last
     value after its end, and each response is cut back to its own input's
     length: the samples kept are those of ``simulate`` (tested).
+
+    With ``fields`` (``{"body_mass" | "tendon_stiffness" | "jnt_stiffness":
+    (len(inputs), width) array}``), ``mjmodels`` is one model and record ``i``
+    is that of its copy with row ``i`` of each field written in (and
+    ``mj_setConst`` rerun when masses are given): one
+    :func:`~physzeros.physics.simulate.simulate_many` batch per group, with
+    no model copied per record; bit-identical to the list of copies (tested).
     """
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
@@ -981,8 +990,13 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
         group = order[start:stop]
         n = int(lengths[group].max())
         U = np.stack([np.concatenate([inputs[i], np.full(n - inputs[i].size, inputs[i][-1])]) for i in group])
-        rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread, input_kind=input_kind,
-                             actuator=actuator, sensor=sensor)
+        if fields is not None:
+            per = {_SIM_MANY_FIELDS[k]: v[group] for k, v in fields.items()}
+            rs = simulate_many(mjmodels, U, timestep=timestep, nthread=nthread, input_kind=input_kind,
+                               actuator=actuator, sensor=sensor, **per)
+        else:
+            rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread,
+                                 input_kind=input_kind, actuator=actuator, sensor=sensor)
         for i, r in zip(group, rs):
             k = inputs[i].size
             out[i] = r if k == n else dataclasses.replace(r, t=r.t[:k], u=r.u[:k], y=r.y[:k])
