@@ -446,3 +446,21 @@ def test_rk4_angle_inversion_stops_at_a_two_cycle_with_the_same_bits():
         else:
             cycled += 1
     assert cycled >= 20, cycled  # the case the shortcut is for does occur in this sample
+
+
+def test_direct_dgelsd_is_numpys_lstsq_bit_for_bit():
+    from physzeros.identify.fit import _lstsq, _solve
+
+    rng = np.random.default_rng(11)
+    for m, n in ((16, 1), (88, 3), (88, 5), (301, 7), (2500, 6)):
+        A = rng.standard_normal((m, n)) * np.logspace(0, -9, n)  # graded columns, as mode responses are
+        b = rng.standard_normal(m)
+        np.testing.assert_array_equal(_lstsq(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
+        A[:, -1] = A[:, 0]  # rank-deficient: the same cutoff drops the same singular value
+        np.testing.assert_array_equal(_lstsq(A, b), np.linalg.lstsq(A, b, rcond=None)[0])
+        a, r = _solve(A, b)
+        a0, r0 = _solve(A, b, lstsq=lambda M, v: np.linalg.lstsq(M, v, rcond=None)[0])
+        np.testing.assert_array_equal(a, a0)
+        np.testing.assert_array_equal(r, r0)
+    with pytest.raises(np.linalg.LinAlgError):
+        _lstsq(np.full((8, 2), np.nan), np.ones(8))  # numpy refuses it too

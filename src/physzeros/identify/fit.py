@@ -71,6 +71,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.special import fdtri
 
 from physzeros.identify import discrete
@@ -311,10 +312,43 @@ def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
     return Phi, dh.T
 
 
-def _solve(Phi, y):
+def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.lstsq(A, b, rcond=None)[0]`` for a tall A and a vector b: LAPACK's dgelsd called directly.
+
+    The same routine with the same cutoff (eps max(m, n)) and workspace query,
+    without numpy's wrapper, which costs twice the solve at these sizes
+    (~35 against ~15 us for 88 x 5); bit-identical to it (tested). Any other
+    shape goes to numpy itself.
+    """
+    m, n = A.shape
+    if not (m >= n >= 1 and b.ndim == 1):
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+    cond = np.finfo(float).eps * m
+    key = (m, n)
+    work = _GELSD_WORK.get(key)
+    if work is None:
+        lwork, liwork, info = lapack.dgelsd_lwork(m, n, 1, cond)
+        if info != 0:  # pragma: no cover - only for invalid arguments
+            return np.linalg.lstsq(A, b, rcond=None)[0]
+        work = _GELSD_WORK[key] = (int(lwork), int(liwork))
+    x, _, _, info = lapack.dgelsd(A, b, work[0], work[1], cond=cond)
+    if info != 0:
+        raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+    return x[:n]
+
+
+#: dgelsd's workspace sizes per matrix shape (the query costs a call of its own).
+_GELSD_WORK: dict[tuple[int, int], tuple[int, int]] = {}
+
+
+def _solve(Phi, y, *, lstsq=_lstsq):
+    """Residues of ``y`` on the columns of Phi (scaled to unit norm for the solve) and the residual.
+
+    ``lstsq=lambda A, b: np.linalg.lstsq(A, b, rcond=None)[0]`` is the twin the tests compare with.
+    """
     sc = np.linalg.norm(Phi, axis=0)
     sc[sc == 0] = 1.0
-    a = np.linalg.lstsq(Phi / sc, y, rcond=None)[0] / sc
+    a = lstsq(Phi / sc, y) / sc
     r = y - Phi @ a
     return a, r
 
@@ -337,7 +371,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         sc = np.linalg.norm(J, axis=0)
         sc[sc == 0] = 1.0
         try:
-            step = np.linalg.lstsq(J / sc, r, rcond=None)[0] / sc
+            step = _lstsq(J / sc, r) / sc
         except np.linalg.LinAlgError:
             break
         dw = step[:k]

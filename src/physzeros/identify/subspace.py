@@ -64,8 +64,7 @@ class Subspace:
             # remove 1, j, j^2 along the columns: the fixed forced response of a constant
             # force and the rigid-body mode's polynomial, which would otherwise dominate
             # the subspace; the flexible modes' states keep full rank
-            jj = np.linspace(-1.0, 1.0, ncol)
-            P, _ = np.linalg.qr(np.column_stack([np.ones(ncol), jj, jj * jj]))
+            P = _polynomial_basis(ncol)
             H = H - (H @ P) @ P.T
         else:
             self.path = "MOESP"
@@ -124,6 +123,22 @@ class Subspace:
         lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
         theta = (ang_m + 2 * np.pi * lbranch) / m
         return theta, np.abs(mu) ** (1.0 / m)
+
+
+def _polynomial_basis(ncol: int) -> np.ndarray:
+    """Orthonormal basis (ncol, 3) of 1, j, j^2 over ``ncol`` columns (read-only; computed once per ncol)."""
+    P = _POLY.get(ncol)
+    if P is None:
+        jj = np.linspace(-1.0, 1.0, ncol)
+        P, _ = np.linalg.qr(np.column_stack([np.ones(ncol), jj, jj * jj]))
+        P.flags.writeable = False
+        if len(_POLY) >= 256:  # records come in a few lengths; bound the cache all the same
+            _POLY.clear()
+        _POLY[ncol] = P
+    return P
+
+
+_POLY: dict[int, np.ndarray] = {}
 
 
 def _project_out(H: np.ndarray, U: np.ndarray) -> np.ndarray:
