@@ -160,7 +160,7 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         batch_fields: dict[str, np.ndarray] | None = None
         if isinstance(study.base, MjcfBase):
             fields = mjcf_fields(base_model, study, {k: v[sims] for k, v in params.items()}, len(sims))
-            names = dict(actuator=study.base.actuator, sensor=study.base.sensor)
+            names: dict[str, Any] = dict(actuator=study.base.actuator, sensor=study.base.sensor)
             if one_model and set(fields) <= set(_BATCH_FIELDS):
                 batch_fields = fields
             else:

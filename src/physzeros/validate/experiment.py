@@ -921,8 +921,6 @@ def validate_many(
 
 #: Records whose lengths differ by at most this factor are simulated in one batch.
 _BATCH_LENGTH_RATIO = 1.25
-#: The per-record model fields :func:`simulate_grouped` passes to ``simulate_many`` (its keyword for each).
-_SIM_MANY_FIELDS = {"body_mass": "body_mass", "tendon_stiffness": "tendon_stiffness", "jnt_stiffness": "joint_stiffness"}
 
 
 def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances):
@@ -979,6 +977,9 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
     :func:`~physzeros.physics.simulate.simulate_many` batch per group, with
     no model copied per record; bit-identical to the list of copies (tested).
     """
+    if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
+        raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
+                         "tendon_stiffness or jnt_stiffness, or a list of models")
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
     out: list[Response | None] = [None] * len(inputs)
@@ -991,9 +992,10 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
         n = int(lengths[group].max())
         U = np.stack([np.concatenate([inputs[i], np.full(n - inputs[i].size, inputs[i][-1])]) for i in group])
         if fields is not None:
-            per = {_SIM_MANY_FIELDS[k]: v[group] for k, v in fields.items()}
+            per = {k: v[group] for k, v in fields.items()}
             rs = simulate_many(mjmodels, U, timestep=timestep, nthread=nthread, input_kind=input_kind,
-                               actuator=actuator, sensor=sensor, **per)
+                               actuator=actuator, sensor=sensor, body_mass=per.get("body_mass"),
+                               tendon_stiffness=per.get("tendon_stiffness"), joint_stiffness=per.get("jnt_stiffness"))
         else:
             rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread,
                                  input_kind=input_kind, actuator=actuator, sensor=sensor)
