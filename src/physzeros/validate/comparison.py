@@ -158,15 +158,18 @@ def compare(
     got = ident.model
     reasons: list[str] = []
 
-    a_struct = true.structure()
-    i_struct = got.structure(degree_rtol=ident.degree_rtol)
+    # each side's roots of N(S) once: its structure and its zeros both come from them
+    roots_a = true.S_roots()
+    roots_i = got.S_roots(degree_rtol=ident.degree_rtol)
+    a_struct = structure_of_roots(roots_a)
+    i_struct = structure_of_roots(roots_i)
     e_w, e_r, t_w, t_r = _mode_errors(true, ident, tol, reasons)
     undecided: list[str] = []
-    e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided)
+    e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided, zeros=(classify_roots(roots_a), classify_roots(roots_i)))
 
     near = bool(
         (paper is not None and paper.margin is not None and paper.margin <= _ON_SPECIAL_MARGIN)
-        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas)
+        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct)
     )
     structure_agrees = a_struct == i_struct
     origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
@@ -220,18 +223,21 @@ def _mode_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
 
 
 def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reasons: list[str],
-                 undecided: list[str] | None = None):
+                 undecided: list[str] | None = None, *, zeros: tuple | None = None):
     """Largest zero error, zeros matched with multiplicity, and the limit it was held to.
 
     Each error is relative to the analytic zero's magnitude, or, for a zero at
     the origin (``ORIGIN``, ``s = 0``), to the largest analytic frequency: a
     distance from the origin has no scale of its own. ``undecided`` collects
-    what the precision cannot decide (see :class:`Comparison`).
+    what the precision cannot decide (see :class:`Comparison`). ``zeros``:
+    ``(true.zeros(), ident.model.zeros(degree_rtol=ident.degree_rtol))`` when
+    the caller has them already.
     """
     undecided = [] if undecided is None else undecided
     got = ident.model
-    za_z = true.zeros()
-    zi_z = got.zeros(degree_rtol=ident.degree_rtol)
+    if zeros is None:
+        zeros = (true.zeros(), got.zeros(degree_rtol=ident.degree_rtol))
+    za_z, zi_z = zeros
     za = np.array([z.s for z in za_z])
     zi = np.array([z.s for z in zi_z])
     if za.size != zi.size:
@@ -240,7 +246,7 @@ def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
     if za.size == 0:
         return 0.0, tol.zeros
     w_scale = float(np.max(true.omegas)) if true.n_modes and np.max(true.omegas) > 0 else 1.0
-    zstd = _zero_std(got, ident.omega_std, ident.residue_std, ident.degree_rtol)
+    zstd = _zero_std(got, ident.omega_std, ident.residue_std, ident.degree_rtol, base=zi)
     ii, ia_, _ = match_zeros(zi, za)
     dist = np.abs(zi[ii] - za[ia_])
     scale = np.where(np.abs(za[ia_]) > 0, np.abs(za[ia_]), w_scale)
@@ -307,16 +313,18 @@ def _model_roots(omegas: np.ndarray, residues: np.ndarray, degree_rtol: float) -
     return ModalModel(omegas, residues).S_roots(degree_rtol=degree_rtol)
 
 
-def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_roots_of) -> np.ndarray:
+def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_roots_of,
+              base: np.ndarray | None = None) -> np.ndarray:
     """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences.
 
     Each parameter in turn is moved by one standard error; the zeros, matched
     with multiplicity, move by ``dz_i``; the standard error is
     ``sqrt(sum over parameters of dz^2)`` (inf when a move changes the degree).
     ``roots`` solves N(S) of the moved model (:func:`_model_roots` is the twin
-    the tests compare with).
+    the tests compare with). ``base``: the model's own zeros' ``s`` when the caller has them.
     """
-    base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
+    if base is None:
+        base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
     if base.size == 0:
         return np.zeros(0)
     var = np.zeros(base.size)
@@ -341,9 +349,12 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_
     return np.sqrt(var)
 
 
-def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas, *, roots=_roots_of) -> bool:
-    """Whether moving any one parameter by +-sigmas standard errors changes the structure."""
-    ref = model.structure(degree_rtol=degree_rtol)
+def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas, *, roots=_roots_of,
+                         ref: tuple[str, ...] | None = None) -> bool:
+    """Whether moving any one parameter by +-sigmas standard errors changes the structure
+    (``ref``: the model's own structure when the caller has it)."""
+    if ref is None:
+        ref = model.structure(degree_rtol=degree_rtol)
     for which, stds in (("omega", omega_std), ("residue", residue_std)):
         for i, sd in enumerate(stds):
             for sign in (-1.0, 1.0):
