@@ -98,9 +98,11 @@ def test_hankel_rank_shortcut_is_the_search_from_one_mode_bit_for_bit(name, kind
     # the shortcut fits the order the Hankel singular values show from the same start the
     # search would use there, so where it stops (the precision floor) it returns the same
     # fit: every number equal, only the list of orders tried shorter
+    # (from the full-size subspace: the small first one for persistent inputs has a twin test below)
     omegas, residues, dt = RECORDS[name]
     u, y = _record(omegas, residues, dt, kind, 2.0, integrator)
-    fast = identify(u, y, dt, integrator=integrator)
+    with one_blas_thread:
+        fast = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
     slow = _slow(u, y, dt, integrator)
     assert len(fast.order_trials) == 1 < len(slow.order_trials)
     for a, b in ((fast.model.omegas, slow.model.omegas), (fast.model.residues, slow.model.residues),
@@ -108,6 +110,44 @@ def test_hankel_rank_shortcut_is_the_search_from_one_mode_bit_for_bit(name, kind
         np.testing.assert_array_equal(a, b)
     assert (fast.fit_residual, fast.noise_std, fast.degree_rtol, fast.message) == (
         slow.fit_residual, slow.noise_std, slow.degree_rtol, slow.message)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_first_subspace_is_the_full_one_to_rounding(integrator):
+    # a persistent input's shortcut tries a subspace of 8 block rows over 8 samples per row first
+    # (the LQ factor's work drops ~10x) and keeps its fit only at the precision floor: the same
+    # minimum of the same functional, so the same model to rounding. Where it finds no rank or no
+    # fit at the floor (a weak direction below the gap in the short window; the five-mode record,
+    # whose rank is beyond 8 rows), and for a pulse (free response), the full one runs: the same bits
+    taken = 0
+    for name in sorted(RECORDS):
+        omegas, residues, dt = RECORDS[name]
+        for kind in ("pulse", "random", "chirp", "multisine"):
+            u, y = _record(omegas, residues, dt, kind, 2.0, integrator)
+            with one_blas_thread:
+                fast = fit._identify(u, y, dt, integrator, None, None, None, None)
+                full = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
+                rec = fit._scale(u, y, dt, integrator, None)
+                small = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
+                jumped = small.sub.path == "MOESP" and fit._jump(rec, small, True, 100) is not None
+            assert fast.model.n_modes == full.model.n_modes == omegas.size
+            assert fast.structure() == full.structure()
+            if kind == "pulse" or name == "five":
+                assert not jumped or kind == "pulse"
+            if not jumped or kind == "pulse":
+                np.testing.assert_array_equal(fast.model.omegas, full.model.omegas)
+                np.testing.assert_array_equal(fast.covariance, full.covariance)
+                assert fast.message == full.message
+                continue
+            taken += 1
+            # both at the precision floor of a noise-free record (fit residual <= 1e-10): rounding
+            # of 2 periods, ~1e-13; the truth to 1e-10 as the identifier's own tests ask
+            np.testing.assert_allclose(fast.model.omegas, full.model.omegas, rtol=1e-12)
+            np.testing.assert_allclose(fast.model.residues, full.model.residues, rtol=0,
+                                       atol=1e-11 * np.abs(residues).max())
+            np.testing.assert_allclose(fast.model.omegas, omegas, rtol=1e-10)
+            assert fast.fit_residual <= fit.PRECISION_FLOOR
+    assert taken >= 7, taken  # 8 of the 9 persistent records of the three 3-mode chains (zoh and RK4)
 
 
 def test_noisy_records_take_the_search_from_one_mode():

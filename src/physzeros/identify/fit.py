@@ -84,7 +84,7 @@ from physzeros.identify.discrete import (
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
-from physzeros.identify.subspace import Subspace
+from physzeros.identify.subspace import Subspace, tail_plan
 
 __all__ = [
     "Identification",
@@ -596,11 +596,15 @@ def identify(
         return _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
 
 
-def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True) -> Identification:
+def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True,
+              small=True) -> Identification:
     """The stages in turn: scale, subspace start, order search, choice, pruning, checks, uncertainty, diagnosis.
 
     ``jump=False`` is the slow twin of the Hankel-rank shortcut (:func:`_jump`):
     the order search from one mode up, as the identifier did before it.
+    ``small=False`` is the twin of the small first subspace (``_ROWS_SMALL``
+    block rows): the shortcut from the full-size subspace only (the same
+    model to rounding, tested).
     """
     rec = _scale(u, y, dt, integrator, noise_floor)
     given = n_modes is not None
@@ -609,13 +613,22 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     else:
         # as high as the record supports: the search stops on its own rules (see _search_order)
         lo, hi = 1, (int(max_modes) if max_modes is not None else max(1, rec.N // (2 * _SAMPLES_PER_PARAM)))
-    starts = _Starts(rec, min(hi, _ROWS_MODES) if not given else hi)
     # the rigid-body mode: its column is linear, so with rigid_body=None it is always
     # fitted and kept only when its residue is significant (the pruning)
     rigid = True if rigid_body is None else bool(rigid_body)
-    search = _jump(rec, starts, rigid, hi) if (jump and not given) else None
+    search = None
+    n_modes0 = min(hi, _ROWS_MODES) if not given else hi
+    if jump and not given and small and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+        # a persistent input's noise-free record of a small system jumps from a subspace of few
+        # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
+        # no fit at the precision floor, all runs as before (a free response gains nothing here)
+        search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
     if search is None:
-        search = _search_order(rec, starts, lo, hi, rigid, given)
+        starts = _Starts(rec, n_modes0)
+        if jump and not given:
+            search = _jump(rec, starts, rigid, hi)
+        if search is None:
+            search = _search_order(rec, starts, lo, hi, rigid, given)
     chosen, rule, still_drops = _choose(rec, search, given)
     n_selected = chosen.n_modes
     fit, rejected, cov_s2 = _prune(rec, chosen)
@@ -773,10 +786,16 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
 class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
-    def __init__(self, rec: _Record, n_modes: int):
+    def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
+                 window: int = 24):
         self.rec = rec
-        self.sub = _subspace(rec, n_rows=max(2 * n_modes + 4, 12))
-        self.full = False  # the record allows no more rows
+        self.sub = _subspace(rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
+        self.full = not grow  # the record (or the caller) allows no more rows
+
+    @staticmethod
+    def rows_for(n_modes: int) -> int:
+        """Block rows asked for ``n_modes`` modes at first."""
+        return max(2 * n_modes + 4, 12)
 
     def grow(self, q: int) -> bool:
         """Rebuild with rows for rank ``q`` (at least twice as many); False when the record allows no more."""
@@ -801,12 +820,16 @@ class _Starts:
         return True
 
 
-def _subspace(rec: _Record, *, n_rows: int) -> Subspace:
+def _rows(rec: _Record, n_rows: int) -> int:
+    """``n_rows`` block rows as far as the record allows."""
+    return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
+
+
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
-    N = rec.N
-    n_rows = min(n_rows, max(4, (N // 2 - 2) // 2))
+    n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -839,6 +862,12 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
 _RANK_GAP = 1e-9
 #: Modes the Hankel rows are sized for at first; they grow when an order needs more.
 _ROWS_MODES = 6
+#: Block rows of the small subspace the shortcut tries first: ranks up to 8 (three flexible modes
+#: and the rigid-body pair), enough for the chains of the paper; a larger rank uses the full rows.
+_ROWS_SMALL = 8
+#: Samples per block row the small subspace's output rows span with a persistent input (the full
+#: one: 24); the shortcut's fit must still reach the precision floor, else the full subspace is used.
+_WINDOW_SMALL = 8
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None:

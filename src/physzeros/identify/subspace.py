@@ -25,14 +25,19 @@ from scipy.linalg import lapack
 
 from physzeros.errors import IdentificationError
 
-__all__ = ["Subspace", "r_factor", "tls"]
+__all__ = ["Subspace", "r_factor", "tail_plan", "tls"]
 
 
 class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
-    def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True):
+    def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
+                 window: int = 24):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
+
+        With a persistent input the output rows span at most ``window`` samples
+        per block row (and a quarter of the record): the input's lags over that
+        span are projected out, so the factorisation's work grows with its square.
 
         With ``offset`` a constant on y is projected out too (the free-response
         path removes constants already; the MOESP path adds a row of ones to
@@ -42,18 +47,10 @@ class Subspace:
         """
         N = y.size
         self.N = N
-        # the longest tail over which the force is constant: there the windows of the
-        # record are free responses plus one fixed forced response (zero for a zero force)
-        c = u[-1]
-        nz = np.flatnonzero(u != c)
-        k0 = int(nz[-1]) + 1 if nz.size else 0
+        path, k0, r = tail_plan(u, n_rows=n_rows)
         L = N - k0
-        # a short free tail takes fewer rows (each row needs ~4 samples of it); the
-        # order search then stops at the rank they allow
-        r_free = min(n_rows, L // 4 - 2)
-        r = r_free if (L >= N // 3 and r_free >= 4) else n_rows
-        if L >= max(N // 3, 4 * (r + 2)):
-            self.path = "free response" if c == 0.0 else "constant force"
+        if path != "MOESP":
+            self.path = path
             z = y[k0:]
             m = max(1, (L // 2 - 1) // r)
             ncol = L - (r * m + 1)
@@ -68,7 +65,7 @@ class Subspace:
             H = H - (H @ P) @ P.T
         else:
             self.path = "MOESP"
-            W = min(N // 4, 24 * r)
+            W = min(N // 4, window * r)
             m = max(1, (W - 2) // r)
             span = r * m + 2  # lags 0 .. r m + 1 in the output rows
             ncol = N - span
@@ -123,6 +120,30 @@ class Subspace:
         lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
         theta = (ang_m + 2 * np.pi * lbranch) / m
         return theta, np.abs(mu) ** (1.0 / m)
+
+
+def tail_plan(u: np.ndarray, *, n_rows: int) -> tuple[str, int, int]:
+    """Which subspace :class:`Subspace` builds for the input ``u`` with ``n_rows`` block rows.
+
+    Returns ``(path, k0, r)``: ``"free response"`` or ``"constant force"``
+    when the force is constant from sample ``k0`` on for long enough (a third
+    of the record and ~4 samples per row), else ``"MOESP"``; ``r`` the block
+    rows it uses.
+    """
+    N = u.size
+    # the longest tail over which the force is constant: there the windows of the
+    # record are free responses plus one fixed forced response (zero for a zero force)
+    c = u[-1]
+    nz = np.flatnonzero(u != c)
+    k0 = int(nz[-1]) + 1 if nz.size else 0
+    L = N - k0
+    # a short free tail takes fewer rows (each row needs ~4 samples of it); the
+    # order search then stops at the rank they allow
+    r_free = min(n_rows, L // 4 - 2)
+    r = r_free if (L >= N // 3 and r_free >= 4) else n_rows
+    if L >= max(N // 3, 4 * (r + 2)):
+        return ("free response" if c == 0.0 else "constant force"), k0, r
+    return "MOESP", k0, r
 
 
 def _polynomial_basis(ncol: int) -> np.ndarray:
