@@ -192,8 +192,12 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         print(f"{workers:7d} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
               f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
         if workers == 2:
-            print(f"target >= 200 validations/s on 2 cores: {'met' if n / t >= 200 else 'NOT met'} ({n / t:.0f}/s "
-                  f"measured; {2 * n / cpu:.0f}/s if both cores were ours: 2 / CPU time per validation)")
+            # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
+            # cores (its one-thread time over the 2 workers)
+            ratio = t / (t_step / workers)
+            print(f"issue 12 goal 1: time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
+                  f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
+                  f"were ours: 2 / CPU time per validation; load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
