@@ -57,6 +57,34 @@ twin). Gauss-Newton from the subspace start takes one step on these records
 remains is one subspace SVD, one set of poles, one fit and its covariance,
 about twice ERA's time on pulses. For persistent inputs the LQ factor of
 the ~300 input lags and the lfilter recursions dominate.
+
+Second pass (2-core machine, load average 5-6 from other jobs; mean wall ms per record of
+each stage, 200 validation pulse records of 88 steps from bench_validate.py (c), and 60
+persistent-input records of this script's chains, 20 each random / chirp / multisine;
+before = the tree before the pass, in alternating runs):
+
+    stage                          pulses, 88 steps     persistent inputs
+                                   before   after       before   after
+    Hankel subspace (LQ / SVD)     0.95     0.69        18.4     3.3
+    RK4 angle inversion            0.76     0.32        0.38     0.44
+    Gauss-Newton fit               1.51     1.28        2.6      3.5
+    total                          6.1      4.9         24.0     9.7
+
+What made the difference: (1) a persistent input's noise-free record of a small system
+jumps from a subspace of 8 block rows over 8 samples per row before the full one (16 rows,
+24 samples per row): the LQ factor of the input lags shrinks ~10x; the fit is kept only at
+the precision floor, otherwise (noise, a rank beyond 8 rows, a weak direction below the
+gap in the short window) the full subspace runs as before; rounding-level changes (1e-14
+omega, 1e-13 residue), tested against ``small=False``; (2) the RK4 angle inversion's
+Newton iterates alternate between two floats for ever on a third of the records: it stops
+at the 2-cycle with the float the 40th iteration would give (same bits, tested); (3) least
+squares through LAPACK's dgelsd directly (numpy's wrapper cost twice the solve at these
+sizes; same bits, tested); (4) the free response's polynomial basis once per length. The
+Gauss-Newton row is the mode responses (lfilter recursions, discrete.py), untouched here.
+Ratios to ERA in the same run, two alternating runs each: random 6.4-8.3 (before 9.3-10.2),
+chirp 7.0-8.8 (12.1-12.5), multisine 6.6-8.3 (10.0-10.6), pulse 2.0-2.6 (2.0-2.3);
+accuracy unchanged (the same maxima to the digits printed, multisine zeros 9.68e-12
+against 9.61e-12).
 """
 
 from __future__ import annotations

@@ -8,6 +8,17 @@ Usage: python scripts/bench_sweep.py [--configs N] [--validate-configs N] [--wor
 
 Everything runs on this machine; the load average printed first says whether other processes
 compete for its cores (rates scale with the cores actually free).
+
+Profile of the validate depth (issue 12; cProfile of 256 chains on 1 worker, 2-core machine at
+load 2-4): before, identify 42 %, compare 19 %, the per-configuration model copies, MjData and
+mj_setConst 18 % (two ``copy.copy`` of the MjModel, 0.23 ms each, and 0.66 ms in
+``validate_columns`` itself), MuJoCo's rollout 5 %. The configurations' masses and
+stiffnesses now go into one MuJoCo batch of the base model as per-simulation fields
+(``simulate_many``; same bits as the copies, tested), compare solves each side's N(S) once
+(it solved the identified model's four times), and identify is ~20 % cheaper on these records
+(see bench_identify.py's notes). CPU time per configuration on 2 local workers, all processes:
+5.4-5.9 ms before, 3.2-3.8 ms after (load 4.5-5.9, same run order); identify + compare are now
+~75 % of a worker's time.
 """
 
 from __future__ import annotations

@@ -18,7 +18,9 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     count, and the speed-up over a plain loop of ``validate_mjmodel`` in this
     process (the baseline, the same records; its results must be equal), the
     CPU time per validation (this process and the workers) and the 1-minute
-    load average (other processes on the machine share its cores);
+    load average (other processes on the machine share its cores); and issue 12's goal 1,
+    the time on 2 workers over MuJoCo's stepping time of the same records on 2 cores
+    (target <= 2);
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model

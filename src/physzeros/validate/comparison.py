@@ -363,6 +363,8 @@ def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol,
                     om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
                 else:
                     al[i] += sign * sigmas * sd
+                if np.array_equal(om, model.omegas) and np.array_equal(al, model.residues):
+                    continue  # not moved (the rigid-body mode's frequency, a zero standard error): ref itself
                 if structure_of_roots(roots(om, al, degree_rtol)) != ref:
                     return True
     return False
