@@ -199,7 +199,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
             ratio = t / (t_step / workers)
             print(f"issue 12 goal 1: time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
                   f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
-                  f"were ours: 2 / CPU time per validation; load {os.getloadavg()[0]:.2f})")
+                  f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
+                  f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
