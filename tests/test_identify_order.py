@@ -150,6 +150,22 @@ def test_small_first_subspace_is_the_full_one_to_rounding(integrator):
     assert taken >= 7, taken  # 8 of the 9 persistent records of the three 3-mode chains (zoh and RK4)
 
 
+def test_small_first_subspace_takes_a_persistent_record_the_full_one_is_too_short_for():
+    # 60 samples of white noise through a 3-mode chain: the full subspace's input lags (a quarter of
+    # the record) leave too few columns and it refuses; the small one's 8-sample rows fit, and its
+    # fit is kept only at the precision floor, so the model it gives is the truth to rounding
+    from physzeros.errors import IdentificationError
+
+    omegas, residues, dt = np.array([0.0, 5.0, 9.0]), np.array([1.0, -0.5, 0.8]), 0.02
+    u = np.random.default_rng(3).standard_normal(60)
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+    got = identify(u, y, dt, integrator="RK4")
+    np.testing.assert_allclose(got.model.omegas, omegas, rtol=0, atol=1e-10 * omegas.max())
+    np.testing.assert_allclose(got.model.residues, residues, rtol=0, atol=1e-10)
+    with one_blas_thread, pytest.raises(IdentificationError, match="too short for a subspace start"):
+        fit._identify(u, y, dt, "RK4", None, None, None, None, small=False)
+
+
 def test_noisy_records_take_the_search_from_one_mode():
     # noise fills the Hankel spectrum: no gap, so no shortcut, and the same answer as the twin
     omegas, residues, dt = RECORDS["spread"]

@@ -622,7 +622,10 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         # a persistent input's noise-free record of a small system jumps from a subspace of few
         # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
         # no fit at the precision floor, all runs as before (a free response gains nothing here)
-        search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
+        try:
+            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
+        except IdentificationError:  # too short for this start: the full one decides, as before
+            search = None
     if search is None:
         starts = _Starts(rec, n_modes0)
         if jump and not given:
