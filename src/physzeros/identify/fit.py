@@ -71,6 +71,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.special import fdtri
 
 from physzeros.identify import discrete
@@ -83,7 +84,7 @@ from physzeros.identify.discrete import (
 from physzeros.errors import IdentificationError, IdentificationWarning, InputError
 from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
-from physzeros.identify.subspace import Subspace
+from physzeros.identify.subspace import Subspace, tail_plan
 
 __all__ = [
     "Identification",
@@ -311,10 +312,43 @@ def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
     return Phi, dh.T
 
 
-def _solve(Phi, y):
+def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.lstsq(A, b, rcond=None)[0]`` for a tall A and a vector b: LAPACK's dgelsd called directly.
+
+    The same routine with the same cutoff (eps max(m, n)) and workspace query,
+    without numpy's wrapper, which costs twice the solve at these sizes
+    (~35 against ~15 us for 88 x 5); bit-identical to it (tested). Any other
+    shape goes to numpy itself.
+    """
+    m, n = A.shape
+    if not (m >= n >= 1 and b.ndim == 1):
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+    cond = np.finfo(float).eps * m
+    key = (m, n)
+    work = _GELSD_WORK.get(key)
+    if work is None:
+        lwork, liwork, info = lapack.dgelsd_lwork(m, n, 1, cond)
+        if info != 0:  # pragma: no cover - only for invalid arguments
+            return np.linalg.lstsq(A, b, rcond=None)[0]
+        work = _GELSD_WORK[key] = (int(lwork), int(liwork))
+    x, _, _, info = lapack.dgelsd(A, b, work[0], work[1], cond=cond)
+    if info != 0:
+        raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+    return x[:n]
+
+
+#: dgelsd's workspace sizes per matrix shape (the query costs a call of its own).
+_GELSD_WORK: dict[tuple[int, int], tuple[int, int]] = {}
+
+
+def _solve(Phi, y, *, lstsq=_lstsq):
+    """Residues of ``y`` on the columns of Phi (scaled to unit norm for the solve) and the residual.
+
+    ``lstsq=lambda A, b: np.linalg.lstsq(A, b, rcond=None)[0]`` is the twin the tests compare with.
+    """
     sc = np.linalg.norm(Phi, axis=0)
     sc[sc == 0] = 1.0
-    a = np.linalg.lstsq(Phi / sc, y, rcond=None)[0] / sc
+    a = lstsq(Phi / sc, y) / sc
     r = y - Phi @ a
     return a, r
 
@@ -337,7 +371,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         sc = np.linalg.norm(J, axis=0)
         sc[sc == 0] = 1.0
         try:
-            step = np.linalg.lstsq(J / sc, r, rcond=None)[0] / sc
+            step = _lstsq(J / sc, r) / sc
         except np.linalg.LinAlgError:
             break
         dw = step[:k]
@@ -562,11 +596,15 @@ def identify(
         return _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
 
 
-def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True) -> Identification:
+def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True,
+              small=True) -> Identification:
     """The stages in turn: scale, subspace start, order search, choice, pruning, checks, uncertainty, diagnosis.
 
     ``jump=False`` is the slow twin of the Hankel-rank shortcut (:func:`_jump`):
     the order search from one mode up, as the identifier did before it.
+    ``small=False`` is the twin of the small first subspace (``_ROWS_SMALL``
+    block rows): the shortcut from the full-size subspace only (the same
+    model to rounding, tested).
     """
     rec = _scale(u, y, dt, integrator, noise_floor)
     given = n_modes is not None
@@ -575,13 +613,25 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     else:
         # as high as the record supports: the search stops on its own rules (see _search_order)
         lo, hi = 1, (int(max_modes) if max_modes is not None else max(1, rec.N // (2 * _SAMPLES_PER_PARAM)))
-    starts = _Starts(rec, min(hi, _ROWS_MODES) if not given else hi)
     # the rigid-body mode: its column is linear, so with rigid_body=None it is always
     # fitted and kept only when its residue is significant (the pruning)
     rigid = True if rigid_body is None else bool(rigid_body)
-    search = _jump(rec, starts, rigid, hi) if (jump and not given) else None
+    search = None
+    n_modes0 = min(hi, _ROWS_MODES) if not given else hi
+    if jump and not given and small and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+        # a persistent input's noise-free record of a small system jumps from a subspace of few
+        # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
+        # no fit at the precision floor, all runs as before (a free response gains nothing here)
+        try:
+            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
+        except IdentificationError:  # too short for this start: the full one decides, as before
+            search = None
     if search is None:
-        search = _search_order(rec, starts, lo, hi, rigid, given)
+        starts = _Starts(rec, n_modes0)
+        if jump and not given:
+            search = _jump(rec, starts, rigid, hi)
+        if search is None:
+            search = _search_order(rec, starts, lo, hi, rigid, given)
     chosen, rule, still_drops = _choose(rec, search, given)
     n_selected = chosen.n_modes
     fit, rejected, cov_s2 = _prune(rec, chosen)
@@ -739,10 +789,16 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
 class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
-    def __init__(self, rec: _Record, n_modes: int):
+    def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
+                 window: int = 24):
         self.rec = rec
-        self.sub = _subspace(rec, n_rows=max(2 * n_modes + 4, 12))
-        self.full = False  # the record allows no more rows
+        self.sub = _subspace(rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
+        self.full = not grow  # the record (or the caller) allows no more rows
+
+    @staticmethod
+    def rows_for(n_modes: int) -> int:
+        """Block rows asked for ``n_modes`` modes at first."""
+        return max(2 * n_modes + 4, 12)
 
     def grow(self, q: int) -> bool:
         """Rebuild with rows for rank ``q`` (at least twice as many); False when the record allows no more."""
@@ -767,12 +823,16 @@ class _Starts:
         return True
 
 
-def _subspace(rec: _Record, *, n_rows: int) -> Subspace:
+def _rows(rec: _Record, n_rows: int) -> int:
+    """``n_rows`` block rows as far as the record allows."""
+    return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
+
+
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
-    N = rec.N
-    n_rows = min(n_rows, max(4, (N // 2 - 2) // 2))
+    n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -805,6 +865,12 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
 _RANK_GAP = 1e-9
 #: Modes the Hankel rows are sized for at first; they grow when an order needs more.
 _ROWS_MODES = 6
+#: Block rows of the small subspace the shortcut tries first: ranks up to 8 (three flexible modes
+#: and the rigid-body pair), enough for the chains of the paper; a larger rank uses the full rows.
+_ROWS_SMALL = 8
+#: Samples per block row the small subspace's output rows span with a persistent input (the full
+#: one: 24); the shortcut's fit must still reach the precision floor, else the full subspace is used.
+_WINDOW_SMALL = 8
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None:
