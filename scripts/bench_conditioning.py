@@ -59,7 +59,15 @@ def mp_roots(omegas, residues, dps):
                     p = [x + lam[j] * y for x, y in zip(p + [mp.mpf(0)], [mp.mpf(0)] + p)]
             for k in range(n):
                 coef[k] += al[i] * p[k]
-        return np.array([complex(r) for r in mp.polyroots(coef, maxsteps=2000, extraprec=4 * dps)])
+        import inspect
+
+        # mpmath 1.4 deprecates coefficients given highest power first and takes them lowest first
+        # with asc=True; 1.3 has no asc and takes them highest first
+        if "asc" in inspect.signature(mp.polyroots).parameters:
+            roots = mp.polyroots(coef[::-1], maxsteps=2000, extraprec=4 * dps, asc=True)
+        else:
+            roots = mp.polyroots(coef, maxsteps=2000, extraprec=4 * dps)
+        return np.array([complex(r) for r in roots])
 
 
 def main() -> int:
