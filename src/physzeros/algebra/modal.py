@@ -92,9 +92,12 @@ ALL_ZERO_TYPES = ZERO_TYPES + (ORIGIN,)
 STRUCTURE_KINDS = ("CMP-CNMP", "MMP", "ORIGIN", "RMP-RNMP")
 
 #: Default relative tolerance below which a residue counts as zero (the mode
-#: cancels). Residues from a symmetric eigen-decomposition are accurate to a few
-#: ulp times max|alpha|, so 1e-10 catches exact cancellations (symmetry) at
-#: rounding level while keeping any residue a model really has.
+#: cancels). A residue is judged against its own rounding scale where the model
+#: has one (:attr:`ModalModel.residue_scales`, from the mode shapes: rounding in
+#: the eigen-solve puts a few ulp of it into the residue, whatever the other
+#: modes' residues), else against max|alpha| (identified or hand-made models).
+#: 1e-10 catches exact cancellations (symmetry) at rounding level while keeping
+#: any residue a model really has.
 RESIDUE_RTOL = 1e-10
 #: Default relative tolerance on equal frequencies (modes that merge); the
 #: same reasoning as RESIDUE_RTOL for eigenvalues of a symmetric pencil.
@@ -196,8 +199,9 @@ def numerator_coefficients(
     omegas: np.ndarray,
     residues: np.ndarray,
     *,
-    degree_rtol: float = DEGREE_RTOL,
+    degree_rtol: float | None = None,
     origin_rtol: float | None = None,
+    residue_errors: np.ndarray | None = None,
 ) -> np.ndarray:
     """Coefficients of N(S), highest power first, negligible leading terms removed, negligible trailing ones 0.
 
@@ -209,14 +213,25 @@ def numerator_coefficients(
     origin (see the module docstring, which says why its terms are scaled by
     the largest residue). The coefficient left leading is never zeroed.
 
+    With ``residue_errors`` (bounds on the rounding in each residue, as
+    :meth:`ModalModel.from_modes` gives them) and no tolerance given, both
+    tests ask instead whether the coefficient is zero to rounding: at most
+    :data:`ROUNDING_MULTIPLE` times ``n eps sum|terms| + sum_i error_i
+    |prod coefficient|``. A coefficient that is small but real (a transfer
+    through a 1e-12 N/m spring: its zeros come from coefficients 1e-12 of
+    their terms) then stays, where a relative tolerance would drop it.
+
     Parameters
     ----------
     omegas : (n,) ndarray, rad/s
     residues : (n,) ndarray
-    degree_rtol : float
-        Relative tolerance of the degree drop (:data:`DEGREE_RTOL`).
+    degree_rtol : float or None
+        Relative tolerance of the degree drop; None: the rounding test with
+        ``residue_errors``, else :data:`DEGREE_RTOL`.
     origin_rtol : float or None
-        Relative tolerance of a zero constant term; None: ``degree_rtol``.
+        Relative tolerance of a zero constant term; None: as ``degree_rtol``.
+    residue_errors : (n,) ndarray or None
+        Rounding bounds of the residues (:attr:`ModalModel.residue_errors`).
 
     Returns
     -------
@@ -230,10 +245,12 @@ def numerator_coefficients(
         return np.zeros(0)
     lam = (omegas**2).tolist()
     al = residues.tolist()
+    rounding = residue_errors is not None and degree_rtol is None and origin_rtol is None
     amax = max(abs(a) for a in al)
+    weight = [float(e) for e in residue_errors] if rounding else [amax] * n  # type: ignore[union-attr]
     coef = [0.0] * n
     scale = [0.0] * n
-    reach = [0.0] * n  # sum_i max|alpha| * |coefficient k of prod_{j != i}|: the origin test's scale
+    reach = [0.0] * n  # sum_i weight_i * |coefficient k of prod_{j != i}|: the origin test's scale
     for i in range(n):  # alpha_i * prod_{j != i} (S + lam_j), in plain floats (n is small)
         p = [1.0]
         for j in range(n):
@@ -243,15 +260,23 @@ def numerator_coefficients(
             t = al[i] * p[k]
             coef[k] += t
             scale[k] += abs(t)
-            reach[k] += amax * abs(p[k])
+            reach[k] += weight[i] * abs(p[k])
     if not all(math.isfinite(x) for x in coef + scale + reach):
         raise ModelError(_OVERFLOW)
+    if rounding:
+        eps_n = n * float(np.finfo(float).eps)
+        bound = [ROUNDING_MULTIPLE * (eps_n * a + r) for a, r in zip(scale, reach)]
+        drop_at, origin_at = bound, bound
+    else:
+        d_rtol = DEGREE_RTOL if degree_rtol is None else degree_rtol
+        tol = d_rtol if origin_rtol is None else origin_rtol
+        drop_at = [d_rtol * x for x in scale]
+        origin_at = [tol * x for x in reach]
     k = 0
-    while k < n and abs(coef[k]) <= degree_rtol * scale[k]:
+    while k < n and abs(coef[k]) <= drop_at[k]:
         k += 1
-    tol = degree_rtol if origin_rtol is None else origin_rtol
     last = n - 1
-    while last > k and abs(coef[last]) <= tol * reach[last]:
+    while last > k and abs(coef[last]) <= origin_at[last]:
         coef[last] = 0.0  # a root at S = 0 exactly: an ORIGIN pair
         last -= 1
     return np.array(coef[k:])
@@ -311,7 +336,10 @@ def _sym_without(x: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
     return pre[n], e_wo
 
 
-def _degree_and_origin(lam: np.ndarray, al: np.ndarray, degree_rtol: float, origin_rtol: float) -> tuple[int, int]:
+def _degree_and_origin(
+    lam: np.ndarray, al: np.ndarray, degree_rtol: float | None, origin_rtol: float | None,
+    residue_errors: np.ndarray | None = None,
+) -> tuple[int, int]:
     """``(degree, n_origin)`` of N(S) by the tests of :func:`numerator_coefficients`, without its coefficients.
 
     The leading coefficient of S^(n-1-k) is sum_i alpha_i e_k(lam without i);
@@ -324,7 +352,12 @@ def _degree_and_origin(lam: np.ndarray, al: np.ndarray, degree_rtol: float, orig
     tests need are formed (one or two, for any model that is not degenerate).
     """
     n = lam.size
-    amax = float(np.max(np.abs(al)))
+    rounding = residue_errors is not None and degree_rtol is None and origin_rtol is None
+    err = np.asarray(residue_errors, dtype=float) if rounding else None
+    eps_n = n * float(np.finfo(float).eps)
+    d_rtol = DEGREE_RTOL if degree_rtol is None else degree_rtol
+    o_rtol = d_rtol if origin_rtol is None else origin_rtol
+    weight = np.full(n, float(np.max(np.abs(al))))
     # ---- leading coefficients: a drop of degree
     drop, K = 0, 2
     while True:
@@ -335,7 +368,11 @@ def _degree_and_origin(lam: np.ndarray, al: np.ndarray, degree_rtol: float, orig
             total, size = float(np.sum(terms)), float(np.sum(np.abs(terms)))
             if not (math.isfinite(total) and math.isfinite(size)):
                 raise ModelError(_OVERFLOW)
-            if abs(total) <= degree_rtol * size:
+            if err is not None:
+                at = ROUNDING_MULTIPLE * (eps_n * size + float(np.sum(err * e_wo[:, drop])))
+            else:
+                at = d_rtol * size
+            if abs(total) <= at:
                 drop += 1
             else:
                 break
@@ -367,10 +404,15 @@ def _degree_and_origin(lam: np.ndarray, al: np.ndarray, degree_rtol: float, orig
             ok = idx >= 0
             e = np.where(ok, e_wo[np.arange(n), np.clip(idx, 0, K)], 0.0)
             coef = float(np.sum(al * w * e))
-            reach = amax * float(np.sum(w * e))
+            if err is not None:
+                reach = ROUNDING_MULTIPLE * (eps_n * float(np.sum(np.abs(al) * w * e)) + float(np.sum(err * w * e)))
+                at = reach
+            else:
+                reach = float(np.sum(weight * w * e))
+                at = o_rtol * reach
             if not (math.isfinite(coef) and math.isfinite(reach)):
                 raise ModelError(_OVERFLOW)
-            if abs(coef) <= origin_rtol * reach:
+            if abs(coef) <= at:
                 n_origin += 1
             else:
                 break
@@ -417,23 +459,28 @@ def _secular_refine(lam: np.ndarray, a: np.ndarray, guess: np.ndarray) -> np.nda
 
 
 def pencil_S_roots(
-    omegas: np.ndarray, residues: np.ndarray, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None
+    omegas: np.ndarray,
+    residues: np.ndarray,
+    *,
+    degree_rtol: float | None = None,
+    origin_rtol: float | None = None,
+    residue_errors: np.ndarray | None = None,
 ) -> np.ndarray:
     r"""Roots of N(S) of a minimal modal model from a pencil of its modes and residues.
 
-    With :math:`\lambda_i = \omega_i^2`, :math:`lpha_i = s_i z_i^2`
-    (:math:`s_i = \pm 1`, :math:`z_i = \sqrt{|lpha_i|}`) and
+    With :math:`\lambda_i = \omega_i^2`, :math:`\alpha_i = s_i z_i^2`
+    (:math:`s_i = \pm 1`, :math:`z_i = \sqrt{|\alpha_i|}`) and
     :math:`J = \mathrm{diag}(s)`, the bordered matrix
 
     .. math::
 
-        \detegin{pmatrix} -\Lambda - S I & z \ (J z)^T & 0 \end{pmatrix}
-        = -\prod_j(-\lambda_j - S)\sum_i rac{s_i z_i^2}{-\lambda_i - S}
+        \det\begin{pmatrix} -\Lambda - S I & z \\ (J z)^T & 0 \end{pmatrix}
+        = -\prod_j(-\lambda_j - S)\sum_i \frac{s_i z_i^2}{-\lambda_i - S}
         = (-1)^{n+1} N(S)
 
     (the Schur complement of the corner), so the roots of N are the finite
     eigenvalues of the symmetric pencil
-    :math:`A - S B`, :math:`A = egin{pmatrix} -J\Lambda & Jz \ (Jz)^T & 0\end{pmatrix}`,
+    :math:`A - S B`, :math:`A = \begin{pmatrix} -J\Lambda & Jz \\ (Jz)^T & 0\end{pmatrix}`,
     :math:`B = \mathrm{diag}(J, 0)` (the first rows multiplied by J), the
     Rosenbrock pencil of the modal realisation :math:`(-\Lambda, z, Jz)`. QZ
     is backward stable for it: the roots are as accurate as the modes and
@@ -451,7 +498,7 @@ def pencil_S_roots(
     leading coefficients cancel) and how many are at the origin are decided
     by the tests of :func:`numerator_coefficients` with the same tolerances,
     on coefficients formed without overflow; the finite roots are the
-    eigenvalues of largest :math:`|eta|/|lpha|`, and the ones nearest 0
+    eigenvalues of largest :math:`|\beta|/|\alpha|`, and the ones nearest 0
     become exactly 0 at the origin.
 
     Parameters
@@ -461,6 +508,8 @@ def pencil_S_roots(
     residues : (n,) ndarray
         Nonzero.
     degree_rtol, origin_rtol : float
+        As in :func:`numerator_coefficients`.
+    residue_errors : (n,) ndarray or None
         As in :func:`numerator_coefficients`.
 
     Returns
@@ -481,11 +530,10 @@ def pencil_S_roots(
     n = lam.size
     if n == 0:
         return np.zeros(0, dtype=complex)
-    tol0 = degree_rtol if origin_rtol is None else origin_rtol
     if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(al))):
         raise ModelError(_OVERFLOW)
     with np.errstate(over="ignore", invalid="ignore"):
-        degree, n_origin = _degree_and_origin(lam, al, degree_rtol, tol0)
+        degree, n_origin = _degree_and_origin(lam, al, degree_rtol, origin_rtol, residue_errors)
     if degree == 0:
         return np.zeros(0, dtype=complex)
     z = np.sqrt(np.abs(al))
@@ -524,7 +572,12 @@ def pencil_S_roots(
 
 
 def S_roots_of(
-    omegas: np.ndarray, residues: np.ndarray, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None
+    omegas: np.ndarray,
+    residues: np.ndarray,
+    *,
+    degree_rtol: float | None = None,
+    origin_rtol: float | None = None,
+    residue_errors: np.ndarray | None = None,
 ) -> np.ndarray:
     """Roots of N(S) of a minimal modal model: the one home of that choice.
 
@@ -537,10 +590,16 @@ def S_roots_of(
         A minimal form (distinct frequencies, nonzero residues), sorted.
     degree_rtol, origin_rtol : float
         See :func:`numerator_coefficients`.
+    residue_errors : (n,) ndarray or None
+        See :func:`numerator_coefficients`.
     """
     if np.size(omegas) <= POLY_MAX_MODES:
-        return _roots(numerator_coefficients(omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol))
-    return pencil_S_roots(omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol)
+        return _roots(
+            numerator_coefficients(
+                omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors
+            )
+        )
+    return pencil_S_roots(omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors)
 
 
 def roots_batched(coef: np.ndarray) -> np.ndarray:
@@ -611,7 +670,7 @@ def spring_network(K: np.ndarray, *, rtol: float = NETWORK_RTOL):
     d = np.diag(K)
     if np.any(d < 0) or not np.allclose(K, K.T, rtol=0.0, atol=rtol * max(float(np.max(np.abs(d), initial=0.0)), 1e-300)):
         return None
-    edges, grounds = [], []
+    edges, grounds, weak = [], [], []
     for i in range(n):
         for j in range(i + 1, n):
             kij = 0.5 * (K[i, j] + K[j, i])
@@ -620,6 +679,16 @@ def spring_network(K: np.ndarray, *, rtol: float = NETWORK_RTOL):
                 return None
             if kij < -tol:
                 edges.append((i, j, -float(kij)))
+            elif kij < 0.0:
+                weak.append((i, j, -float(kij)))
+    if weak:
+        # an entry within rtol of its diagonals is rounding unless both its rows need it: a weak
+        # spring (8e-13 N/m beside 0.5 N/m) leaves each end's row sum unexplained by the others
+        # (beyond rounding of the row's sum, 8 n ulp of its diagonal)
+        rest = [float(d[i]) - sum(k for a, b, k in edges if i in (a, b)) for i in range(n)]
+        ulp = 8.0 * n * np.finfo(float).eps
+        edges += [(i, j, k) for i, j, k in weak if rest[i] > ulp * d[i] and rest[j] > ulp * d[j]]
+        edges.sort()
     for i in range(n):
         g = float(d[i]) - sum(k for a, b, k in edges if i in (a, b))
         if g < -rtol * d[i]:
@@ -644,6 +713,37 @@ def _components(n: int, edges) -> list[list[int]]:
     for i in range(n):
         groups.setdefault(find(i), []).append(i)
     return list(groups.values())
+
+
+def _check_weak_couplings(K: np.ndarray, groups: list[list[int]], free: list[list[int]]) -> None:
+    """Refuse a K whose rigid-body modes hinge on a coupling below :data:`NETWORK_RTOL`.
+
+    :func:`spring_network` reads an off-diagonal entry within ``NETWORK_RTOL``
+    of its diagonals as rounding (a finite-difference stiffness has such
+    entries, of either sign, on DoFs that are coupled anyway). An entry that is
+    nonzero there and is the only link between two groups that would otherwise
+    each be free decides whether they are one body or two: a spring of 8e-13
+    N/m next to 0.5 N/m ones is a soft mode at 1e-6 rad/s, and calling it rigid
+    cancels a real zero. Double precision cannot tell that spring from
+    rounding of its neighbours, so this is a clear refusal, not a guess.
+    Entries of exactly 0 (DoFs that do not interact) are never in doubt.
+    """
+    if len(free) < 2:
+        return
+    where = {i: k for k, g in enumerate(groups) for i in g}
+    is_free = {where[g[0]] for g in free}
+    n = K.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            kij = 0.5 * (K[i, j] + K[j, i])
+            gi, gj = where[i], where[j]
+            if kij != 0.0 and gi != gj and gi in is_free and gj in is_free:
+                raise ModelError(
+                    f"the coupling {-kij:.3g} between DoFs {i + 1} and {j + 1} is below double precision's "
+                    f"resolution next to their stiffnesses ({K[i, i]:.3g}, {K[j, j]:.3g}): whether they move "
+                    "as one body cannot be decided; make that spring stiffer relative to the others "
+                    f"(at least {NETWORK_RTOL:g} of them) or remove it"
+                )
 
 
 def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) -> tuple[np.ndarray, np.ndarray]:
@@ -704,7 +804,9 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
             )
         return np.sqrt(np.where(rigid, 0.0, lam)), phi
     edges, grounds = net
-    free = [g for g in _components(n, edges) if not any(i in g for i, _ in grounds)]
+    groups = _components(n, edges)
+    free = [g for g in groups if not any(i in g for i, _ in grounds)]
+    _check_weak_couplings(K, groups, free)
     r = len(free)
     flex = lam[r:]
     if r == n or (flex.size and flex[0] > 0 and flex[-1] <= EIGH_MAX_SPREAD * flex[0]):
@@ -745,6 +847,89 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
     return omegas, np.column_stack([rigid_shapes, shapes])
 
 
+#: A mode with a rounding bound (:attr:`ModalModel.residue_errors`) cancels when
+#: its residue is at most this many times that bound: zero to rounding (an
+#: exact symmetry leaves about one bound's worth, measured 1e-17 of the scale
+#: against bounds of 1e-15). Anything larger is a residue the model has, however
+#: small next to the others': a transfer through a 1e-12 N/m spring has all its
+#: flexible residues at 1e-12 of their scales, and its zeros depend on them.
+ROUNDING_MULTIPLE = 4.0
+#: A kept mode whose zero lies within this fraction of its pole (first order:
+#: :math:`|\alpha_i| / (\lambda_i |\sum_{j \ne i} \alpha_j / (\lambda_j - \lambda_i)|)`)
+#: cancels in double precision: the two coincide to a few hundred ulp, about
+#: what the frequencies themselves are accurate to, so the zero could not be
+#: placed on either side of its pole. Residues that are real but tiny do this
+#: (a mode localised far from the actuator of a long random chain, observable
+#: to 1e-9 of its scale), never a mode whose residue is merely small next to a
+#: stiff mode's (a light mass's soft modes keep their zeros at 0.3 of their
+#: frequency from the poles). Applied to models with residue scales only.
+PAIR_RTOL = 1e-13
+
+
+def _pair_delta(om: np.ndarray, al: np.ndarray, i: int, others: list[int], a_i: float) -> float:
+    r"""The first-order distance of mode i's zero from its pole, relative to its frequency squared.
+
+    :math:`|\alpha_i| / (\lambda_{ref} |\sum_j \alpha_j / (\lambda_j - \lambda_i)|)` over the
+    modes ``others``, with residue ``a_i``; :math:`\lambda_{ref} = \lambda_i`, or the
+    smallest nonzero one of ``others`` for a rigid-body mode. inf when the sum
+    vanishes (the zero is not near the pole).
+    """
+    lam_i = float(om[i]) ** 2
+    lam = om[others] ** 2
+    a = al[others]
+    d = lam - lam_i
+    pos = lam > 0
+    ref = lam_i if lam_i > 0 else (float(np.min(lam[pos])) if np.any(pos) else 0.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        g = abs(float(np.sum(np.where(d != 0, a / np.where(d != 0, d, 1.0), 0.0))))
+    den = ref * g
+    if not (den > 0.0 and math.isfinite(den)):
+        return math.inf
+    out = abs(a_i) / den
+    return out if math.isfinite(out) else math.inf
+
+
+def _resolvable(om: np.ndarray, al: np.ndarray, keep: list[int]) -> list[int]:
+    """``keep`` without the modes whose zero coincides with their pole in double precision (:data:`PAIR_RTOL`).
+
+    Dropping one mode moves the others' zeros a little, so the test repeats
+    on what is left until nothing more drops.
+    """
+    keep = list(keep)
+    while len(keep) > 1:
+        drop = [i for i in keep if _pair_delta(om, al, i, [j for j in keep if j != i], float(al[i])) <= PAIR_RTOL]
+        if not drop:
+            break
+        keep = [i for i in keep if i not in drop]
+    return keep
+
+
+def _rounding_of_residues(omegas: np.ndarray, scales: np.ndarray) -> np.ndarray:
+    """A bound on the rounding in each residue: ``2 n eps scale_i / gap_i`` (see :meth:`ModalModel.from_modes`).
+
+    A mode shape computed in double precision is off by about eps over the
+    relative gap to its nearest mode (eigenvectors of close eigenvalues mix;
+    the Jacobi SVD of :func:`modes_of` keeps that bound at any spread, eigh
+    within a factor of its spread, at most :data:`EIGH_MAX_SPREAD`), so its
+    residue by twice that fraction of its scale (both factors); n counts the
+    terms of the dot products. Two rigid-body modes (omega = 0 by structure,
+    exact shapes) are at relative gap 1.
+    """
+    n = omegas.size
+    if n < 2:
+        return 2.0 * n * np.finfo(float).eps * scales
+    lam = omegas**2
+    diff = np.abs(lam[:, None] - lam[None, :])
+    tot = lam[:, None] + lam[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(tot > 0, diff / np.where(tot > 0, tot, 1.0), 1.0)
+    np.fill_diagonal(rel, np.inf)
+    gap = np.minimum(np.min(rel, axis=1), 1.0)
+    with np.errstate(divide="ignore", over="ignore"):
+        err = 2.0 * n * np.finfo(float).eps * scales / gap
+    return np.where(np.isfinite(err), err, np.finfo(float).max)
+
+
 @dataclass(frozen=True)
 class ModalModel:
     r"""Frequencies and residues of :math:`G(s) = \sum_i \alpha_i / (s^2 + \omega_i^2)`.
@@ -758,11 +943,31 @@ class ModalModel:
         mass-normalised mode shapes; units of displacement per force times
         rad^2/s^2 (m/(N s^2) for a translation chain, i.e. 1/kg).
 
+    residue_scales : (n_modes,) ndarray or None
+        Each residue's own rounding scale, same units (:meth:`from_modes`):
+        rounding in the eigen-solve puts a few ulp of it into :math:`\alpha_i`,
+        whatever the other modes' residues. :meth:`minimal` cancels a mode
+        whose residue is at most :data:`RESIDUE_RTOL` of its own scale (the
+        mode is unobservable or uncontrollable to that fraction of what
+        rounding can resolve). None (an identified or hand-made model): of the
+        largest residue instead.
+    residue_errors : (n_modes,) ndarray or None
+        A bound on the rounding in each residue, same units: ``2 n eps`` times
+        the scale over the mode's relative gap to its nearest neighbour (the
+        shapes of close modes mix). Where it reaches the cancellation threshold
+        and the residue lies within it of that threshold, double precision
+        cannot decide whether the mode cancels: :meth:`minimal` raises
+        :class:`~physzeros.errors.ModelError`. None: not checked.
+
     Construction sorts the modes by frequency and makes the arrays read-only.
+    Models from :meth:`from_matrices` and :meth:`from_modes` carry both
+    optional fields; ``ModalModel(omegas, residues)`` carries neither.
     """
 
     omegas: np.ndarray
     residues: np.ndarray
+    residue_scales: np.ndarray | None = None
+    residue_errors: np.ndarray | None = None
 
     def __post_init__(self):
         om = np.atleast_1d(np.asarray(self.omegas, dtype=float))
@@ -778,6 +983,14 @@ class ModalModel:
         order = np.argsort(om, kind="stable")
         object.__setattr__(self, "omegas", _readonly(om[order]))
         object.__setattr__(self, "residues", _readonly(al[order]))
+        for field in ("residue_scales", "residue_errors"):
+            v = getattr(self, field)
+            if v is None:
+                continue
+            v = np.atleast_1d(np.asarray(v, dtype=float))
+            if v.shape != om.shape or not np.all(np.isfinite(v)) or np.any(v < 0):
+                raise InputError(f"{field} must be finite, >= 0 and one per mode ({om.size}), got {v!r}")
+            object.__setattr__(self, field, _readonly(v[order]))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -817,11 +1030,54 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
+        return cls.from_modes(omegas, phi, b, c)
+
+    @classmethod
+    def from_modes(cls, omegas, phi, b, c) -> "ModalModel":
+        r"""Modal model of mass-normalised modes :math:`(\omega, \Phi)` with actuator ``b`` and sensor ``c``.
+
+        Residues :math:`\alpha_i = x_i y_i`, :math:`x_i = c^T\phi_i`,
+        :math:`y_i = b^T\phi_i`. Rounding in the eigen-solve perturbs entry j of
+        every mode shape by a few ulp of row j of :math:`\Phi` (whose norm is
+        :math:`\sqrt{(M^{-1})_{jj}}`, as :math:`\Phi\Phi^T = M^{-1}`), so
+        :math:`x_i` by a few ulp of :math:`X = \sum_j |c_j|\,\|\Phi_{j,:}\|`
+        and :math:`y_i` of :math:`Y` (the same with b), whatever the mode. The
+        residue's scale is :math:`s_i = \max(X|y_i|, Y|x_i|)`, so that
+        :math:`|\alpha_i| \le r s_i` says exactly "the mode is unobservable
+        (:math:`|x_i| \le r X`) or uncontrollable (:math:`|y_i| \le r Y`)".
+        A light mass's stiff local mode has a huge residue but leaves the
+        soft modes' scales alone: collocated on a 1e-10 kg mass, a soft mode's
+        residue is 1e-11 of the largest residue but 6e-6 of its own scale.
+        The rounding bound (:attr:`residue_errors`) is
+        :math:`2 n \epsilon s_i / g_i`, :math:`g_i` the relative gap
+        :math:`\min_{j \ne i} |\lambda_i - \lambda_j| / (\lambda_i + \lambda_j)`
+        of :math:`\lambda = \omega^2` (at most 1).
+
+        Parameters
+        ----------
+        omegas : (n,) array, rad/s
+        phi : (d, n) array
+            Columns are the mode shapes, :math:`\Phi^T M \Phi = I` (as :func:`modes_of` gives them).
+        b, c : (d,) arrays, actuator and sensor weights
+
+        Raises
+        ------
+        ModelError
+            Residues or scales that overflow double precision.
+        """
+        omegas = np.asarray(omegas, dtype=float)
+        phi = np.asarray(phi, dtype=float)
+        b = np.asarray(b, dtype=float).ravel()
+        c = np.asarray(c, dtype=float).ravel()
         with np.errstate(over="ignore", invalid="ignore"):
-            residues = (c @ phi) * (b @ phi)
-        if not np.all(np.isfinite(residues)):
+            x, y = c @ phi, b @ phi
+            residues = x * y
+            rows = np.linalg.norm(phi, axis=1)  # sqrt(diag(M^-1))
+            X, Y = float(np.abs(c) @ rows), float(np.abs(b) @ rows)
+            scales = np.maximum(X * np.abs(y), Y * np.abs(x))
+        if not (np.all(np.isfinite(residues)) and np.all(np.isfinite(scales))):
             raise ModelError(_OVERFLOW.replace("N(S) overflows", "the residues overflow"))
-        return cls(omegas, residues)
+        return cls(omegas, residues, scales, _rounding_of_residues(omegas, scales))
 
     # ------------------------------------------------------------- properties
     @property
@@ -838,58 +1094,120 @@ class ModalModel:
         """The minimal form: equal frequencies merged, zero-residue modes removed.
 
         Modes whose frequencies differ by at most ``omega_rtol * max(omegas)``
-        merge into one with the summed residue (their first frequency is kept);
-        then modes with ``|alpha| <= residue_rtol * max|alpha|`` (uncontrollable
-        or unobservable: they cancel out of G) are removed. See
-        :data:`RESIDUE_RTOL` and :data:`OMEGA_RTOL` for why the defaults are what they are.
+        (``omega_rtol`` times the larger of the two for a model with
+        :attr:`residue_errors`, whose frequencies are accurate relative to
+        their own size) merge into one with the summed residue, scale and
+        rounding bound (their first frequency is kept); then modes that cancel out of G are removed:
+
+        - a mode that is unobservable or uncontrollable, ``|alpha_i| <=
+          residue_rtol * residue_scales[i]`` (each against its own rounding
+          scale) or, for a model without scales, ``|alpha_i| <= residue_rtol *
+          max|alpha|``;
+        - for a model with scales, also a mode whose zero coincides with its
+          pole in double precision (:data:`PAIR_RTOL`).
+
+        See :data:`RESIDUE_RTOL` and :data:`OMEGA_RTOL` for why the defaults are what they are.
+
+        Raises
+        ------
+        ModelError
+            Double precision cannot decide whether a mode cancels: its rounding
+            bound (:attr:`residue_errors`) reaches the threshold, its residue
+            lies within that bound of it, and either answer changes the zeros.
         """
-        om, al = list(self.omegas), list(self.residues)
-        top = max(om) if om else 0.0
-        merged_om: list[float] = []
-        merged_al: list[float] = []
-        for w, a in zip(om, al):
-            if merged_om and abs(w - merged_om[-1]) <= omega_rtol * top:
-                merged_al[-1] += a
+        groups, om, al, sc, er, keep = self._reduce(residue_rtol, omega_rtol)
+        return ModalModel(
+            om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep]
+        )
+
+    def _reduce(self, residue_rtol: float, omega_rtol: float):
+        """``(groups, omegas, residues, scales, errors, keep)`` of the merged modes, keep the indices :meth:`minimal` keeps."""
+        om_all = self.omegas.tolist()
+        top = max(om_all) if om_all else 0.0
+        groups: list[list[int]] = []
+        # equal frequencies: within omega_rtol of the largest, or, for a model with rounding
+        # bounds (its frequencies accurate to a few ulp of their own size), of the pair's own
+        # size, so a soft mode 1e-10 of the stiffest one stays apart from a rigid-body mode
+        own = self.residue_errors is not None
+        for i, w in enumerate(om_all):
+            if groups and abs(w - om_all[groups[-1][0]]) <= omega_rtol * (w if own else top):
+                groups[-1].append(i)
             else:
-                merged_om.append(w)
-                merged_al.append(a)
-        amax = max((abs(a) for a in al), default=0.0)
-        keep = [i for i, a in enumerate(merged_al) if abs(a) > residue_rtol * amax]
-        return ModalModel(np.array([merged_om[i] for i in keep]), np.array([merged_al[i] for i in keep]))
+                groups.append([i])
+
+        def merged(v):
+            if v is None:
+                return None
+            v = v.tolist()
+            return np.array([math.fsum(v[i] for i in g) if len(g) > 1 else v[g[0]] for g in groups], dtype=float)
+
+        om = np.array([om_all[g[0]] for g in groups], dtype=float)
+        al, sc, er = merged(self.residues), merged(self.residue_scales), merged(self.residue_errors)
+        if er is not None:
+            thr = ROUNDING_MULTIPLE * er  # zero to rounding
+        elif sc is not None:
+            thr = residue_rtol * sc
+        else:
+            thr = np.full(om.size, residue_rtol * (float(np.max(np.abs(al))) if al.size else 0.0))
+        keep = [i for i in range(om.size) if abs(al[i]) > thr[i]]
+        if sc is not None:
+            keep = _resolvable(om, al, keep)
+        if er is not None and sc is not None:
+            kept = set(keep)
+            for i in range(om.size):
+                if i in kept or abs(float(al[i])) > thr[i] or er[i] <= residue_rtol * sc[i]:
+                    continue  # kept, dropped as a pair that coincides, or zero to rounding of a separated mode
+                # rounding is beyond residue_rtol of the scale (close modes mix their shapes) and the
+                # residue is within it of zero: the mode cancels only if the largest residue rounding
+                # allows would still leave its zero on its pole; else double precision cannot decide
+                if _pair_delta(om, al, i, keep, abs(float(al[i])) + float(thr[i])) > PAIR_RTOL:
+                    raise ModelError(
+                        f"double precision cannot decide whether the mode at {om[i]:.6g} rad/s cancels: its "
+                        f"residue {al[i]:.3g} is within rounding ({thr[i]:.2g}) of zero and another mode is "
+                        "too close in frequency to separate their shapes; change the masses or springs so "
+                        "that the modes are apart, or move the actuator or sensor"
+                    )
+        return groups, om, al, sc, er, np.array(keep, dtype=int)
 
     def cancelled_omegas(self, *, residue_rtol: float = RESIDUE_RTOL) -> np.ndarray:
-        """Frequencies (rad/s) of modes that cancel out of G (zero residue)."""
-        amax = float(np.max(np.abs(self.residues))) if self.n_modes else 0.0
-        return self.omegas[np.abs(self.residues) <= residue_rtol * amax].copy()
+        """Frequencies (rad/s) of the modes :meth:`minimal` removes (they cancel out of G), ascending."""
+        groups, _, _, _, _, keep = self._reduce(residue_rtol, OMEGA_RTOL)
+        kept = set(keep.tolist())
+        gone = [i for k, g in enumerate(groups) if k not in kept for i in g]
+        return self.omegas[gone].copy()
 
     # ------------------------------------------------------------------ zeros
-    def numerator(self, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None) -> np.ndarray:
+    def numerator(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> np.ndarray:
         """Coefficients of N(S) of the minimal form, highest power of S first (:func:`numerator_coefficients`).
 
         Beyond :data:`POLY_MAX_MODES` modes these coefficients are ill-conditioned
         as a way to the zeros: :meth:`S_roots` takes them from a pencil instead.
         """
         m = self.minimal()
-        return numerator_coefficients(m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol)
+        return numerator_coefficients(
+            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
+        )
 
     def denominator(self) -> np.ndarray:
         """Coefficients of D(S) of the minimal form, highest power of S first."""
         return np.poly(-self.minimal().omegas ** 2)
 
-    def S_roots(self, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None) -> np.ndarray:
+    def S_roots(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> np.ndarray:
         """Roots of N(S) of the minimal form (complex; real roots have imag == 0; a root at the origin is 0 exactly).
 
         ``degree_rtol`` decides a drop of degree, ``origin_rtol`` (None: the
         same) a zero constant term (:func:`numerator_coefficients`).
         """
         m = self.minimal()
-        return S_roots_of(m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol)
+        return S_roots_of(
+            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
+        )
 
-    def zeros(self, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None) -> tuple[Zero, ...]:
+    def zeros(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> tuple[Zero, ...]:
         """Transmission zeros of the minimal form, typed (see :func:`classify_roots`); tolerances as :meth:`S_roots`."""
         return classify_roots(self.S_roots(degree_rtol=degree_rtol, origin_rtol=origin_rtol))
 
-    def structure(self, *, degree_rtol: float = DEGREE_RTOL, origin_rtol: float | None = None) -> tuple[str, ...]:
+    def structure(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> tuple[str, ...]:
         """Sorted tuple of "CMP-CNMP" / "MMP" / "ORIGIN" / "RMP-RNMP", one per pair or quartet."""
         return structure_of_roots(self.S_roots(degree_rtol=degree_rtol, origin_rtol=origin_rtol))
 

@@ -412,7 +412,7 @@ def _collocated(b: np.ndarray, c: np.ndarray) -> bool:
 def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kind, lam) -> Placement:
     """One placement; ``modes`` is ``(omegas, phi)`` of the chain, solved once for the whole scan."""
     omegas, phi = modes
-    model = ModalModel(omegas, (c @ phi) * (b @ phi))  # ModalModel.from_matrices, without re-solving
+    model = ModalModel.from_modes(omegas, phi, b, c)  # ModalModel.from_matrices, without re-solving
     roots = model.S_roots()  # once: zeros and structure are both typed from them
     structure = structure_of_roots(roots)
     zeros = classify_roots(roots)
