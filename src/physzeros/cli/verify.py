@@ -7,7 +7,9 @@ missing here), that were never recorded (written as a run was killed) and
 files that are not chunks of the study. Exit status 0 when the folder is
 whole, 1 when it is not, 2 when it is not a sweep folder. ``--repair``
 computes again exactly the chunks that fail, from the study file (the one
-the manifest names, or ``--study``), and checks again.
+the manifest names, or ``--study``), and checks again, holding the folder's
+lock from the first check to the last, so that no sweep can write between
+them (a sweep started meanwhile is refused, naming this process).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def _report(check, *, stream) -> None:
 
 @contextlib.contextmanager
 def _held(out, lock_type):
-    """The folder's lock while checking; none on a folder this user cannot write (nothing can change it then)."""
+    """The folder's lock (yielded) while checking; None on a folder this user cannot write (nothing can change it then)."""
     lock = lock_type(out)
     try:
         lock.acquire()
@@ -58,7 +60,7 @@ def _held(out, lock_type):
             raise
         lock = None
     try:
-        yield
+        yield lock
     finally:
         if lock is not None:
             lock.release()
@@ -79,20 +81,22 @@ def run(args) -> int:
         raise StudyError(f"{args.folder!r} is not a sweep folder: it has no _manifest.json")
     if not out.is_dir():
         raise StudyError(f"{args.folder!r} is not a folder: give a folder written by physzeros sweep")
-    with _held(out, FolderLock):  # a running sweep's folder is not judged half-way
-        before = verify_folder(out)
     after = None
-    if args.repair and not before.healthy:
-        from physzeros.studies.schema import load_study
-        from physzeros.studies.sweep import LocalExecutor, run_study
+    # one lock from the check through the recomputation to the second check: a running sweep's folder
+    # is not judged half-way, and no sweep can start between the check and the repair
+    with _held(out, FolderLock) as lock:
+        before = verify_folder(out)
+        if args.repair and not before.healthy:
+            from physzeros.studies.schema import load_study
+            from physzeros.studies.sweep import LocalExecutor, run_study
 
-        source = args.study or before.study_source
-        if not Path(source).is_file():
-            raise StudyError(f"--repair needs the study file: {source!r} does not exist; give it with --study FILE")
-        study = load_study(source)
-        with LocalExecutor(workers=args.workers) as ex:
-            run_study(study, out, executor=ex, budget=None)
-        with _held(out, FolderLock):
+            source = args.study or before.study_source
+            if not Path(source).is_file():
+                raise StudyError(f"--repair needs the study file: {source!r} does not exist; give it with --study FILE")
+            study = load_study(source)
+            lent = lock.lend() if lock is not None else contextlib.nullcontext()
+            with lent, LocalExecutor(workers=args.workers) as ex:
+                run_study(study, out, executor=ex, budget=None)  # its FolderLock is the one held here
             after = verify_folder(out)
     final = after or before
     if args.json:

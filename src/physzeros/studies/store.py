@@ -34,6 +34,7 @@ earlier run of the same study left (and refuses a different study's folder).
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
@@ -199,6 +200,7 @@ def write_chunk(out: str | os.PathLike, study: Study, result: ChunkResult) -> Ch
 
 # --------------------------------------------------------------------------- the lock
 _HELD: set[int] = set()  # file descriptors of the locks this process holds (a forked worker closes its copies)
+_LENT: dict[str, "FolderLock"] = {}  # locks this process holds and lends to code it calls (FolderLock.lend)
 
 
 def close_inherited_locks() -> None:
@@ -213,6 +215,7 @@ def close_inherited_locks() -> None:
         except OSError:
             pass
     _HELD.clear()
+    _LENT.clear()
 
 
 def _pid_alive(pid: int) -> bool:
@@ -235,7 +238,11 @@ class FolderLock:
     created exclusively, and a file naming a dead process of this host is
     taken over.
 
-    Use as ``with FolderLock(out): ...``.
+    Use as ``with FolderLock(out): ...``. A second lock on the same folder is
+    refused, in this process too, except while the holder lends it
+    (:meth:`lend`): then the code it calls (a sweep run by ``verify --repair``)
+    acquires it as a no-op, and the folder stays locked from the holder's
+    check through that work.
 
     Raises
     ------
@@ -247,7 +254,23 @@ class FolderLock:
         self.out = Path(out)
         self.path = self.out / LOCK
         self._fd: int | None = None
+        self._borrowed = False
         self.took_over: dict | None = None
+
+    def _key(self) -> str:
+        return os.path.realpath(self.path)
+
+    @contextlib.contextmanager
+    def lend(self):
+        """While in this block, a :class:`FolderLock` of the same folder in this process is this one (held)."""
+        if self._fd is None:
+            raise RuntimeError("lend() needs the lock held")
+        key = self._key()
+        _LENT[key] = self
+        try:
+            yield self
+        finally:
+            _LENT.pop(key, None)
 
     def _info(self) -> bytes:
         info = {"pid": os.getpid(), "host": socket.gethostname(),
@@ -269,6 +292,9 @@ class FolderLock:
         )
 
     def acquire(self) -> FolderLock:
+        if self._key() in _LENT:  # held by this process and lent to us: nothing to take
+            self._borrowed = True
+            return self
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX
@@ -331,6 +357,9 @@ class FolderLock:
         raise self._refuse(b"")
 
     def release(self) -> None:
+        if self._borrowed:
+            self._borrowed = False
+            return
         if self._fd is None:
             return
         try:
