@@ -82,8 +82,15 @@ def check(model, M, K, b, c, collocated, label):
     except ModelError as exc:
         return "refused", str(exc), 0.0
     exact = exact_S_roots(M, K, b, c)
-    atol = ATOL_ULPS * np.finfo(float).eps * float(np.max(model.omegas)) ** 2
-    msg = match_zeros(S, exact, gone, rtol=RTOL, atol=atol, cancel_rtol=CANCEL_RTOL)
+    from physzeros.algebra.modal import S_root_errors
+
+    # each root to its own first-order rounding bound (times 8), plus RTOL and a few ulp of max omega^2
+    bound = 8.0 * S_root_errors(mm.omegas, mm.residues, mm.residue_errors, S)
+    atol = ATOL_ULPS * np.finfo(float).eps * float(np.max(model.omegas)) ** 2 + bound
+    left = list(model.omegas)  # cancelled, and merged into an equal frequency
+    for w in mm.omegas:
+        left.pop(int(np.argmin([abs(x - w) for x in left])))
+    msg = match_zeros(S, exact, left, rtol=RTOL, atol=atol, cancel_rtol=CANCEL_RTOL)
     if msg:
         return "wrong", f"{label}: {msg}", 0.0
     err = match_err(S, exact)

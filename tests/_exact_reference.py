@@ -121,16 +121,19 @@ def chain_MK(masses, springs, *, armature=None) -> tuple[list, list]:
     return M, K
 
 
-def match_zeros(got_S, exact_S, cancelled_omegas, *, rtol: float, atol: float = 0.0, cancel_rtol: float) -> str | None:
+def match_zeros(got_S, exact_S, cancelled_omegas, *, rtol: float, atol=0.0, cancel_rtol: float) -> str | None:
     """None when the package's roots of N(S) agree with the exact roots of p(S), else what differs.
 
     Every root the package gives must be within ``rtol * |S*| + atol`` of its
-    own exact root S* (matched one to one, nearest first); every exact root left over
+    own exact root S* (matched one to one, nearest first; ``atol`` a number or
+    one per root); every exact root left over
     must lie within ``cancel_rtol`` of :math:`-\\omega^2` of a mode the package
     calls cancelled (a pole and zero that coincide), one per cancelled mode.
     """
     ex = list(np.asarray(exact_S, dtype=complex))
-    for S in np.asarray(got_S, dtype=complex):
+    got = np.asarray(got_S, dtype=complex)
+    atols = np.broadcast_to(np.asarray(atol, dtype=float), got.shape)
+    for S, atol in zip(got, atols):
         if not ex:
             return f"root {S} has no exact counterpart (exact: {exact_S})"
         d = [abs(S - e) / (rtol * abs(e) + atol + 1e-300) for e in ex]

@@ -104,7 +104,7 @@ def _inputs(masses, k12, k23, k13, b, c):
     return m, k, b, c
 
 
-def chain_modes(masses, k12, k23, k13, b, c) -> tuple[np.ndarray, np.ndarray]:
+def chain_modes(masses, k12, k23, k13, b, c, *, rounding: bool = False) -> tuple[np.ndarray, ...]:
     r"""Frequencies and residues of many free three-mass chains, in closed form.
 
     The module docstring derives it: the rigid-body mode exactly, the two
@@ -118,6 +118,13 @@ def chain_modes(masses, k12, k23, k13, b, c) -> tuple[np.ndarray, np.ndarray]:
         At least two of them > 0 in every row (one rigid-body mode).
     b, c : (n, 3) array_like
         Actuator and sensor weights.
+    rounding : bool
+        Also return each residue's rounding scale and bound
+        (:func:`physzeros.algebra.modal.rounding_of_modes`, the fields
+        ``residue_scales`` and ``residue_errors`` of a
+        :class:`~physzeros.algebra.modal.ModalModel`), so that a chain with a
+        light mass keeps its soft modes (their residues are judged against
+        their own scale, not the stiff mode's 1/m).
 
     Returns
     -------
@@ -129,6 +136,9 @@ def chain_modes(masses, k12, k23, k13, b, c) -> tuple[np.ndarray, np.ndarray]:
         rigid; the two agree wherever the eigensolver is accurate.
     residues : (n, 3) ndarray, 1/kg
         In the order of ``omegas``.
+    residue_scales, residue_errors : (n, 3) ndarray, 1/kg
+        Only with ``rounding=True``. The rows of the mass-normalised mode
+        shapes have norms :math:`1/\sqrt{m_j}` (:math:`\Phi\Phi^T = M^{-1}`).
 
     Notes
     -----
@@ -183,7 +193,18 @@ def chain_modes(masses, k12, k23, k13, b, c) -> tuple[np.ndarray, np.ndarray]:
     residues[:, 0] = c.sum(axis=1) * b.sum(axis=1) / mt
     np.multiply(cu, bu, out=residues[:, 1])
     np.multiply(cv, bv, out=residues[:, 2])
-    return omegas, residues
+    if not rounding:
+        return omegas, residues
+    from physzeros.algebra.modal import rounding_of_modes
+
+    inv_sqrt_mt = 1.0 / np.sqrt(mt)
+    x = np.column_stack([c.sum(axis=1) * inv_sqrt_mt, cu, cv])  # c . phi_i
+    y = np.column_stack([b.sum(axis=1) * inv_sqrt_mt, bu, bv])  # b . phi_i
+    rows = 1.0 / np.sqrt(m)  # norms of the rows of Phi
+    scales, errors = rounding_of_modes(
+        omegas, x, y, np.sum(np.abs(c) * rows, axis=1)[:, None], np.sum(np.abs(b) * rows, axis=1)[:, None]
+    )
+    return omegas, residues, scales, errors
 
 
 def chain_modes_eigh(masses, k12, k23, k13, b, c) -> tuple[np.ndarray, np.ndarray]:

@@ -72,6 +72,8 @@ __all__ = [
     "numerator_coefficients",
     "POLY_MAX_MODES",
     "pencil_S_roots",
+    "S_root_errors",
+    "rounding_of_modes",
     "S_roots_of",
     "roots_batched",
     "RIGID_RTOL",
@@ -854,16 +856,21 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
 #: small next to the others': a transfer through a 1e-12 N/m spring has all its
 #: flexible residues at 1e-12 of their scales, and its zeros depend on them.
 ROUNDING_MULTIPLE = 4.0
-#: A kept mode whose zero lies within this fraction of its pole (first order:
-#: :math:`|\alpha_i| / (\lambda_i |\sum_{j \ne i} \alpha_j / (\lambda_j - \lambda_i)|)`)
+#: A kept mode whose zero lies within this fraction of its pole (first order, on
+#: S = s^2: :math:`|\alpha_i| / (\lambda_i |\sum_{j \ne i} \alpha_j / (\lambda_j - \lambda_i)|)`)
 #: cancels in double precision: the two coincide to a few hundred ulp, about
 #: what the frequencies themselves are accurate to, so the zero could not be
 #: placed on either side of its pole. Residues that are real but tiny do this
 #: (a mode localised far from the actuator of a long random chain, observable
 #: to 1e-9 of its scale), never a mode whose residue is merely small next to a
 #: stiff mode's (a light mass's soft modes keep their zeros at 0.3 of their
-#: frequency from the poles). Applied to models with residue scales only.
+#: frequency from the poles). Models with scales only; never a rigid-body mode.
 PAIR_RTOL = 1e-13
+#: Where rounding leaves open whether a mode cancels, cancelling it is still
+#: a safe answer when even the largest residue rounding allows would put its
+#: zero within this of its pole: the standard of two frequencies within
+#: :data:`OMEGA_RTOL` being one (a relative gap r in omega is 2r in omega^2).
+UNDECIDED_RTOL = 2.0 * OMEGA_RTOL
 
 
 def _pair_delta(om: np.ndarray, al: np.ndarray, i: int, others: list[int], a_i: float) -> float:
@@ -897,11 +904,47 @@ def _resolvable(om: np.ndarray, al: np.ndarray, keep: list[int]) -> list[int]:
     """
     keep = list(keep)
     while len(keep) > 1:
-        drop = [i for i in keep if _pair_delta(om, al, i, [j for j in keep if j != i], float(al[i])) <= PAIR_RTOL]
+        # a rigid-body mode never: a zero near S = 0 is not "equal" to 0 in relative terms (the origin
+        # test decides a zero at 0 exactly)
+        drop = [
+            i
+            for i in keep
+            if om[i] > 0.0 and _pair_delta(om, al, i, [j for j in keep if j != i], float(al[i])) <= PAIR_RTOL
+        ]
         if not drop:
             break
         keep = [i for i in keep if i not in drop]
     return keep
+
+
+def S_root_errors(omegas, residues, residue_errors, S_roots) -> np.ndarray:
+    r"""First-order bounds (same units as S) on the error of each root of N(S) from rounding in the modes.
+
+    A root :math:`S^*` of :math:`G(S) = \sum_i \alpha_i / (S + \lambda_i)`
+    moves by :math:`\delta S = -\sum_i \delta G_i / G'(S^*)` when the data
+    move; with :math:`|\delta\alpha_i| \le e_i` (``residue_errors``) and
+    :math:`|\delta\lambda_i| \le 4 n \epsilon \lambda_i`,
+
+    .. math::
+
+        |\delta S| \le \frac{\sum_i e_i / |S^* + \lambda_i|
+                       + |\alpha_i|\,|\delta\lambda_i| / |S^* + \lambda_i|^2}
+                      {|\sum_i \alpha_i / (S^* + \lambda_i)^2|}.
+
+    A root at the origin (0 exactly, decided by the origin test) gets 0.
+    """
+    lam = np.asarray(omegas, dtype=float) ** 2
+    al = np.asarray(residues, dtype=float)
+    er = np.asarray(residue_errors, dtype=float)
+    S = np.asarray(S_roots, dtype=complex)
+    dlam = 4.0 * lam.size * np.finfo(float).eps * lam
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = S[:, None] + lam[None, :]
+        num = np.sum(er / np.abs(d) + np.abs(al) * dlam / np.abs(d) ** 2, axis=1)
+        den = np.abs(np.sum(al / d**2, axis=1))
+        out = num / den
+    out = np.where(np.isfinite(out), out, np.inf)
+    return np.where(S == 0, 0.0, out)
 
 
 def _rounding_of_residues(omegas: np.ndarray, scales: np.ndarray) -> np.ndarray:
@@ -913,21 +956,40 @@ def _rounding_of_residues(omegas: np.ndarray, scales: np.ndarray) -> np.ndarray:
     within a factor of its spread, at most :data:`EIGH_MAX_SPREAD`), so its
     residue by twice that fraction of its scale (both factors); n counts the
     terms of the dot products. Two rigid-body modes (omega = 0 by structure,
-    exact shapes) are at relative gap 1.
+    exact shapes) are at relative gap 1. Works along the last axis: ``(..., n)``
+    arrays of many models at once.
     """
-    n = omegas.size
+    omegas = np.asarray(omegas, dtype=float)
+    scales = np.asarray(scales, dtype=float)
+    n = omegas.shape[-1]
     if n < 2:
         return 2.0 * n * np.finfo(float).eps * scales
     lam = omegas**2
-    diff = np.abs(lam[:, None] - lam[None, :])
-    tot = lam[:, None] + lam[None, :]
+    diff = np.abs(lam[..., :, None] - lam[..., None, :])
+    tot = lam[..., :, None] + lam[..., None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(tot > 0, diff / np.where(tot > 0, tot, 1.0), 1.0)
-    np.fill_diagonal(rel, np.inf)
-    gap = np.minimum(np.min(rel, axis=1), 1.0)
-    with np.errstate(divide="ignore", over="ignore"):
+    rel[..., np.arange(n), np.arange(n)] = np.inf
+    gap = np.minimum(np.min(rel, axis=-1), 1.0)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         err = 2.0 * n * np.finfo(float).eps * scales / gap
     return np.where(np.isfinite(err), err, np.finfo(float).max)
+
+
+def rounding_of_modes(omegas, x, y, row_c, row_b) -> tuple[np.ndarray, np.ndarray]:
+    """``(residue_scales, residue_errors)`` of modes with sensor and actuator factors ``x``, ``y``.
+
+    The one home of the rule :meth:`ModalModel.from_modes` states:
+    ``scale_i = max(X |y_i|, Y |x_i|)`` with ``X = row_c`` (the sum of
+    ``|c_j|`` times the norm of row j of the mode shapes) and ``Y = row_b``,
+    and the rounding bound of :func:`_rounding_of_residues`. Works along the
+    last axis, with ``row_c``, ``row_b`` of shape ``(...)`` or ``(..., 1)``.
+    """
+    X = np.asarray(row_c, dtype=float)
+    Y = np.asarray(row_b, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        scales = np.maximum(X * np.abs(y), Y * np.abs(x))
+    return scales, _rounding_of_residues(omegas, scales)
 
 
 @dataclass(frozen=True)
@@ -1073,11 +1135,10 @@ class ModalModel:
             x, y = c @ phi, b @ phi
             residues = x * y
             rows = np.linalg.norm(phi, axis=1)  # sqrt(diag(M^-1))
-            X, Y = float(np.abs(c) @ rows), float(np.abs(b) @ rows)
-            scales = np.maximum(X * np.abs(y), Y * np.abs(x))
+            scales, errors = rounding_of_modes(omegas, x, y, float(np.abs(c) @ rows), float(np.abs(b) @ rows))
         if not (np.all(np.isfinite(residues)) and np.all(np.isfinite(scales))):
             raise ModelError(_OVERFLOW.replace("N(S) overflows", "the residues overflow"))
-        return cls(omegas, residues, scales, _rounding_of_residues(omegas, scales))
+        return cls(omegas, residues, scales, errors)
 
     # ------------------------------------------------------------- properties
     @property
@@ -1143,6 +1204,10 @@ class ModalModel:
 
         om = np.array([om_all[g[0]] for g in groups], dtype=float)
         al, sc, er = merged(self.residues), merged(self.residue_scales), merged(self.residue_errors)
+        if er is not None and sc is not None and any(len(g) > 1 for g in groups):
+            # the sum over a merged group is the residue of their invariant subspace: its rounding
+            # depends on the gaps to the other groups, not on the tiny gap inside it
+            er = _rounding_of_residues(om, sc)
         if er is not None:
             thr = ROUNDING_MULTIPLE * er  # zero to rounding
         elif sc is not None:
@@ -1160,7 +1225,7 @@ class ModalModel:
                 # rounding is beyond residue_rtol of the scale (close modes mix their shapes) and the
                 # residue is within it of zero: the mode cancels only if the largest residue rounding
                 # allows would still leave its zero on its pole; else double precision cannot decide
-                if _pair_delta(om, al, i, keep, abs(float(al[i])) + float(thr[i])) > PAIR_RTOL:
+                if _pair_delta(om, al, i, keep, abs(float(al[i])) + float(thr[i])) > UNDECIDED_RTOL:
                     raise ModelError(
                         f"double precision cannot decide whether the mode at {om[i]:.6g} rad/s cancels: its "
                         f"residue {al[i]:.3g} is within rounding ({thr[i]:.2g}) of zero and another mode is "
@@ -1199,9 +1264,10 @@ class ModalModel:
         same) a zero constant term (:func:`numerator_coefficients`).
         """
         m = self.minimal()
-        return S_roots_of(
+        S = S_roots_of(
             m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
         )
+        return S
 
     def zeros(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> tuple[Zero, ...]:
         """Transmission zeros of the minimal form, typed (see :func:`classify_roots`); tolerances as :meth:`S_roots`."""

@@ -373,7 +373,8 @@ def classify_by_roots(kappa, eta, alpha_v) -> np.ndarray:
 
 def _why_not(model: ModalModel) -> str | None:
     full = model
-    if full.has_rigid_body_mode and abs(full.residues[0]) <= 1e-10 * float(np.max(np.abs(full.residues))):
+    gone = model.cancelled_omegas()  # the one rule for a zero residue (each against its own scale, if it has one)
+    if full.has_rigid_body_mode and gone.size and gone[0] == 0.0:
         return "the rigid-body residue alpha_R is zero (the input cannot move the centre of mass, or the sensor cannot see it): G has no 1/s^2 term"
     m = model.minimal()
     if not m.has_rigid_body_mode:
@@ -381,7 +382,6 @@ def _why_not(model: ModalModel) -> str | None:
             return f"the lowest mode is not rigid-body (omega = {full.omegas[0]:.6g} rad/s > 0): no closed-form case table"
         return "the rigid-body mode cancels out of G (alpha_R = 0)"
     if m.n_modes != 3:
-        gone = model.cancelled_omegas()
         extra = f" (cancelled: omega = {', '.join(f'{w:.6g}' for w in gone)} rad/s)" if gone.size else ""
         return f"the minimal form has {m.n_modes} modes{extra}; the paper's system has three"
     return None

@@ -49,7 +49,7 @@ import pyarrow as pa
 
 from physzeros.algebra.chain_modes import chain_modes
 from physzeros.algebra.damping import AXIS_RTOL, DAMPING_KINDS, rayleigh_zeros, rayleigh_zeros_batched
-from physzeros.errors import NotPaperSystemError
+from physzeros.errors import ModelError, NotPaperSystemError
 from physzeros.algebra.modal import DEGREE_RTOL, OMEGA_RTOL, RESIDUE_RTOL, ModalModel
 from physzeros.algebra.paper import STRUCTURES, structure_name, classify_closed_form, paper_view, special_values_array, structure_code
 from physzeros.studies.configurations import chain_arrays, mjcf_model_for
@@ -127,7 +127,9 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
     analyses = None
     if isinstance(study.base, ChainBase):
         arr = chain_arrays(study, params, n)
-        omegas, residues = chain_modes(arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"])
+        omegas, residues, scales, errors = chain_modes(
+            arr["masses"], arr["k12"], arr["k23"], arr["k13"], arr["b"], arr["c"], rounding=True
+        )
     else:
         from physzeros.physics.analysis import analyze_mjmodel
 
@@ -140,11 +142,13 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
         t_mj += time.perf_counter() - t1
         omegas = np.array([a.modal.omegas for a in analyses])
         residues = np.array([a.modal.residues for a in analyses])
+        scales = np.array([a.modal.residue_scales for a in analyses])
+        errors = np.array([a.modal.residue_errors for a in analyses])
     for j in range(omegas.shape[1]):
         cols[f"omega_{j + 1}"] = omegas[:, j]
     for j in range(omegas.shape[1]):
         cols[f"alpha_{j + 1}"] = residues[:, j]
-    cols.update(paper_columns(omegas, residues))
+    cols.update(paper_columns(omegas, residues, residue_scales=scales, residue_errors=errors))
     t_id = 0.0
     if study.depth == "validate":
         from physzeros.studies.validation import validate_columns  # simulate and identify: only at this depth
@@ -177,13 +181,20 @@ def _dictionary(codes: np.ndarray, names: tuple[str, ...]) -> pa.DictionaryArray
     return pa.DictionaryArray.from_arrays(idx, pa.array(names, type=pa.string()))
 
 
-def paper_columns(omegas: np.ndarray, residues: np.ndarray) -> dict[str, pa.Array | np.ndarray]:
+def paper_columns(
+    omegas: np.ndarray, residues: np.ndarray, *, residue_scales: np.ndarray | None = None,
+    residue_errors: np.ndarray | None = None,
+) -> dict[str, pa.Array | np.ndarray]:
     """The paper's view and the zero structure of many modal models, vectorised.
 
     Parameters
     ----------
     omegas : (n, n_modes) ndarray, rad/s, ascending per row (0 for a rigid-body mode)
     residues : (n, n_modes) ndarray
+    residue_scales, residue_errors : (n, n_modes) ndarray or None
+        Each residue's rounding scale and bound (:class:`~physzeros.algebra.modal.ModalModel`):
+        the rows that go the slow way are judged with them (a light mass's soft
+        modes keep their residues); None: the relative rules of a model without them.
 
     Returns
     -------
@@ -235,7 +246,9 @@ def paper_columns(omegas: np.ndarray, residues: np.ndarray) -> dict[str, pa.Arra
     if slow.size:
         reasons = np.full(n, None, dtype=object)
         for i in slow:
-            _slow_row(out, reasons, int(i), ModalModel(omegas[i], residues[i]))
+            sc = None if residue_scales is None else residue_scales[i]
+            er = None if residue_errors is None else residue_errors[i]
+            _slow_row(out, reasons, int(i), ModalModel(omegas[i], residues[i], sc, er))
     out["structure"] = _dictionary(out["structure_code"], STRUCTURE_NAMES)
     out["case"] = _dictionary(out["case"], _CASES)
     out["panel"] = _dictionary(out["panel"], _PANELS)
@@ -285,10 +298,18 @@ def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.
 
 
 def _slow_row(out: dict, reasons: np.ndarray, i: int, model: ModalModel) -> None:
-    """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any."""
-    out["structure_code"][i] = structure_code(model.structure())
+    """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any.
+
+    A model whose cancellations double precision cannot decide (ModelError) gets
+    no structure (null) and the reason, never a guessed one.
+    """
     try:
+        out["structure_code"][i] = structure_code(model.structure())
         v = paper_view(model)
+    except ModelError as exc:
+        out["structure_code"][i] = -1
+        reasons[i] = str(exc)
+        return
     except NotPaperSystemError as exc:
         reasons[i] = str(exc)
         return

@@ -1,0 +1,250 @@
+"""Chains with mass and stiffness ratios up to 1e12: zeros against an exact reference (issue 13).
+
+The reference (tests/_exact_reference.py) is the adjugate numerator
+c adj(K + S M) b in exact rationals, its roots by mpmath at 50 digits: it
+shares no step with the package (no eigen-solve, no modes, no residues).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from _exact_reference import chain_MK, exact_S_roots, match_zeros
+from physzeros.algebra.modal import ModalModel, S_root_errors
+from physzeros.errors import ModelError
+
+#: Zeros agree with the exact roots to RTOL relative plus ATOL_ULPS ulp of the
+#: largest omega^2. Why: the residues are accurate to a few ulp of their own
+#: rounding scale, which for a 1e-12 kg mass beside 1 kg ones is 1e6 times a
+#: soft mode's share of it (measured worst 4e-10 relative at ratios to 1e12);
+#: a root near S = 0 inherits the modes' absolute error, a few ulp of max omega^2.
+RTOL = 1e-7
+ATOL_ULPS = 256
+#: An exact root the package leaves out must sit this close to a pole it calls
+#: cancelled: a cancelled mode is zero to rounding (its zero on its pole to
+#: ~1e-16) or its zero is within PAIR_RTOL = 1e-13 of its pole.
+CANCEL_RTOL = 1e-9
+
+
+def _model(masses, springs, b, c):
+    Mx, Kx = chain_MK(masses, springs)
+    M, K = np.array(Mx, dtype=float), np.array(Kx, dtype=float)
+    return ModalModel.from_matrices(M, K, b, c), (Mx, Kx)
+
+
+def _gone(model) -> list[float]:
+    """Frequencies of the modes the minimal form does not have: cancelled, and merged into an equal one."""
+    left = list(model.omegas)
+    for w in model.minimal().omegas:
+        left.pop(int(np.argmin([abs(x - w) for x in left])))
+    return left
+
+
+def _assert_matches_exact(model, exact_MK, b, c):
+    Mx, Kx = exact_MK
+    exact = exact_S_roots(Mx, Kx, b, c)
+    S = model.S_roots()
+    mm = model.minimal()
+    # each root to its own first-order rounding bound (S_root_errors, times 8 for the bound's own
+    # first-order neglect), plus RTOL and a few ulp of the largest omega^2
+    bound = 8.0 * S_root_errors(mm.omegas, mm.residues, mm.residue_errors, S)
+    atol = ATOL_ULPS * np.finfo(float).eps * float(np.max(model.omegas)) ** 2
+    msg = match_zeros(S, exact, _gone(model), rtol=RTOL, atol=atol + bound, cancel_rtol=CANCEL_RTOL)
+    assert msg is None, msg
+
+
+def _assert_collocated_structure(model):
+    """Only MMP zeros, one pair strictly between each two poles of the minimal form."""
+    zeros = model.zeros()
+    assert all(z.type == "MMP" for z in zeros), [z.type for z in zeros]
+    w = np.sort([z.s.imag for z in zeros if z.s.imag > 0])
+    p = model.minimal().omegas
+    assert len(w) == len(p) - 1
+    assert np.all(p[:-1] < w) and np.all(w < p[1:]), (w, p)
+
+
+# ------------------------------------------------------------------ the issue's case
+@pytest.mark.parametrize("light", [1e-10, 1e-12])
+@pytest.mark.parametrize("where", [0, 1, 2])
+def test_collocated_on_a_light_mass_keeps_its_zeros(light, where):
+    # before: the stiff local mode's residue (1/light) made the soft modes' residues (~0.4) look like
+    # rounding of the largest, and the chain had "no zeros"
+    masses = [1.0, 1.5, 2.0]
+    masses[where] = light
+    b = np.eye(3)[where]
+    model, exact = _model(masses, [1.0, 2.0], b, b)
+    # the zeros of a collocated point pair are the modes of the chain with that mass held
+    keep = [i for i in range(3) if i != where]
+    M, K = np.diag(masses), np.array(chain_MK(masses, [1.0, 2.0])[1], dtype=float)
+    held = np.sort(np.linalg.eigvals(np.linalg.solve(M[np.ix_(keep, keep)], K[np.ix_(keep, keep)])).real)
+    if where == 1:
+        # the light middle mass: the soft mode leaves it still (its residue is zero to rounding),
+        # so that mode cancels and one zero pair is left, at the held chain's other mode
+        assert model.minimal().n_modes == 2
+        # sqrt(k_series / m_ends) = 1, less O(light) from the light mass's own motion
+        np.testing.assert_allclose(model.cancelled_omegas(), [1.0], rtol=100 * light)
+    else:
+        assert model.minimal().n_modes == 3
+        w = np.sort([z.s.imag for z in model.zeros() if z.s.imag > 0])
+        np.testing.assert_allclose(w**2, held, rtol=1e-8)  # eigenvalues of a 2x2 held chain: well conditioned
+    _assert_collocated_structure(model)
+    _assert_matches_exact(model, exact, b, b)
+
+
+def test_collocated_on_a_light_mass_through_mjcf(tmp_path):
+    from physzeros.algebra.chain import ChainSpec
+    from physzeros.physics.analysis import analyze
+    from physzeros.physics.build import to_xml
+
+    spec = ChainSpec(masses=(1e-10, 1.5, 2.0), k12=1.0, k23=2.0, b=(1.0, 0.0, 0.0), c=(1.0, 0.0, 0.0))
+    path = tmp_path / "light.xml"
+    path.write_text(to_xml(spec))
+    a = analyze(path)
+    _assert_collocated_structure(a.modal)
+    # held mass 1: masses (1.5, 2) on k12 to ground and k23: 3 S^2 - 9 S + 2 = 0
+    w2 = np.sort([z.s.imag**2 for z in a.modal.zeros() if z.s.imag > 0])
+    np.testing.assert_allclose(w2, [(9 - np.sqrt(57)) / 6, (9 + np.sqrt(57)) / 6], rtol=1e-9)  # MuJoCo's K: FD, 1e-10
+    assert a.to_dict()["cancelled_omegas"] == []
+
+
+# ------------------------------------------------------------------ ratios on every parameter
+_RATIOS = [1e-12, 1e-6, 1e6, 1e12]
+
+
+@pytest.mark.parametrize("ratio", _RATIOS)
+@pytest.mark.parametrize("param", ["m1", "m2", "m3", "k12", "k23"])
+@pytest.mark.parametrize("sensor", ["collocated", "neighbour", "mixed"])
+def test_extreme_ratio_against_the_exact_zeros(ratio, param, sensor):
+    masses, springs = [1.0, 1.5, 2.0], [1.0, 2.0]
+    if param[0] == "m":
+        masses[int(param[1]) - 1] *= ratio
+    else:
+        springs[int(param[2]) - 2] *= ratio
+    b = np.array([1.0, 0.0, 0.0])
+    c = {"collocated": 2.0 * b, "neighbour": np.array([0.0, 1.0, 0.0]), "mixed": np.array([1.0, -0.6, 0.2])}[sensor]
+    model, exact = _model(masses, springs, b, c)
+    _assert_matches_exact(model, exact, b, c)
+    if sensor == "collocated":
+        _assert_collocated_structure(model)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(2, 5),
+    st.integers(0, 10**6),
+    st.sampled_from(["log-uniform", "one-extreme"]),
+)
+def test_collocated_chains_of_any_ratio_have_interlacing_mmp_zeros_or_refuse(n, seed, draw):
+    rng = np.random.default_rng(seed)
+    if draw == "log-uniform":  # every parameter within 1e6 of 1: ratios up to 1e12 between them
+        masses, springs = 10.0 ** rng.uniform(-6, 6, n), 10.0 ** rng.uniform(-6, 6, n - 1)
+    else:  # O(1), one parameter at 1e-12 or 1e12 of the rest
+        masses, springs = rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n - 1)
+        v = np.concatenate([masses, springs])
+        v[rng.integers(v.size)] *= rng.choice([1e-12, 1e12])
+        masses, springs = v[:n], v[n:]
+    b = np.eye(n)[int(rng.integers(n))]
+    try:
+        model, exact = _model(masses, springs, b, 1.5 * b)
+        _assert_collocated_structure(model)
+    except ModelError as exc:  # a clear refusal is allowed; "no zeros" or an NMP zero never is
+        assert "double precision" in str(exc)
+        return
+    _assert_matches_exact(model, exact, b, 1.5 * b)
+
+
+# ------------------------------------------------------------------ the rules themselves
+def test_models_without_scales_keep_the_relative_rule():
+    # the issue's numbers typed in by hand (an identified model has no mode shapes): the fallback
+    # cancels below 1e-10 of the largest residue, as documented
+    m = ModalModel([0.0, 1.5275252316519468, 1e5], [0.2857142857142857, 0.38095238095238093, 1e10])
+    assert m.residue_scales is None
+    assert m.minimal().n_modes == 1
+    # with the scales its mode shapes give, the soft modes stay
+    masses = [1e-10, 1.5, 2.0]
+    b = np.eye(3)[0]
+    model, _ = _model(masses, [1.0, 2.0], b, b)
+    assert model.minimal().n_modes == 3
+    # the soft modes' residues against their own scales: 1e-6 of them, 1e5 times above the
+    # cancellation line (rounding); against the largest residue they were 4e-11
+    ratio = model.residues / model.residue_scales
+    assert np.all(ratio[:2] > 1e-6) and np.all(ratio[:2] < 1e-5)
+    assert np.all(model.residues[:2] / model.residues.max() < 1e-10)
+
+
+def test_a_symmetric_cancellation_is_still_a_cancellation():
+    # equal end masses, equal springs, driven and sensed in the middle: the antisymmetric mode
+    # (omega = 1 rad/s) leaves mass 2 still, its residue is zero to rounding and cancels
+    b = np.eye(3)[1]
+    model, exact = _model([1.0, 1e-8, 1.0], [1.0, 1.0], b, b)
+    # omega = sqrt(k / m1) = 1 exactly; the Jacobi SVD path at a mass ratio of 1e8 gives it to 1.3e-12
+    np.testing.assert_allclose(model.cancelled_omegas(), [1.0], rtol=1e-10)
+    _assert_matches_exact(model, exact, b, b)
+
+
+def test_close_modes_that_leave_the_decision_open_are_refused():
+    # rounding of a residue (given here: 1e-8) beyond 1e-10 of its scale, as close modes make it, and
+    # the residue within it of zero; a residue of 4e-8 would put its zero 1e-8 from its pole, kept:
+    # the answer depends on rounding, so a ModelError
+    om, al = [0.0, 1.0, 1.1, 3.0], [1.0, 0.5, 1e-13, 0.3]
+    scales, errors = [1.0, 1.0, 1.0, 1.0], [1e-16, 1e-8, 1e-8, 1e-16]
+    with pytest.raises(ModelError, match="cannot decide whether the mode at 1.1 rad/s cancels"):
+        ModalModel(om, al, scales, errors).minimal()
+    # the same mode with a clear residue is kept
+    assert ModalModel(om, [1.0, 0.5, 0.2, 0.3], scales, errors).minimal().n_modes == 4
+
+
+def test_a_weak_spring_both_rows_need_is_a_spring():
+    # 8e-13 N/m between two pairs of 1 N/m: one soft mode, not a second rigid body
+    masses, springs = [1.0, 1.0, 1.0, 1.0], [1.0, 8e-13, 1.0]
+    b = np.eye(4)[0]
+    model, exact = _model(masses, springs, b, b)
+    assert int(np.sum(model.omegas == 0.0)) == 1
+    np.testing.assert_allclose(model.omegas[1] ** 2, 8e-13, rtol=1e-9)  # k (1/2 + 1/2) / 1 kg pairs: 2k/2 = k
+    _assert_collocated_structure(model)
+    _assert_matches_exact(model, exact, b, b)
+
+
+def test_a_coupling_below_resolution_that_decides_the_rigid_bodies_is_refused():
+    # a -1e-20 entry between two free pairs whose rows it does not explain: one body or two cannot
+    # be told in double precision
+    K = np.array([[1.0, -1.0, 0.0, 0.0], [-1.0, 1.0, -1e-20, 0.0], [0.0, -1e-20, 1.0, -1.0], [0.0, 0.0, -1.0, 1.0]])
+    with pytest.raises(ModelError, match="cannot be decided"):
+        ModalModel.from_matrices(np.eye(4), K, np.eye(4)[0], np.eye(4)[0])
+
+
+def test_a_soft_mode_far_below_the_stiff_one_does_not_merge_with_the_rigid_body():
+    # omega 1e-5 rad/s beside 1e6 rad/s: within 1e-10 of the largest, but not equal to 0
+    masses, springs = [1.0, 1.0, 1e-12], [1e-10, 1.0]
+    b = np.eye(3)[0]
+    model, exact = _model(masses, springs, b, b)
+    mm = model.minimal()
+    assert mm.omegas[0] == 0.0
+    np.testing.assert_allclose(mm.omegas[1], np.sqrt(2e-10), rtol=1e-9)  # k (1/m1 + 1/(m2 + m3)), m3 ~ 0
+    _assert_collocated_structure(model)
+    _assert_matches_exact(model, exact, b, b)
+
+
+# ------------------------------------------------------------------ sweeps carry the same scales
+def test_sweep_rows_of_a_light_mass_chain_keep_their_zeros():
+    from physzeros.algebra.chain import ChainSpec, chain_matrices
+    from physzeros.algebra.chain_modes import chain_modes
+    from physzeros.studies.analytic import paper_columns
+
+    rows = [((1e-10, 1.5, 2.0), (1, 0, 0), (1, 0, 0)), ((1.0, 1e-12, 2.0), (1, 0, 0), (0, 1, 0)),
+            ((1.0, 2.0, 3.0), (1, 0, 0), (0, 0, 1)), ((1.0, 1.5, 1e12), (0, 1, 0), (0, 1, 0))]
+    masses = np.array([r[0] for r in rows])
+    b, c = np.array([r[1] for r in rows], float), np.array([r[2] for r in rows], float)
+    om, al, sc, er = chain_modes(masses, 1.0, 2.0, 0.0, b, c, rounding=True)
+    cols = paper_columns(om, al, residue_scales=sc, residue_errors=er)
+    for i, (m, bi, ci) in enumerate(rows):
+        model = ModalModel.from_matrices(*chain_matrices(ChainSpec(masses=m, k12=1.0, k23=2.0, b=bi, c=ci)))
+        # the closed form's scales are the eigen path's (the same rule, 1/sqrt(m) for the rows of Phi);
+        # both solvers' mode shapes agree to rounding of the largest, so 1e-6 of each scale
+        np.testing.assert_allclose(sc[i], model.residue_scales, rtol=1e-6)
+        want = "+".join(model.structure()) or "none"
+        assert cols["structure"][i].as_py() == want, (i, cols["structure"][i], want)
+    assert cols["structure"][0].as_py() == "MMP+MMP"  # was "none": no zeros
