@@ -82,10 +82,15 @@ def check(model, M, K, b, c, collocated, label):
     except ModelError as exc:
         return "refused", str(exc), 0.0
     exact = exact_S_roots(M, K, b, c)
-    from physzeros.algebra.modal import S_root_errors
-
+    try:
+        from physzeros.algebra.modal import S_root_errors
+    except ImportError:  # a version without rounding bounds (to compare before and after)
+        S_root_errors = None
     # each root to its own first-order rounding bound (times 8), plus RTOL and a few ulp of max omega^2
-    bound = 8.0 * S_root_errors(mm.omegas, mm.residues, mm.residue_errors, S)
+    if S_root_errors is not None and getattr(mm, "residue_errors", None) is not None:
+        bound = 8.0 * S_root_errors(mm.omegas, mm.residues, mm.residue_errors, S)
+    else:
+        bound = 0.0
     atol = ATOL_ULPS * np.finfo(float).eps * float(np.max(model.omegas)) ** 2 + bound
     left = list(model.omegas)  # cancelled, and merged into an equal frequency
     for w in mm.omegas:

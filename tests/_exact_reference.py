@@ -133,17 +133,25 @@ def match_zeros(got_S, exact_S, cancelled_omegas, *, rtol: float, atol=0.0, canc
     ex = list(np.asarray(exact_S, dtype=complex))
     got = np.asarray(got_S, dtype=complex)
     atols = np.broadcast_to(np.asarray(atol, dtype=float), got.shape)
-    for S, atol in zip(got, atols):
-        if not ex:
-            return f"root {S} has no exact counterpart (exact: {exact_S})"
-        d = [abs(S - e) / (rtol * abs(e) + atol + 1e-300) for e in ex]
-        k = int(np.argmin(d))
-        if S == 0 and abs(ex[k]) <= 1e-30:
-            ex.pop(k)
+    # pairs matched nearest first (in units of each root's tolerance), so a loose root cannot take
+    # the exact root of a tight one
+    pairs = sorted(
+        (abs(S - e) / (rtol * abs(e) + t + 1e-300), i, j) for i, (S, t) in enumerate(zip(got, atols)) for j, e in enumerate(ex)
+    )
+    used_g: set[int] = set()
+    used_e: set[int] = set()
+    for d, i, j in pairs:
+        if i in used_g or j in used_e:
             continue
-        if d[k] > 1.0:
-            return f"root {S} is {abs(S - ex[k]):.3g} from the nearest exact root {ex[k]} (rtol {rtol:g}, atol {atol:.3g}; exact {exact_S})"
-        ex.pop(k)
+        S, e = got[i], ex[j]
+        if not (d <= 1.0 or (S == 0 and abs(e) <= 1e-30)):
+            return f"root {S} is {abs(S - e):.3g} from the nearest free exact root {e} (rtol {rtol:g}, atol {atols[i]:.3g}; exact {exact_S})"
+        used_g.add(i)
+        used_e.add(j)
+    for i, S in enumerate(got):
+        if i not in used_g:
+            return f"root {S} has no exact counterpart (exact: {exact_S})"
+    ex = [e for j, e in enumerate(ex) if j not in used_e]
     poles = [-(float(w) ** 2) for w in cancelled_omegas]
     for e in ex:
         d = [abs(e - P) / max(abs(P), abs(e), 1e-300) for P in poles]
