@@ -165,8 +165,8 @@ def test_rank_shortcut_is_the_search_bit_for_bit(monkeypatch):
     taken: list[bool] = []
     jump = D._jump
 
-    def spy(*args):
-        out = jump(*args)
+    def spy(*args, **kw):
+        out = jump(*args, **kw)
         taken.append(out is not None)
         return out
 

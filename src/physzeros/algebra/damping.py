@@ -162,7 +162,9 @@ def first_order(M, C, K, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     M, C, K, b, c = _as_system(M, C, K, b, c)
     n = b.size
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])
-    E = scipy.linalg.block_diag(np.eye(n), M)
+    E = np.zeros((2 * n, 2 * n))  # block_diag(I, M), assembled directly
+    E[:n, :n] = np.eye(n)
+    E[n:, n:] = M
     return A, E, np.concatenate([np.zeros(n), b]), np.concatenate([c, np.zeros(n)])
 
 
@@ -396,7 +398,15 @@ class DampedModalModel:
                 Cs.append([2.0 * r.real, -2.0 * r.imag])
         if not blocks:
             return np.zeros((0, 0)), np.zeros(0), np.zeros(0)
-        return scipy.linalg.block_diag(*blocks), np.concatenate(Bs), np.concatenate(Cs)
+        # scipy.linalg.block_diag's matrix, assembled directly (it costs more than the zeros' QZ here)
+        n = sum(bl.shape[0] for bl in blocks)
+        A = np.zeros((n, n))
+        k = 0
+        for bl in blocks:
+            m = bl.shape[0]
+            A[k : k + m, k : k + m] = bl
+            k += m
+        return A, np.concatenate(Bs), np.concatenate(Cs)
 
     def frequency_scale(self) -> float:
         """The largest pole magnitude, rad/s (1 when there is none)."""
@@ -771,23 +781,110 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     return ZeroTrack(scales=_readonly(t), branches=_readonly(branches, dtype=complex), undamped_types=tuple(types))
 
 
-def damped_zeros(M, C, K, b, c, *, steps: int = 12) -> tuple[DampedZero, ...]:
+def damped_zeros(M, C, K, b, c, *, steps: int | None = None) -> tuple[DampedZero, ...]:
     """The typed transfer zeros of a damped model, each with the undamped zero it continues from.
 
-    The zeros at t = 1 of :func:`track_zeros` over ``t = 0, geomspace(1e-6, 1, steps)``
-    (the step halving refines where zeros move fast).
+    The zeros at t = 1 of the damping scaled by t from 0, matched step by step to
+    the undamped zeros at t = 0. ``steps=None`` (the default) takes adaptive
+    steps (:func:`_continue_zeros`: a secant predictor, the step doubled while
+    every zero lands within a quarter of the zeros' separation of its
+    prediction, halved otherwise); an integer ``steps`` is its slow twin,
+    :func:`track_zeros` over ``t = 0, geomspace(1e-6, 1, steps)`` (the step
+    halving refines where zeros move fast). Both give the zeros of t = 1 from
+    the same pencil, so they differ at most in which undamped zero a damped one
+    is said to continue from (tested equal on the shipped models and random chains).
     """
     M, C, K, b, c = _as_system(M, C, K, b, c)
     scale = _frequency_scale(M, K, C)
-    track = track_zeros(M, C, K, b, c, np.concatenate([[0.0], np.geomspace(1e-6, 1.0, steps)]))
-    und = track.branches[:, 0]
+    if steps is None:
+        with one_blas_thread:  # small matrices: see track_zeros
+            ends = _continue_zeros(M, C, K, b, c, scale)
+    else:
+        track = track_zeros(M, C, K, b, c, np.concatenate([[0.0], np.geomspace(1e-6, 1.0, steps)]))
+        ends = [(br[-1], u, br[0]) for br, u in zip(track.branches, track.undamped_types)]
     out = []
-    for br, u, z0 in zip(track.branches, track.undamped_types, und):
-        z = br[-1]
+    for z, u, z0 in _split_pairs(ends):
         if not np.isfinite(z):
             continue
         out.append(DampedZero(complex(z), zero_type(z, scale=scale), u, None if u is None else complex(z0)))
     return tuple(sorted(out, key=lambda d: (abs(d.s), d.s.real, d.s.imag)))
+
+
+def _split_pairs(ends: list) -> list:
+    """``ends`` with one convention where a conjugate pair of undamped zeros has met on the real
+    axis and split into two real zeros: nothing tells which continues which (the two paths are
+    mirror images), so the real zero nearer the origin is said to continue the upper one."""
+    ends = list(ends)
+    for a in range(len(ends)):
+        for b in range(a + 1, len(ends)):
+            (za, ua, wa), (zb, ub, wb) = ends[a], ends[b]
+            if (ua is None or ub is None or complex(za).imag != 0.0 or complex(zb).imag != 0.0
+                    or complex(wa).imag == 0.0 or complex(wa) != complex(wb).conjugate()):
+                continue
+            lo, hi = sorted((za, zb), key=abs)
+            up, down = (wa, wb) if complex(wa).imag > 0 else (wb, wa)
+            ends[a], ends[b] = (lo, ua, up), (hi, ub, down)
+    return ends
+
+
+#: :func:`_continue_zeros`: after a step taken at the first try, the next reaches t this many times further
+#: (1e-6, 1e-3, 1: three pencils where the zeros move smoothly).
+GROWTH = 1000.0
+
+
+def _continue_zeros(M, C, K, b, c, scale: float, *, first: float = 1e-6,
+                    min_step: float = 2.0**-24) -> list[tuple[complex, str | None, complex]]:
+    """``(zero at t = 1, undamped type or None, undamped zero or NaN)`` of each zero of ``(M, t C, K, b, c)``
+    followed from t = 0 (the fast path of :func:`damped_zeros`).
+
+    The first step is to t = ``first`` (where :func:`track_zeros`' grid starts), each later one
+    to a secant prediction of every zero through its last two positions. A step is taken when
+    every zero lands (``linear_sum_assignment`` on distance to the predictions) within a quarter
+    of the smallest distance between the current zeros, and between the predictions, of its
+    prediction (the criterion of :func:`track_zeros`, which has no predictor); a refused step is
+    cut to a quarter (down to ``min_step``, where it is taken as it is). After a step taken at
+    the first try the next one reaches :data:`GROWTH` times further in t, after one that needed
+    cuts twice as far. Zeros that come in from infinity start a branch without an undamped
+    origin; zeros that go out to infinity end theirs.
+    """
+    und = ModalModel.from_matrices(M, K, b, c).zeros()
+    cur = np.array([z.s for z in und], dtype=complex)
+    origin: list[int | None] = list(range(cur.size))  # index into und of each current zero
+    prev: np.ndarray | None = None  # each current zero's position at t_prev (secant predictor)
+    t, t_prev, h = 0.0, 0.0, first
+    refused = False
+    nan = complex(np.nan, np.nan)
+
+    def sep(z: np.ndarray) -> float:
+        if z.size < 2:
+            return max(float(np.max(np.abs(z), initial=0.0)), scale)
+        d = np.abs(z[:, None] - z[None, :])
+        d[np.diag_indices_from(d)] = np.inf
+        return max(float(np.min(d)), AXIS_RTOL * scale)
+
+    while t < 1.0:
+        t1 = min(1.0, t + h)
+        new = transfer_zeros(M, t1 * C, K, b, c)
+        pred = cur if prev is None else cur + (cur - prev) * ((t1 - t) / (t - t_prev))
+        if cur.size and new.size:
+            i, j = linear_sum_assignment(np.abs(pred[:, None] - new[None, :]))
+        else:
+            i = j = np.zeros(0, int)
+        miss = float(np.max(np.abs(pred[i] - new[j]), initial=0.0))
+        if miss > 0.25 * min(sep(cur), sep(pred)) and h > min_step:
+            h *= 0.25
+            refused = True
+            continue
+        came = sorted(set(range(new.size)) - set(j.tolist()))  # from infinity
+        origin = [origin[ii] for ii in i] + [None] * len(came)
+        # the predictor needs two positions of every zero: none while a zero has only one
+        prev = None if came else cur[i]
+        cur = np.concatenate([new[j], new[came]])
+        t_prev, t = t, t1
+        h = 2.0 * h if refused else GROWTH * t  # after a clean step, try t up by GROWTH
+        refused = False
+    return [(complex(z), None if o is None else und[o].type, nan if o is None else complex(und[o].s))
+            for z, o in zip(cur, origin)]
 
 
 # ------------------------------------------------------------- the analysis

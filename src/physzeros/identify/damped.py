@@ -218,7 +218,13 @@ def _implicit_pair(p: complex, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def _mode_columns(p_pairs, p_real, u, dt, integrator):
+    return _mode_columns_and_states(p_pairs, p_real, u, dt, integrator)[0]
+
+
+def _mode_columns_and_states(p_pairs, p_real, u, dt, integrator):
+    """The modes' columns, and (RK4, zoh) each mode's state xi (complex for a pair), for the Jacobian."""
     cols = []
+    states: list[np.ndarray] = []
     if integrator in IMPLICIT_MAPS:
         for p in p_pairs:
             nq, nv, den = _implicit_pair(complex(p), dt)
@@ -229,16 +235,36 @@ def _mode_columns(p_pairs, p_real, u, dt, integrator):
             # the damped rigid-body mode's velocity (k = 0): backward Euler of v' = p v + u
             g = 1.0 / (1.0 - dt * float(p))
             cols.append(lfilter([0.0, dt * g], [1.0, -g], u))
-        return cols
+        return cols, states
     for p in p_pairs:
         mu, be = _map(np.array([p]), dt, integrator)
         xi = lfilter([0.0, be[0]], [1.0, -mu[0]], u.astype(complex))
         cols += [2.0 * xi.real, -2.0 * xi.imag]
+        states.append(xi)
     for p in p_real:
         mu, be = _map(np.array([complex(p)]), dt, integrator)
         xi = lfilter([0.0, be[0].real], [1.0, -mu[0].real], u)
         cols.append(xi)
-    return cols
+        states.append(xi)
+    return cols, states
+
+
+def _map_derivative(p: complex, dt: float, integrator: str) -> tuple[complex, complex]:
+    """(d mu/dp, d beta/dp) of :func:`_map` at one pole (complex-analytic derivatives)."""
+    z = complex(p) * dt
+    if integrator == "RK4":
+        return dt * (1.0 + z * (1.0 + z * (0.5 + z / 6.0))), dt * dt * (0.5 + z * (1.0 / 3.0 + z / 8.0))
+    e = np.exp(z)
+    if abs(z) < 0.1:
+        # (e^z (z - 1) + 1)/z^2 = sum_n (n + 1) z^n/(n + 2)!, free of the direct form's cancellation
+        # (|z| < 0.1: the 14 terms leave < 1e-17)
+        g, f, zn = 0.0j, 0.5, 1.0 + 0.0j
+        for n in range(14):
+            g += (n + 1) * f * zn
+            zn *= z
+            f /= n + 3
+        return dt * e, dt * dt * g
+    return dt * e, dt * dt * (e * (z - 1.0) + 1.0) / (z * z)
 
 
 def _columns_for(m: DampedModalModel, u, dt, integrator):
@@ -254,12 +280,16 @@ def _columns_for(m: DampedModalModel, u, dt, integrator):
 
 
 class _Problem:
-    def __init__(self, u, y, dt, integrator, n_pairs, n_real, rigid):
+    def __init__(self, u, y, dt, integrator, n_pairs, n_real, rigid, *, exact: bool = False):
         self.u, self.y, self.dt, self.integrator = u, y, dt, integrator
         self.n_pairs, self.n_real, self.rigid = n_pairs, n_real, rigid  # rigid: (alpha, beta) kept
         # the kept rigid-body columns: they depend on the record alone, so are built once
         rc = _rigid_columns(u, dt, integrator)
         self._rigid_cols = [col for keep, col in zip(rigid, rc.T) if keep]
+        #: the Jacobian from the columns' analytic derivatives (:meth:`jac`, RK4 and zoh) when
+        #: ``exact``, else by differences (see :func:`_identify` for which records take which)
+        self.analytic = exact and integrator in DAMPED_MAPS
+        self._last: tuple | None = None  # (x's bytes, Phi, c, the modes' states) of the last evaluation
 
     def split(self, x):
         k = self.n_pairs
@@ -272,13 +302,27 @@ class _Problem:
         cols += _mode_columns(pairs, reals, self.u, self.dt, self.integrator)
         return np.column_stack(cols) if cols else np.zeros((self.u.size, 0))
 
-    def solve(self, x):
-        Phi = self.phi(x)
+    def _eval(self, x):
+        """(Phi, c, states) at x, kept for the next call at the same x (least_squares asks for the
+        residual and then the Jacobian at one point)."""
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1:]
+        pairs, reals = self.split(x)
+        mode, states = _mode_columns_and_states(pairs, reals, self.u, self.dt, self.integrator)
+        cols = self._rigid_cols + mode
+        Phi = np.column_stack(cols) if cols else np.zeros((self.u.size, 0))
         if Phi.shape[1] == 0:
-            return Phi, np.zeros(0)
-        s = np.linalg.norm(Phi, axis=0)
-        s[s == 0] = 1.0
-        c = np.linalg.lstsq(Phi / s, self.y, rcond=None)[0] / s
+            c = np.zeros(0)
+        else:
+            s = np.linalg.norm(Phi, axis=0)
+            s[s == 0] = 1.0
+            c = np.linalg.lstsq(Phi / s, self.y, rcond=None)[0] / s
+        self._last = (key, Phi, c, states)
+        return Phi, c, states
+
+    def solve(self, x):
+        Phi, c, _ = self._eval(x)
         return Phi, c
 
     def residual(self, x):
@@ -290,12 +334,62 @@ class _Problem:
         nx = 2 * self.n_pairs + self.n_real
         return self.phi(theta[:nx]) @ theta[nx:]
 
+    def _derivatives(self, x, c, r, states):
+        r"""``V = d(Phi) c`` (N, nx) and ``W = d(Phi)^T r`` (p, nx): each pole's columns differentiated.
+
+        A mode's state :math:`\xi_{k+1} = \mu\,\xi_k + \beta\,u_k` gives
+        :math:`\xi'_{k+1} = \mu\,\xi'_k + \mu'\,\xi_k + \beta'\,u_k` (one more filter), with
+        :math:`\mu', \beta'` of :func:`_map_derivative`; a pair's columns
+        :math:`(2\,\mathrm{Re}\,\xi, -2\,\mathrm{Im}\,\xi)` have derivative
+        :math:`\xi'` along Re p and :math:`j\xi'` along Im p.
+        """
+        pairs, reals = self.split(x)
+        k, nr = self.n_pairs, len(self._rigid_cols)
+        nx = 2 * k + self.n_real
+        V = np.empty((self.y.size, nx))
+        W = np.zeros((nr + 2 * k + self.n_real, nx))
+        for i, (p, xi) in enumerate(zip(list(pairs) + list(reals), states)):
+            real = i >= k
+            mu = _map(np.array([complex(p)]), self.dt, self.integrator)[0][0]
+            dmu, dbe = _map_derivative(complex(p), self.dt, self.integrator)
+            if real:
+                mu, dmu, dbe = mu.real, dmu.real, dbe.real
+            D = lfilter([0.0, 1.0], [1.0, -mu], dmu * xi + dbe * self.u)
+            if real:
+                j, a = 2 * k + (i - k), nr + 2 * k + (i - k)
+                V[:, j] = D * c[a]
+                W[a, j] = D @ r
+                continue
+            a = nr + 2 * i
+            dre, dim = 2.0 * D.real, -2.0 * D.imag  # along Re p: (2 Re D, -2 Im D); along Im p: (-2 Im D, -2 Re D)
+            V[:, i] = dre * c[a] + dim * c[a + 1]
+            V[:, k + i] = dim * c[a] - dre * c[a + 1]
+            W[a, i], W[a + 1, i] = dre @ r, dim @ r
+            W[a, k + i], W[a + 1, k + i] = dim @ r, -(dre @ r)
+        return V, W
+
+    def jac(self, x):
+        r"""The variable-projection Jacobian of :meth:`residual` (Golub and Pereyra [1]_):
+        :math:`-P^\perp\,\Phi'\,c - (\Phi^+)^T \Phi'^T r`, from the modes' analytic derivatives."""
+        Phi, c, states = self._eval(x)
+        r = self.y - Phi @ c
+        V, W = self._derivatives(x, c, r, states)
+        s = np.linalg.norm(Phi, axis=0)
+        s[s == 0] = 1.0
+        Q, Rs = np.linalg.qr(Phi / s)
+        # Phi = Q Rs diag(s): (Phi^+)^T w = Q Rs^-T (w / s)
+        return -(V - Q @ (Q.T @ V)) - Q @ (np.linalg.pinv(Rs).T @ (W / s[:, None]))
+
 
 def _fit(prob: _Problem, x0: np.ndarray):
     if x0.size == 0:
         return x0, prob.residual(x0)
-    sol = least_squares(prob.residual, x0, method="lm", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                        max_nfev=200 * (x0.size + 1))
+    # the exact Jacobian converges quadratically: a step below 1e-12 of x leaves an error of its
+    # square, so its fits stop there (2-3 evaluations fewer, the same point); the differences' one
+    # converges linearly near the floor and keeps the tight tolerances
+    tol = 1e-12 if prob.analytic else 1e-15
+    sol = least_squares(prob.residual, x0, jac=prob.jac if prob.analytic else "2-point", method="lm",
+                        x_scale="jac", xtol=tol, ftol=tol, gtol=tol, max_nfev=200 * (x0.size + 1))
     return sol.x, sol.fun
 
 
@@ -366,10 +460,16 @@ def _identify(us, ys, uscale, yscale, dt, integrator, max_rank, sigmas, *, jump:
     N = ys.size
     n_rows = min(max(2 * max_rank + 4, 12), max(4, (N // 2 - 2) // 2))
     sub = Subspace(us, ys, n_rows=n_rows)
-    best = _jump(sub, us, ys, dt, integrator, max_rank) if jump else None
+    # a record whose Hankel singular values drop below RANK_GAP is noise-free: its fits take the
+    # analytic Jacobian (same minimum to rounding, 2-4x faster). A noisy record keeps the Jacobian
+    # by differences: there the exact one walks a spurious pair of the highest ranks onto the
+    # Nyquist frequency (Im p dt = pi, where its two columns become dependent) and pruning then
+    # fails (measured: right pole count on 32 of 36 noisy records against 36 of 36)
+    exact = _gap_rank(sub) is not None
+    best = _jump(sub, us, ys, dt, integrator, max_rank, exact=exact) if jump else None
     history: list[float] = []
     for q in range(1, min(max_rank, sub.r) + 1) if best is None else ():
-        fitted = _rank_fit(sub, q, us, ys, dt, integrator)
+        fitted = _rank_fit(sub, q, us, ys, dt, integrator, exact=exact)
         if fitted is None:  # pragma: no cover - a failed start at one rank
             continue
         rel = fitted[0]
@@ -386,11 +486,11 @@ def _identify(us, ys, uscale, yscale, dt, integrator, max_rank, sigmas, *, jump:
     return _result(prob, x, uscale, yscale, integrator, dt, known=known)
 
 
-def _rank_fit(sub: Subspace, q: int, us, ys, dt, integrator):
+def _rank_fit(sub: Subspace, q: int, us, ys, dt, integrator, *, exact: bool = False):
     """(relative residual, problem, poles) of the refined fit from the subspace start at rank ``q``;
     None when the start fails."""
     pairs, reals = _start(sub, q, dt, integrator, ys.size)
-    prob = _Problem(us, ys, dt, integrator, len(pairs), len(reals), (True, True))
+    prob = _Problem(us, ys, dt, integrator, len(pairs), len(reals), (True, True), exact=exact)
     x0 = np.concatenate([np.real(pairs), np.imag(pairs), reals]) if (pairs or reals) else np.zeros(0)
     try:
         x, res = _fit(prob, x0)
@@ -403,7 +503,17 @@ def _rank_fit(sub: Subspace, q: int, us, ys, dt, integrator):
 RANK_GAP = 1e-9
 
 
-def _jump(sub: Subspace, us, ys, dt, integrator, max_rank: int):
+def _gap_rank(sub: Subspace) -> int | None:
+    """The rank after which the Hankel singular values drop below :data:`RANK_GAP` of the largest
+    (a noise-free record's signature), or None when they do not."""
+    sv = sub.sv
+    if sv.size == 0 or not sv[0] > 0:
+        return None
+    q = int(np.count_nonzero(sv > RANK_GAP * sv[0]))
+    return None if q == sv.size else q
+
+
+def _jump(sub: Subspace, us, ys, dt, integrator, max_rank: int, *, exact: bool = False):
     """The shortcut of the rank search: straight to the rank the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -418,19 +528,34 @@ def _jump(sub: Subspace, us, ys, dt, integrator, max_rank: int):
     fits at the lower ranks, which cannot reach the floor and take most of the
     search's time, are skipped.
     """
-    sv = sub.sv
-    if sv.size == 0 or not sv[0] > 0:
+    q = _gap_rank(sub)
+    if q is None or not 1 <= q <= min(max_rank, sub.r):
         return None
-    q = int(np.count_nonzero(sv > RANK_GAP * sv[0]))
-    if q == sv.size or not 1 <= q <= min(max_rank, sub.r):
-        return None
-    fitted = _rank_fit(sub, q, us, ys, dt, integrator)
+    fitted = _rank_fit(sub, q, us, ys, dt, integrator, exact=exact)
     if fitted is None or not fitted[0] <= FLOOR:
         return None
     return fitted
 
 
 def _covariance(prob: _Problem, x: np.ndarray):
+    """``(theta, cov)``: all parameters (poles' parts, then the linear coefficients) and
+    :math:`s^2 (J^T J)^+` of the model output's Jacobian J. RK4 and zoh: J from the columns' analytic
+    derivatives (:meth:`_Problem._derivatives`); :func:`_covariance_differences` is its slow twin and
+    serves the implicit maps."""
+    if not prob.analytic:
+        return _covariance_differences(prob, x)
+    Phi, c, states = prob._eval(x)
+    theta = np.concatenate([x, c])
+    r = prob.y - Phi @ c
+    V, _ = prob._derivatives(x, c, r, states)
+    J = np.hstack([V, Phi])
+    dof = max(prob.y.size - theta.size, 1)
+    s2 = float(r @ r) / dof
+    return theta, s2 * np.linalg.pinv(J.T @ J)
+
+
+def _covariance_differences(prob: _Problem, x: np.ndarray):
+    """:func:`_covariance` with J by central differences of the model output (the slow twin)."""
     Phi, c = prob.solve(x)
     theta = np.concatenate([x, c])
     r = prob.y - Phi @ c
@@ -477,13 +602,16 @@ def _prune(prob: _Problem, x: np.ndarray, sigmas: float):
             return prob, x, (theta, cov)
         pairs = [p for p, kk in zip(pairs, keep_p) if kk]
         reals = [p for p, kk in zip(reals, keep_r) if kk]
-        prob = _Problem(prob.u, prob.y, prob.dt, prob.integrator, len(pairs), len(reals), tuple(rigid))
+        prob = _Problem(prob.u, prob.y, prob.dt, prob.integrator, len(pairs), len(reals), tuple(rigid),
+                        exact=prob.analytic)
         x0 = np.concatenate([np.real(pairs), np.imag(pairs), reals]) if (pairs or reals) else np.zeros(0)
         x, _ = _fit(prob, x0)
     return prob, x, None
 
 
-def _model_of(prob: _Problem, theta: np.ndarray, gain: float) -> DampedModalModel:
+def _terms(prob: _Problem, theta: np.ndarray, gain: float):
+    """``(poles, residues, alpha_R, beta_R)`` of the parameters ``theta``, conjugates included, in the
+    problem's order (pairs, then real poles)."""
     nx = 2 * prob.n_pairs + prob.n_real
     x, c = theta[:nx], theta[nx:] * gain
     pairs, reals = prob.split(x)
@@ -503,7 +631,11 @@ def _model_of(prob: _Problem, theta: np.ndarray, gain: float) -> DampedModalMode
         poles.append(complex(p))
         res.append(complex(c[k]))
         k += 1
-    return DampedModalModel(np.array(poles, complex), np.array(res, complex), ab[0], ab[1])
+    return np.array(poles, complex), np.array(res, complex), ab[0], ab[1]
+
+
+def _model_of(prob: _Problem, theta: np.ndarray, gain: float) -> DampedModalModel:
+    return DampedModalModel(*_terms(prob, theta, gain))
 
 
 def _factor(cov: np.ndarray) -> np.ndarray:
@@ -527,8 +659,10 @@ def _result(prob: _Problem, x, uscale, yscale, integrator, dt, *, known=None) ->
     L = _factor(cov) if np.all(np.isfinite(cov)) else None
     pole_std = np.zeros(model.poles.size)
     zre_std = np.zeros(zeros.size)
-    nx = x.size
-    if L is not None:
+    fast = _propagate_newton(prob, theta, gain, L, model, zeros) if (L is not None and prob.analytic) else None
+    if fast is not None:
+        pole_std, zre_std = fast
+    elif L is not None:
         for i in range(theta.size):
             col = L[:, i]
             if not np.any(col):
@@ -540,8 +674,8 @@ def _result(prob: _Problem, x, uscale, yscale, integrator, dt, *, known=None) ->
             zi = mi.zeros()
             if zi.size == zeros.size:
                 zre_std += (_align(zi, zeros) - zeros).real ** 2
-        del nx
-    pole_std, zre_std = np.sqrt(pole_std), np.sqrt(zre_std)
+    if fast is None:
+        pole_std, zre_std = np.sqrt(pole_std), np.sqrt(zre_std)
     # a zero whose uncertainty exceeds its magnitude is not resolved from infinity (a noisy
     # Markov parameter that should vanish): it is dropped
     resolved = ~(zre_std > np.abs(zeros))
@@ -550,6 +684,54 @@ def _result(prob: _Problem, x, uscale, yscale, integrator, dt, *, known=None) ->
     out = DampedIdentification(model=model, pole_std=_readonly(pole_std), zeros=_readonly(zeros, dtype=complex),
                                zero_re_std=_readonly(zre_std), fit_residual=rel, integrator=integrator, dt=dt)
     return out
+
+
+#: :func:`_propagate_newton` holds where every one-sigma step moves each zero by at most this
+#: fraction of its magnitude (its second-order error is then below 1e-6 of the step).
+NEWTON_RTOL = 1e-6
+
+
+def _propagate_newton(prob: _Problem, theta, gain, L, model: DampedModalModel, zeros: np.ndarray):
+    r"""``(pole_std, zero_re_std)`` of :func:`_result` where the steps are small (the fast path).
+
+    The slow twin moves theta one standard error along each column of the covariance factor L
+    and computes the moved model's poles (assigned to the nominal ones) and zeros (the pencil,
+    assigned likewise). Here each moved pole is read from theta directly, in the problem's
+    order, and each moved zero is one Newton step :math:`z - \Delta G(z)/G'(z)` of the moved
+    model's transfer function from the nominal zero, :math:`\Delta G` its difference from the
+    nominal one (so the nominal's rounding at its own zero cancels). None, for the slow twin,
+    where a step moves a zero by more than :data:`NEWTON_RTOL` of its magnitude (a noisy record,
+    a multiple zero).
+    """
+    p0, r0, a0, b0 = _terms(prob, theta, gain)
+    z = zeros[:, None]
+
+    def G(p, r, a, b):
+        return a / z**2 + b / z + np.sum(r[None, :] / (z - p[None, :]), axis=1)[:, None]
+
+    def dG(p, r, a, b):
+        return -2.0 * a / z**3 - b / z**2 - np.sum(r[None, :] / (z - p[None, :]) ** 2, axis=1)[:, None]
+
+    with np.errstate(all="ignore"):
+        g0 = G(p0, r0, a0, b0)
+        pole2 = np.zeros(p0.size)
+        zre2 = np.zeros(zeros.size)
+        for i in range(theta.size):
+            col = L[:, i]
+            if not np.any(col):
+                continue
+            p, r, a, b = _terms(prob, theta + col, gain)
+            pole2 += np.abs(p - p0) ** 2
+            if zeros.size:
+                dz = (-(G(p, r, a, b) - g0) / dG(p, r, a, b))[:, 0]
+                if not np.all(np.abs(dz) <= NEWTON_RTOL * np.abs(zeros)):
+                    return None
+                zre2 += dz.real**2
+    # the model's poles are sorted (DampedModalModel): the same order of the problem's poles
+    order = np.lexsort((p0.imag, np.abs(p0)))
+    if not np.array_equal(p0[order], model.poles):  # pragma: no cover - the model is built from p0
+        return None
+    return np.sqrt(pole2[order]), np.sqrt(zre2)
 
 
 def _align(got: np.ndarray, ref: np.ndarray) -> np.ndarray:
