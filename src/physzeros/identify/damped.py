@@ -384,10 +384,11 @@ class _Problem:
 def _fit(prob: _Problem, x0: np.ndarray):
     if x0.size == 0:
         return x0, prob.residual(x0)
-    # the exact Jacobian converges quadratically: a step below 1e-12 of x leaves an error of its
-    # square, so its fits stop there (2-3 evaluations fewer, the same point); the differences' one
-    # converges linearly near the floor and keeps the tight tolerances
-    tol = 1e-12 if prob.analytic else 1e-15
+    # the exact Jacobian converges quadratically: a step below 1e-14 of x leaves an error of its
+    # square, so its fits stop there (1-3 evaluations fewer, a point of the same rounding floor:
+    # shipped models' pole errors <= 1.5e-13, zeros <= 1.2e-13, as with 1e-15); the differences'
+    # Jacobian converges linearly near the floor and keeps the tight tolerances
+    tol = 1e-14 if prob.analytic else 1e-15
     sol = least_squares(prob.residual, x0, jac=prob.jac if prob.analytic else "2-point", method="lm",
                         x_scale="jac", xtol=tol, ftol=tol, gtol=tol, max_nfev=200 * (x0.size + 1))
     return sol.x, sol.fun
