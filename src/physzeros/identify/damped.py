@@ -290,6 +290,7 @@ class _Problem:
         #: ``exact``, else by differences (see :func:`_identify` for which records take which)
         self.analytic = exact and integrator in DAMPED_MAPS
         self._last: tuple | None = None  # (x's bytes, Phi, c, the modes' states) of the last evaluation
+        self._last_jac: tuple | None = None  # (x's bytes, jac(x)) of the last Jacobian
 
     def split(self, x):
         k = self.n_pairs
@@ -371,6 +372,9 @@ class _Problem:
     def jac(self, x):
         r"""The variable-projection Jacobian of :meth:`residual` (Golub and Pereyra [1]_):
         :math:`-P^\perp\,\Phi'\,c - (\Phi^+)^T \Phi'^T r`, from the modes' analytic derivatives."""
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._last_jac is not None and self._last_jac[0] == key:  # least_squares asks twice at x0
+            return self._last_jac[1]
         Phi, c, states = self._eval(x)
         r = self.y - Phi @ c
         V, W = self._derivatives(x, c, r, states)
@@ -378,7 +382,9 @@ class _Problem:
         s[s == 0] = 1.0
         Q, Rs = np.linalg.qr(Phi / s)
         # Phi = Q Rs diag(s): (Phi^+)^T w = Q Rs^-T (w / s)
-        return -(V - Q @ (Q.T @ V)) - Q @ (np.linalg.pinv(Rs).T @ (W / s[:, None]))
+        J = -(V - Q @ (Q.T @ V)) - Q @ (np.linalg.pinv(Rs).T @ (W / s[:, None]))
+        self._last_jac = (key, J)
+        return J
 
 
 def _fit(prob: _Problem, x0: np.ndarray):
