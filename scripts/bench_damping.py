@@ -12,7 +12,9 @@ With ``--validate``: the time of ``physzeros.validate.validate`` on each
 shipped damped model against the undamped shipped models, in this one process
 (median of ``--repeat`` runs each, interleaved across the models, after one warm-up run), the ratio of each
 damped time to the undamped median, and the load average beside them (issue
-11 asks for a damped validation within 2x an undamped one).
+11 asks for a damped validation within 2x an undamped one). Measured at load 6.8: 1.22-1.68x
+(before the analytic-Jacobian fits, Newton standard errors and adaptive zero continuation:
+2.35-3.45x in the run just before); see README, "Damped models", for the profile.
 
 Usage: python3 scripts/bench_damping.py [--configs 200000]
        python3 scripts/bench_damping.py --validate [--repeat 5]

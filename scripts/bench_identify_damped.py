@@ -29,6 +29,13 @@ those of its DampedModalModel (the same code for all); "zeros" is the largest re
 of a true zero to the nearest identified one, "zeros #" the records whose zero count is right.
 
 Run: python scripts/bench_identify_damped.py [--n 30]; prints the load average and the table.
+
+Profile of physzeros on these records (cProfile, ms per record at load ~6, before -> after the
+analytic-Jacobian speed-up): identification 113 -> 42, of which the Levenberg-Marquardt fits
+62 -> 23, the covariances 16 -> 4, the standard errors 23 -> 5 and the Hankel subspace 5 -> 4
+(unchanged code; the rest is the start and the pruning). What is left is spread thin: two fits of
+2 evaluations and 1-2 Jacobians each (the one at the rank, the refit after pruning beta_R), each
+evaluation a least-squares solve of N x 7 and 2-3 complex first-order filters of the record.
 """
 
 from __future__ import annotations
