@@ -310,13 +310,20 @@ class _Problem:
         if self._last is not None and self._last[0] == key:
             return self._last[1:]
         pairs, reals = self.split(x)
-        mode, states = _mode_columns_and_states(pairs, reals, self.u, self.dt, self.integrator)
-        cols = self._rigid_cols + mode
-        Phi = np.column_stack(cols) if cols else np.zeros((self.u.size, 0))
+        # a trial step of the refinement can put a pole far outside the unit circle, whose column
+        # grows past double range over the record: such a model explains nothing, so it is given
+        # zero columns (residual y, the most any least-squares fit leaves; its Jacobian is zero)
+        # and no inf/NaN reaches LAPACK
+        with np.errstate(over="ignore", invalid="ignore"):
+            mode, states = _mode_columns_and_states(pairs, reals, self.u, self.dt, self.integrator)
+            cols = self._rigid_cols + mode
+            Phi = np.column_stack(cols) if cols else np.zeros((self.u.size, 0))
+            s = np.linalg.norm(Phi, axis=0)
         if Phi.shape[1] == 0:
             c = np.zeros(0)
+        elif not np.all(np.isfinite(s)):  # the norm is finite iff every entry is and none overflows squared
+            Phi, c, states = np.zeros(Phi.shape), np.zeros(Phi.shape[1]), None
         else:
-            s = np.linalg.norm(Phi, axis=0)
             s[s == 0] = 1.0
             c = np.linalg.lstsq(Phi / s, self.y, rcond=None)[0] / s
         self._last = (key, Phi, c, states)
@@ -376,6 +383,8 @@ class _Problem:
         if self._last_jac is not None and self._last_jac[0] == key:  # least_squares asks twice at x0
             return self._last_jac[1]
         Phi, c, states = self._eval(x)
+        if states is None:  # an overflowing trial: the model explains nothing wherever it moves
+            return np.zeros((self.y.size, x.size))
         r = self.y - Phi @ c
         V, W = self._derivatives(x, c, r, states)
         s = np.linalg.norm(Phi, axis=0)
@@ -549,9 +558,9 @@ def _covariance(prob: _Problem, x: np.ndarray):
     :math:`s^2 (J^T J)^+` of the model output's Jacobian J. RK4 and zoh: J from the columns' analytic
     derivatives (:meth:`_Problem._derivatives`); :func:`_covariance_differences` is its slow twin and
     serves the implicit maps."""
-    if not prob.analytic:
-        return _covariance_differences(prob, x)
     Phi, c, states = prob._eval(x)
+    if not prob.analytic or states is None:
+        return _covariance_differences(prob, x)
     theta = np.concatenate([x, c])
     r = prob.y - Phi @ c
     V, _ = prob._derivatives(x, c, r, states)
