@@ -597,7 +597,7 @@ def identify(
 
 
 def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True,
-              small=True) -> Identification:
+              small=True, *, rec: _Record | None = None, first: _Starts | None = None) -> Identification:
     """The stages in turn: scale, subspace start, order search, choice, pruning, checks, uncertainty, diagnosis.
 
     ``jump=False`` is the slow twin of the Hankel-rank shortcut (:func:`_jump`):
@@ -605,19 +605,19 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     ``small=False`` is the twin of the small first subspace (``_ROWS_SMALL``
     block rows): the shortcut from the full-size subspace only (the same
     model to rounding, tested).
+
+    ``rec`` (:func:`_scale` of the record) and ``first`` (the full-size
+    ``_Starts(rec, n_modes0)`` this function would build first) come already
+    made from the batched identifier (:mod:`physzeros.identify.batch`);
+    ``first`` is used only where this function would build that same start.
     """
-    rec = _scale(u, y, dt, integrator, noise_floor)
+    rec = _scale(u, y, dt, integrator, noise_floor) if rec is None else rec
     given = n_modes is not None
-    if given:
-        lo, hi = int(n_modes), int(n_modes)
-    else:
-        # as high as the record supports: the search stops on its own rules (see _search_order)
-        lo, hi = 1, (int(max_modes) if max_modes is not None else max(1, rec.N // (2 * _SAMPLES_PER_PARAM)))
+    lo, hi, n_modes0 = _orders(rec, n_modes, max_modes)
     # the rigid-body mode: its column is linear, so with rigid_body=None it is always
     # fitted and kept only when its residue is significant (the pruning)
     rigid = True if rigid_body is None else bool(rigid_body)
     search = None
-    n_modes0 = min(hi, _ROWS_MODES) if not given else hi
     if jump and not given and small and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
         # a persistent input's noise-free record of a small system jumps from a subspace of few
         # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
@@ -627,7 +627,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         except IdentificationError:  # too short for this start: the full one decides, as before
             search = None
     if search is None:
-        starts = _Starts(rec, n_modes0)
+        starts = _Starts(rec, n_modes0) if first is None else first
         if jump and not given:
             search = _jump(rec, starts, rigid, hi)
         if search is None:
@@ -668,6 +668,15 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         offset=unc.offset,
         offset_std=unc.offset_std,
     )
+
+
+def _orders(rec: _Record, n_modes, max_modes) -> tuple[int, int, int]:
+    """``(lo, hi, n_modes0)``: the orders the search may fit and the modes the first subspace's rows are sized for."""
+    if n_modes is not None:
+        return int(n_modes), int(n_modes), int(n_modes)
+    # as high as the record supports: the search stops on its own rules (see _search_order)
+    hi = int(max_modes) if max_modes is not None else max(1, rec.N // (2 * _SAMPLES_PER_PARAM))
+    return 1, hi, min(hi, _ROWS_MODES)
 
 
 # ------------------------------------------------------------- the stages
@@ -790,10 +799,14 @@ class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24):
+                 window: int = 24, sub: Subspace | None = None):
+        """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's)."""
         self.rec = rec
-        self.sub = _subspace(rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
+        self.sub = sub if sub is not None else _subspace(
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
         self.full = not grow  # the record (or the caller) allows no more rows
+        #: flexible starts per rank of the current subspace (:meth:`flexible`)
+        self.flex: dict[int, np.ndarray] = {}
 
     @staticmethod
     def rows_for(n_modes: int) -> int:
@@ -813,7 +826,15 @@ class _Starts:
             self.full = True
             return False
         self.sub = sub
+        self.flex = {}
         return True
+
+    def flexible(self, q: int) -> np.ndarray:
+        """:func:`_flexible_start` of the current subspace at rank ``q``, computed once per rank."""
+        w = self.flex.get(q)
+        if w is None:
+            w = self.flex[q] = _flexible_start(self.rec, self.sub, q)
+        return w
 
     def supports(self, q: int) -> bool:
         """Whether a rank-``q`` subspace is available, growing it when needed."""
@@ -854,7 +875,7 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
     for q in (2 * n, 2 * n + 1, 2 * n + 2, 2 * n + 3):
         if not starts.supports(q):
             break
-        w = _flexible_start(rec, starts.sub, q)
+        w = starts.flexible(q)
         if w.size >= want:
             return w if w.size == want else _pick(w, want, rec, rigid)
     return None
@@ -893,7 +914,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None
         return None
     if starts.sub.path == "MOESP":
         # the rigid-body pair is in this subspace: count the flexible poles (cached for the start)
-        n = _flexible_start(rec, starts.sub, q).size + int(rigid)
+        n = starts.flexible(q).size + int(rigid)
     else:
         # the free response's rigid-body polynomial is projected out: each flexible mode is a pair
         n = q // 2 + int(rigid)

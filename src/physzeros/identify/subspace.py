@@ -45,57 +45,26 @@ class Subspace:
         projection: the input's row space from the eigenvectors of its Gram
         matrix (rank-revealing, 3-4x the work of the LQ factor).
         """
-        N = y.size
-        self.N = N
-        path, k0, r = tail_plan(u, n_rows=n_rows)
-        L = N - k0
-        if path != "MOESP":
-            self.path = path
-            z = y[k0:]
-            m = max(1, (L // 2 - 1) // r)
-            ncol = L - (r * m + 1)
-            self.m = m
-            He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
-            Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-            H = np.vstack([He, Ho])
-            # remove 1, j, j^2 along the columns: the fixed forced response of a constant
-            # force and the rigid-body mode's polynomial, which would otherwise dominate
-            # the subspace; the flexible modes' states keep full rank
-            P = _polynomial_basis(ncol)
-            H = H - (H @ P) @ P.T
-        else:
-            self.path = "MOESP"
-            W = min(N // 4, window * r)
-            m = max(1, (W - 2) // r)
-            span = r * m + 2  # lags 0 .. r m + 1 in the output rows
-            ncol = N - span
-            if ncol < 2 * (2 * r + 2):
-                raise IdentificationError(
-                    f"record of {N} samples is too short for a subspace start with a persistent input"
-                )
-            self.m = m
-            He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
-            Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-            H = np.vstack([He, Ho])
-            U = np.stack([u[l : l + ncol] for l in range(span)])
-            if offset:
-                U = np.vstack([U, np.ones(ncol)])
-        self.r = r
-        if self.path == "MOESP" and lq and ncol >= U.shape[0] + H.shape[0]:
-            # MOESP's LQ: the R factor of [U^T H^T]; its trailing block is that of H's rows
-            # projected orthogonal to U's row space (and to whatever directions Householder
-            # picks where U is rank-deficient, which leaves H's column space as it is)
-            p = U.shape[0]
-            R = r_factor(np.hstack([U.T, H.T]))[p:, p:]
-        else:
-            if self.path == "MOESP":
-                H = _project_out(H, U)
-            # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
-            R = r_factor(H.T)
+        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window)
         Us, s, _ = np.linalg.svd(R.T)
+        self._set(y.size, path, m, r, Us, s)
+
+    def _set(self, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> None:
+        self.N = N
+        self.path = path
+        self.m = m
+        self.r = r
         self.U = Us
         self.sv = s
         self._poles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    @classmethod
+    def from_svd(cls, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> "Subspace":
+        """The subspace of a record of ``N`` samples from its factor's SVD: :func:`_factor`'s ``(path, m, r)``
+        and ``numpy.linalg.svd(R.T)``'s ``(U, s)`` (the batched identifier stacks those SVDs)."""
+        self = cls.__new__(cls)
+        self._set(N, path, m, r, Us, s)
+        return self
 
     def poles(self, q: int) -> tuple[np.ndarray, np.ndarray]:
         """Unaliased pole angles per sample (rad) and |pole| at rank q (computed once per q)."""
@@ -120,6 +89,54 @@ class Subspace:
         lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
         theta = (ang_m + 2 * np.pi * lbranch) / m
         return theta, np.abs(mu) ** (1.0 / m)
+
+
+
+def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int):
+    """``(path, m, r, R)``: the subspace's plan and the small triangular factor whose SVD it takes
+    (see :class:`Subspace`; split out so that a batch of records can stack the SVDs)."""
+    N = y.size
+    path, k0, r = tail_plan(u, n_rows=n_rows)
+    L = N - k0
+    if path != "MOESP":
+        z = y[k0:]
+        m = max(1, (L // 2 - 1) // r)
+        ncol = L - (r * m + 1)
+        He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
+        Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+        H = np.vstack([He, Ho])
+        # remove 1, j, j^2 along the columns: the fixed forced response of a constant
+        # force and the rigid-body mode's polynomial, which would otherwise dominate
+        # the subspace; the flexible modes' states keep full rank
+        P = _polynomial_basis(ncol)
+        H = H - (H @ P) @ P.T
+    else:
+        W = min(N // 4, window * r)
+        m = max(1, (W - 2) // r)
+        span = r * m + 2  # lags 0 .. r m + 1 in the output rows
+        ncol = N - span
+        if ncol < 2 * (2 * r + 2):
+            raise IdentificationError(
+                f"record of {N} samples is too short for a subspace start with a persistent input"
+            )
+        He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
+        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+        H = np.vstack([He, Ho])
+        U = np.stack([u[l : l + ncol] for l in range(span)])
+        if offset:
+            U = np.vstack([U, np.ones(ncol)])
+    if path == "MOESP" and lq and ncol >= U.shape[0] + H.shape[0]:
+        # MOESP's LQ: the R factor of [U^T H^T]; its trailing block is that of H's rows
+        # projected orthogonal to U's row space (and to whatever directions Householder
+        # picks where U is rank-deficient, which leaves H's column space as it is)
+        p = U.shape[0]
+        R = r_factor(np.hstack([U.T, H.T]))[p:, p:]
+    else:
+        if path == "MOESP":
+            H = _project_out(H, U)
+        # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
+        R = r_factor(H.T)
+    return path, m, r, R
 
 
 def tail_plan(u: np.ndarray, *, n_rows: int) -> tuple[str, int, int]:

@@ -1,0 +1,293 @@
+r"""Identify many records at once: :func:`identify_many`, the batched twin of a loop of :func:`identify`.
+
+A validation batch or a sweep's chunk holds many records of one model size.
+Their lengths differ (each record spans two periods of its own slowest mode),
+so their long arrays cannot be stacked; but the small matrices of the
+subspace start have one size per model size: the triangular factor of the
+Hankel matrix (one ``(2r+2, 2r+2)`` block per record, ``r`` block rows), the
+shift-invariance (TLS-ESPRIT) problems at a rank ``q`` and the ``(q, q)``
+eigenproblem of the poles. numpy's ``linalg`` runs a stack of such matrices
+in one call, with the same LAPACK routine on each matrix as for one matrix,
+so the results are the same bits. The RK4 angle inversion (Newton's method)
+runs on all records' angles at once, each record stopping where it would
+alone. The Gauss-Newton fit, the order choice, the pruning and the checks
+then run record by record, from those starts, in :func:`physzeros.identify.fit._identify`
+itself.
+
+What runs batched, per group of records with equal factor sizes:
+
+1. the SVD of each record's Hankel factor (the singular values give the rank
+   the order search jumps to);
+2. the poles at the rank the search's start asks for first (two TLS SVDs,
+   two solves, one eigen-decomposition per record, stacked);
+3. the RK4 inversion of the flexible pole angles to frequencies.
+
+Whatever leaves that common path goes the single-record way with nothing
+precomputed, inside the same call: a persistent input (its small subspace
+comes first), a given order, a record without a rank gap (noise) or whose
+subspace must grow, a singular solve. The results equal a loop of
+:func:`identify` bit for bit (tested), warnings included, in record order.
+
+This module imports nothing that knows MJCF, M, K or MuJoCo.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from physzeros.cores import one_blas_thread
+from physzeros.errors import IdentificationError, InputError
+from physzeros.identify import discrete, fit, subspace
+from physzeros.identify.fit import Identification
+from physzeros.algebra.integrators import canonical_integrator
+
+__all__ = ["identify_many"]
+
+
+def identify_many(
+    records: Sequence,
+    *,
+    n_modes: int | None = None,
+    rigid_body: bool | None = None,
+    noise_floor: float | None = None,
+    max_modes: int | None = None,
+    errors: str = "raise",
+) -> list:
+    r"""``[identify(u, y, dt, integrator=integrator, ...) for (u, y, dt, integrator) in records]``, batched.
+
+    Parameters
+    ----------
+    records : sequence of (u, y, dt, integrator)
+        Each as :func:`~physzeros.identify.identify` takes it: ``u`` (N,) in N,
+        ``y`` (N,) in any displacement unit, ``dt`` in s, ``integrator`` a name
+        of :data:`~physzeros.algebra.integrators.RECORD_INTEGRATORS`. Lengths,
+        time steps and integrators may differ between records.
+    n_modes, rigid_body, noise_floor, max_modes
+        As in :func:`~physzeros.identify.identify`, the same for every record.
+    errors : {"raise", "return"}
+        What an :class:`~physzeros.errors.IdentificationError` of one record
+        does: raise it (at the first such record, as the loop would), or stand
+        in that record's place in the list (the others are identified all the
+        same). An :class:`~physzeros.errors.InputError` always raises.
+
+    Returns
+    -------
+    list of Identification (or IdentificationError with ``errors="return"``)
+        In the order of ``records``; equal to the loop's, bit for bit.
+
+    Raises
+    ------
+    InputError
+        A record that is not a 4-tuple, bad shapes, dt, integrator or option,
+        or an unknown ``errors``.
+    IdentificationError
+        With ``errors="raise"``: the first record the identifier refuses.
+    """
+    if errors not in ("raise", "return"):
+        raise InputError(f"errors must be 'raise' or 'return', got {errors!r}")
+    records = list(records)
+    out: list = [None] * len(records)
+    todo: list[tuple[int, np.ndarray, np.ndarray, float, str, float | None]] = []
+    for i, r in enumerate(records):
+        if not (isinstance(r, (tuple, list)) and len(r) == 4):
+            raise InputError(f"record {i} must be a tuple (u, y, dt, integrator), got {type(r).__name__}")
+        u, y, dt, integrator = r
+        try:
+            u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+        except IdentificationError as exc:
+            if errors == "raise":
+                raise
+            out[i] = exc
+            continue
+        todo.append((i, u, y, dt, integrator, nf))
+    if not todo:
+        return out
+    with one_blas_thread:
+        recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
+        firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
+        for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+            try:
+                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, first=first)
+            except IdentificationError as exc:
+                if errors == "raise":
+                    raise
+                out[i] = exc
+    return out
+
+
+def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
+    """The full-size first ``_Starts`` of each record that takes one first (a free response or a
+    constant force's tail, automatic order), built in stacks; None for the others."""
+    firsts: list = [None] * len(recs)
+    if n_modes is not None:
+        return firsts  # a given order makes no jump: the loop's way
+    rigid = True if rigid_body is None else bool(rigid_body)
+    parts: dict[tuple, list] = {}
+    for j, rec in enumerate(recs):
+        _, _, n0 = fit._orders(rec, n_modes, max_modes)
+        n_rows = fit._rows(rec, fit._Starts.rows_for(n0))
+        if subspace.tail_plan(rec.us, n_rows=n_rows)[0] == "MOESP":
+            continue  # a persistent input tries its small subspace first
+        try:
+            path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, lq=True, window=24)
+        except (np.linalg.LinAlgError, IdentificationError):
+            continue  # the loop's way raises what it raises
+        parts.setdefault(R.shape, []).append((j, path, m, r, R))
+    subs: dict[int, subspace.Subspace] = {}
+    for group in parts.values():
+        try:
+            Us, ss, _ = np.linalg.svd(np.stack([R.T for *_, R in group]))
+        except np.linalg.LinAlgError:  # pragma: no cover - SVD failure on finite data is rare
+            continue
+        for (j, path, m, r, _), U, s in zip(group, Us, ss):
+            subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s)
+    for j, sub in subs.items():
+        firsts[j] = fit._Starts(recs[j], 0, sub=sub)
+    _prefill_poles(recs, firsts, rigid)
+    return firsts
+
+
+def _jump_rank(rec, sub: subspace.Subspace, rigid: bool) -> int | None:
+    """The rank whose poles :func:`physzeros.identify.fit._jump` asks for first (its start's first rank);
+    None when the jump would not reach a start from this subspace as it is (no gap, or rows to grow)."""
+    sv = sub.sv
+    q = int(np.count_nonzero(sv > fit._RANK_GAP * sv[0]))
+    if q == sv.size or q == 0 or q > sub.r:
+        return None
+    n = q // 2 + int(rigid)  # a free response: each flexible mode is a pair
+    q0 = 2 * n
+    return q0 if n >= 1 and q0 <= sub.r else None
+
+
+def _prefill_poles(recs: list, firsts: list, rigid: bool) -> None:
+    """Poles and flexible starts at each record's first rank, stacked by (rows, rank), into its ``_Starts``."""
+    groups: dict[tuple[int, int], list[int]] = {}
+    for j, st in enumerate(firsts):
+        if st is None:
+            continue
+        q = _jump_rank(recs[j], st.sub, rigid)
+        if q is not None:
+            groups.setdefault((st.sub.U.shape[0], q), []).append(j)
+    flex_todo: list[tuple[int, int, np.ndarray]] = []
+    for (_, q), js in groups.items():
+        subs = [firsts[j].sub for j in js]
+        poles = _poles_many(subs, q)
+        for j, sub, pq in zip(js, subs, poles):
+            if pq is None:
+                continue  # the loop's way (a singular solve takes its fallback there)
+            sub._poles[q] = pq
+            _, flex = fit._modes_from_poles(pq[0], recs[j].N)
+            flex_todo.append((j, q, flex[flex < 1.5]))
+    for (j, q, _), w in zip(flex_todo, _omegas_many([(f, recs[j].dt, recs[j].integrator) for j, q, f in flex_todo])):
+        firsts[j].flex[q] = w
+
+
+def _tls_many(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
+    """:func:`physzeros.identify.subspace.tls` of a stack of problems (None when a solve is singular)."""
+    q = A.shape[2]
+    _, _, Vh = np.linalg.svd(np.concatenate([A, B], axis=2))
+    V = np.swapaxes(Vh, 1, 2)
+    V12, V22 = V[:, :q, q:], V[:, q:, q:]
+    try:
+        return -np.swapaxes(np.linalg.solve(np.swapaxes(V22, 1, 2), np.swapaxes(V12, 1, 2)), 1, 2)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _poles_many(subs: list, q: int) -> list:
+    """``sub.poles(q)`` of subspaces with one row count, stacked; an entry is None where one solve of
+    that stack is singular (then the record computes its own, with the fallbacks)."""
+    r = subs[0].r
+    G = np.stack([s.U[:, :q] for s in subs])
+    Ge, Go = G[:, : r + 1], G[:, r + 1 :]
+    Pm = _tls_many(Ge[:, :-1], Ge[:, 1:])
+    P1 = _tls_many(Ge, Go)
+    if Pm is None or P1 is None:
+        return [None] * len(subs)
+    mus, Vs = np.linalg.eig(np.swapaxes(Pm, 1, 2))  # the stack's gufunc: complex results for every matrix
+    out: list = []
+    for s, mu, V, p1 in zip(subs, mus, Vs, P1):
+        if np.all(mu.imag == 0.0):
+            mu, V = mu.real, V.real  # as numpy.linalg.eig returns a matrix with real eigenvalues alone
+        try:
+            rough = np.diag(np.linalg.solve(V, p1.T @ V))
+        except np.linalg.LinAlgError:
+            rough = np.linalg.eigvals(p1.T)
+        m = s.m
+        ang_m = np.angle(mu)
+        ang_1 = np.angle(rough)
+        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
+        theta = (ang_m + 2 * np.pi * lbranch) / m
+        out.append((theta, np.abs(mu) ** (1.0 / m)))
+    return out
+
+
+def _omegas_many(items: list) -> list[np.ndarray]:
+    """``omegas_from_angles(theta, dt, integrator=...)`` for each ``(theta, dt, integrator)``: the RK4
+    records' Newton iterations all at once (:func:`_newton_rk4_many`), the others one by one."""
+    out: list = [None] * len(items)
+    rk4 = []
+    for k, (th, dt, integrator) in enumerate(items):
+        if canonical_integrator(integrator) == "rk4" and th.size:
+            rk4.append(k)
+        else:
+            out[k] = discrete.omegas_from_angles(th, dt, integrator=integrator)
+    if rk4:
+        x_hi = discrete._X_MAX_RK4
+        cap = discrete._angle_rk4(np.array([x_hi]))[0]
+        ths = [np.minimum(np.abs(np.asarray(items[k][0], dtype=float)), cap) for k in rk4]
+        xs = _newton_rk4_many(ths, x_hi)
+        for k, x in zip(rk4, xs):
+            out[k] = np.abs(x) / float(items[k][1])
+    return out
+
+
+def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
+    """``discrete._newton_rk4(th, x_hi)`` for each (non-empty) ``th``, on one concatenated array.
+
+    Each record keeps its own stopping rule: it stops at the first iteration
+    where all its iterates are fixed (or their steps below 1e-16 of them), or
+    where all repeat the iterate two back (a 2-cycle: the parity of the last
+    iteration decides), else after ``_NEWTON_RK4`` iterations; the iterates
+    of the others do not matter to it (every operation is elementwise).
+    """
+    sizes = np.array([t.size for t in ths])
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    th = np.concatenate(ths)
+    x = th.copy()
+    prev = None
+    res: list = [None] * len(ths)
+    active = np.ones(len(ths), dtype=bool)
+    n_iter = discrete._NEWTON_RK4
+    for it in range(n_iter):
+        x2 = x * x
+        re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
+        im = x - x2 * x / 6.0
+        d = (re * (1.0 - x2 / 2.0) - im * (-x + x2 * x / 6.0)) / (re * re + im * im)
+        step = (discrete._angle_rk4(x) - th) / d
+        x_new = np.clip(x - step, 0.0, x_hi)
+        fixed = np.logical_and.reduceat(x_new == x, starts) | np.logical_and.reduceat(
+            np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300), starts)
+        cyc = np.logical_and.reduceat(x_new == prev, starts) if prev is not None else np.zeros(len(ths), dtype=bool)
+        for k in np.flatnonzero(active & (fixed | cyc)):
+            a, b = starts[k], starts[k] + sizes[k]
+            if fixed[k] or (n_iter - 1 - it) % 2 == 0:
+                res[k] = x_new[a:b].copy()
+            else:
+                res[k] = x[a:b].copy()
+            active[k] = False
+        if not active.any():
+            break
+        prev, x = x, x_new
+    for k in np.flatnonzero(active):
+        res[k] = x[starts[k] : starts[k] + sizes[k]].copy()
+    return res
+
+
+def _loop(records: Sequence, **options) -> list[Identification]:
+    """The slow twin: a plain loop of :func:`~physzeros.identify.identify` (for the tests and the benchmarks)."""
+    from physzeros.identify import identify
+
+    return [identify(u, y, dt, integrator=integrator, **options) for u, y, dt, integrator in records]
