@@ -33,6 +33,7 @@ This module imports nothing that knows MJCF, M, K or MuJoCo.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,6 +55,7 @@ def identify_many(
     noise_floor: float | None = None,
     max_modes: int | None = None,
     errors: str = "raise",
+    caught: list | None = None,
 ) -> list:
     r"""``[identify(u, y, dt, integrator=integrator, ...) for (u, y, dt, integrator) in records]``, batched.
 
@@ -71,6 +73,12 @@ def identify_many(
         does: raise it (at the first such record, as the loop would), or stand
         in that record's place in the list (the others are identified all the
         same). An :class:`~physzeros.errors.InputError` always raises.
+    caught : list, optional
+        When given, each record's warnings are not issued but recorded: one
+        list of :class:`warnings.WarningMessage` per record is appended to it,
+        in record order (empty where nothing warned), so that a caller that
+        does more per record can issue them in the loop's order. Without it
+        the warnings are issued as the loop issues them.
 
     Returns
     -------
@@ -107,13 +115,22 @@ def identify_many(
     with one_blas_thread:
         recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
+        per: dict[int, list] = {}
         for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
-            try:
-                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, first=first)
-            except IdentificationError as exc:
-                if errors == "raise":
-                    raise
-                out[i] = exc
+            with warnings.catch_warnings(record=caught is not None) as got:
+                if caught is not None:
+                    warnings.simplefilter("always")
+                try:
+                    out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
+                                           first=first)
+                except IdentificationError as exc:
+                    if errors == "raise":
+                        raise
+                    out[i] = exc
+            if got:
+                per[i] = list(got)
+    if caught is not None:
+        caught.extend(per.get(i, []) for i in range(len(records)))
     return out
 
 

@@ -45,7 +45,7 @@ from physzeros.physics.build import integrator_name, to_spec
 from physzeros.physics.simulate import make_input
 from physzeros.studies.configurations import chain_arrays, mjcf_fields
 from physzeros.studies.schema import ChainBase, MjcfBase, Study
-from physzeros.validate.experiment import identify_and_compare, record_plan, simulate_grouped
+from physzeros.validate.experiment import identify_and_compare_many, record_plan, simulate_grouped
 
 __all__ = ["validate_columns"]
 
@@ -122,14 +122,25 @@ def _chain_fields(study: Study, m, arr: dict[str, np.ndarray], rows) -> dict[str
     return {"body_mass": mass, "tendon_stiffness": stiff}
 
 
+def _identify_compare_batch(truths, responses, sims, n_dofs: int, *, batch: bool = True) -> dict:
+    """``{i: (identification, comparison) or the PhyszerosError raised}`` for the simulated configurations
+    ``sims``: their records identified in one batch (``identify_and_compare_many``), compared one by one."""
+    got = identify_and_compare_many([truths[i][0] for i in sims], [responses[i] for i in sims],
+                                    papers=[truths[i][1] for i in sims], n_dofs=n_dofs, batch=batch)
+    return dict(zip(sims, got))
+
+
 def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int, *,
-                     one_model: bool = True):
+                     one_model: bool = True, batch: bool = True):
     """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying).
 
     With ``one_model`` the configurations' numbers go into one MuJoCo batch of
     the base model as per-simulation fields (masses, stiffnesses), where they
     can (no chain weight varied); ``one_model=False`` is its slow twin, a model
     copy per configuration with its own ``mj_setConst`` (same bits, tested).
+    With ``batch`` the chunk's records are identified in one batch
+    (:func:`~physzeros.identify.batch.identify_many`); ``batch=False`` is its
+    twin, one by one (same bits, tested).
     """
     n, nm = omegas.shape
     opts = study.validate
@@ -201,13 +212,14 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         "agree": np.zeros(n, dtype=bool),
     }
     t1 = time.perf_counter()
+    steps = _identify_compare_batch(truths, responses, sims, base_model.nv, batch=batch)
     for i in sims:
         cols["n_steps"][i] = responses[i].n_steps
-        try:
-            ident, v = identify_and_compare(truths[i][0], responses[i], paper=truths[i][1], n_dofs=base_model.nv)
-        except PhyszerosError as exc:
-            reasons[i].append(f"identification failed: {' '.join(str(exc).split())}")
+        step = steps[i]
+        if isinstance(step, PhyszerosError):
+            reasons[i].append(f"identification failed: {' '.join(str(step).split())}")
             continue
+        ident, v = step
         got = ident.model
         k = min(got.n_modes, nm)
         cols["identified_modes"][i] = got.n_modes

@@ -28,7 +28,7 @@ import numpy as np
 
 from physzeros.algebra.paper import structure_name
 from physzeros.cores import mp_context, one_blas_thread, watch_parent
-from physzeros.errors import InputError, ModelError
+from physzeros.errors import IdentificationError, InputError, ModelError
 from physzeros.identify import Identification, identify
 from physzeros.algebra.modal import ModalModel
 from physzeros.physics.analysis import Analysis, analyze_mjmodel
@@ -40,7 +40,7 @@ from physzeros.validate.comparison import Comparison, Tolerances, ValidationErro
 from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
-           "linear_record", "record_plan", "identify_and_compare", "simulate_grouped",
+           "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
            "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many"]
 
 
@@ -405,6 +405,31 @@ def identify_and_compare(truth: ModalModel, response: Response, *, paper=None, n
     return ident, compare(truth, ident, paper=paper, tolerances=tolerances)
 
 
+def identify_and_compare_many(truths, responses, *, papers, n_dofs: int | None = None,
+                              tolerances: Tolerances = Tolerances(), batch: bool = True) -> list:
+    """:func:`identify_and_compare` of each ``(truth, response, paper)``, the records identified in one
+    batch (:func:`identified_many`); one ``(identification, comparison)`` per record, or the
+    :class:`~physzeros.errors.PhyszerosError` that record's step raised. Warnings are issued in the
+    loop's order. ``batch=False`` is the twin: the records identified one by one (the same bits, tested).
+    """
+    from physzeros.errors import PhyszerosError
+
+    responses = list(responses)
+    got = identified_many(responses, n_dofs=[n_dofs] * len(responses), unresolved_allowed=[False] * len(responses),
+                          batch=batch)
+    out: list = []
+    for truth, paper, (ident, ws) in zip(truths, papers, got):
+        reissue_caught(ws)
+        if isinstance(ident, Exception):
+            out.append(ident)
+            continue
+        try:
+            out.append((ident, compare(truth, ident, paper=paper, tolerances=tolerances)))
+        except PhyszerosError as exc:
+            out.append(exc)
+    return out
+
+
 @dataclass(frozen=True)
 class Design:
     """A designed validation experiment.
@@ -700,6 +725,51 @@ def _identified(resp: Response, *, n_modes, n_dofs, unresolved_allowed: bool) ->
         return _empty_identification(resp, f"identification failed: {' '.join(str(exc).split())}")
 
 
+def identified_many(responses, *, n_dofs, unresolved_allowed, batch: bool = True) -> list:
+    """:func:`_identified` of each record (``n_modes=None``), the records identified in one batch
+    (:func:`physzeros.identify.batch.identify_many`, bit-identical to the loop).
+
+    ``n_dofs`` and ``unresolved_allowed`` are sequences, one entry per record.
+    Returns one ``(identification or the IdentificationError to raise, warnings)`` per record,
+    ``warnings`` the list of :class:`warnings.WarningMessage` the identification issued (not yet
+    issued: :func:`reissue_caught` issues them where the loop would). ``batch=False`` is the twin: the loop.
+    """
+    from physzeros.identify.batch import identify_many
+
+    responses = list(responses)
+    out: list = [None] * len(responses)
+    groups: dict[tuple, list[int]] = {}
+    for i, d in enumerate(n_dofs):
+        groups.setdefault(tuple(sorted(_search(None, d).items())), []).append(i)
+    for opts, idx in groups.items():
+        caught: list = []
+        if batch:
+            got = identify_many([(responses[i].u, responses[i].y, responses[i].dt, responses[i].integrator) for i in idx],
+                                errors="return", caught=caught, **dict(opts))
+        else:
+            got = []
+            for i in idx:
+                with warnings.catch_warnings(record=True) as ws:
+                    warnings.simplefilter("always")
+                    try:
+                        r = responses[i]
+                        got.append(identify(r.u, r.y, r.dt, integrator=r.integrator, **dict(opts)))
+                    except IdentificationError as exc:
+                        got.append(exc)
+                caught.append(list(ws))
+        for i, ident, ws in zip(idx, got, caught):
+            if isinstance(ident, IdentificationError) and unresolved_allowed[i]:
+                ident = _empty_identification(responses[i], f"identification failed: {' '.join(str(ident).split())}")
+            out[i] = (ident, ws)
+    return out
+
+
+def reissue_caught(caught) -> None:
+    """Issue recorded :class:`warnings.WarningMessage` objects again, in order (category and message kept)."""
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=2)
+
+
 def _empty_identification(resp: Response, message: str) -> Identification:
     known: dict[str, Any] = dict(model=ModalModel(np.zeros(0), np.zeros(0)), omega_std=np.zeros(0), residue_std=np.zeros(0),
                  covariance=np.zeros((0, 0)), fit_residual=1.0, noise_std=float("nan"), n_modes_selected=0,
@@ -848,6 +918,7 @@ def validate_many(
     nthread: int = 0,
     workers: int = 1,
     tolerances: Tolerances = Tolerances(),
+    batch: bool = True,
 ) -> list[Validation]:
     """Validate many models of equal sizes at once.
 
@@ -880,6 +951,11 @@ def validate_many(
         warnings are re-raised here; 0: one per CPU. BLAS runs on one thread
         throughout (its matrices are small: threads only contend).
     tolerances : Tolerances
+    batch : bool
+        Identify each chunk's records in one batch
+        (:func:`physzeros.identify.batch.identify_many`: the small matrices of
+        their subspace starts stacked into single LAPACK calls), the default;
+        False identifies them one by one, the twin (the same bits, tested).
 
     Returns
     -------
@@ -899,7 +975,7 @@ def validate_many(
     if not mjmodels:
         return []
     workers = min(int(workers) or (os.cpu_count() or 1), len(mjmodels))
-    job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances)
+    job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances, batch=bool(batch))
     if workers == 1:
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
@@ -923,20 +999,30 @@ def validate_many(
 _BATCH_LENGTH_RATIO = 1.25
 
 
-def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances):
-    """Validate a chunk of models in this process: (validations, warnings raised as (category, message))."""
+def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, tolerances, batch=True):
+    """Validate a chunk of models in this process: (validations, warnings raised as (category, message)).
+
+    The records are identified in one batch (:func:`identified_many`); ``batch=False`` is its twin, the loop.
+    """
     with warnings.catch_warnings(record=True) as caught, one_blas_thread:
         warnings.simplefilter("always")
         analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
         dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]
         designs = [design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
         runs = run_designs(mjmodels, designs, timestep=timestep, nthread=nthread, input_kind=input_kind)
+        undamped = [i for i, a in enumerate(analyses) if a.damped is None]
+        idents = dict(zip(undamped, identified_many(
+            [runs[i][0] for i in undamped], n_dofs=[analyses[i].linearization.n_dofs for i in undamped],
+            unresolved_allowed=[bool(designs[i].limits or runs[i][3]) for i in undamped], batch=batch)))
         out = []
-        for m, a, d, (r, amp, defect, limits) in zip(mjmodels, analyses, designs, runs):
+        for i, (m, a, d, (r, amp, defect, limits)) in enumerate(zip(mjmodels, analyses, designs, runs)):
             if a.damped is not None:  # damped models: their own pipeline, as in validate_mjmodel
                 out.append(_damped(a, r))
                 continue
-            ident = _identified(r, n_modes=None, n_dofs=a.linearization.n_dofs, unresolved_allowed=bool(d.limits or limits))
+            ident, ws = idents[i]
+            reissue_caught(ws)  # in the loop's order: this record's identification, then its comparison
+            if isinstance(ident, Exception):
+                raise ident
             out.append(validation_of(a, r, ident, tolerances=tolerances, amplitude=amp, superposition=defect,
                                      limits=d.limits + limits, coordinates=d.coordinate_scale))
     return out, [(w.category, str(w.message)) for w in caught]

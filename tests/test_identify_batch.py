@@ -1,0 +1,212 @@
+"""The batched identifier (physzeros.identify.batch.identify_many) against its twin, a loop of identify.
+
+The batch stacks the small matrices of the records' subspace starts into
+single LAPACK calls (numpy's stacked linalg runs the same routine on each
+matrix), so every field must be the same bits as the loop's. The records here
+are made with the exact integrator maps (no MuJoCo) from seeded random chains,
+not the benchmark's, and mix records that take the batched start with records
+that must fall back to the single-record way (persistent inputs, noise, given
+orders, other integrators, refused records).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from physzeros.algebra.modal import ModalModel
+from physzeros.errors import IdentificationError, InputError
+from physzeros.identify import batch, discrete, fit, identify, subspace
+from physzeros.identify.batch import identify_many
+
+
+def _chain_record(rng, *, integrator="RK4", kind="pulse", x=None, periods=2.0, noise=0.0, offset=0.0):
+    """A rigid-body mode and two flexible ones with random residues, dt from omega_max dt = x."""
+    w = np.sort(rng.uniform(2.0, 40.0, 2))
+    omegas = np.concatenate([[0.0], w])
+    residues = rng.normal(size=3)
+    x = rng.uniform(0.05, 0.3) if x is None else x
+    dt = x / w[-1]
+    n = int(np.ceil(periods * 2 * np.pi / w[0] / dt))
+    if kind == "pulse":
+        u = np.zeros(n)
+        u[: rng.integers(1, 4)] = rng.uniform(0.5, 2.0)
+    else:
+        u = rng.standard_normal(n)
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    if noise:
+        y = y + noise * np.std(y) * rng.standard_normal(n)
+    return (u, y + offset, dt, integrator)
+
+
+def _same(a, b) -> bool:
+    """Every field equal, arrays bit for bit (NaN equal to NaN)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, Exception):
+        return str(a) == str(b)
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+    if isinstance(a, ModalModel):
+        return _same(a.omegas, b.omegas) and _same(a.residues, b.residues)
+    if dataclasses.is_dataclass(a):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float):
+        return (a == b) or (np.isnan(a) and np.isnan(b))
+    return a == b
+
+
+def _loop(records, **opts):
+    """The twin: identify one record at a time; a refusal stands in its record's place; the warnings per record."""
+    out, caught = [], []
+    for u, y, dt, integrator in records:
+        with warnings.catch_warnings(record=True) as ws:
+            warnings.simplefilter("always")
+            try:
+                out.append(identify(u, y, dt, integrator=integrator, **opts))
+            except IdentificationError as exc:
+                out.append(exc)
+        caught.append([(w.category, str(w.message)) for w in ws])
+    return out, caught
+
+
+def _batched(records, **opts):
+    caught: list = []
+    out = identify_many(records, errors="return", caught=caught, **opts)
+    return out, [[(w.category, str(w.message)) for w in ws] for ws in caught]
+
+
+@pytest.fixture(scope="module")
+def mixture():
+    rng = np.random.default_rng(20261215)
+    recs = [_chain_record(rng) for _ in range(40)]  # the common path: RK4 pulses of varied lengths
+    recs += [_chain_record(rng, x=0.3) for _ in range(8)]  # the fewest-steps setting
+    recs += [_chain_record(rng, integrator=k) for k in ("zoh", "Euler", "implicitfast")]  # other maps
+    recs += [_chain_record(rng, kind="random") for _ in range(3)]  # persistent input: small subspace first
+    recs += [_chain_record(rng, noise=1e-3) for _ in range(3)]  # noise: no rank gap, the search from one mode
+    recs += [_chain_record(rng, offset=0.1)]  # a sensor offset: one more linear parameter
+    u, y, dt, ig = _chain_record(rng)
+    recs += [(u[:20], y[:20], dt, ig)]  # too short for its modes: refused
+    recs += [(u, np.zeros_like(y), dt, ig)]  # nothing observable: refused before any stage
+    order = rng.permutation(len(recs))
+    return [recs[i] for i in order]
+
+
+def test_identify_many_is_the_loop_bit_for_bit(mixture):
+    ref, ref_w = _loop(mixture, max_modes=6)
+    got, got_w = _batched(mixture, max_modes=6)
+    bad = [i for i, (a, b) in enumerate(zip(ref, got)) if not _same(a, b)]
+    assert not bad, f"records {bad} differ from the loop"
+    assert got_w == ref_w  # the same warnings, record by record
+    assert sum(isinstance(r, IdentificationError) for r in got) == 2
+    assert any(ws for ws in got_w)  # the noisy and offset records warn: the comparison is not vacuous
+
+
+def test_identify_many_takes_the_batched_start_where_it_can(mixture):
+    # the twin test above means something only if most records ran the stacked start: count them
+    recs = []
+    for u, y, dt, ig in mixture:
+        u, y = np.asarray(u, float), np.asarray(y, float)
+        if u.size < 30 or not np.any(y):
+            continue
+        recs.append(fit._scale(u, y, dt, ig, None))
+    firsts = batch._first_starts(recs, None, None, 6)
+    persistent = [subspace.tail_plan(r.us, n_rows=16)[0] == "MOESP" for r in recs]
+    assert all(f is None for f, p in zip(firsts, persistent) if p)  # persistent inputs fall back
+    filled = sum(1 for f in firsts if f is not None and f.flex)
+    assert filled >= 48, filled  # the 48 clean RK4 pulses at least (noisy ones may or may not)
+
+
+def test_identify_many_options_and_errors(mixture):
+    clean = [r for r in mixture if r[1].size > 30 and np.any(r[1]) and r[3] == "RK4"][:6]
+    for opts in (dict(n_modes=3), dict(rigid_body=False), dict(noise_floor=1e-12), dict()):
+        ref, _ = _loop(clean, **opts)
+        got, _ = _batched(clean, **opts)
+        assert all(_same(a, b) for a, b in zip(ref, got)), opts
+    # errors="raise": the first refused record raises, as the loop does
+    short = clean[0][0][:20], clean[0][1][:20], clean[0][2], "RK4"
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, clean[2]])
+    with pytest.raises(InputError, match="tuple"):
+        identify_many([clean[0][:3]])
+    with pytest.raises(InputError, match="errors"):
+        identify_many(clean, errors="ignore")
+    assert identify_many([]) == []
+
+
+def test_newton_many_is_the_single_newton(monkeypatch):
+    # random angle sets of varied sizes, some records' iterates ending in 2-cycles (about a third of
+    # single angles do): each record must stop where it would alone, whatever the others do
+    rng = np.random.default_rng(7)
+    x_hi = discrete._X_MAX_RK4
+    cap = discrete._angle_rk4(np.array([x_hi]))[0]
+    ths = [np.minimum(rng.uniform(1e-4, 1.5, rng.integers(1, 5)), cap) for _ in range(300)]
+    ths += [np.minimum(np.array([t]), cap) for t in rng.uniform(1e-6, 2.0, 100)]
+    ref = [discrete._newton_rk4(t, x_hi) for t in ths]
+    assert all(np.array_equal(a, b) for a, b in zip(batch._newton_rk4_many(ths, x_hi), ref))
+    # the sets exercise the 2-cycles: with one more iteration allowed, a record in a 2-cycle ends on
+    # the other float of its cycle; the batch follows that parity too
+    monkeypatch.setattr(discrete, "_NEWTON_RK4", discrete._NEWTON_RK4 + 1)
+    odd = [discrete._newton_rk4(t, x_hi) for t in ths]
+    n_cycles = sum(not np.array_equal(a, b) for a, b in zip(ref, odd))
+    assert n_cycles >= 20, n_cycles
+    assert all(np.array_equal(a, b) for a, b in zip(batch._newton_rk4_many(ths, x_hi), odd))
+
+
+# ------------------------------------------------------- where the batch is used (MuJoCo records)
+def test_validate_many_batch_is_the_loop():
+    # validate_many identifies each chunk's records in one batch; batch=False identifies them one by one
+    from physzeros.algebra.chain import ChainSpec
+    from physzeros.physics.analysis import analyze_mjmodel
+    from physzeros.physics.build import to_xml
+    from physzeros.physics.mjcf import load_model_string
+    from physzeros.validate import validate_many
+
+    rng = np.random.default_rng(99)
+    models = []
+    for _ in range(10):
+        spec = ChainSpec(masses=tuple(rng.uniform(0.3, 6.0, 3).round(5)), k12=round(float(rng.uniform(10, 500)), 4),
+                         k23=round(float(rng.uniform(10, 500)), 4), b=tuple(rng.normal(size=3).round(5)),
+                         c=tuple(rng.normal(size=3).round(5)), integrator="RK4")
+        m = load_model_string(to_xml(spec))
+        m.opt.timestep = rng.uniform(0.1, 0.3) / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    names = [f"c{i}" for i in range(len(models))]
+    fast = validate_many(models, names=names)
+    slow = validate_many(models, names=names, batch=False)
+    assert len({v.steps for v in fast}) > 3  # records of many lengths in one batch
+    for a, b in zip(fast, slow):
+        assert _same(a.identification, b.identification)
+        assert a.verdict == b.verdict and a.errors == b.errors and a.reasons == b.reasons
+    assert all(v.agree for v in fast), [v.reasons for v in fast if not v.agree]
+
+
+def test_sweep_validate_depth_batch_is_the_loop(monkeypatch):
+    # the validate depth of a sweep's chunk: every column the same with the records identified one by one
+    import functools
+
+    from physzeros.studies import validation
+    from physzeros.studies.analytic import evaluate_chunk
+    from physzeros.studies.schema import parse_study, resolve_study
+
+    text = ('depth = "validate"\n[base]\nmasses = [1.0, 1.0, 1.0]\nk12 = 100.0\nk23 = 100.0\nk13 = 0.0\n'
+            'b = [1.0, 0.0, 0.0]\nc = [0.0, 0.0, 1.0]\ntimestep = 0.005\n[vary]\nm2 = [0.5, 1.5, 4.0]\n'
+            'k12 = [60.0, 140.0]\nc2 = [0.0, 0.4]\n')
+    s = resolve_study(parse_study(text, source="<string>"), base_dir=".")
+    fast = evaluate_chunk(s, 0).table.to_pandas()
+    monkeypatch.setattr(validation, "validate_columns", functools.partial(validation.validate_columns, batch=False))
+    slow = evaluate_chunk(s, 0).table.to_pandas()
+    assert fast.n_steps.min() < fast.n_steps.max()
+    assert list(fast.columns) == list(slow.columns)
+    for c in fast.columns:
+        a, b = fast[c].to_numpy(), slow[c].to_numpy()
+        if a.dtype.kind == "f":
+            assert np.array_equal(a.view(np.uint8), b.view(np.uint8)), c
+        else:
+            assert fast[c].equals(slow[c]), c  # None and NaN equal to themselves
+    assert fast.agree.all(), fast.reasons.tolist()
