@@ -223,6 +223,34 @@ def main() -> None:
               f"{r.n_configs}, worst errors omega {worst['omega']:.1e}, residue {worst['residue']:.1e}, "
               f"zeros {worst['zeros']:.1e} ({load()})")
 
+    # 4b. issue 12, goal 3: the chunk's records identified in one batch (identify_many) against one by one
+    #     (validate_columns(batch=False), its twin), interleaved on the local executor; the forked workers
+    #     inherit the switch. CPU time of all processes is the load-robust measure on a shared machine.
+    import functools
+
+    from physzeros.studies import validation as _validation
+
+    plain = _validation.validate_columns
+    twin_rows = {False: [], True: []}
+    for k in range(args.rounds):
+        for batched in (False, True):
+            _validation.validate_columns = functools.partial(plain, batch=batched)
+            try:
+                cpu_b: list[float] = []
+                t, r = validate_local(args.workers, tmp / f"validate-batch{int(batched)}", cpu_b)
+            finally:
+                _validation.validate_columns = plain
+            twin_rows[batched].append((r.n_configs / t, 1e3 * cpu_b[0] / r.n_configs))
+            print(f"  round {k + 1}, {'batched' if batched else 'one by one'}: {r.n_configs / t:,.1f} configs/s on "
+                  f"{args.workers} workers, CPU of all processes {1e3 * cpu_b[0] / r.n_configs:.2f} ms/config ({load()})")
+    same = read_results(tmp / "validate-batch0").equals(read_results(tmp / "validate-batch1"))
+    (r0, c0), (r1, c1) = (max(twin_rows[b]) for b in (False, True))
+    best_c0, best_c1 = (min(c for _, c in twin_rows[b]) for b in (False, True))
+    print(f"validate depth (issue 12 goal 3: >= 800 configs/s on 2 workers), best of {args.rounds}: one by one "
+          f"{r0:,.1f}, batched {r1:,.1f} configs/s ({r1 / r0:.2f}x); CPU {best_c0:.2f} -> {best_c1:.2f} ms/config "
+          f"({best_c0 / best_c1:.2f}x; {2e3 / best_c1:,.0f} configs/s if both cores were ours); "
+          f"results identical: {same} ({load()})")
+
     # 5. validate on a dask LocalCluster (2 workers) against the local executor (2 workers), interleaved:
     #    the issue's target is within 10 % of each other; each round's pair ran under the same load.
     #    Each round starts its own cluster after the local run, so no idle cluster shares the cores with the

@@ -180,24 +180,27 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
+    print("workers: 'b' = the chunk's records identified in one batch (identify_many), else one by one (its twin)")
     print(f"{'workers':>7s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} {'vs loop':>8s} {'== loop':>8s} "
           f"{'CPU ms':>8s} {'load':>5s}")
-    for workers in (1, 2):
+    for workers, batch in ((1, False), (1, True), (2, False), (2, True)):
         cpu0 = cpu_seconds()
-        t, out = median_time(lambda: validate_many(models, names=names, periods=periods, workers=workers), repeat)
+        t, out = median_time(lambda: validate_many(models, names=names, periods=periods, workers=workers,
+                                                   batch=batch), repeat)
         cpu = (cpu_seconds() - cpu0) / (repeat + 1)  # this process and its workers, per call
         same = all(np.array_equal(a.identified.omegas, b.identified.omegas)
                    and np.array_equal(a.identified.residues, b.identified.residues)
                    and np.array_equal(a.response.y, b.response.y) for a, b in zip(out, loop))
         agree = sum(v.agree for v in out)
         share = t_step / (t * workers)  # of the core-time the workers had
-        print(f"{workers:7d} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
+        print(f"{workers:5d}{'b' if batch else ' '} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
               f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
         if workers == 2:
             # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
             # cores (its one-thread time over the 2 workers)
             ratio = t / (t_step / workers)
-            print(f"issue 12 goal 1: time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
+            print(f"issue 12 goal 1 ({'batched' if batch else 'one by one'}): time / MuJoCo stepping on {workers} "
+                  f"cores = {ratio:.2f} (target <= 2: "
                   f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
                   f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
                   f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")

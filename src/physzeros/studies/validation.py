@@ -212,14 +212,14 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         "agree": np.zeros(n, dtype=bool),
     }
     t1 = time.perf_counter()
-    steps = _identify_compare_batch(truths, responses, sims, base_model.nv, batch=batch)
+    outcomes = _identify_compare_batch(truths, responses, sims, base_model.nv, batch=batch)
     for i in sims:
         cols["n_steps"][i] = responses[i].n_steps
-        step = steps[i]
-        if isinstance(step, PhyszerosError):
-            reasons[i].append(f"identification failed: {' '.join(str(step).split())}")
+        outcome = outcomes[i]
+        if isinstance(outcome, PhyszerosError):
+            reasons[i].append(f"identification failed: {' '.join(str(outcome).split())}")
             continue
-        ident, v = step
+        ident, v = outcome
         got = ident.model
         k = min(got.n_modes, nm)
         cols["identified_modes"][i] = got.n_modes
