@@ -9,9 +9,11 @@ discrete   the integrators' exact one-step maps of a mode, and their inverses
 recursion  lfilter: scipy's compiled filter, loaded without importing scipy.signal
 subspace   the Hankel (shift-invariance) start
 fit        variable projection, the order search, pruning and uncertainty
+batch      identify_many: many records at once, their small matrices in stacked LAPACK calls
 damped     the damped identifier
 """
 
 from physzeros.identify.fit import PRECISION_FLOOR, Identification, OrderTrial, RejectedMode, identify
+from physzeros.identify.batch import identify_many
 
-__all__ = ["Identification", "OrderTrial", "RejectedMode", "identify", "PRECISION_FLOOR"]
+__all__ = ["Identification", "OrderTrial", "RejectedMode", "identify", "identify_many", "PRECISION_FLOOR"]
