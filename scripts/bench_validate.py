@@ -20,7 +20,9 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     CPU time per validation (this process and the workers) and the 1-minute
     load average (other processes on the machine share its cores); and issue 12's goal 1,
     the time on 2 workers over MuJoCo's stepping time of the same records on 2 cores
-    (target <= 2);
+    (target <= 2). Each worker count runs twice, the chunk's records identified in one
+    batch (``identify_many``, "b") and one by one (its twin), the four settings
+    interleaved round by round (medians of R rounds after a warm-up round);
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
@@ -183,11 +185,21 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     print("workers: 'b' = the chunk's records identified in one batch (identify_many), else one by one (its twin)")
     print(f"{'workers':>7s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} {'vs loop':>8s} {'== loop':>8s} "
           f"{'CPU ms':>8s} {'load':>5s}")
-    for workers, batch in ((1, False), (1, True), (2, False), (2, True)):
-        cpu0 = cpu_seconds()
-        t, out = median_time(lambda: validate_many(models, names=names, periods=periods, workers=workers,
-                                                   batch=batch), repeat)
-        cpu = (cpu_seconds() - cpu0) / (repeat + 1)  # this process and its workers, per call
+    # the four settings interleaved, one call each per round (the first round a warm-up, not counted), so that
+    # the other processes' load falls on all of them alike; medians over the rounds
+    settings = ((1, False), (1, True), (2, False), (2, True))
+    walls: dict = {k: [] for k in settings}
+    cpus: dict = {k: [] for k in settings}
+    outs: dict = {}
+    for rnd in range(repeat + 1):
+        for workers, batch in settings:
+            cpu0, t0 = cpu_seconds(), time.perf_counter()
+            outs[workers, batch] = validate_many(models, names=names, periods=periods, workers=workers, batch=batch)
+            if rnd:
+                walls[workers, batch].append(time.perf_counter() - t0)
+                cpus[workers, batch].append(cpu_seconds() - cpu0)  # this process and its workers
+    for workers, batch in settings:
+        t, cpu, out = float(np.median(walls[workers, batch])), float(np.median(cpus[workers, batch])), outs[workers, batch]
         same = all(np.array_equal(a.identified.omegas, b.identified.omegas)
                    and np.array_equal(a.identified.residues, b.identified.residues)
                    and np.array_equal(a.response.y, b.response.y) for a, b in zip(out, loop))
