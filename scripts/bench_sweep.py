@@ -19,6 +19,13 @@ stiffnesses now go into one MuJoCo batch of the base model as per-simulation fie
 (see bench_identify.py's notes). CPU time per configuration on 2 local workers, all processes:
 5.4-5.9 ms before, 3.2-3.8 ms after (load 4.5-5.9, same run order); identify + compare are now
 ~75 % of a worker's time.
+
+Batched identification (section 4b, against ``validate_columns(batch=False)`` in the same run):
+each chunk's records go to ``identify_many``, which stacks their subspace SVDs, pole problems and
+RK4 angle inversions (same bits). CPU per configuration on 2 local workers: 3.93 -> 3.42 ms (load
+4.3) and 3.22 -> 2.61 ms (load 7). cProfile of 8 chunks of 32 after it: identification 47 % (the
+per-record fit, pruning and checks 26 points, the stacked start 9, the record's scaling 9),
+compare 22 %, the chains' analytic models 10 %, MuJoCo's rollout 8 %.
 """
 
 from __future__ import annotations
