@@ -139,6 +139,17 @@ def test_identify_many_options_and_errors(mixture):
     assert identify_many([]) == []
 
 
+def test_identify_many_issues_warnings_as_the_loop():
+    # without caught=, the warnings go out as the loop's do: under the "default" filter a repeated
+    # warning (two equal records with an offset) is shown once
+    rec = _chain_record(np.random.default_rng(3), offset=0.2)
+    for run in (lambda: [identify(*rec[:3], integrator=rec[3]) for _ in range(2)], lambda: identify_many([rec, rec])):
+        with warnings.catch_warnings(record=True) as ws:
+            warnings.simplefilter("default")
+            run()
+        assert len(ws) == 1 and "not 0" in str(ws[0].message), [str(w.message) for w in ws]
+
+
 def test_newton_many_is_the_single_newton(monkeypatch):
     # random angle sets of varied sizes, some records' iterates ending in 2-cycles (about a third of
     # single angles do): each record must stop where it would alone, whatever the others do

@@ -33,6 +33,7 @@ This module imports nothing that knows MJCF, M, K or MuJoCo.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Sequence
 
@@ -117,7 +118,9 @@ def identify_many(
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
         per: dict[int, list] = {}
         for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
-            with warnings.catch_warnings(record=caught is not None) as got:
+            # without ``caught`` no catch_warnings at all: entering one resets the registry that
+            # shows a repeated warning once, and the loop shows it once
+            with (warnings.catch_warnings(record=True) if caught is not None else contextlib.nullcontext()) as got:
                 if caught is not None:
                     warnings.simplefilter("always")
                 try:
@@ -302,9 +305,3 @@ def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
         res[k] = x[starts[k] : starts[k] + sizes[k]].copy()
     return res
 
-
-def _loop(records: Sequence, **options) -> list[Identification]:
-    """The slow twin: a plain loop of :func:`~physzeros.identify.identify` (for the tests and the benchmarks)."""
-    from physzeros.identify import identify
-
-    return [identify(u, y, dt, integrator=integrator, **options) for u, y, dt, integrator in records]
