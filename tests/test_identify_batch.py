@@ -132,6 +132,13 @@ def test_identify_many_options_and_errors(mixture):
     short = clean[0][0][:20], clean[0][1][:20], clean[0][2], "RK4"
     with pytest.raises(IdentificationError, match="too short"):
         identify_many([clean[1], short, clean[2]])
+    # the first refusal in record order, whichever stage refuses: a refusal in the fit (record 1)
+    # before one of the checks on the data (record 2, all zero), and the other way round
+    zero = clean[0][0], np.zeros_like(clean[0][1]), clean[0][2], "RK4"
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, zero])
+    with pytest.raises(IdentificationError, match="zero throughout"):
+        identify_many([clean[1], zero, short])
     with pytest.raises(InputError, match="tuple"):
         identify_many([clean[0][:3]])
     with pytest.raises(InputError, match="errors"):

@@ -106,18 +106,17 @@ def identify_many(
         try:
             u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
         except IdentificationError as exc:
-            if errors == "raise":
-                raise
-            out[i] = exc
+            out[i] = exc  # raised at its turn below with errors="raise", as the loop would
             continue
         todo.append((i, u, y, dt, integrator, nf))
-    if not todo:
-        return out
+    first_bad = next((i for i, e in enumerate(out) if e is not None), len(records))  # refused before any stage
     with one_blas_thread:
         recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
         per: dict[int, list] = {}
         for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+            if errors == "raise" and i > first_bad:
+                raise out[first_bad]
             # without ``caught`` no catch_warnings at all: entering one resets the registry that
             # shows a repeated warning once, and the loop shows it once
             with (warnings.catch_warnings(record=True) if caught is not None else contextlib.nullcontext()) as got:
@@ -132,6 +131,8 @@ def identify_many(
                     out[i] = exc
             if got:
                 per[i] = list(got)
+    if errors == "raise" and first_bad < len(records):
+        raise out[first_bad]
     if caught is not None:
         caught.extend(per.get(i, []) for i in range(len(records)))
     return out
