@@ -13,7 +13,9 @@ MuJoCo simulation (:func:`~physzeros.validate.experiment.simulate_grouped`: the
 configurations' masses and stiffnesses as per-simulation fields of one model,
 or, when a chain's weights vary, each configuration its own model copy with its
 numbers), one identify + compare step
-(:func:`~physzeros.validate.experiment.identify_and_compare`).
+(:func:`~physzeros.validate.experiment.identify_and_compare_many`: the chunk's
+records identified in one batch, :func:`physzeros.identify.batch.identify_many`,
+bit-identical to :func:`~physzeros.validate.experiment.identify_and_compare` one by one).
 
 The columns: ``n_steps``, ``identified_modes``, ``identified_omega_1 ..``,
 ``identified_alpha_1 ..`` (NaN-padded), ``identified_structure``,
