@@ -17,8 +17,9 @@ imaginary axis), and a validator that trusts the undamped types calls such a
 placement minimum phase. For such placements the damped zeros are followed
 from the undamped ones (:func:`~physzeros.algebra.damping.damped_zeros`), so
 ``turned_from`` names the undamped types that crossed. A pencil zero within
-:data:`ORIGIN_RTOL` of the frequency scale of the origin is typed ``ORIGIN``
-(a double zero at the origin is split by QZ by about sqrt(eps)). ``turned_mp`` is the
+:data:`~physzeros.algebra.damping.ORIGIN_RTOL` of the frequency scale of the origin is typed
+``ORIGIN`` by :func:`~physzeros.algebra.damping.zero_type` (a double zero at the origin is split by
+QZ by about sqrt(eps)). ``turned_mp`` is the
 reverse (an undamped NMP zero moved into the left half plane by the damping).
 
 The ranking
@@ -47,6 +48,7 @@ from typing import Sequence
 import numpy as np
 
 from physzeros.algebra.damping import (
+    ORIGIN_RTOL,  # re-exported: its home is damping, where zero_type applies it
     DampedZero,
     Rayleigh,
     damped_zeros,
@@ -61,11 +63,6 @@ from physzeros.errors import InputError
 __all__ = ["ORIGIN_RTOL", "DampedPlacement", "damped_placement_zeros", "evaluate_damped", "rank_damped"]
 
 _NMP = ("CNMP", "RNMP")
-#: A pencil zero within ORIGIN_RTOL of the frequency scale of the origin is the origin: a double
-#: zero there (one of them cancelling an invisible pole at 0, e.g. a relative sensor on a chain
-#: damped to ground) comes out of QZ split by about sqrt(eps) ~ 1.5e-8 of the scale, in any
-#: direction, and would otherwise be typed CNMP or RNMP; 1e-6 leaves a factor of 60 above that.
-ORIGIN_RTOL = 1e-6
 _DIGITS = 9
 
 
@@ -165,15 +162,14 @@ def evaluate_damped(M, C, K, placement: Placement, *, rayleigh: Rayleigh | None 
     z = damped_placement_zeros(M, C, K, placement.b, placement.c, rayleigh=ray, modal=placement.modal)
     om = np.asarray(placement.modal.omegas, dtype=float)
     scale = float(om.max()) if om.size and om.max() > 0 else 1.0
-    types = tuple("ORIGIN" if abs(s) <= ORIGIN_RTOL * scale else zero_type(s, scale=scale) for s in z)
+    types = tuple(zero_type(s, scale=scale) for s in z)
     n_nmp = sum(t in _NMP for t in types)
     low, side = _side(z, types)
     nmp_re = [float(s.real) for s, t in zip(z, types) if t in _NMP]
     turned_nmp = n_nmp > 0 and not placement.nmp
     turned_from: tuple[DampedZero, ...] = ()
     if turned_nmp:  # which undamped zeros crossed: follow them (a homotopy, only where the flag is up)
-        turned_from = tuple(d for d in damped_zeros(M, C, K, placement.b, placement.c)
-                            if d.nmp and abs(d.s) > ORIGIN_RTOL * scale)
+        turned_from = tuple(d for d in damped_zeros(M, C, K, placement.b, placement.c) if d.nmp)
     return DampedPlacement(rank=0, placement=placement, damping=ray, zeros=z, types=types, n_nmp_zeros=int(n_nmp),
                            min_abs_re=low, min_abs_re_side=side, max_nmp_re=max(nmp_re) if nmp_re else None,
                            turned_nmp=turned_nmp, turned_mp=placement.nmp and n_nmp == 0, turned_from=turned_from)

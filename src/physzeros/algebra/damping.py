@@ -44,7 +44,9 @@ its own real block realisation, a twin of the matrix pencil.
 
 Types of a damped zero: ``CMP``/``CNMP`` (complex, left/right half plane),
 ``RMP``/``RNMP`` (real, left/right), ``ORIGIN`` (at 0), and ``MMP`` only for a
-zero on the imaginary axis to rounding (:data:`AXIS_RTOL`). Real or complex is
+zero on the imaginary axis to rounding (:data:`AXIS_RTOL`); a zero within
+:data:`ORIGIN_RTOL` of the frequency scale is at the origin (QZ splits a double
+zero there by about sqrt(eps)) and is reported at exactly 0. Real or complex is
 decided by LAPACK's real eigenvalue solver (a real eigenvalue has an
 imaginary part of exactly zero). ``undamped_type`` is the type of the undamped
 zero a damped zero continues from as the damping is scaled to zero
@@ -83,6 +85,7 @@ __all__ = [
     "DAMPING_KINDS",
     "INFINITE_RTOL",
     "AXIS_RTOL",
+    "ORIGIN_RTOL",
     "RAYLEIGH_RTOL",
     "DampedZero",
     "DampedModalModel",
@@ -113,10 +116,16 @@ DAMPING_KINDS = ("none", "rayleigh", "non-proportional")
 #: eigenvalues with |beta| ~ 1e-16 |alpha|, so 1e-10 separates them from any
 #: finite zero below 1e10 times the largest undamped frequency.
 INFINITE_RTOL = 1e-10
-#: A damped zero is on the imaginary axis (MMP) when |Re s| <= AXIS_RTOL |s|, and at
-#: the origin when |s| <= AXIS_RTOL times the frequency scale: rounding of a
+#: A damped zero is on the imaginary axis (MMP) when |Re s| <= AXIS_RTOL |s|: rounding of a
 #: backward-stable QZ is a few ulp of the pencil's norm.
 AXIS_RTOL = 1e-12
+#: A damped zero is at the origin (ORIGIN) when |s| <= ORIGIN_RTOL times the frequency scale: a
+#: double zero there (a sensor blind to a static deflection, or one of the pair cancelling an
+#: invisible pole at 0, e.g. a relative sensor on a chain damped to ground) comes out of QZ split
+#: by about sqrt(eps) ~ 1.5e-8 of the scale, in any direction, and would otherwise be typed CNMP
+#: or RNMP; 1e-6 leaves a factor of 60 above that. The one home of the rule: the analysis, the
+#: identified types and damped placement all type through :func:`zero_type`.
+ORIGIN_RTOL = 1e-6
 #: C counts as a M + b K when the least-squares residual is at most RAYLEIGH_RTOL
 #: times ||C||_F: MuJoCo stores the damping exactly and linear springs give K
 #: to rounding, so a proportional C fits to ~1e-15, a non-proportional one to O(1).
@@ -477,9 +486,13 @@ def damping_ratios(p) -> tuple[np.ndarray, np.ndarray]:
 
 
 def zero_type(s: complex, *, scale: float) -> str:
-    """Type of one damped zero (see the module docstring); ``scale`` rad/s sets the origin's tolerance."""
+    """Type of one damped zero (see the module docstring); ``scale`` rad/s sets the origin's tolerance.
+
+    ``ORIGIN`` when ``|s| <= ORIGIN_RTOL * scale``, ``MMP`` when ``|Re s| <= AXIS_RTOL |s|``,
+    else by the half plane and whether ``s`` is real.
+    """
     s = complex(s)
-    if abs(s) <= AXIS_RTOL * scale:
+    if abs(s) <= ORIGIN_RTOL * scale:
         return "ORIGIN"
     if abs(s.real) <= AXIS_RTOL * abs(s):
         return "MMP"
@@ -720,7 +733,9 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     scale = _frequency_scale(M, K, C)
 
     def at(tt: float) -> np.ndarray:
-        return transfer_zeros(M, tt * C, K, b, c)
+        z = transfer_zeros(M, tt * C, K, b, c)
+        # a double zero at the origin comes out split by ~sqrt(eps): it is one point (ORIGIN_RTOL)
+        return np.where(np.abs(z) <= ORIGIN_RTOL * scale, 0j, z)
 
     def match(prev: np.ndarray, new: np.ndarray):
         if prev.size == 0 or new.size == 0:
@@ -733,7 +748,9 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
             return max(float(np.max(np.abs(z), initial=0.0)), scale)
         d = np.abs(z[:, None] - z[None, :])
         d[np.diag_indices_from(d)] = np.inf
-        return max(float(np.min(d)), AXIS_RTOL * scale)
+        # zeros closer than ORIGIN_RTOL of the scale are one multiple zero to QZ (split by ~sqrt(eps)):
+        # their distance does not set the step
+        return max(float(np.min(d)), ORIGIN_RTOL * scale)
 
     for k in range(1, t.size):
         t0, t1 = t[k - 1], t[k]
@@ -786,7 +803,9 @@ def damped_zeros(M, C, K, b, c, *, steps: int = 12) -> tuple[DampedZero, ...]:
         z = br[-1]
         if not np.isfinite(z):
             continue
-        out.append(DampedZero(complex(z), zero_type(z, scale=scale), u, None if u is None else complex(z0)))
+        t = zero_type(z, scale=scale)
+        z = 0j if t == "ORIGIN" else complex(z)  # the split double zero is one point: the origin, as undamped
+        out.append(DampedZero(z, t, u, None if u is None else complex(z0)))
     return tuple(sorted(out, key=lambda d: (abs(d.s), d.s.real, d.s.imag)))
 
 
