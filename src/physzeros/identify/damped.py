@@ -273,10 +273,16 @@ class _Problem:
         return np.column_stack(cols) if cols else np.zeros((self.u.size, 0))
 
     def solve(self, x):
-        Phi = self.phi(x)
+        # a trial step of the refinement can put a pole far outside the unit circle, whose column
+        # grows past double range over the record: such a model explains nothing, so it is given
+        # zero columns (residual y, the most any least-squares fit leaves) and no inf/NaN reaches LAPACK
+        with np.errstate(over="ignore", invalid="ignore"):
+            Phi = self.phi(x)
+            s = np.linalg.norm(Phi, axis=0)
         if Phi.shape[1] == 0:
             return Phi, np.zeros(0)
-        s = np.linalg.norm(Phi, axis=0)
+        if not np.all(np.isfinite(s)):  # the norm is finite iff every entry is and none overflows squared
+            return np.zeros(Phi.shape), np.zeros(Phi.shape[1])
         s[s == 0] = 1.0
         c = np.linalg.lstsq(Phi / s, self.y, rcond=None)[0] / s
         return Phi, c
