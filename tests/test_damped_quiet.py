@@ -33,9 +33,10 @@ def _zoh(u: np.ndarray) -> np.ndarray:
     return y
 
 
-# (steps, noise seed, noise / std(y)): before the fix the first printed overflow RuntimeWarnings,
-# the second LAPACK's "On entry to DLASCL parameter number 4 had an illegal value"
-CASES = [(2000, 2, 3e-3), (1500, 3, 1e-2)]
+# (steps, noise seed, noise / std(y)): before the fix this record printed an overflow RuntimeWarning
+# and, twice, LAPACK's "On entry to DLASCL parameter number 4 had an illegal value" (a 2000-step
+# record at 3e-3 with seed 2 printed the warnings alone; one record keeps the suite fast)
+CASES = [(1500, 3, 1e-2)]
 
 
 @pytest.mark.parametrize("steps, seed, level", CASES)
