@@ -199,7 +199,6 @@ x3.damping = {{ values = [0.0, 1.0, 2.5] }}
         ("zeta = 0.1", "rayleigh_b = { values = [0.01] }", "analytic", "cannot be combined"),
         ("zeta = 0.0", "rayleigh_b = { values = [0.01] }", "analytic", "cannot be combined"),
         ("zeta = 0.1\nrayleigh_a = 0.1", "c1 = { values = [0.5] }", "analytic", "not both"),
-        ("zeta = 0.1", "c1 = { values = [0.5] }", "validate", "depth 'validate' of a damped study"),
     ],
 )
 def test_bad_damped_chain_studies_get_one_line_errors(extra, vary, depth, needle):

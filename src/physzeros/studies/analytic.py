@@ -146,7 +146,13 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
         cols[f"alpha_{j + 1}"] = residues[:, j]
     cols.update(paper_columns(omegas, residues))
     t_id = 0.0
-    if study.depth == "validate":
+    if study.depth == "validate" and study.damped:
+        from physzeros.studies.validation_damped import damped_validate_columns  # the damped pipeline
+
+        vcols, t_sim, t_id = damped_validate_columns(study, params, start, n, nthread, analyses)
+        t_mj += t_sim
+        cols.update(vcols)
+    elif study.depth == "validate":
         from physzeros.studies.validation import validate_columns  # simulate and identify: only at this depth
 
         truths = None if analyses is None else [(a.modal, a.paper) for a in analyses]

@@ -77,8 +77,9 @@ hinge or slide joint's dof, ``tendon_damping``; N s/m or N m s/rad) as
 ``NAME.damping``, qualified as ``"joint:NAME.damping"`` or
 ``"tendon:NAME.damping"`` when the name is both (TOML: a bare ``j2.damping =
 {...}`` is a dotted key, read the same way; a qualified one is quoted). A
-damped study goes to depth "analytic" only (see :mod:`physzeros.studies.analytic`
-for the damped columns).
+damped study's depth "analytic" adds the damped columns (:mod:`physzeros.studies.analytic`);
+its depth "validate" simulates, identifies damped and compares with the damped analysis
+(:mod:`physzeros.studies.validation_damped`).
 
 Every mistake raises :class:`~physzeros.errors.StudyError` with one line that
 names the file, the line and the key (``tomllib`` reports no line numbers for
@@ -754,14 +755,14 @@ def resolve_study(parsed: ParsedStudy, *, base_dir: str | os.PathLike = ".") -> 
             raise src.error("varies the same quantity as another parameter", "vary", r.name)
         params.append(Parameter(name=r.name, kind=r.kind, args=r.args, target=target, index=index, unit=unit))
     _check_ranges(src, params, base, model)
-    _check_damping(src, params, base, parsed.depth)
+    _check_damping(src, params, base)
     return Study(name=parsed.name, source=parsed.source, base=base, parameters=tuple(params), combine=parsed.combine,
                  count=parsed.count, seed=parsed.seed, depth=parsed.depth, chunk_size=parsed.chunk_size,
                  validate=parsed.validate)
 
 
-def _check_damping(src: _Source, params: list[Parameter], base, depth: str) -> None:
-    """zeta excludes rayleigh_a/rayleigh_b (base and varied together); damped studies are analytic."""
+def _check_damping(src: _Source, params: list[Parameter], base) -> None:
+    """zeta excludes rayleigh_a/rayleigh_b (base and varied together)."""
     if isinstance(base, ChainBase):
         given = {p.target: ("vary", p.name) for p in params if p.target in DAMPING_PARAMETERS}
         for k in DAMPING_PARAMETERS:
@@ -771,11 +772,6 @@ def _check_damping(src: _Source, params: list[Parameter], base, depth: str) -> N
         if "zeta" in given and ("rayleigh_a" in given or "rayleigh_b" in given):
             raise src.error("zeta (stiffness-proportional damping) and rayleigh_a/rayleigh_b cannot be combined: "
                             "give one of the two", *given["zeta"])
-    damped = any(p.target in DAMPING_PARAMETERS or p.target in _MJCF_DAMPING.values() for p in params) or bool(
-        getattr(base, "damped", False))
-    if damped and depth != "analytic":
-        raise src.error(f"depth {depth!r} of a damped study is not supported: sweeps validate undamped models only; "
-                        "use depth = \"analytic\" (or `physzeros validate` on one damped model)", "", "depth")
 
 
 def _table(src: _Source, value, table: str, key: str) -> dict:

@@ -171,11 +171,12 @@ class SweepResult:
 #: Configurations per second of one worker, by (depth, base kind): end-to-end rates on the 2-core
 #: machine, rounded down (an estimate, not a promise). Chains: scripts/bench_sweep.py (1.7e6/s
 #: analytic, 141/s validate); an MJCF base linearises each configuration through MuJoCo (73/s for
-#: models/collocated.xml at a load average of 5, so about 150/s on an idle core).
+#: models/collocated.xml at a load average of 5, so about 150/s on an idle core). A damped study at
+#: depth validate runs the damped pipeline (studies/validation_damped.py): 2-3 configurations/s.
 RATES = {("analytic", "chain"): 1.5e6, ("analytic", "mjcf"): 150.0, ("validate", "chain"): 120.0,
-         ("validate", "mjcf"): 80.0}
+         ("validate", "mjcf"): 80.0, ("validate damped", "chain"): 2.0, ("validate damped", "mjcf"): 2.0}
 #: Bytes of Parquet per configuration, by depth (measured on chunks of random chains, rounded up).
-ROW_BYTES = {"analytic": 260, "validate": 480}
+ROW_BYTES = {"analytic": 260, "validate": 480, "validate damped": 900}
 
 
 @dataclass(frozen=True)
@@ -247,9 +248,10 @@ def _size(b: float) -> str:
 def estimate(study: Study, *, workers: int = 1) -> Estimate:
     """How long and how much disk ``study`` will take on ``workers`` workers (see :data:`RATES`)."""
     kind = "chain" if isinstance(study.base, ChainBase) else "mjcf"
+    depth = "validate damped" if study.depth == "validate" and study.damped else study.depth
     w = max(1, int(workers))
-    return Estimate(configs=study.n_configs, chunks=study.n_chunks, seconds=study.n_configs / (RATES[(study.depth, kind)] * w),
-                    bytes=study.n_configs * ROW_BYTES[study.depth], workers=w)
+    return Estimate(configs=study.n_configs, chunks=study.n_chunks, seconds=study.n_configs / (RATES[(depth, kind)] * w),
+                    bytes=study.n_configs * ROW_BYTES[depth], workers=w)
 
 
 def check_budget(study: Study, *, workers: int = 1, budget: Budget = DEFAULT_BUDGET) -> Estimate:
