@@ -489,14 +489,15 @@ def zero_type(s: complex, *, scale: float) -> str:
     """Type of one damped zero (see the module docstring); ``scale`` rad/s sets the origin's tolerance.
 
     ``ORIGIN`` when ``|s| <= ORIGIN_RTOL * scale``, ``MMP`` when ``|Re s| <= AXIS_RTOL |s|``,
-    else by the half plane and whether ``s`` is real.
+    else by the half plane and whether ``s`` is real (``|Im s| <= ORIGIN_RTOL |s|``: QZ splits a
+    double real zero, e.g. the Rayleigh zeros at -1/b, into a pair by ~sqrt(eps)).
     """
     s = complex(s)
     if abs(s) <= ORIGIN_RTOL * scale:
         return "ORIGIN"
     if abs(s.real) <= AXIS_RTOL * abs(s):
         return "MMP"
-    if s.imag == 0.0:
+    if abs(s.imag) <= ORIGIN_RTOL * abs(s):  # real, or a double real zero QZ split into a pair
         return "RMP" if s.real < 0 else "RNMP"
     return "CMP" if s.real < 0 else "CNMP"
 
@@ -709,10 +710,14 @@ def track_zeros(M, C, K, b, c, scales, *, max_refine: int = 12) -> ZeroTrack:
 
     At t = 0 the zeros and types are the undamped model's
     (:meth:`ModalModel.zeros`). Each step matches the zeros to the previous
-    step's (``scipy.optimize.linear_sum_assignment`` on distance, rectangular
-    when zeros come in from or go out to infinity) and is halved, up to
-    ``max_refine`` times, while a zero moves by more than a quarter of the
-    smallest distance between the previous zeros.
+    step's (``scipy.optimize.linear_sum_assignment`` on the chordal distance
+    of ``s`` over the frequency scale, rectangular when zeros come in from or
+    go out to infinity) and is halved, up to ``max_refine`` times, while a zero
+    moves by more than a quarter of its chordal distance to its nearest other
+    zero (zeros within ORIGIN_RTOL of each other count as one multiple zero,
+    which QZ splits by ~sqrt(eps): a zero from infinity, or such a pair, no
+    longer forces every step to its finest, 91 s -> 0.02 s on a 3-mass chain
+    with a double zero at -1/b).
     """
     M, C, K, b, c = _as_system(M, C, K, b, c)
     t = np.asarray(scales, dtype=float)
@@ -737,20 +742,27 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
         # a double zero at the origin comes out split by ~sqrt(eps): it is one point (ORIGIN_RTOL)
         return np.where(np.abs(z) <= ORIGIN_RTOL * scale, 0j, z)
 
+    def chord(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        # the chordal distance of a/scale and b/scale (<= 1): a zero coming in from infinity moves
+        # far in s but little here, so it neither forces the step down nor confuses the matching
+        a, b = a / scale, b / scale
+        return np.abs(a - b) / np.sqrt((1.0 + np.abs(a) ** 2) * (1.0 + np.abs(b) ** 2))
+
     def match(prev: np.ndarray, new: np.ndarray):
         if prev.size == 0 or new.size == 0:
             return np.zeros(0, int), np.zeros(0, int)
-        cost = np.abs(prev[:, None] - new[None, :])
-        return linear_sum_assignment(cost)
+        return linear_sum_assignment(chord(prev[:, None], new[None, :]))
 
-    def sep(z: np.ndarray) -> float:
+    def sep(z: np.ndarray) -> np.ndarray:
+        """Each zero's chordal distance to its nearest other zero (1 when alone)."""
         if z.size < 2:
-            return max(float(np.max(np.abs(z), initial=0.0)), scale)
-        d = np.abs(z[:, None] - z[None, :])
+            return np.ones(z.size)
+        d = chord(z[:, None], z[None, :])
+        # zeros closer than ORIGIN_RTOL are one multiple zero to QZ (split by ~sqrt(eps)): members of
+        # such a cluster do not bound each other's step (swapping them changes nothing)
+        d[d < ORIGIN_RTOL] = np.inf
         d[np.diag_indices_from(d)] = np.inf
-        # zeros closer than ORIGIN_RTOL of the scale are one multiple zero to QZ (split by ~sqrt(eps)):
-        # their distance does not set the step
-        return max(float(np.min(d)), ORIGIN_RTOL * scale)
+        return np.maximum(np.minimum(np.min(d, axis=1), 1.0), ORIGIN_RTOL)
 
     for k in range(1, t.size):
         t0, t1 = t[k - 1], t[k]
@@ -760,8 +772,9 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
             tt = sub[0]
             new = at(tt)
             i, j = match(cur, new)
-            moved = float(np.max(np.abs(cur[i] - new[j]), initial=0.0))
-            if moved > 0.25 * sep(cur) and (tt - tt_prev) > (t1 - t0) / 2**max_refine:
+            # each zero may move at most a quarter of the way to its nearest neighbour per step
+            too_far = bool(np.any(chord(cur[i], new[j]) > 0.25 * sep(cur)[i])) if i.size else False
+            if too_far and (tt - tt_prev) > (t1 - t0) / 2**max_refine:
                 sub.insert(0, 0.5 * (tt_prev + tt))
                 continue
             sub.pop(0)
@@ -804,7 +817,8 @@ def damped_zeros(M, C, K, b, c, *, steps: int = 12) -> tuple[DampedZero, ...]:
         if not np.isfinite(z):
             continue
         t = zero_type(z, scale=scale)
-        z = 0j if t == "ORIGIN" else complex(z)  # the split double zero is one point: the origin, as undamped
+        # a double zero QZ split by ~sqrt(eps) is one point: the origin, as undamped, or a real one
+        z = 0j if t == "ORIGIN" else complex(z.real, 0.0) if t in ("RMP", "RNMP") else complex(z)
         out.append(DampedZero(z, t, u, None if u is None else complex(z0)))
     return tuple(sorted(out, key=lambda d: (abs(d.s), d.s.real, d.s.imag)))
 

@@ -10,6 +10,17 @@ relative to the analytic value's magnitude and held to
 within ``sigmas`` standard errors of 0 is ``UNDECIDED``: it is reported, the
 verdict is then taken on its position only and flagged ``near_boundary``,
 never called a type flip.
+
+A failed check is ``disagree`` only when the record contradicts the analysis,
+by the undamped verdict's rule (:func:`physzeros.validate.experiment.decide`):
+the analytic damped model's own response to the record's input, through the
+record's map, is held against the record; within
+:data:`~physzeros.validate.experiment.CONSISTENT_FACTOR` of the record's floor
+(the identified fit's residual, :func:`~physzeros.validate.experiment.record_floor`)
+the record does not tell the two models apart and the verdict is
+``unresolved``, with the reason (e.g. a real pole whose time constant exceeds
+the record: lightly damped free chains damped to ground, whose slow pole at
+``-a`` over a record of a few periods looks like a rigid-body mode).
 """
 
 from __future__ import annotations
@@ -19,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from physzeros.algebra.damping import DampedModalModel
 from physzeros.algebra.paper import structure_name
 from physzeros.errors import InputError
 from physzeros.identify.damped import IMPLICIT_MAPS, DampedIdentification, identify_damped
@@ -83,6 +95,8 @@ class DampedValidation:
     agree: bool
     reasons: tuple[str, ...] = field(default=())
     damped: bool = True
+    #: a failed check the record cannot decide: the analytic model fits the record to its floor
+    consistent: bool = False
 
     @property
     def model_name(self) -> str:
@@ -93,7 +107,7 @@ class DampedValidation:
         """``"disagree"`` when a check fails, ``"unresolved"`` when only an undecided half plane is
         left (the evidence does not decide the type), else ``"agree"``."""
         if self.reasons:
-            return "disagree"
+            return "unresolved" if self.consistent else "disagree"
         return "unresolved" if self.undecided else "agree"
 
     @property
@@ -178,12 +192,96 @@ def compare_damped(analysis: Analysis, response: Response, ident: DampedIdentifi
         reasons.append(f"residue error {e_r:.3g} > {thr_r:.3g}")
     if e_z > thr_z:
         reasons.append(f"zero error {e_z:.3g} > {thr_z:.3g}")
+    consistent = False
+    if reasons:
+        consistent, why = _record_decides(analysis.linearization, response, ident)
+        reasons.extend(why)
     return DampedValidation(
         analysis=analysis, response=response, identification=ident,
         errors=DampedErrors(e_p, e_r, e_z), thresholds=DampedErrors(thr_p, thr_r, thr_z),
         analytic_structure=tuple(sorted(ttypes)), identified_structure=tuple(id_types),
         undecided=tuple(undecided), near_boundary=bool(undecided), agree=not reasons, reasons=tuple(reasons),
+        consistent=consistent,
     )
+
+
+def analytic_record(lin, u, dt: float, integrator: str) -> np.ndarray:
+    r"""The record the linearised model ``(M, C, K, b, c)`` gives for the force ``u`` under ``integrator``'s map.
+
+    From rest, pre-step samples :math:`y_k = c^T q_k`, the force held over each
+    step; :math:`x = (q, v)`, :math:`x' = A x + B u`. RK4: :math:`\Phi =
+    \sum_{k \le 4} (hA)^k/k!`, :math:`\Gamma = h \sum_{k \le 3} (hA)^k/(k+1)!\,B`;
+    ``zoh``: the matrix exponential; implicit and implicitfast:
+    :math:`v^+ = v + h (M + h\,\mathrm{diag}\,C)^{-1}(b u - K q - C v)`,
+    :math:`q^+ = q + h v^+` (MuJoCo's implicit damping). Computed from the
+    matrices, not from a modal form: near-coincident real poles (a free chain
+    damped to ground: 0 and -a) leave a modal form's residues ill-conditioned.
+
+    Returns
+    -------
+    (N,) ndarray, the sensor's unit (m for a slide joint)
+    """
+    import scipy.linalg
+
+    M, C, K = (np.asarray(x, dtype=float) for x in (lin.M, lin.C, lin.K))
+    b, c = np.asarray(lin.b, dtype=float).ravel(), np.asarray(lin.c, dtype=float).ravel()
+    n, h = b.size, float(dt)
+    u = np.asarray(u, dtype=float).ravel()
+    if integrator in IMPLICIT_MAPS:
+        Mh = M + h * np.diag(np.diag(C))
+        G = np.linalg.solve(Mh, np.column_stack([-K, -C, b]))
+        # v+ = v + h G (q, v, u); q+ = q + h v+
+        Pv = np.hstack([h * G[:, :n], np.eye(n) + h * G[:, n:2 * n]])
+        Phi = np.vstack([np.hstack([np.eye(n), np.zeros((n, n))]) + h * Pv, Pv])
+        Gam = np.concatenate([h * h * G[:, 2 * n], h * G[:, 2 * n]])
+    else:
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        B = np.concatenate([np.zeros(n), np.linalg.solve(M, b)])
+        if integrator == "zoh":
+            big = np.zeros((2 * n + 1, 2 * n + 1))
+            big[:2 * n, :2 * n], big[:2 * n, 2 * n] = A * h, B * h
+            E = scipy.linalg.expm(big)
+            Phi, Gam = E[:2 * n, :2 * n], E[:2 * n, 2 * n]
+        else:  # RK4 (the identifier refuses every other map of a damped record)
+            hA = h * A
+            P = [np.eye(2 * n)]
+            for _ in range(4):
+                P.append(P[-1] @ hA)
+            Phi = P[0] + P[1] + P[2] / 2 + P[3] / 6 + P[4] / 24
+            Gam = h * (P[0] + P[1] / 2 + P[2] / 6 + P[3] / 24) @ B
+    x = np.zeros(2 * n)
+    y = np.empty(u.size)
+    for k in range(u.size):
+        y[k] = c @ x[:n]
+        x = Phi @ x + Gam * u[k]
+    return y
+
+
+def _record_decides(lin, response: Response, ident: DampedIdentification) -> tuple[bool, list[str]]:
+    """(the record does not contradict the analysis, what to add to the reasons): the rule of
+    :func:`physzeros.validate.experiment.decide`, on the damped model's own record."""
+    from physzeros.validate.experiment import CONSISTENT_FACTOR, record_floor
+
+    y = np.asarray(response.y)
+    ny = max(float(np.linalg.norm(y)), np.finfo(float).tiny)
+    with np.errstate(all="ignore"):
+        y_a = analytic_record(lin, response.u, response.dt, response.integrator)
+    r_a = float(np.linalg.norm(y - y_a)) / ny
+    r_i = float(ident.fit_residual)
+    floor = max(r_i, record_floor(response))
+    if not np.isfinite(r_a) or r_a > CONSISTENT_FACTOR * floor:
+        return False, [f"the analytic model misses the record by {r_a:.3g} of its rms, the identified model by "
+                       f"{r_i:.3g}: the simulation contradicts the analysis"]
+    why = []
+    T = response.n_steps * response.dt
+    true = DampedModalModel.from_matrices(lin.M, lin.C, lin.K, lin.b, lin.c)
+    for p in true.poles[true.poles.imag == 0]:
+        if abs(p) * T < 1.0:
+            why.append(f"the real pole at {p.real:.6g} rad/s has time constant {1 / abs(p):.3g} s, longer than the "
+                       f"{T:.3g} s record: the record does not tell it from a rigid-body mode")
+    why.append(f"the record fits the analytic model to {r_a:.3g} of its rms, the identified model to {r_i:.3g} "
+               f"(record floor {floor:.3g}): the record does not contradict the analysis within its precision")
+    return True, why
 
 
 def validate_damped(analysis: Analysis, response: Response, *,
