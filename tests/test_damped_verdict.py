@@ -65,3 +65,18 @@ def test_a_wrong_analysis_of_a_damped_model_is_disagree():
         v = validate_mjmodel(m, name="edited", analytic=analyze_mjmodel(wrong, name="edited"))
     assert v.verdict == "disagree", v.reasons
     assert any("contradicts the analysis" in r for r in v.reasons)
+
+
+def test_an_mmp_zero_the_damping_does_not_see_agrees_when_identified_on_the_axis():
+    # collocated at mass 1 with its own joint damper: the zeros are the resonances of masses 2-3
+    # with mass 1 held, which the damper does not touch, so they stay exactly MMP; the noise-free
+    # identification puts them within their 3 standard errors of the axis ("UNDECIDED" on its own),
+    # which is what the analysis says: agree, not unresolved
+    spec = ChainSpec(masses=(1.0, 1.5, 2.0), b=(1.0, 0.0, 0.0), c=(1.0, 0.0, 0.0), k12=120.0, k23=80.0)
+    m = _model(joint_damping=(0.5, 0.0, 0.0), spec=spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        v = validate_mjmodel(m, name="collocated, damper at the drive")
+    assert "UNDECIDED" in v.identification.zero_types()
+    assert v.analytic_structure == ("MMP",) * 4 == v.identified_structure
+    assert v.verdict == "agree", v.reasons

@@ -9,7 +9,9 @@ relative to the analytic value's magnitude and held to
 ``max(base tolerance, sigmas * standard error)``. A zero whose real part is
 within ``sigmas`` standard errors of 0 is ``UNDECIDED``: it is reported, the
 verdict is then taken on its position only and flagged ``near_boundary``,
-never called a type flip.
+never called a type flip; where the analysis puts that zero on the axis
+(``MMP``: a damper the zero's dynamics do not see) the identification agrees
+with it.
 
 A failed check is ``disagree`` only when the record contradicts the analysis,
 by the undamped verdict's rule (:func:`physzeros.validate.experiment.decide`):
@@ -181,6 +183,9 @@ def compare_damped(analysis: Analysis, response: Response, ident: DampedIdentifi
         e_z = float(np.max(np.abs(tz[i] - gz[j]) / scale, initial=0.0))
         thr_z = float(max(tol.zeros, np.max(tol.sigmas * gsd[j] / scale, initial=0.0)))
         for ii, jj in zip(i, j):
+            if gtypes[jj] == "UNDECIDED" and ttypes[ii] == "MMP":
+                gtypes[jj] = "MMP"  # on the axis, as the analysis says (to its 3 standard errors): decided, right
+                continue
             if gtypes[jj] == "UNDECIDED":
                 undecided.append(complex(gz[jj]))
             elif gtypes[jj] != ttypes[ii]:
