@@ -111,3 +111,29 @@ def test_analyze_of_an_mjcf_relative_sensor_types_the_origin(tmp_path, d1, d12):
     d = an.damped.to_dict()
     assert d["nmp_count"] == 0
     assert [(z["re"], z["im"], z["type"]) for z in d["zeros"]] == [(0.0, 0.0, "ORIGIN")] * 2
+
+
+def test_no_spurious_far_zeros_from_the_split_infinite_eigenvalues():
+    # a random 4-mass chain with a damper on every spring (scripts/stress_damped_verdicts.py, seed 0):
+    # c^T M^-1 b != 0, so G has relative degree 2 and exactly 2n - 2 = 6 zeros. QZ split the pencil's
+    # infinite eigenvalues by ~1e-8, which INFINITE_RTOL = 1e-10 read as a CNMP pair at 6.4e8 rad/s
+    # (3.6e7 times the largest frequency): a spurious NMP claim
+    M = np.diag([1.00376449943, 0.889522906413, 0.622396058552, 1.40372722366])
+    K = np.array([[27.6813472533, -27.6813472533, 0.0, 0.0], [-27.6813472533, 96.8445536864, -69.1632064331, 0.0],
+                  [0.0, -69.1632064331, 149.5867150208, -80.4235085877], [0.0, 0.0, -80.4235085877, 80.4235085877]])
+    C = np.array([[0.03722779496537228, -0.03722779496537228, 0.0, 0.0],
+                  [-0.03722779496537228, 0.3133430151886784, -0.27611522022330615, 0.0],
+                  [0.0, -0.27611522022330615, 0.31024108515207593, -0.03412586492876978],
+                  [0.0, 0.0, -0.03412586492876978, 0.03412586492876978]])
+    b, c = np.array([2.0, 2.0, 2.0, 1.0]), np.array([0.0, 0.0, 2.0, 1.0])
+    assert abs(c @ np.linalg.solve(M, b)) > 1.0  # relative degree 2
+    an = D.damped_analysis(M, C, K, b, c)
+    assert len(an.zeros) == 6 and an.nmp_count == 0, [(z.s, z.type) for z in an.zeros]
+    assert all(z.type == "CMP" for z in an.zeros)
+
+    def G(s):
+        return c @ np.linalg.solve(M * s * s + C * s + K, b)
+
+    for z in an.zeros:
+        # G vanishes at a zero: against G a relative 1e-3 away, ~ the zero's error / 1e-3 (1e-9 here)
+        assert abs(G(z.s)) <= 1e-6 * abs(G(z.s * (1 + 1e-3)))

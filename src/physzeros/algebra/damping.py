@@ -112,10 +112,22 @@ DAMPED_ZERO_TYPES = ("CMP", "CNMP", "RMP", "RNMP", "ORIGIN", "MMP")
 #: What :func:`rayleigh_fit` can say about C.
 DAMPING_KINDS = ("none", "rayleigh", "non-proportional")
 #: A generalised eigenvalue alpha/beta of the frequency-scaled pencil is infinite
-#: when |beta| <= INFINITE_RTOL |alpha|: QZ returns the pencil's infinite
-#: eigenvalues with |beta| ~ 1e-16 |alpha|, so 1e-10 separates them from any
-#: finite zero below 1e10 times the largest undamped frequency.
-INFINITE_RTOL = 1e-10
+#: when |beta| <= INFINITE_RTOL |alpha|: QZ returns a simple infinite eigenvalue with
+#: |beta| ~ 1e-16 |alpha|, but a double one (a Jordan block at infinity: the
+#: numerator's leading coefficients cancel, e.g. weights of disjoint support) split
+#: by ~sqrt(eps) ~ 1.5e-8, which reads as a spurious pair of zeros at ~1e7-1e8
+#: times the frequency scale (a random 4-mass chain with a damper on every spring
+#: got a CNMP pair at 3.6e7 times its largest frequency). 1e-6 is the origin's
+#: tolerance (ORIGIN_RTOL) seen through s -> 1/s, 60x above that split: a zero
+#: beyond 1e6 times the largest undamped frequency counts as at infinity.
+INFINITE_RTOL = 1e-6
+#: The same test on the pencil of a modal model's own realisation
+#: (:meth:`DampedModalModel.zeros`): that realisation is minimal and its degree
+#: drop is removed by count (:meth:`DampedModalModel.relative_degree`), so only
+#: simple infinite eigenvalues (|beta| ~ 1e-16 |alpha|) are left to discard, and
+#: an identified model's far zeros keep their own uncertainty (a noisy zero far out
+#: is dropped there, by its standard error, not by this cut).
+REALIZATION_INFINITE_RTOL = 1e-10
 #: A damped zero is on the imaginary axis (MMP) when |Re s| <= AXIS_RTOL |s|: rounding of a
 #: backward-stable QZ is a few ulp of the pencil's norm.
 AXIS_RTOL = 1e-12
@@ -193,15 +205,16 @@ def poles(M, C, K) -> np.ndarray:
     return _sorted(scipy.linalg.eigvals(A, E))
 
 
-def _finite_eigs(P: np.ndarray, Q: np.ndarray, scale: float) -> np.ndarray:
+def _finite_eigs(P: np.ndarray, Q: np.ndarray, scale: float, rtol: float = INFINITE_RTOL) -> np.ndarray:
     """Finite generalised eigenvalues of (P, Q), P's state block scaled by 1/scale before QZ."""
     ab = scipy.linalg.eigvals(P, Q, homogeneous_eigvals=True)
     alpha, beta = ab[0], ab[1]
-    finite = np.abs(beta) > INFINITE_RTOL * np.abs(alpha)
+    finite = np.abs(beta) > rtol * np.abs(alpha)
     return alpha[finite] / beta[finite] * scale
 
 
-def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarray, scale: float) -> np.ndarray:
+def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarray, scale: float,
+                      rtol: float = INFINITE_RTOL) -> np.ndarray:
     """Finite zeros of the Rosenbrock pencil of (A, E, B, Cy), frequencies in units of ``scale``."""
     m = A.shape[0]
     P = np.zeros((m + 1, m + 1))
@@ -210,7 +223,7 @@ def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarra
     P[m, :m] = Cy
     Q = np.zeros((m + 1, m + 1))
     Q[:m, :m] = E
-    return _finite_eigs(P, Q, scale)
+    return _finite_eigs(P, Q, scale, rtol)
 
 
 def pencil_zeros(M, C, K, b, c) -> np.ndarray:
@@ -444,7 +457,8 @@ class DampedModalModel:
         if A.size == 0:
             return np.zeros(0, complex)
         count = max(self.n_states - self.relative_degree(degree_rtol=degree_rtol), 0)
-        z = _sorted(_statespace_zeros(A, np.eye(A.shape[0]), B, Cy, self.frequency_scale()))
+        z = _sorted(_statespace_zeros(A, np.eye(A.shape[0]), B, Cy, self.frequency_scale(),
+                                      REALIZATION_INFINITE_RTOL))
         return _keep_smallest(z, count)
 
     def __call__(self, s) -> np.ndarray:
