@@ -21,6 +21,12 @@ own start, which is not physzeros's, so it is not the command timed here.
 With ``--importtime`` the script also runs ``python -X importtime -m physzeros
 validate`` once and prints the modules the CLI imports beyond ``base``'s, largest
 cumulative first (cost in ms under the load average printed beside it).
+
+With ``--lfilter`` it times, per call on a 2,500-sample record, the
+identifier's ``lfilter`` (physzeros.identify.recursion: scipy's compiled filter
+loaded without ``scipy.signal``) against ``scipy.signal.lfilter`` on the same
+filters, interleaved in this process (best of 50 rounds of 20 calls each), for
+the kinds discrete.py and damped.py run, and checks that the bits are the same.
 """
 
 from __future__ import annotations
@@ -103,10 +109,44 @@ def imports_beyond_base() -> list[tuple[str, float, float]]:
     return out
 
 
+def lfilter_speed(rounds: int = 50, calls: int = 20) -> None:
+    """Microseconds per call: the identifier's lfilter against scipy.signal.lfilter, same filters, interleaved."""
+    import numpy as np
+    from scipy.signal import lfilter as scipy_lfilter
+
+    from physzeros.identify.recursion import compiled_filter_in_use, lfilter
+
+    u = np.random.default_rng(0).standard_normal(2500)
+    eps = 1e-30
+    cases = [
+        ("rigid-body mode, complex step (order 2)", [0.0, 5e-5 + eps * 1j, 5e-5], [1.0, -2.0 + eps * 1j, 1.0], u),
+        ("one complex pole, real input (order 1)", [0.0, 1.0], [1.0, -np.exp(0.3j)], u),
+        ("one complex pole, complex input", [0.0, 0.3j], [1.0, -0.999 * np.exp(0.2j)], u.astype(complex)),
+        ("one real pole (order 1)", [0.0, 0.01], [1.0, -0.999], u),
+        ("implicit damped pair (order 2, real)", [0.0, 1e-4, -0.9e-4], [1.0, -1.998, 0.999], u),
+    ]
+    best = {name: [np.inf, np.inf] for name, *_ in cases}
+    same = all(np.array_equal(lfilter(b, a, x), scipy_lfilter(b, a, x)) for _, b, a, x in cases)
+    for _ in range(rounds):
+        for name, b, a, x in cases:
+            for k, fn in enumerate((lfilter, scipy_lfilter)):
+                t0 = time.perf_counter()
+                for _ in range(calls):
+                    fn(b, a, x)
+                best[name][k] = min(best[name][k], (time.perf_counter() - t0) / calls)
+    print(f"\nlfilter per call, 2,500 samples, best of {rounds} x {calls} ({load()}); compiled filter "
+          f"without scipy.signal: {compiled_filter_in_use()}; same bits as scipy.signal.lfilter: {same}")
+    print(f"  {'':42s} {'ours us':>8s} {'scipy us':>9s} {'ratio':>6s}")
+    for name, (o, t) in best.items():
+        print(f"  {name:42s} {1e6 * o:8.1f} {1e6 * t:9.1f} {o / t:6.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds (default 5)")
     ap.add_argument("--importtime", action="store_true", help="also list the CLI's imports beyond the floor")
+    ap.add_argument("--lfilter", action="store_true",
+                    help="also time the identifier's recursions against scipy.signal.lfilter per call")
     args = ap.parse_args()
     print(f"cpus: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     once, n_models = validations()
@@ -142,6 +182,8 @@ def main() -> None:
         for m in mods:
             cost = statistics.median(extra[m]) - f0
             print(f"  {m}: {1e3 * cost:+.0f} ms; the CLI without it: ratio about {(c - cost) / (b + w):.2f}")
+    if args.lfilter:
+        lfilter_speed()
 
 
 if __name__ == "__main__":

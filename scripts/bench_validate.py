@@ -18,7 +18,9 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     count, and the speed-up over a plain loop of ``validate_mjmodel`` in this
     process (the baseline, the same records; its results must be equal), the
     CPU time per validation (this process and the workers) and the 1-minute
-    load average (other processes on the machine share its cores);
+    load average (other processes on the machine share its cores); and issue 12's goal 1,
+    the time on 2 workers over MuJoCo's stepping time of the same records on 2 cores
+    (target <= 2);
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
@@ -192,8 +194,13 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         print(f"{workers:7d} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
               f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
         if workers == 2:
-            print(f"target >= 200 validations/s on 2 cores: {'met' if n / t >= 200 else 'NOT met'} ({n / t:.0f}/s "
-                  f"measured; {2 * n / cpu:.0f}/s if both cores were ours: 2 / CPU time per validation)")
+            # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
+            # cores (its one-thread time over the 2 workers)
+            ratio = t / (t_step / workers)
+            print(f"issue 12 goal 1: time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
+                  f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
+                  f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
+                  f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:

@@ -379,7 +379,8 @@ def test_dask_local_cluster_equals_local_executor(tmp_path):
 
 def test_workers_preload_by_depth():
     # A fresh process: an analytic sweep's preload must stay free of MuJoCo (its workers never simulate);
-    # a validate sweep's must import what the first chunk would otherwise import inside its timing
+    # a validate sweep's must import what the first chunk would otherwise import inside its timing,
+    # and nothing a chunk never uses (the identifier's recursions need no scipy.signal)
     code = textwrap.dedent(
         """\
         import sys
@@ -387,7 +388,8 @@ def test_workers_preload_by_depth():
         _preload()
         assert "mujoco" not in sys.modules and "scipy.signal" not in sys.modules, "analytic preload"
         _preload("validate")
-        assert {"mujoco", "scipy.signal", "physzeros.studies.validation"} <= set(sys.modules), "validate preload"
+        assert {"mujoco", "physzeros.studies.validation"} <= set(sys.modules), "validate preload"
+        assert "scipy.signal" not in sys.modules, "validate preload loads scipy.signal"
         """
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})
@@ -505,6 +507,29 @@ def test_validate_depth_mjcf_base(tmp_path):
     t = evaluate_chunk(s, 0).table.to_pandas()
     assert t.agree.all(), t.reasons.tolist()
     assert "CMP-CNMP" in set(t.structure) and (t.identified_structure == t.structure.astype(str)).all()
+
+
+@pytest.mark.parametrize("base", ("chain", "mjcf"))
+def test_validate_depth_one_model_batch_is_its_twin(base, monkeypatch):
+    # the configurations' masses and springs as per-simulation fields of one MuJoCo batch against a model
+    # copy per configuration with its own mj_setConst: every column the same bits (lengths vary, so
+    # several groups run)
+    import functools
+
+    from physzeros.studies import validation
+
+    if base == "chain":
+        text = 'depth = "validate"\n' + BASE.replace("k12 = 10.0", "k12 = 100.0").replace("k23 = 10.0", "k23 = 100.0")
+        text += "timestep = 0.005\n[vary]\nm2 = [0.5, 1.5, 4.0]\nk12 = [60.0, 140.0]\n"
+    else:
+        src = ROOT / "models" / "close_modes_cnmp_quartet.xml"
+        text = f'depth = "validate"\n[base]\nmjcf = "{src}"\n[vary]\nmass2 = [7.0, 9.0]\nspring12 = [300.0, 324.0]\n'
+    s = study_of(text)
+    fast = evaluate_chunk(s, 0).table
+    monkeypatch.setattr(validation, "validate_columns", functools.partial(validation.validate_columns, one_model=False))
+    slow = evaluate_chunk(s, 0).table
+    assert fast.column("n_steps").to_numpy().min() < fast.column("n_steps").to_numpy().max()
+    assert_tables_identical(fast, slow)
 
 
 # ------------------------------------------------------------------ maps

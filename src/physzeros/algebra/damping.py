@@ -183,7 +183,9 @@ def first_order(M, C, K, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     M, C, K, b, c = _as_system(M, C, K, b, c)
     n = b.size
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])
-    E = scipy.linalg.block_diag(np.eye(n), M)
+    E = np.zeros((2 * n, 2 * n))  # block_diag(I, M), assembled directly
+    E[:n, :n] = np.eye(n)
+    E[n:, n:] = M
     return A, E, np.concatenate([np.zeros(n), b]), np.concatenate([c, np.zeros(n)])
 
 
@@ -418,7 +420,15 @@ class DampedModalModel:
                 Cs.append([2.0 * r.real, -2.0 * r.imag])
         if not blocks:
             return np.zeros((0, 0)), np.zeros(0), np.zeros(0)
-        return scipy.linalg.block_diag(*blocks), np.concatenate(Bs), np.concatenate(Cs)
+        # scipy.linalg.block_diag's matrix, assembled directly (it costs more than the zeros' QZ here)
+        n = sum(bl.shape[0] for bl in blocks)
+        A = np.zeros((n, n))
+        k = 0
+        for bl in blocks:
+            m = bl.shape[0]
+            A[k : k + m, k : k + m] = bl
+            k += m
+        return A, np.concatenate(Bs), np.concatenate(Cs)
 
     def frequency_scale(self) -> float:
         """The largest pole magnitude, rad/s (1 when there is none)."""
@@ -743,6 +753,32 @@ def track_zeros(M, C, K, b, c, scales, *, max_refine: int = 12) -> ZeroTrack:
         return _track(M, C, K, b, c, t, max_refine)
 
 
+def _snap_origin(z: np.ndarray, scale: float) -> np.ndarray:
+    """Zeros within ORIGIN_RTOL of the scale set to 0: a double zero at the origin comes out of QZ
+    split by ~sqrt(eps), and is one point."""
+    return np.where(np.abs(z) <= ORIGIN_RTOL * scale, 0j, z)
+
+
+def _chord(a: np.ndarray, b: np.ndarray, scale: float) -> np.ndarray:
+    """The chordal distance of a/scale and b/scale (<= 1): a zero coming in from infinity moves far
+    in s but little here, so it neither forces a continuation's step down nor confuses its matching."""
+    a, b = a / scale, b / scale
+    return np.abs(a - b) / np.sqrt((1.0 + np.abs(a) ** 2) * (1.0 + np.abs(b) ** 2))
+
+
+def _separation(z: np.ndarray, scale: float) -> np.ndarray:
+    """Each zero's chordal distance to its nearest other zero (1 when alone), at least ORIGIN_RTOL.
+
+    Zeros closer than ORIGIN_RTOL are one multiple zero to QZ (split by ~sqrt(eps)): members of such
+    a cluster do not bound each other's step (swapping them changes nothing)."""
+    if z.size < 2:
+        return np.ones(z.size)
+    d = _chord(z[:, None], z[None, :], scale)
+    d[d < ORIGIN_RTOL] = np.inf
+    d[np.diag_indices_from(d)] = np.inf
+    return np.maximum(np.minimum(np.min(d, axis=1), 1.0), ORIGIN_RTOL)
+
+
 def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     und = ModalModel.from_matrices(M, K, b, c).zeros()
     cur = np.array([z.s for z in und], dtype=complex)
@@ -752,15 +788,10 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     scale = _frequency_scale(M, K, C)
 
     def at(tt: float) -> np.ndarray:
-        z = transfer_zeros(M, tt * C, K, b, c)
-        # a double zero at the origin comes out split by ~sqrt(eps): it is one point (ORIGIN_RTOL)
-        return np.where(np.abs(z) <= ORIGIN_RTOL * scale, 0j, z)
+        return _snap_origin(transfer_zeros(M, tt * C, K, b, c), scale)
 
     def chord(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        # the chordal distance of a/scale and b/scale (<= 1): a zero coming in from infinity moves
-        # far in s but little here, so it neither forces the step down nor confuses the matching
-        a, b = a / scale, b / scale
-        return np.abs(a - b) / np.sqrt((1.0 + np.abs(a) ** 2) * (1.0 + np.abs(b) ** 2))
+        return _chord(a, b, scale)
 
     def match(prev: np.ndarray, new: np.ndarray):
         if prev.size == 0 or new.size == 0:
@@ -768,15 +799,7 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
         return linear_sum_assignment(chord(prev[:, None], new[None, :]))
 
     def sep(z: np.ndarray) -> np.ndarray:
-        """Each zero's chordal distance to its nearest other zero (1 when alone)."""
-        if z.size < 2:
-            return np.ones(z.size)
-        d = chord(z[:, None], z[None, :])
-        # zeros closer than ORIGIN_RTOL are one multiple zero to QZ (split by ~sqrt(eps)): members of
-        # such a cluster do not bound each other's step (swapping them changes nothing)
-        d[d < ORIGIN_RTOL] = np.inf
-        d[np.diag_indices_from(d)] = np.inf
-        return np.maximum(np.minimum(np.min(d, axis=1), 1.0), ORIGIN_RTOL)
+        return _separation(z, scale)
 
     for k in range(1, t.size):
         t0, t1 = t[k - 1], t[k]
@@ -815,19 +838,29 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     return ZeroTrack(scales=_readonly(t), branches=_readonly(branches, dtype=complex), undamped_types=tuple(types))
 
 
-def damped_zeros(M, C, K, b, c, *, steps: int = 12) -> tuple[DampedZero, ...]:
+def damped_zeros(M, C, K, b, c, *, steps: int | None = None) -> tuple[DampedZero, ...]:
     """The typed transfer zeros of a damped model, each with the undamped zero it continues from.
 
-    The zeros at t = 1 of :func:`track_zeros` over ``t = 0, geomspace(1e-6, 1, steps)``
-    (the step halving refines where zeros move fast).
+    The zeros at t = 1 of the damping scaled by t from 0, matched step by step to
+    the undamped zeros at t = 0. ``steps=None`` (the default) takes adaptive
+    steps (:func:`_continue_zeros`: a secant predictor, the step doubled while
+    every zero lands within a quarter of the zeros' separation of its
+    prediction, halved otherwise); an integer ``steps`` is its slow twin,
+    :func:`track_zeros` over ``t = 0, geomspace(1e-6, 1, steps)`` (the step
+    halving refines where zeros move fast). Both give the zeros of t = 1 from
+    the same pencil, so they differ at most in which undamped zero a damped one
+    is said to continue from (tested equal on the shipped models and random chains).
     """
     M, C, K, b, c = _as_system(M, C, K, b, c)
     scale = _frequency_scale(M, K, C)
-    track = track_zeros(M, C, K, b, c, np.concatenate([[0.0], np.geomspace(1e-6, 1.0, steps)]))
-    und = track.branches[:, 0]
+    if steps is None:
+        with one_blas_thread:  # small matrices: see track_zeros
+            ends = _continue_zeros(M, C, K, b, c, scale)
+    else:
+        track = track_zeros(M, C, K, b, c, np.concatenate([[0.0], np.geomspace(1e-6, 1.0, steps)]))
+        ends = [(br[-1], u, br[0]) for br, u in zip(track.branches, track.undamped_types)]
     out = []
-    for br, u, z0 in zip(track.branches, track.undamped_types, und):
-        z = br[-1]
+    for z, u, z0 in _split_pairs(ends):
         if not np.isfinite(z):
             continue
         t = zero_type(z, scale=scale)
@@ -835,6 +868,79 @@ def damped_zeros(M, C, K, b, c, *, steps: int = 12) -> tuple[DampedZero, ...]:
         z = 0j if t == "ORIGIN" else complex(z.real, 0.0) if t in ("RMP", "RNMP") else complex(z)
         out.append(DampedZero(z, t, u, None if u is None else complex(z0)))
     return tuple(sorted(out, key=lambda d: (abs(d.s), d.s.real, d.s.imag)))
+
+
+def _split_pairs(ends: list) -> list:
+    """``ends`` with one convention where a conjugate pair of undamped zeros has met on the real
+    axis and split into two real zeros: nothing tells which continues which (the two paths are
+    mirror images), so the real zero nearer the origin is said to continue the upper one."""
+    ends = list(ends)
+    for a in range(len(ends)):
+        for b in range(a + 1, len(ends)):
+            (za, ua, wa), (zb, ub, wb) = ends[a], ends[b]
+            if (ua is None or ub is None or complex(za).imag != 0.0 or complex(zb).imag != 0.0
+                    or complex(wa).imag == 0.0 or complex(wa) != complex(wb).conjugate()):
+                continue
+            lo, hi = sorted((za, zb), key=abs)
+            up, down = (wa, wb) if complex(wa).imag > 0 else (wb, wa)
+            ends[a], ends[b] = (lo, ua, up), (hi, ub, down)
+    return ends
+
+
+#: :func:`_continue_zeros`: after a step taken at the first try, the next reaches t this many times further
+#: (1e-6, 1e-3, 1: three pencils where the zeros move smoothly).
+GROWTH = 1000.0
+
+
+def _continue_zeros(M, C, K, b, c, scale: float, *, first: float = 1e-6,
+                    min_step: float = 2.0**-24) -> list[tuple[complex, str | None, complex]]:
+    """``(zero at t = 1, undamped type or None, undamped zero or NaN)`` of each zero of ``(M, t C, K, b, c)``
+    followed from t = 0 (the fast path of :func:`damped_zeros`).
+
+    The first step is to t = ``first`` (where :func:`track_zeros`' grid starts), each later one
+    to a secant prediction of every zero through its last two positions. A step is taken when
+    every zero lands (``linear_sum_assignment`` on the chordal distance to the predictions,
+    :func:`_chord`) within a quarter of its chordal distance to its nearest other zero, now and
+    predicted, of its prediction (:func:`_separation`, the criterion of :func:`track_zeros`, which
+    has no predictor; a split double zero or one from infinity does not shrink it); a refused step is
+    cut to a quarter (down to ``min_step``, where it is taken as it is). After a step taken at
+    the first try the next one reaches :data:`GROWTH` times further in t, after one that needed
+    cuts twice as far. Zeros that come in from infinity start a branch without an undamped
+    origin; zeros that go out to infinity end theirs.
+    """
+    und = ModalModel.from_matrices(M, K, b, c).zeros()
+    cur = np.array([z.s for z in und], dtype=complex)
+    origin: list[int | None] = list(range(cur.size))  # index into und of each current zero
+    prev: np.ndarray | None = None  # each current zero's position at t_prev (secant predictor)
+    t, t_prev, h = 0.0, 0.0, first
+    refused = False
+    nan = complex(np.nan, np.nan)
+
+    while t < 1.0:
+        t1 = min(1.0, t + h)
+        new = _snap_origin(transfer_zeros(M, t1 * C, K, b, c), scale)
+        pred = cur if prev is None else cur + (cur - prev) * ((t1 - t) / (t - t_prev))
+        if cur.size and new.size:
+            i, j = linear_sum_assignment(_chord(pred[:, None], new[None, :], scale))
+        else:
+            i = j = np.zeros(0, int)
+        # each zero within a quarter of its chordal distance to its nearest neighbour (now and predicted)
+        limit = 0.25 * np.minimum(_separation(cur, scale), _separation(pred, scale))
+        miss = bool(np.any(_chord(pred[i], new[j], scale) > limit[i])) if i.size else False
+        if miss and h > min_step:
+            h *= 0.25
+            refused = True
+            continue
+        came = sorted(set(range(new.size)) - set(j.tolist()))  # from infinity
+        origin = [origin[ii] for ii in i] + [None] * len(came)
+        # the predictor needs two positions of every zero: none while a zero has only one
+        prev = None if came else cur[i]
+        cur = np.concatenate([new[j], new[came]])
+        t_prev, t = t, t1
+        h = 2.0 * h if refused else GROWTH * t  # after a clean step, try t up by GROWTH
+        refused = False
+    return [(complex(z), None if o is None else und[o].type, nan if o is None else complex(und[o].s))
+            for z, o in zip(cur, origin)]
 
 
 # ------------------------------------------------------------- the analysis

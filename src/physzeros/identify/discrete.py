@@ -42,7 +42,8 @@ Each map is the second-order recursion
 :math:`H(z) = (b_1 z^{-1} + b_2 z^{-2})/(1 + a_1 z^{-1} + a_2 z^{-2})` with
 :math:`a_1 = -\operatorname{tr} A_d`, :math:`a_2 = \det A_d`,
 :math:`b_1 = B_{d,1}`, :math:`b_2 = A_{d,12}B_{d,2} - A_{d,22}B_{d,1}`, which
-:func:`scipy.signal.lfilter` runs in C. The rigid-body mode is
+scipy's compiled ``lfilter`` runs (:func:`physzeros.identify.recursion.lfilter`,
+loaded without the rest of ``scipy.signal``). The rigid-body mode is
 :math:`\omega = 0` of the same maps (a double pole at :math:`z = 1`). Derivatives
 with respect to :math:`\omega` come from the complex-step method (every
 coefficient is analytic in :math:`\omega`, and so is the recursion), exact to
@@ -67,6 +68,7 @@ import numpy as np
 
 from physzeros.algebra.integrators import canonical_integrator
 from physzeros.errors import InputError
+from physzeros.identify.recursion import lfilter
 
 __all__ = [
     "mode_matrices",
@@ -81,14 +83,6 @@ __all__ = [
 #: Complex-step size (relative to omega): far below rounding, so the real part
 #: is the value and imag/h the derivative, both to full precision.
 _CSTEP = 1e-30
-
-
-def lfilter(b, a, x):
-    """``scipy.signal.lfilter``, imported on first use: scipy.signal takes ~0.7 s to import,
-    which ``import physzeros.identify`` should not pay."""
-    from scipy.signal import lfilter as _lfilter
-
-    return _lfilter(b, a, x)
 
 
 def _omegas(omegas) -> np.ndarray:
@@ -244,8 +238,25 @@ def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
         return 2.0 * np.sin(np.minimum(th, np.pi) / 2.0) / dt
     x_hi = _X_MAX_RK4
     th = np.minimum(th, _angle_rk4(np.array([x_hi]))[0])
+    return np.abs(_newton_rk4(th, x_hi)) / dt
+
+
+#: Newton iterations of the RK4 angle inversion at most.
+_NEWTON_RK4 = 40
+
+
+def _newton_rk4(th: np.ndarray, x_hi: float, *, cycles: bool = True) -> np.ndarray:
+    """Newton's method on arg R(jx) = th from x = th, at most ``_NEWTON_RK4`` iterations.
+
+    The iteration is a fixed map of x, so once an iterate repeats the one two
+    iterations back (rounding makes some angles alternate between two
+    neighbouring floats for ever) the rest is known: the iterate of the last
+    iteration is the one of the same parity. ``cycles=False`` is the slow twin
+    that runs every iteration (bit-identical, tested).
+    """
     x = th.copy()
-    for _ in range(40):
+    prev = None
+    for it in range(_NEWTON_RK4):
         x2 = x * x
         re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
         im = x - x2 * x / 6.0
@@ -254,11 +265,14 @@ def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
         step = (_angle_rk4(x) - th) / d
         x_new = np.clip(x - step, 0.0, x_hi)
         # at a fixed point every later iteration returns the same x: stop there too
-        fixed = np.array_equal(x_new, x)
-        x = x_new
-        if fixed or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x), 1e-300)):
-            break
-    return np.abs(x) / dt
+        if np.array_equal(x_new, x) or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300)):
+            return x_new
+        if cycles and prev is not None and np.array_equal(x_new, prev):
+            # a 2-cycle (the stopping tests above repeat with it, so they never pass): the
+            # remaining iterations alternate x, x_new, x, ...; the last one is of this parity
+            return x_new if (_NEWTON_RK4 - 1 - it) % 2 == 0 else x
+        prev, x = x, x_new
+    return x
 
 
 #: Largest omega*dt at which RK4's eigenvalue angle still increases with omega.

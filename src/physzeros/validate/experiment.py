@@ -963,13 +963,23 @@ def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAU
 
 
 def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="custom", actuator=None,
-                     sensor=None) -> list[Response]:
+                     sensor=None, fields: dict[str, np.ndarray] | None = None) -> list[Response]:
     """``simulate(m, u)`` for each pair, in MuJoCo batches of records of similar lengths.
 
     A batch runs as long as its longest record, each input held at its last
     value after its end, and each response is cut back to its own input's
     length: the samples kept are those of ``simulate`` (tested).
+
+    With ``fields`` (``{"body_mass" | "tendon_stiffness" | "jnt_stiffness":
+    (len(inputs), width) array}``), ``mjmodels`` is one model and record ``i``
+    is that of its copy with row ``i`` of each field written in (and
+    ``mj_setConst`` rerun when masses are given): one
+    :func:`~physzeros.physics.simulate.simulate_many` batch per group, with
+    no model copied per record; bit-identical to the list of copies (tested).
     """
+    if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
+        raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
+                         "tendon_stiffness or jnt_stiffness, or a list of models")
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
     out: list[Response | None] = [None] * len(inputs)
@@ -981,8 +991,14 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
         group = order[start:stop]
         n = int(lengths[group].max())
         U = np.stack([np.concatenate([inputs[i], np.full(n - inputs[i].size, inputs[i][-1])]) for i in group])
-        rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread, input_kind=input_kind,
-                             actuator=actuator, sensor=sensor)
+        if fields is not None:
+            per = {k: v[group] for k, v in fields.items()}
+            rs = simulate_many(mjmodels, U, timestep=timestep, nthread=nthread, input_kind=input_kind,
+                               actuator=actuator, sensor=sensor, body_mass=per.get("body_mass"),
+                               tendon_stiffness=per.get("tendon_stiffness"), joint_stiffness=per.get("jnt_stiffness"))
+        else:
+            rs = simulate_models([mjmodels[i] for i in group], U, timestep=timestep, nthread=nthread,
+                                 input_kind=input_kind, actuator=actuator, sensor=sensor)
         for i, r in zip(group, rs):
             k = inputs[i].size
             out[i] = r if k == n else dataclasses.replace(r, t=r.t[:k], u=r.u[:k], y=r.y[:k])
