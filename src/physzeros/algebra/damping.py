@@ -44,7 +44,9 @@ its own real block realisation, a twin of the matrix pencil.
 
 Types of a damped zero: ``CMP``/``CNMP`` (complex, left/right half plane),
 ``RMP``/``RNMP`` (real, left/right), ``ORIGIN`` (at 0), and ``MMP`` only for a
-zero on the imaginary axis to rounding (:data:`AXIS_RTOL`). Real or complex is
+zero on the imaginary axis to rounding (:data:`AXIS_RTOL`); a zero within
+:data:`ORIGIN_RTOL` of the frequency scale is at the origin (QZ splits a double
+zero there by about sqrt(eps)) and is reported at exactly 0. Real or complex is
 decided by LAPACK's real eigenvalue solver (a real eigenvalue has an
 imaginary part of exactly zero). ``undamped_type`` is the type of the undamped
 zero a damped zero continues from as the damping is scaled to zero
@@ -83,6 +85,7 @@ __all__ = [
     "DAMPING_KINDS",
     "INFINITE_RTOL",
     "AXIS_RTOL",
+    "ORIGIN_RTOL",
     "RAYLEIGH_RTOL",
     "DampedZero",
     "DampedModalModel",
@@ -109,14 +112,32 @@ DAMPED_ZERO_TYPES = ("CMP", "CNMP", "RMP", "RNMP", "ORIGIN", "MMP")
 #: What :func:`rayleigh_fit` can say about C.
 DAMPING_KINDS = ("none", "rayleigh", "non-proportional")
 #: A generalised eigenvalue alpha/beta of the frequency-scaled pencil is infinite
-#: when |beta| <= INFINITE_RTOL |alpha|: QZ returns the pencil's infinite
-#: eigenvalues with |beta| ~ 1e-16 |alpha|, so 1e-10 separates them from any
-#: finite zero below 1e10 times the largest undamped frequency.
-INFINITE_RTOL = 1e-10
-#: A damped zero is on the imaginary axis (MMP) when |Re s| <= AXIS_RTOL |s|, and at
-#: the origin when |s| <= AXIS_RTOL times the frequency scale: rounding of a
+#: when |beta| <= INFINITE_RTOL |alpha|: QZ returns a simple infinite eigenvalue with
+#: |beta| ~ 1e-16 |alpha|, but a double one (a Jordan block at infinity: the
+#: numerator's leading coefficients cancel, e.g. weights of disjoint support) split
+#: by ~sqrt(eps) ~ 1.5e-8, which reads as a spurious pair of zeros at ~1e7-1e8
+#: times the frequency scale (a random 4-mass chain with a damper on every spring
+#: got a CNMP pair at 3.6e7 times its largest frequency). 1e-6 is the origin's
+#: tolerance (ORIGIN_RTOL) seen through s -> 1/s, 60x above that split: a zero
+#: beyond 1e6 times the largest undamped frequency counts as at infinity.
+INFINITE_RTOL = 1e-6
+#: The same test on the pencil of a modal model's own realisation
+#: (:meth:`DampedModalModel.zeros`): that realisation is minimal and its degree
+#: drop is removed by count (:meth:`DampedModalModel.relative_degree`), so only
+#: simple infinite eigenvalues (|beta| ~ 1e-16 |alpha|) are left to discard, and
+#: an identified model's far zeros keep their own uncertainty (a noisy zero far out
+#: is dropped there, by its standard error, not by this cut).
+REALIZATION_INFINITE_RTOL = 1e-10
+#: A damped zero is on the imaginary axis (MMP) when |Re s| <= AXIS_RTOL |s|: rounding of a
 #: backward-stable QZ is a few ulp of the pencil's norm.
 AXIS_RTOL = 1e-12
+#: A damped zero is at the origin (ORIGIN) when |s| <= ORIGIN_RTOL times the frequency scale: a
+#: double zero there (a sensor blind to a static deflection, or one of the pair cancelling an
+#: invisible pole at 0, e.g. a relative sensor on a chain damped to ground) comes out of QZ split
+#: by about sqrt(eps) ~ 1.5e-8 of the scale, in any direction, and would otherwise be typed CNMP
+#: or RNMP; 1e-6 leaves a factor of 60 above that. The one home of the rule: the analysis, the
+#: identified types and damped placement all type through :func:`zero_type`.
+ORIGIN_RTOL = 1e-6
 #: C counts as a M + b K when the least-squares residual is at most RAYLEIGH_RTOL
 #: times ||C||_F: MuJoCo stores the damping exactly and linear springs give K
 #: to rounding, so a proportional C fits to ~1e-15, a non-proportional one to O(1).
@@ -186,15 +207,16 @@ def poles(M, C, K) -> np.ndarray:
     return _sorted(scipy.linalg.eigvals(A, E))
 
 
-def _finite_eigs(P: np.ndarray, Q: np.ndarray, scale: float) -> np.ndarray:
+def _finite_eigs(P: np.ndarray, Q: np.ndarray, scale: float, rtol: float = INFINITE_RTOL) -> np.ndarray:
     """Finite generalised eigenvalues of (P, Q), P's state block scaled by 1/scale before QZ."""
     ab = scipy.linalg.eigvals(P, Q, homogeneous_eigvals=True)
     alpha, beta = ab[0], ab[1]
-    finite = np.abs(beta) > INFINITE_RTOL * np.abs(alpha)
+    finite = np.abs(beta) > rtol * np.abs(alpha)
     return alpha[finite] / beta[finite] * scale
 
 
-def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarray, scale: float) -> np.ndarray:
+def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarray, scale: float,
+                      rtol: float = INFINITE_RTOL) -> np.ndarray:
     """Finite zeros of the Rosenbrock pencil of (A, E, B, Cy), frequencies in units of ``scale``."""
     m = A.shape[0]
     P = np.zeros((m + 1, m + 1))
@@ -203,7 +225,7 @@ def _statespace_zeros(A: np.ndarray, E: np.ndarray, B: np.ndarray, Cy: np.ndarra
     P[m, :m] = Cy
     Q = np.zeros((m + 1, m + 1))
     Q[:m, :m] = E
-    return _finite_eigs(P, Q, scale)
+    return _finite_eigs(P, Q, scale, rtol)
 
 
 def pencil_zeros(M, C, K, b, c) -> np.ndarray:
@@ -445,7 +467,8 @@ class DampedModalModel:
         if A.size == 0:
             return np.zeros(0, complex)
         count = max(self.n_states - self.relative_degree(degree_rtol=degree_rtol), 0)
-        z = _sorted(_statespace_zeros(A, np.eye(A.shape[0]), B, Cy, self.frequency_scale()))
+        z = _sorted(_statespace_zeros(A, np.eye(A.shape[0]), B, Cy, self.frequency_scale(),
+                                      REALIZATION_INFINITE_RTOL))
         return _keep_smallest(z, count)
 
     def __call__(self, s) -> np.ndarray:
@@ -487,13 +510,18 @@ def damping_ratios(p) -> tuple[np.ndarray, np.ndarray]:
 
 
 def zero_type(s: complex, *, scale: float) -> str:
-    """Type of one damped zero (see the module docstring); ``scale`` rad/s sets the origin's tolerance."""
+    """Type of one damped zero (see the module docstring); ``scale`` rad/s sets the origin's tolerance.
+
+    ``ORIGIN`` when ``|s| <= ORIGIN_RTOL * scale``, ``MMP`` when ``|Re s| <= AXIS_RTOL |s|``,
+    else by the half plane and whether ``s`` is real (``|Im s| <= ORIGIN_RTOL |s|``: QZ splits a
+    double real zero, e.g. the Rayleigh zeros at -1/b, into a pair by ~sqrt(eps)).
+    """
     s = complex(s)
-    if abs(s) <= AXIS_RTOL * scale:
+    if abs(s) <= ORIGIN_RTOL * scale:
         return "ORIGIN"
     if abs(s.real) <= AXIS_RTOL * abs(s):
         return "MMP"
-    if s.imag == 0.0:
+    if abs(s.imag) <= ORIGIN_RTOL * abs(s):  # real, or a double real zero QZ split into a pair
         return "RMP" if s.real < 0 else "RNMP"
     return "CMP" if s.real < 0 else "CNMP"
 
@@ -706,10 +734,14 @@ def track_zeros(M, C, K, b, c, scales, *, max_refine: int = 12) -> ZeroTrack:
 
     At t = 0 the zeros and types are the undamped model's
     (:meth:`ModalModel.zeros`). Each step matches the zeros to the previous
-    step's (``scipy.optimize.linear_sum_assignment`` on distance, rectangular
-    when zeros come in from or go out to infinity) and is halved, up to
-    ``max_refine`` times, while a zero moves by more than a quarter of the
-    smallest distance between the previous zeros.
+    step's (``scipy.optimize.linear_sum_assignment`` on the chordal distance
+    of ``s`` over the frequency scale, rectangular when zeros come in from or
+    go out to infinity) and is halved, up to ``max_refine`` times, while a zero
+    moves by more than a quarter of its chordal distance to its nearest other
+    zero (zeros within ORIGIN_RTOL of each other count as one multiple zero,
+    which QZ splits by ~sqrt(eps): a zero from infinity, or such a pair, no
+    longer forces every step to its finest, 91 s -> 0.02 s on a 3-mass chain
+    with a double zero at -1/b).
     """
     M, C, K, b, c = _as_system(M, C, K, b, c)
     t = np.asarray(scales, dtype=float)
@@ -721,6 +753,32 @@ def track_zeros(M, C, K, b, c, scales, *, max_refine: int = 12) -> ZeroTrack:
         return _track(M, C, K, b, c, t, max_refine)
 
 
+def _snap_origin(z: np.ndarray, scale: float) -> np.ndarray:
+    """Zeros within ORIGIN_RTOL of the scale set to 0: a double zero at the origin comes out of QZ
+    split by ~sqrt(eps), and is one point."""
+    return np.where(np.abs(z) <= ORIGIN_RTOL * scale, 0j, z)
+
+
+def _chord(a: np.ndarray, b: np.ndarray, scale: float) -> np.ndarray:
+    """The chordal distance of a/scale and b/scale (<= 1): a zero coming in from infinity moves far
+    in s but little here, so it neither forces a continuation's step down nor confuses its matching."""
+    a, b = a / scale, b / scale
+    return np.abs(a - b) / np.sqrt((1.0 + np.abs(a) ** 2) * (1.0 + np.abs(b) ** 2))
+
+
+def _separation(z: np.ndarray, scale: float) -> np.ndarray:
+    """Each zero's chordal distance to its nearest other zero (1 when alone), at least ORIGIN_RTOL.
+
+    Zeros closer than ORIGIN_RTOL are one multiple zero to QZ (split by ~sqrt(eps)): members of such
+    a cluster do not bound each other's step (swapping them changes nothing)."""
+    if z.size < 2:
+        return np.ones(z.size)
+    d = _chord(z[:, None], z[None, :], scale)
+    d[d < ORIGIN_RTOL] = np.inf
+    d[np.diag_indices_from(d)] = np.inf
+    return np.maximum(np.minimum(np.min(d, axis=1), 1.0), ORIGIN_RTOL)
+
+
 def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     und = ModalModel.from_matrices(M, K, b, c).zeros()
     cur = np.array([z.s for z in und], dtype=complex)
@@ -730,20 +788,18 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     scale = _frequency_scale(M, K, C)
 
     def at(tt: float) -> np.ndarray:
-        return transfer_zeros(M, tt * C, K, b, c)
+        return _snap_origin(transfer_zeros(M, tt * C, K, b, c), scale)
+
+    def chord(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _chord(a, b, scale)
 
     def match(prev: np.ndarray, new: np.ndarray):
         if prev.size == 0 or new.size == 0:
             return np.zeros(0, int), np.zeros(0, int)
-        cost = np.abs(prev[:, None] - new[None, :])
-        return linear_sum_assignment(cost)
+        return linear_sum_assignment(chord(prev[:, None], new[None, :]))
 
-    def sep(z: np.ndarray) -> float:
-        if z.size < 2:
-            return max(float(np.max(np.abs(z), initial=0.0)), scale)
-        d = np.abs(z[:, None] - z[None, :])
-        d[np.diag_indices_from(d)] = np.inf
-        return max(float(np.min(d)), AXIS_RTOL * scale)
+    def sep(z: np.ndarray) -> np.ndarray:
+        return _separation(z, scale)
 
     for k in range(1, t.size):
         t0, t1 = t[k - 1], t[k]
@@ -753,8 +809,9 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
             tt = sub[0]
             new = at(tt)
             i, j = match(cur, new)
-            moved = float(np.max(np.abs(cur[i] - new[j]), initial=0.0))
-            if moved > 0.25 * sep(cur) and (tt - tt_prev) > (t1 - t0) / 2**max_refine:
+            # each zero may move at most a quarter of the way to its nearest neighbour per step
+            too_far = bool(np.any(chord(cur[i], new[j]) > 0.25 * sep(cur)[i])) if i.size else False
+            if too_far and (tt - tt_prev) > (t1 - t0) / 2**max_refine:
                 sub.insert(0, 0.5 * (tt_prev + tt))
                 continue
             sub.pop(0)
@@ -806,7 +863,10 @@ def damped_zeros(M, C, K, b, c, *, steps: int | None = None) -> tuple[DampedZero
     for z, u, z0 in _split_pairs(ends):
         if not np.isfinite(z):
             continue
-        out.append(DampedZero(complex(z), zero_type(z, scale=scale), u, None if u is None else complex(z0)))
+        t = zero_type(z, scale=scale)
+        # a double zero QZ split by ~sqrt(eps) is one point: the origin, as undamped, or a real one
+        z = 0j if t == "ORIGIN" else complex(z.real, 0.0) if t in ("RMP", "RNMP") else complex(z)
+        out.append(DampedZero(z, t, u, None if u is None else complex(z0)))
     return tuple(sorted(out, key=lambda d: (abs(d.s), d.s.real, d.s.imag)))
 
 
@@ -839,9 +899,10 @@ def _continue_zeros(M, C, K, b, c, scale: float, *, first: float = 1e-6,
 
     The first step is to t = ``first`` (where :func:`track_zeros`' grid starts), each later one
     to a secant prediction of every zero through its last two positions. A step is taken when
-    every zero lands (``linear_sum_assignment`` on distance to the predictions) within a quarter
-    of the smallest distance between the current zeros, and between the predictions, of its
-    prediction (the criterion of :func:`track_zeros`, which has no predictor); a refused step is
+    every zero lands (``linear_sum_assignment`` on the chordal distance to the predictions,
+    :func:`_chord`) within a quarter of its chordal distance to its nearest other zero, now and
+    predicted, of its prediction (:func:`_separation`, the criterion of :func:`track_zeros`, which
+    has no predictor; a split double zero or one from infinity does not shrink it); a refused step is
     cut to a quarter (down to ``min_step``, where it is taken as it is). After a step taken at
     the first try the next one reaches :data:`GROWTH` times further in t, after one that needed
     cuts twice as far. Zeros that come in from infinity start a branch without an undamped
@@ -855,23 +916,18 @@ def _continue_zeros(M, C, K, b, c, scale: float, *, first: float = 1e-6,
     refused = False
     nan = complex(np.nan, np.nan)
 
-    def sep(z: np.ndarray) -> float:
-        if z.size < 2:
-            return max(float(np.max(np.abs(z), initial=0.0)), scale)
-        d = np.abs(z[:, None] - z[None, :])
-        d[np.diag_indices_from(d)] = np.inf
-        return max(float(np.min(d)), AXIS_RTOL * scale)
-
     while t < 1.0:
         t1 = min(1.0, t + h)
-        new = transfer_zeros(M, t1 * C, K, b, c)
+        new = _snap_origin(transfer_zeros(M, t1 * C, K, b, c), scale)
         pred = cur if prev is None else cur + (cur - prev) * ((t1 - t) / (t - t_prev))
         if cur.size and new.size:
-            i, j = linear_sum_assignment(np.abs(pred[:, None] - new[None, :]))
+            i, j = linear_sum_assignment(_chord(pred[:, None], new[None, :], scale))
         else:
             i = j = np.zeros(0, int)
-        miss = float(np.max(np.abs(pred[i] - new[j]), initial=0.0))
-        if miss > 0.25 * min(sep(cur), sep(pred)) and h > min_step:
+        # each zero within a quarter of its chordal distance to its nearest neighbour (now and predicted)
+        limit = 0.25 * np.minimum(_separation(cur, scale), _separation(pred, scale))
+        miss = bool(np.any(_chord(pred[i], new[j], scale) > limit[i])) if i.size else False
+        if miss and h > min_step:
             h *= 0.25
             refused = True
             continue
