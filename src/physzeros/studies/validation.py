@@ -132,6 +132,19 @@ def _identify_compare_batch(truths, responses, sims, n_dofs: int, *, batch: bool
     return dict(zip(sims, got))
 
 
+
+def comparison_columns(n: int) -> dict[str, np.ndarray]:
+    """The columns every validated row has, whatever its model: the fit, the errors and the agreement, unset."""
+    return {
+        "fit_residual": np.full(n, np.nan),
+        "error_omega": np.full(n, np.nan),
+        "error_residue": np.full(n, np.nan),
+        "error_zeros": np.full(n, np.nan),
+        "structure_agrees": np.zeros(n, dtype=bool),
+        "near_boundary": np.zeros(n, dtype=bool),
+        "agree": np.zeros(n, dtype=bool),
+    }
+
 def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int, *,
                      one_model: bool = True, batch: bool = True):
     """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying).
@@ -205,13 +218,7 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         **{f"identified_alpha_{j + 1}": f(n, np.nan) for j in range(nm)},
         "identified_structure": np.full(n, None, dtype=object),
         "identified_structure_code": f(n, -1, dtype=np.int8),
-        "fit_residual": f(n, np.nan),
-        "error_omega": f(n, np.nan),
-        "error_residue": f(n, np.nan),
-        "error_zeros": f(n, np.nan),
-        "structure_agrees": np.zeros(n, dtype=bool),
-        "near_boundary": np.zeros(n, dtype=bool),
-        "agree": np.zeros(n, dtype=bool),
+        **comparison_columns(n),
     }
     t1 = time.perf_counter()
     outcomes = _identify_compare_batch(truths, responses, sims, base_model.nv, batch=batch)

@@ -56,6 +56,7 @@ from physzeros.physics.analysis import Analysis, analyze_mjmodel
 from physzeros.physics.build import to_spec
 from physzeros.studies.configurations import chain_arrays, mjcf_model_for
 from physzeros.studies.schema import ChainBase, Study
+from physzeros.studies.validation import comparison_columns
 from physzeros.validate.damped import validate_damped
 from physzeros.validate.experiment import design, identify_and_compare, run_designs, validation_of
 
@@ -136,13 +137,7 @@ def damped_validate_columns(study: Study, params, start: int, n: int, nthread: i
         **{f"identified_zero_{p}_{j + 1}": f(n, np.nan) for j in range(width) for p in ("re", "im")},
         "identified_structure": np.full(n, None, dtype=object),
         "identified_nmp_count": np.zeros(n, dtype=np.int16),
-        "fit_residual": f(n, np.nan),
-        "error_omega": f(n, np.nan),
-        "error_residue": f(n, np.nan),
-        "error_zeros": f(n, np.nan),
-        "structure_agrees": np.zeros(n, dtype=bool),
-        "near_boundary": np.zeros(n, dtype=bool),
-        "agree": np.zeros(n, dtype=bool),
+        **comparison_columns(n),
     }
     verdict = np.full(n, VERDICTS.index("unresolved"), dtype=np.int8)
     reasons: list[list[str]] = [[] for _ in range(n)]
