@@ -48,6 +48,7 @@ References
 
 from __future__ import annotations
 
+import threading
 import warnings
 from dataclasses import dataclass, field
 
@@ -535,7 +536,49 @@ def _sensor_row(model: mujoco.MjModel, data: mujoco.MjData, s: int) -> np.ndarra
     return _moment_row(model, data, obj)  # actuatorpos: actuator length = gear * transmission length
 
 
-def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None) -> Linearization:
+#: One scratch ``MjData`` per thread, reused for the next model of the same layout.
+_SCRATCH = threading.local()
+#: The size fields of ``MjModel`` (``nq``, ``nv``, ..., ``nbuffer``, ``narena``): equal sizes, equal data layout.
+_SIZE_FIELDS: tuple[str, ...] = ()
+
+
+def _layout(model: mujoco.MjModel) -> tuple:
+    """What fixes an ``MjData``'s layout: MuJoCo's compilation signature and every size of the model."""
+    global _SIZE_FIELDS
+    if not _SIZE_FIELDS:
+        _SIZE_FIELDS = tuple(sorted(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int)))
+    return (int(model.signature),) + tuple(getattr(model, a) for a in _SIZE_FIELDS)
+
+
+def _scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
+    """An ``MjData`` for ``model`` in the state ``mujoco.MjData(model)`` starts in, reused when it can be.
+
+    A fresh ``MjData`` and its first ``mj_forward`` cost about 0.9 ms (the
+    Python wrapper's views and the first touch of its arena), more than the
+    rest of a small model's linearisation; ``mj_resetData`` costs 3 us. The
+    data of a model with the same sizes has the same layout (the sparsity
+    patterns of M and of the tendon Jacobians live in the model, the others
+    are rebuilt by every ``mj_forward``; MuJoCo's batch runs models of one
+    layout on one data the same way), and ``mj_resetData(model, data)`` writes
+    every state field from ``model`` as ``mj_makeData`` does: the
+    linearisation is bit-identical to one on a fresh ``MjData``
+    (``reuse_data=False``, tested). One per thread: a data is never shared
+    between threads.
+    """
+    key = _layout(model)
+    held = getattr(_SCRATCH, "held", None)
+    if held is not None and held[0] == key:
+        data = held[1]
+        mujoco.mj_resetData(model, data)
+        return data
+    data = mujoco.MjData(model)
+    _SCRATCH.held = (key, data)
+    return data
+
+
+def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None, *,
+               reuse_data: bool = True) -> Linearization:
+    """The linearisation; ``reuse_data=False`` is the twin on a fresh ``MjData`` (see :func:`_scratch_data`)."""
     if not isinstance(model, mujoco.MjModel):
         raise ModelError(
             f"expected a compiled mujoco.MjModel, got {type(model).__name__}: use physzeros.physics.mjcf.load_model"
@@ -547,7 +590,7 @@ def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None) 
     _check_sensor(model, sel.sensor_id, sel.sensor)
     reasons = _structural_nonlinearities(model)
 
-    data = mujoco.MjData(model)
+    data = _scratch_data(model) if reuse_data else mujoco.MjData(model)
     q0 = np.array(model.qpos0, dtype=float)
     data.ctrl[:] = 0.0
     K, f0, linear_fd, asym = _stiffness(model, data, q0)
