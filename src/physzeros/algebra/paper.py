@@ -371,12 +371,12 @@ def classify_by_roots(kappa, eta, alpha_v) -> np.ndarray:
     return out.reshape(shape)
 
 
-def _why_not(model: ModalModel) -> str | None:
+def _why_not(model: ModalModel, minimal: ModalModel | None = None) -> str | None:
     full = model
     gone = model.cancelled_omegas()  # the one rule for a zero residue (each against its own scale, if it has one)
     if full.has_rigid_body_mode and gone.size and gone[0] == 0.0:
         return "the rigid-body residue alpha_R is zero (the input cannot move the centre of mass, or the sensor cannot see it): G has no 1/s^2 term"
-    m = model.minimal()
+    m = model.minimal() if minimal is None else minimal
     if not m.has_rigid_body_mode:
         if full.n_modes and not full.has_rigid_body_mode:
             return f"the lowest mode is not rigid-body (omega = {full.omegas[0]:.6g} rad/s > 0): no closed-form case table"
@@ -387,8 +387,11 @@ def _why_not(model: ModalModel) -> str | None:
     return None
 
 
-def paper_view(model: ModalModel) -> PaperView:
+def paper_view(model: ModalModel, *, minimal: ModalModel | None = None) -> PaperView:
     """The paper's view of ``model``.
+
+    ``minimal`` is ``model.minimal()`` when the caller has it already (it is
+    then not computed again here).
 
     Raises
     ------
@@ -396,10 +399,10 @@ def paper_view(model: ModalModel) -> PaperView:
         The minimal form is not three modes with one rigid-body mode and a
         nonzero rigid-body residue; the message says which.
     """
-    reason = _why_not(model)
+    reason = _why_not(model, minimal)
     if reason is not None:
         raise NotPaperSystemError(reason)
-    m = model.minimal()
+    m = model.minimal() if minimal is None else minimal
     aR, au, av = (float(x) for x in m.residues)
     flipped = aR < 0
     alpha_u, alpha_v = au / aR, av / aR

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 from dataclasses import dataclass
@@ -50,6 +51,11 @@ class Analysis:
     paper_reason: str | None
     damped: DampedAnalysis | None = None
 
+    @functools.cached_property
+    def minimal(self) -> ModalModel:
+        """``modal.minimal()``, computed once (the design, the paper's view and the comparison all read it)."""
+        return self.modal.minimal()
+
     @property
     def actuator(self) -> str:
         return self.linearization.actuator
@@ -94,12 +100,15 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
         warnings.simplefilter("ignore", LinearizationWarning)
         lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+    minimal = modal.minimal()  # raises where paper_view's own first reduction would, with the same message
     try:
-        view, reason = paper_view(modal), None
+        view, reason = paper_view(modal, minimal=minimal), None
     except NotPaperSystemError as exc:
         view, reason = None, str(exc)
     damped = damped_analysis(lin.M, lin.C, lin.K, lin.b, lin.c) if lin.damped else None
-    return Analysis(model_name=name, linearization=lin, modal=modal, paper=view, paper_reason=reason, damped=damped)
+    out = Analysis(model_name=name, linearization=lin, modal=modal, paper=view, paper_reason=reason, damped=damped)
+    out.__dict__["minimal"] = minimal  # the cached property's value, computed once above
+    return out
 
 
 def analyze(path: str | os.PathLike, *, actuator: str | None = None, sensor: str | None = None) -> Analysis:

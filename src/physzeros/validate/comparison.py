@@ -132,6 +132,7 @@ def compare(
     *,
     paper: PaperView | None = None,
     tolerances: Tolerances = Tolerances(),
+    minimal: ModalModel | None = None,
 ) -> Comparison:
     """Compare the analytic modal model ``truth`` with ``identification``.
 
@@ -147,13 +148,15 @@ def compare(
         alpha_v is near a boundary.
     tolerances : Tolerances
         What counts as agreement.
+    minimal : ModalModel, optional
+        ``truth.minimal()``, when the caller has it already (not computed again).
 
     Returns
     -------
     Comparison
     """
     tol = tolerances
-    true = truth.minimal()
+    true = truth.minimal() if minimal is None else minimal
     ident = identification
     got = ident.model
     reasons: list[str] = []

@@ -172,7 +172,8 @@ def validation_of(analysis: Analysis, response: Response, identification: Identi
     an unresolved verdict); ``coordinates`` is the size of the absolute
     coordinates the record was computed from (m or rad; sets its rounding floor).
     """
-    c: Comparison = compare(analysis.modal, identification, paper=analysis.paper, tolerances=tolerances)
+    c: Comparison = compare(analysis.modal, identification, paper=analysis.paper, tolerances=tolerances,
+                            minimal=analysis.minimal)
     y_fit = identification.response(response.u)
     verdict, reasons, r_a = decide(analysis.modal, c, response, identification, y_fit=y_fit,
                                    superposition=superposition, limits=limits, coordinates=coordinates)
@@ -532,7 +533,7 @@ def design(
     """
     from physzeros.physics.simulate import geometry, linear_by_construction
 
-    modal = analysis.modal.minimal()
+    modal = analysis.minimal
     omegas = modal.omegas
     if omegas.size == 0 or not np.any(omegas > 0):
         raise InputError(
