@@ -20,9 +20,11 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     CPU time per validation (this process and the workers) and the 1-minute
     load average (other processes on the machine share its cores); and issue 12's goal 1,
     the time on 2 workers over MuJoCo's stepping time of the same records on 2 cores
-    (target <= 2). Each worker count runs twice, the chunk's records identified in one
-    batch (``identify_many``, "b") and one by one (its twin), the four settings
-    interleaved round by round (medians of R rounds after a warm-up round);
+    (target <= 2). Each worker count runs three times: the chunk's records identified in one
+    batch (``identify_many``, "b"), one by one (its twin), and batched on the old path
+    ("bo", :func:`old_path`: a fresh ``MjData`` per linearisation and the analytic
+    minimal form recomputed at each use, the twins of the per-model reuse), the six
+    settings interleaved round by round (medians of R rounds after a warm-up round);
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
@@ -30,11 +32,37 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     (three records in one batch, more tries when one fails) against one plain
     record, and the whole validation; and the longer records that resolve
     close modes, lift a stiff mode or cover a long chain (steps, ms, verdict).
+
+Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
+omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
+the new in one process at load 2.7, 2-core machine:
+
+==============================  ==============  ==============
+stage                           old path        new path
+==============================  ==============  ==============
+linearisation (analyze_mjmodel) 3.02 (29.7 %)   1.69 (23.5 %)
+experiment design               1.19 (11.8 %)   0.58 (8.0 %)
+simulation                      1.40 (13.8 %)   0.99 (13.8 %)
+identification                  2.07 (20.4 %)   1.66 (23.2 %)
+comparison and verdict          2.43 (24.0 %)   2.23 (31.1 %)
+total                           10.14           7.16
+==============================  ==============  ==============
+
+The linearisation's fresh ``MjData`` and its first ``mj_forward`` cost 0.9 ms
+(the wrapper's views and the first touch of its arena) of a 2 ms analysis; the
+minimal form of the analytic model was computed four times per validation. The
+remaining per-model work is spread thin (numpy reductions over model fields,
+from_matrices 0.17 ms, paper_view 0.11 ms, the simulation's model copy 0.25 ms).
+On 2 workers the CPU per validation is 3-4 ms above 1 worker's: each call forks
+a fresh pool, and the copy-on-write faults of both processes after the fork
+cost more than the fork itself (an empty pool: 14 ms wall, 20 ms CPU; a kept
+pool measured 14 % less wall time on 200 chains at load 3.3, not built here).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import os
 import time
@@ -165,6 +193,30 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+@contextlib.contextmanager
+def old_path(on: bool):
+    """The validation as it was before the per-model reuse (the twin path), when ``on``.
+
+    A fresh ``MjData`` for every linearisation (``reuse_data=False``'s), and the
+    analytic model's minimal form recomputed wherever it is read (in the design,
+    the paper's view and the comparison) instead of once per analysis. Set before
+    the pool forks, so the workers run it too; the results are the same bits.
+    """
+    import physzeros.physics.linearize as lz
+    from physzeros.physics.analysis import Analysis
+
+    if not on:
+        yield
+        return
+    scratch, cached = lz._scratch_data, Analysis.__dict__["minimal"]
+    lz._scratch_data = lambda model: mujoco.MjData(model)
+    Analysis.minimal = property(lambda self: self.modal.minimal())  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        lz._scratch_data, Analysis.minimal = scratch, cached
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     models = []
     for m in random_chains(n):
@@ -182,36 +234,41 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
-    print("workers: 'b' = the chunk's records identified in one batch (identify_many), else one by one (its twin)")
+    print("workers: 'b' = the chunk's records identified in one batch (identify_many), else one by one (its twin); "
+          "'o' = batched on the old path (a fresh MjData per linearisation, the minimal form recomputed at each use)")
     print(f"{'workers':>7s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} {'vs loop':>8s} {'== loop':>8s} "
           f"{'CPU ms':>8s} {'load':>5s}")
     # the four settings interleaved, one call each per round (the first round a warm-up, not counted), so that
     # the other processes' load falls on all of them alike; medians over the rounds
-    settings = ((1, False), (1, True), (2, False), (2, True))
+    settings = ((1, False, False), (1, True, True), (1, True, False), (2, False, False), (2, True, True),
+                (2, True, False))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
     for rnd in range(repeat + 1):
-        for workers, batch in settings:
-            cpu0, t0 = cpu_seconds(), time.perf_counter()
-            outs[workers, batch] = validate_many(models, names=names, periods=periods, workers=workers, batch=batch)
-            if rnd:
-                walls[workers, batch].append(time.perf_counter() - t0)
-                cpus[workers, batch].append(cpu_seconds() - cpu0)  # this process and its workers
-    for workers, batch in settings:
-        t, cpu, out = float(np.median(walls[workers, batch])), float(np.median(cpus[workers, batch])), outs[workers, batch]
-        same = all(np.array_equal(a.identified.omegas, b.identified.omegas)
+        for key in settings:
+            workers, batch, old = key
+            with old_path(old):
+                cpu0, t0 = cpu_seconds(), time.perf_counter()
+                outs[key] = validate_many(models, names=names, periods=periods, workers=workers, batch=batch)
+                if rnd:
+                    walls[key].append(time.perf_counter() - t0)
+                    cpus[key].append(cpu_seconds() - cpu0)  # this process and its workers
+    for key in settings:
+        workers, batch, old = key
+        t, cpu, out = float(np.median(walls[key])), float(np.median(cpus[key])), outs[key]
+        same = all(a.errors == b.errors and a.verdict == b.verdict and np.array_equal(a.identified.omegas, b.identified.omegas)
                    and np.array_equal(a.identified.residues, b.identified.residues)
                    and np.array_equal(a.response.y, b.response.y) for a, b in zip(out, loop))
         agree = sum(v.agree for v in out)
         share = t_step / (t * workers)  # of the core-time the workers had
-        print(f"{workers:5d}{'b' if batch else ' '} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
+        print(f"{workers:4d}{'b' if batch else ' '}{'o' if old else ' '} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
               f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
         if workers == 2:
             # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
             # cores (its one-thread time over the 2 workers)
             ratio = t / (t_step / workers)
-            print(f"issue 12 goal 1 ({'batched' if batch else 'one by one'}): time / MuJoCo stepping on {workers} "
+            print(f"issue 12 goal 1 ({'batched' if batch else 'one by one'}{', old path' if old else ''}): time / MuJoCo stepping on {workers} "
                   f"cores = {ratio:.2f} (target <= 2: "
                   f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
                   f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
