@@ -79,6 +79,9 @@ def check(model, M, K, b, c, collocated, label):
         gone = model.cancelled_omegas()
         mm = model.minimal()
         zeros = model.zeros()
+        undecided = model.undecided() if hasattr(model, "undecided") else None
+        if undecided is not None:  # what analyze refuses and placement records as undecided
+            raise ModelError(undecided)
     except ModelError as exc:
         return "refused", str(exc), 0.0
     exact = exact_S_roots(M, K, b, c)

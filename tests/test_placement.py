@@ -237,6 +237,13 @@ def _mp_key(p):
 
 def test_ranking_minimum_phase_first_then_margin(graded_scan):
     assert [p.rank for p in graded_scan] == list(range(1, len(graded_scan) + 1))
+    # placements double precision cannot type (a double root at a break-away, lambda = 0.6 here)
+    # rank after all the others, with their reason
+    decided = [p.undecided is None for p in graded_scan]
+    n_dec = sum(decided)
+    assert all(decided[:n_dec]) and not any(decided[n_dec:])
+    assert all(p.structure == ("UNDECIDED",) and "cannot decide" in p.advice for p in graded_scan[n_dec:])
+    graded_scan = graded_scan[:n_dec]
     nmp = [p.nmp for p in graded_scan]
     first_nmp = nmp.index(True)
     assert not any(nmp[:first_nmp]) and all(nmp[first_nmp:])

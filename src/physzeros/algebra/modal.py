@@ -52,7 +52,7 @@ References
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -64,6 +64,7 @@ __all__ = [
     "ZERO_TYPES",
     "ORIGIN",
     "ALL_ZERO_TYPES",
+    "UNDECIDED",
     "STRUCTURE_KINDS",
     "Zero",
     "ModalModel",
@@ -80,6 +81,12 @@ __all__ = [
     "NETWORK_RTOL",
     "spring_network",
     "modes_of",
+    "SpringTree",
+    "spring_tree",
+    "tree_S_roots",
+    "undecided_roots",
+    "STRUCTURE_RTOL",
+    "TWIN_RTOL",
 ]
 
 #: The five zero types of the paper's Fig. 1.
@@ -90,6 +97,9 @@ ZERO_TYPES = ("MMP", "RMP", "RNMP", "CMP", "CNMP")
 ORIGIN = "ORIGIN"
 #: Every type a :class:`Zero` can have: the paper's five and ORIGIN.
 ALL_ZERO_TYPES = ZERO_TYPES + (ORIGIN,)
+#: The type (and structure entry) of zeros whose type double precision leaves
+#: open (:meth:`ModalModel.undecided`); a placement scan records them with it.
+UNDECIDED = "UNDECIDED"
 #: One entry of a structure: a root of N(S) (a pair) or a conjugate pair of roots (a quartet).
 STRUCTURE_KINDS = ("CMP-CNMP", "MMP", "ORIGIN", "RMP-RNMP")
 
@@ -551,6 +561,13 @@ def pencil_S_roots(
         C = np.diag(d) - (2.0 / vv) * (np.outer(v, Dv) + np.outer(Dv, v)) + (4.0 * vDv / vv**2) * np.outer(v, v)
         S = _secular_refine(lam, np.abs(al), scipy.linalg.eigvalsh(C[1:, 1:])).astype(complex)
     else:
+        # the roots do not depend on the scale of the residues (N scales with them), but QZ's
+        # backward error is relative to the pencil's norm: residues far below the omega^2 (a gear
+        # of 1e-12) are then lost in it (roots off by O(1) at a spring ratio of 1e10); scaling z so
+        # that max z^2 = max omega^2 keeps both in the norm
+        top_lam, top_z = float(np.max(lam)), float(np.max(z))
+        if top_lam > 0.0 and top_z > 0.0:
+            z = z * (math.sqrt(top_lam) / top_z)
         Jz = sgn * z
         A = np.zeros((n + 1, n + 1))
         A[:n, :n] = np.diag(-sgn * lam)
@@ -748,6 +765,24 @@ def _check_weak_couplings(K: np.ndarray, groups: list[list[int]], free: list[lis
                 )
 
 
+def _edge_svd(Gt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values and left singular vectors of the edge matrix ``Gt`` (n x edges), by LAPACK's ``dgejsv``.
+
+    The one home of the accurate solve of :func:`modes_of` and :func:`tree_S_roots`:
+    relative accuracy whatever the spread of the springs (column scaling).
+    """
+    from scipy.linalg.lapack import dgejsv
+
+    n = Gt.shape[0]
+    if Gt.shape[1] <= n:  # a forest, or as many springs as DoFs: tall, columns scaled by sqrt(k)
+        sva, u, _, work, _, info = dgejsv(Gt, joba=4, jobu=0, jobv=3, jobr=0, jobt=0, jobp=0)
+    else:  # loops: the transpose is tall with rows scaled by sqrt(k), which dgejsv's row pivoting handles
+        sva, _, u, work, _, info = dgejsv(np.ascontiguousarray(Gt.T), joba=4, jobu=3, jobv=0, jobr=0, jobt=0, jobp=1)
+    if info != 0:  # pragma: no cover - dgejsv fails only on invalid arguments
+        raise ModelError(f"the Jacobi SVD of the springs failed (LAPACK info {info})")
+    return sva * (work[0] / work[1]), u
+
+
 def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) -> tuple[np.ndarray, np.ndarray]:
     r"""Frequencies (rad/s, ascending) and M-orthonormal mode shapes of :math:`K\phi = \omega^2 M\phi`.
 
@@ -828,15 +863,7 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
         cols.append(np.sqrt(g) * v)
     Bt = np.column_stack(cols)
     Gt = scipy.linalg.solve_triangular(L, Bt, lower=True)
-    from scipy.linalg.lapack import dgejsv
-
-    if Gt.shape[1] <= n:  # a forest, or as many springs as DoFs: tall, columns scaled by sqrt(k)
-        sva, u, _, work, _, info = dgejsv(Gt, joba=4, jobu=0, jobv=3, jobr=0, jobt=0, jobp=0)
-    else:  # loops: the transpose is tall with rows scaled by sqrt(k), which dgejsv's row pivoting handles
-        sva, _, u, work, _, info = dgejsv(np.ascontiguousarray(Gt.T), joba=4, jobu=3, jobv=0, jobr=0, jobt=0, jobp=1)
-    if info != 0:  # pragma: no cover - dgejsv fails only on invalid arguments
-        raise ModelError(f"the Jacobi SVD of the springs failed (LAPACK info {info})")
-    sig = sva * (work[0] / work[1])
+    sig, u = _edge_svd(Gt)
     order = np.argsort(sig, kind="stable")[::-1][: n - r][::-1]  # the n - r flexible modes, ascending
     shapes = scipy.linalg.solve_triangular(L.T, u[:, order], lower=False)  # phi = L^-T u
     rigid_shapes = np.zeros((n, r))
@@ -847,6 +874,214 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
     rigid_shapes = scipy.linalg.solve_triangular(C, rigid_shapes.T, lower=True).T if r else rigid_shapes
     omegas = np.concatenate([np.zeros(r), sig[order]])
     return omegas, np.column_stack([rigid_shapes, shapes])
+
+
+#: A pole the minimal form cancels must match a root of the full numerator
+#: :math:`c^T\operatorname{adj}(K + SM)\,b` of :func:`tree_S_roots` to this
+#: fraction of :math:`\omega^2` (both are eigenvalues of spring networks from the
+#: Jacobi SVD, accurate to a few hundred ulp at any ratio); a pole that matches
+#: none means the two solves disagree on the model, and the structure is not used.
+STRUCTURE_RTOL = 1e-9
+#: Where the structure's roots (:meth:`ModalModel.with_structure`) and the
+#: pencil's or coefficients' agree (as many, all real, each within this
+#: fraction of its own size), the latter's bits are kept: the twins agree to
+#: about 1e-13 on well-conditioned chains, and the shipped models and results
+#: stay bit for bit what they were.
+TWIN_RTOL = 1e-10
+
+
+@dataclass(frozen=True)
+class SpringTree:
+    """A spring network without loops on a diagonal mass matrix (:func:`spring_tree`).
+
+    Attributes
+    ----------
+    masses : (n,) ndarray, kg
+        The diagonal of M.
+    edges : tuple of (i, j, k)
+        The springs, i < j, k > 0 (N/m); at most one path joins two DoFs.
+    grounds : tuple of (i, g)
+        Springs to ground, g > 0 (N/m).
+    """
+
+    masses: np.ndarray
+    edges: tuple
+    grounds: tuple
+
+
+def spring_tree(M: np.ndarray, K: np.ndarray) -> SpringTree | None:
+    """``(M, K)`` as a :class:`SpringTree`, or None when M is not diagonal or K is not a spring network without loops.
+
+    Chains of slide joints (the paper's system without its cross spring k13)
+    are trees; a cross spring closes a loop.
+    """
+    M = np.asarray(M, dtype=float)
+    K = np.asarray(K, dtype=float)
+    n = M.shape[0]
+    d = np.diag(M).copy()
+    if np.any(M - np.diag(d)) or np.any(d <= 0):
+        return None
+    net = spring_network(K)
+    if net is None:
+        return None
+    edges, grounds = net
+    if len(edges) != n - len(_components(n, edges)):
+        return None  # a loop
+    return SpringTree(masses=_readonly(d), edges=tuple(edges), grounds=tuple(grounds))
+
+
+def _network_lambdas(m: np.ndarray, edges, grounds) -> np.ndarray:
+    r"""Eigenvalues :math:`\omega^2` (ascending) of a spring network on masses ``m``; 0 exactly for each free group."""
+    n = m.size
+    r = sum(1 for g in _components(n, edges) if not any(i in g for i, _ in grounds))
+    if r == n:
+        return np.zeros(n)
+    cols = []
+    for i, j, k in edges:
+        v = np.zeros(n)
+        v[i], v[j] = -1.0, 1.0
+        cols.append(np.sqrt(k) * v)
+    for i, g in grounds:
+        v = np.zeros(n)
+        v[i] = 1.0
+        cols.append(np.sqrt(g) * v)
+    Gt = np.column_stack(cols) / np.sqrt(m)[:, None]  # L^-1 B^T diag(sqrt k), L = M^1/2
+    sig, _ = _edge_svd(Gt)
+    sig = np.sort(sig)[::-1][: n - r]
+    return np.concatenate([np.zeros(r), np.sort(sig**2)])
+
+
+def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
+    r"""All roots of :math:`c^T\operatorname{adj}(K + SM)\,b` for a force on DoF i and a sensor on DoF j of a tree.
+
+    For a matrix whose off-diagonal pattern is a tree (here :math:`K + SM`,
+    M diagonal), the cofactor expansion along the unique path P from i to j
+    gives [1]_
+
+    .. math::
+
+        \operatorname{adj}(K + SM)_{ji} = (-1)^{|P|-1}\prod_{(u,v) \in P}(K_{uv})
+            \det\big((K + SM)_{V \setminus P}\big)
+          = \prod_{(u,v) \in P} k_{uv}\;\prod_{T} \det(K_T + S M_T),
+
+    (:math:`K_{uv} = -k_{uv}`), the last product over the sub-networks T left
+    when the path's DoFs are removed, each clamped where it hung off the path
+    (the spring to the path becomes a spring to ground). So the roots are
+    :math:`S = -\omega^2` for every frequency of those clamped sub-networks: real
+    and negative (MMP zeros, or none when P covers the tree), computed by the
+    Jacobi SVD of their edge matrices (:func:`modes_of`'s accurate path), to a
+    few ulp of each root whatever the ratios of masses and springs. Collocated
+    (i = j): the network clamped at i, whose frequencies interlace the poles.
+
+    Returns
+    -------
+    (n - |P|,) complex ndarray or None
+        Real (imag exactly 0), ascending; roots of poles that cancel are
+        included (they are frequencies of both the model and a sub-network).
+        None when i and j are not connected (G = 0).
+
+    References
+    ----------
+    .. [1] docs/theory.md, sections 3-4 (the clamped-chain zeros of a serial
+       chain); the expansion is the standard one of the determinant of a
+       matrix with an acyclic pattern (each term of the Leibniz sum is a set
+       of disjoint cycles of the graph, which for a tree are edges and fixed points).
+    """
+    n = tree.masses.size
+    adj: dict[int, list[int]] = {v: [] for v in range(n)}
+    for a, b_, _ in tree.edges:
+        adj[a].append(b_)
+        adj[b_].append(a)
+    parent = {i: -1}
+    queue = [i]
+    while queue:
+        v = queue.pop()
+        for w in adj[v]:
+            if w not in parent:
+                parent[w] = v
+                queue.append(w)
+    if j not in parent:
+        return None
+    path = set()
+    v = j
+    while v != -1:
+        path.add(v)
+        v = parent[v]
+    rest = [v for v in range(n) if v not in path]
+    local = {v: t for t, v in enumerate(rest)}
+    sub = [(local[a], local[b_], k) for a, b_, k in tree.edges if a in local and b_ in local]
+    clamp = [(local[v], g) for v, g in tree.grounds if v in local]
+    clamp += [(local[b_] if a in path else local[a], k) for a, b_, k in tree.edges if (a in path) != (b_ in path)]
+    m = tree.masses[rest]
+    lams = [np.zeros(0)]
+    for g in _components(len(rest), sub):
+        idx = {v: t for t, v in enumerate(g)}
+        e = [(idx[a], idx[b_], k) for a, b_, k in sub if a in idx]
+        gr = [(idx[v], k) for v, k in clamp if v in idx]
+        lams.append(_network_lambdas(m[g], e, gr))
+    return np.sort(-np.concatenate(lams)).astype(complex)
+
+
+def _point(v: np.ndarray) -> int | None:
+    nz = np.flatnonzero(v)
+    return int(nz[0]) if nz.size == 1 else None
+
+
+def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
+    r"""Why rounding leaves the type or existence of a root of N(S) undecided, or None.
+
+    With :math:`\delta_k` = :data:`ROUNDING_MULTIPLE` times the first-order
+    bound of :func:`S_root_errors` plus the pencil's backward error (``4 n eps``
+    times the largest :math:`\omega^2`, absolute), a root is undecided when
+
+    - it is real and :math:`\delta_k \ge |S_k|`: it may be on either side of 0
+      (MMP or RMP-RNMP), or anywhere up to twice its size;
+    - it is complex and :math:`\delta_k \ge |\operatorname{Im} S_k|`: it may be
+      a pair of real roots (a CMP-CNMP quartet or two real pairs);
+    - it is real and within :math:`\delta_k + \delta_l` of another real root:
+      the two may be a complex pair.
+
+    A root at the origin (decided by the origin test) and a model whose
+    residues have one sign (its roots are real and interlace the poles by
+    Cauchy's theorem, :func:`pencil_S_roots`) are never undecided.
+    """
+    al = np.asarray(residues, dtype=float)
+    S = np.asarray(S_roots, dtype=complex)
+    if S.size == 0 or np.all(al > 0) or np.all(al < 0):
+        return None
+    # the data's rounding, plus the pencil's backward error (a few ulp of its norm, the largest
+    # omega^2, on every entry: it is not relative to each mode's own omega^2)
+    lam = np.asarray(omegas, dtype=float) ** 2
+    solver = 4.0 * lam.size * np.finfo(float).eps * float(np.max(lam, initial=0.0))
+    err = ROUNDING_MULTIPLE * (S_root_errors(omegas, al, residue_errors, S) + solver)
+
+    def at(x: complex) -> str:
+        return f"S = {x.real:.6g}" + (f"{x.imag:+.3g}j" if x.imag else "")
+
+    for k in range(S.size):
+        x = complex(S[k])
+        if x == 0:
+            continue
+        if x.imag == 0 and err[k] >= abs(x.real):
+            return (f"double precision cannot decide the zero pair at {at(x)}: its rounding bound {err[k]:.2g} "
+                    "reaches its distance from 0, so its type (MMP or RMP-RNMP) and even its existence are "
+                    "open; the masses, springs or weights span too many orders of magnitude for this "
+                    "actuator/sensor pair: rescale them or use a point actuator and sensor on a chain")
+        if x.imag != 0 and err[k] >= abs(x.imag):
+            return (f"double precision cannot decide the zeros at {at(x)}: its rounding bound {err[k]:.2g} "
+                    "reaches its imaginary part, so it may be a CMP-CNMP quartet or two real pairs; the "
+                    "modes are too close or the ratios too extreme for this actuator/sensor pair: change "
+                    "them or use a point actuator and sensor on a chain")
+    real = [k for k in range(S.size) if S[k].imag == 0 and S[k] != 0]
+    real.sort(key=lambda k: S[k].real)
+    for a, b_ in zip(real, real[1:]):
+        if abs(S[b_].real - S[a].real) <= err[a] + err[b_]:
+            return (f"double precision cannot decide the zero pairs at {at(complex(S[a]))} and "
+                    f"{at(complex(S[b_]))}: their rounding bounds ({err[a]:.2g}, {err[b_]:.2g}) overlap, so "
+                    "they may be two MMP or RMP-RNMP pairs or one CMP-CNMP quartet; the modes are too close "
+                    "or the ratios too extreme for this actuator/sensor pair: change them or use a point "
+                    "actuator and sensor on a chain")
+    return None
 
 
 #: A mode with a rounding bound (:attr:`ModalModel.residue_errors`) cancels when
@@ -1020,6 +1255,17 @@ class ModalModel:
         and the residue lies within it of that threshold, double precision
         cannot decide whether the mode cancels: :meth:`minimal` raises
         :class:`~physzeros.errors.ModelError`. None: not checked.
+    structural_roots : (d,) complex ndarray or None
+        The roots of N(S) of the minimal form as the model's structure decides
+        them (:meth:`with_structure`: a tree of springs driven and sensed at
+        single DoFs, whose zeros are frequencies of clamped sub-networks);
+        :meth:`S_roots` returns them, and they are never undecided
+        (:meth:`undecided`). None: the roots come from the modes and residues.
+    structural_keep : (n_modes,) bool ndarray or None
+        Which modes stay in G as the structure decides it (a pole cancels when
+        it is a root of the full numerator), where that differs from the
+        rounding rules of :meth:`minimal` (a mode observable to 1e-12 of its
+        scale through a 1e12 N/m spring is real); :meth:`minimal` keeps these.
 
     Construction sorts the modes by frequency and makes the arrays read-only.
     Models from :meth:`from_matrices` and :meth:`from_modes` carry both
@@ -1030,6 +1276,8 @@ class ModalModel:
     residues: np.ndarray
     residue_scales: np.ndarray | None = None
     residue_errors: np.ndarray | None = None
+    structural_roots: np.ndarray | None = None
+    structural_keep: np.ndarray | None = None
 
     def __post_init__(self):
         om = np.atleast_1d(np.asarray(self.omegas, dtype=float))
@@ -1053,6 +1301,16 @@ class ModalModel:
             if v.shape != om.shape or not np.all(np.isfinite(v)) or np.any(v < 0):
                 raise InputError(f"{field} must be finite, >= 0 and one per mode ({om.size}), got {v!r}")
             object.__setattr__(self, field, _readonly(v[order]))
+        if self.structural_roots is not None:
+            r = np.atleast_1d(np.asarray(self.structural_roots, dtype=complex))
+            if r.ndim != 1 or not np.all(np.isfinite(r)):
+                raise InputError(f"structural_roots must be a finite 1-D array, got {r!r}")
+            object.__setattr__(self, "structural_roots", _readonly(r, dtype=complex))
+        if self.structural_keep is not None:
+            kp = np.atleast_1d(np.asarray(self.structural_keep, dtype=bool))
+            if kp.shape != om.shape:
+                raise InputError(f"structural_keep must have one entry per mode ({om.size}), got {kp!r}")
+            object.__setattr__(self, "structural_keep", _readonly(kp[order], dtype=bool))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -1092,7 +1350,71 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
-        return cls.from_modes(omegas, phi, b, c)
+        return cls.from_modes(omegas, phi, b, c).with_structure(spring_tree(M, K), b, c)
+
+    def with_structure(self, tree: SpringTree | None, b, c) -> "ModalModel":
+        r"""This model with :attr:`structural_roots` from a spring tree, where the structure decides them.
+
+        Applies when ``tree`` is given and ``b``, ``c`` each have one nonzero
+        entry (a point force on DoF i, a point sensor on DoF j): the roots of
+        the full numerator are the frequencies of the sub-networks off the path
+        from i to j (:func:`tree_S_roots`), accurate to a few ulp whatever the
+        ratios, where N(S)'s leading coefficients from the residues cancel (a
+        1e-12 kg mass between i and j). Each pole :meth:`minimal` removes takes
+        away the root on it (:data:`STRUCTURE_RTOL`). Where the roots of the
+        modes and residues agree with these (:data:`TWIN_RTOL`), their bits
+        are kept. Otherwise (no tree, other weights, a removed pole that is no
+        root, an undecided cancellation) the model is returned as it is.
+
+        Parameters
+        ----------
+        tree : SpringTree or None
+            :func:`spring_tree` of the model's M and K.
+        b, c : (n,) arrays
+            The actuator and sensor weights the model was built with.
+        """
+        b = np.asarray(b, dtype=float).ravel()
+        c = np.asarray(c, dtype=float).ravel()
+        i, j = _point(b), _point(c)
+        if tree is None or i is None or j is None or self.residue_errors is None or b.size != tree.masses.size:
+            return self
+        full = tree_S_roots(tree, i, j)
+        if full is None:
+            return self
+        # which poles cancel, by structure: a group of m equal frequencies leaves m - 1 roots of the
+        # full numerator on it when it stays in G, m when it cancels (its factor is in both N and D)
+        roots = full.real.tolist()
+        keep = np.ones(self.n_modes, dtype=bool)
+        for g in self._groups(OMEGA_RTOL):
+            lam = float(self.omegas[g[0]]) ** 2
+            on = [k for k, r in enumerate(roots) if abs(r + lam) <= STRUCTURE_RTOL * lam]
+            on.sort(key=lambda k: abs(roots[k] + lam))
+            if len(on) < len(g) - 1:
+                return self  # the two solves disagree on this model: no structural answer
+            cancels = len(on) >= len(g)
+            # a pole that stays in G but whose residue is 0.0 in double precision (a mode 1e-17 of
+            # its scale observable through the stiffest spring) is left out of the minimal form: its
+            # zeros are still the structure's, but no residue of it can be reported
+            keep[g] = not cancels and math.fsum(float(self.residues[k]) for k in g) != 0.0
+            for k in sorted(on[: len(g) if cancels else len(g) - 1], reverse=True):
+                roots.pop(k)
+        tree_roots = np.array(sorted(roots), dtype=complex)
+        try:
+            mm = self.minimal()
+            same = np.array_equal(np.sort(mm.omegas), np.sort(self.omegas[keep]))
+        except ModelError:
+            same = False  # rounding could not decide a cancellation; the structure does
+        if same:
+            try:
+                S = S_roots_of(mm.omegas, mm.residues, residue_errors=mm.residue_errors)
+            except ModelError:
+                S = None
+            if S is not None and S.size == tree_roots.size and np.all(S.imag == 0):
+                a, t = np.sort(S.real), np.sort(tree_roots.real)
+                if np.all(np.abs(a - t) <= TWIN_RTOL * np.abs(t)):
+                    return replace(self, structural_roots=S)
+            return replace(self, structural_roots=tree_roots)
+        return replace(self, structural_roots=tree_roots, structural_keep=keep)
 
     @classmethod
     def from_modes(cls, omegas, phi, b, c) -> "ModalModel":
@@ -1178,11 +1500,12 @@ class ModalModel:
         """
         groups, om, al, sc, er, keep = self._reduce(residue_rtol, omega_rtol)
         return ModalModel(
-            om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep]
+            om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep],
+            self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
         )
 
-    def _reduce(self, residue_rtol: float, omega_rtol: float):
-        """``(groups, omegas, residues, scales, errors, keep)`` of the merged modes, keep the indices :meth:`minimal` keeps."""
+    def _groups(self, omega_rtol: float) -> list[list[int]]:
+        """Indices of the modes whose frequencies merge (:meth:`minimal`), in order."""
         om_all = self.omegas.tolist()
         top = max(om_all) if om_all else 0.0
         groups: list[list[int]] = []
@@ -1195,6 +1518,12 @@ class ModalModel:
                 groups[-1].append(i)
             else:
                 groups.append([i])
+        return groups
+
+    def _reduce(self, residue_rtol: float, omega_rtol: float):
+        """``(groups, omegas, residues, scales, errors, keep)`` of the merged modes, keep the indices :meth:`minimal` keeps."""
+        om_all = self.omegas.tolist()
+        groups = self._groups(omega_rtol)
 
         def merged(v):
             if v is None:
@@ -1208,6 +1537,9 @@ class ModalModel:
             # the sum over a merged group is the residue of their invariant subspace: its rounding
             # depends on the gaps to the other groups, not on the tiny gap inside it
             er = _rounding_of_residues(om, sc)
+        if self.structural_keep is not None:  # decided by structure (with_structure)
+            keep = [k for k, g in enumerate(groups) if self.structural_keep[g[0]]]
+            return groups, om, al, sc, er, np.array(keep, dtype=int)
         if er is not None:
             thr = ROUNDING_MULTIPLE * er  # zero to rounding
         elif sc is not None:
@@ -1263,11 +1595,28 @@ class ModalModel:
         ``degree_rtol`` decides a drop of degree, ``origin_rtol`` (None: the
         same) a zero constant term (:func:`numerator_coefficients`).
         """
+        if self.structural_roots is not None and degree_rtol is None and origin_rtol is None:
+            return self.structural_roots.copy()
         m = self.minimal()
         S = S_roots_of(
             m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
         )
         return S
+
+    def undecided(self, S_roots: np.ndarray | None = None) -> str | None:
+        """Why double precision leaves a zero's type or existence open (:func:`undecided_roots`), or None.
+
+        Only for a model with rounding bounds (:attr:`residue_errors`) whose
+        roots do not come from its structure (:attr:`structural_roots`):
+        ``analyze`` refuses such a model with this reason, and
+        :func:`~physzeros.algebra.placement.scan_placements` records such a
+        placement as undecided. ``S_roots``: :meth:`S_roots`, when already computed.
+        """
+        if self.structural_roots is not None or self.residue_errors is None:
+            return None
+        m = self.minimal()
+        S = self.S_roots() if S_roots is None else S_roots
+        return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
 
     def zeros(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> tuple[Zero, ...]:
         """Transmission zeros of the minimal form, typed (see :func:`classify_roots`); tolerances as :meth:`S_roots`."""

@@ -56,7 +56,9 @@ then those without a closed-form margin; among equal margins, a drop of
 degree last); then NMP placements, fewer NMP zeros
 first, then smaller margin (closer to minimum phase). Ties are broken by
 collocation (a collocated placement first among equal minimum-phase margins),
-then by the label, then by scan order. Margins are compared at 9 significant digits, so
+then by the label, then by scan order. Placements whose zeros double precision
+cannot type (``Placement.undecided``, with the reason) rank after all others.
+Margins are compared at 9 significant digits, so
 mirror-image placements whose margins differ by rounding tie and fall back to
 the label.
 
@@ -80,8 +82,8 @@ from typing import Sequence
 import numpy as np
 
 from physzeros._checks import readonly as _readonly
-from physzeros.errors import InputError, NotPaperSystemError
-from physzeros.algebra.modal import ModalModel, classify_roots, structure_of_roots
+from physzeros.errors import InputError, ModelError, NotPaperSystemError
+from physzeros.algebra.modal import UNDECIDED, ModalModel, classify_roots, structure_of_roots
 from physzeros.algebra.paper import STRUCTURES, PaperView, classify_closed_form, paper_view
 
 __all__ = [
@@ -194,6 +196,13 @@ class Placement:
         Its value (normalised by alpha_R, like ``paper.alpha_v``).
     advice : str
         One line that follows from docs/theory.md, sections 3-4.
+    undecided : str or None
+        Why double precision cannot type this placement's zeros (a zero whose
+        rounding bound leaves its type or existence open,
+        :meth:`~physzeros.algebra.modal.ModalModel.undecided`, or a mode whose
+        cancellation it cannot decide); then ``structure`` is
+        ``("UNDECIDED",)``, ``nmp`` is False, the placement ranks last and
+        its JSON zeros have the type ``"UNDECIDED"``. None: decided.
     """
 
     rank: int
@@ -216,6 +225,7 @@ class Placement:
     margin_to: str | None
     margin_alpha_v: float | None
     advice: str
+    undecided: str | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "b", _readonly(self.b))
@@ -242,8 +252,14 @@ class Placement:
             "c": [float(x) for x in self.c],
             "collocated": self.collocated,
         }
-        d.update(self.modal.to_dict())
-        d["cancelled_omegas"] = [float(w) for w in self.modal.cancelled_omegas()]
+        if self.undecided is None:
+            d.update(self.modal.to_dict())
+            d["cancelled_omegas"] = [float(w) for w in self.modal.cancelled_omegas()]
+        else:
+            d["modes"] = [{"omega": float(w), "residue": float(a)} for w, a in zip(self.modal.omegas, self.modal.residues)]
+            d["zeros"] = [dict(z.to_dict(), type=UNDECIDED) for z in self._located]
+            d["structure"] = list(self.structure)
+            d["cancelled_omegas"] = None
         d.update(
             {
                 "nmp": self.nmp,
@@ -257,7 +273,17 @@ class Placement:
                 "advice": self.advice,
             }
         )
+        if self.undecided is not None:
+            d["undecided"] = self.undecided
         return d
+
+    @property
+    def _located(self) -> tuple:
+        """The zeros where the modes put them, for an undecided placement (untyped; empty if unknown)."""
+        try:
+            return classify_roots(self.modal.S_roots())
+        except ModelError:
+            return ()
 
 
 # ---------------------------------------------------------------- the margin
@@ -411,9 +437,21 @@ def _collocated(b: np.ndarray, c: np.ndarray) -> bool:
 
 def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kind, lam) -> Placement:
     """One placement; ``modes`` is ``(omegas, phi)`` of the chain, solved once for the whole scan."""
-    omegas, phi = modes
-    model = ModalModel.from_modes(omegas, phi, b, c)  # ModalModel.from_matrices, without re-solving
-    roots = model.S_roots()  # once: zeros and structure are both typed from them
+    omegas, phi, tree = modes
+    model = ModalModel.from_modes(omegas, phi, b, c).with_structure(tree, b, c)  # from_matrices, not re-solved
+    try:
+        roots = model.S_roots()  # once: zeros and structure are both typed from them
+        undecided = model.undecided(roots)
+    except ModelError as exc:  # a cancellation double precision cannot decide
+        undecided = str(exc)
+    if undecided is not None:
+        return Placement(
+            rank=0, label=label, actuator=actuator, sensor=sensor, actuator_kind=actuator_kind,
+            sensor_kind=sensor_kind, lam=lam, b=b, c=c, collocated=_collocated(b, c), modal=model,
+            structure=(UNDECIDED,), nmp=False, n_nmp_zeros=0, paper=None,
+            paper_reason="the zeros are undecided in double precision", margin=None, margin_to=None,
+            margin_alpha_v=None, advice=f"undecided: {undecided}", undecided=undecided,
+        )
     structure = structure_of_roots(roots)
     zeros = classify_roots(roots)
     n_nmp = sum(z.type in _NMP_TYPES for z in zeros)
@@ -453,14 +491,15 @@ def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kin
     )
 
 
-def _modes(M: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The chain's frequencies and mass-normalised shapes, as ModalModel.from_matrices solves them."""
-    from physzeros.algebra.modal import modes_of
+def _modes(M: np.ndarray, K: np.ndarray):
+    """The chain's frequencies, mass-normalised shapes and spring tree (or None), as ModalModel.from_matrices has them."""
+    from physzeros.algebra.modal import modes_of, spring_tree
 
     e = np.zeros(M.shape[0])
     e[0] = 1.0
     ModalModel.from_matrices(M, K, e, e)  # the same checks and errors (shapes, finite, definite)
-    return modes_of(M, K)
+    omegas, phi = modes_of(M, K)
+    return omegas, phi, spring_tree(M, K)
 
 
 def _scanned_sensors(n: int, lambdas: np.ndarray) -> list[tuple[str, str, float | None, np.ndarray]]:
@@ -592,6 +631,8 @@ def _rounded(x: float) -> float:
 
 
 def _rank_key(p: Placement, index: int) -> tuple:
+    if p.undecided is not None:  # neither minimum phase nor NMP in double precision: after both
+        return (2, p.label, index)
     m = p.margin
     drop = p.paper is not None and _degree_drop(p.paper)
     if not p.nmp:

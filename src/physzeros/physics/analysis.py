@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from physzeros.errors import InputError, LinearizationWarning, NotPaperSystemError
+from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPaperSystemError
 from physzeros.physics.linearize import Linearization, linearize
 from physzeros.physics.mjcf import load_model
 from physzeros.algebra.damping import DampedAnalysis, damped_analysis
@@ -94,6 +94,9 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
         warnings.simplefilter("ignore", LinearizationWarning)
         lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+    undecided = modal.undecided()  # a zero whose type rounding leaves open is not typed (issue 13)
+    if undecided is not None:
+        raise ModelError(undecided)
     try:
         view, reason = paper_view(modal), None
     except NotPaperSystemError as exc:
@@ -108,6 +111,8 @@ def analyze(path: str | os.PathLike, *, actuator: str | None = None, sensor: str
     Raises
     ------
     ModelError, UnsupportedModelError, SelectionError
-        See :func:`physzeros.physics.linearize.linearize`.
+        See :func:`physzeros.physics.linearize.linearize`; also a ModelError
+        when double precision leaves a zero's type or existence open
+        (:meth:`physzeros.algebra.modal.ModalModel.undecided`).
     """
     return analyze_mjmodel(load_model(path), name=Path(path).name, actuator=actuator, sensor=sensor)
