@@ -248,3 +248,171 @@ def test_sweep_rows_of_a_light_mass_chain_keep_their_zeros():
         want = "+".join(model.structure()) or "none"
         assert cols["structure"][i].as_py() == want, (i, cols["structure"][i], want)
     assert cols["structure"][0].as_py() == "MMP+MMP"  # was "none": no zeros
+
+
+# ------------------------------------------------------------------ point-to-point on spring trees
+from physzeros.algebra.modal import UNDECIDED, spring_tree, tree_S_roots  # noqa: E402
+
+
+def _chain(masses, springs):
+    Mx, Kx = chain_MK(masses, springs)
+    return np.array(Mx, dtype=float), np.array(Kx, dtype=float), (Mx, Kx)
+
+
+def _assert_tree_exact(model, exact_MK, b, c, rtol):
+    """The structural roots against the exact ones, to ``rtol`` relative each (no absolute slack)."""
+    assert model.structural_roots is not None
+    Mx, Kx = exact_MK
+    msg = match_zeros(model.S_roots(), exact_S_roots(Mx, Kx, b, c), _gone(model), rtol=rtol, atol=0.0,
+                      cancel_rtol=CANCEL_RTOL)
+    assert msg is None, msg
+
+
+def test_tree_numerator_is_the_product_of_the_clamped_sub_networks():
+    # the math check: c adj(K + S M) b of a tree is (springs on the path) x det of the sub-networks
+    # off it, clamped. Serial m1 -k12- m2 -k23- m3: force 1, sensor 2 leaves m3 on k23 (S = -k23/m3);
+    # force 1, sensor 3 leaves nothing (no zeros); collocated on 2 leaves m1 on k12 and m3 on k23
+    m, k = [1.0, 1.5, 2.0], [3.0, 5.0]
+    M, K, exact = _chain(m, k)
+    tree = spring_tree(M, K)
+    np.testing.assert_allclose(tree_S_roots(tree, 0, 1).real, [-k[1] / m[2]], rtol=4e-16)
+    assert tree_S_roots(tree, 0, 2).size == 0
+    np.testing.assert_allclose(np.sort(tree_S_roots(tree, 1, 1).real), np.sort([-k[0] / m[0], -k[1] / m[2]]), rtol=4e-16)
+    # a star (hub 0, leaves 1-3, a spring to ground on leaf 3): leaf 1 to leaf 2 leaves leaf 3 clamped
+    # to the hub and grounded, S = -(k03 + g3) / m3; the same against the exact adjugate
+    ms, ks, g3 = [2.0, 1.0, 3.0, 0.5], [7.0, 11.0, 13.0], 0.25
+    Ks = np.zeros((4, 4))
+    for leaf, kk in zip((1, 2, 3), ks):
+        Ks[np.ix_([0, leaf], [0, leaf])] += kk * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    Ks[3, 3] += g3
+    star = spring_tree(np.diag(ms), Ks)
+    np.testing.assert_allclose(tree_S_roots(star, 1, 2).real, [-(ks[2] + g3) / ms[3]], rtol=4e-16)
+    for i, j in [(1, 2), (0, 0), (1, 1), (0, 3), (3, 3)]:
+        b, c = np.eye(4)[i], np.eye(4)[j]
+        exact_roots = np.sort(exact_S_roots(np.diag(ms).tolist(), Ks.tolist(), b, c).real)
+        np.testing.assert_allclose(np.sort(tree_S_roots(star, i, j).real), exact_roots, rtol=1e-14)
+    # a loop (the paper's cross spring k13) or a coupled mass matrix is not a tree
+    K_loop = K + 0.5 * np.array([[1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 1.0]])
+    assert spring_tree(M, K_loop) is None
+    assert spring_tree(M + 0.1 * (np.ones((3, 3)) - np.eye(3)), K) is None
+
+
+#: Point-to-point chains that gave wrong zeros before (adversarial_extreme.py seeds 0 and 1): a zero
+#: missing, spurious, or far from the exact one, as N(S)'s leading coefficients cancel.
+_P2P = [
+    ([0.7869001483820701, 1.6499910235703514, 1.2190635446441824, 1.3236199086151508, 0.9401123853504252],
+     [1184867755547.2058, 0.5685689044186975, 1.7142794706048803, 1.861248385064201], 1, 3),
+    ([1.0352566294417016, 1.3525569357252647, 1.2552542086001213, 1.4399938570064368],
+     [0.6154200668419284, 1.6546853395496215, 6851034922.447306], 0, 3),
+    ([1.0158658788550545, 1.637826540827168e-12, 1.2403649891864987, 1.735847546891105, 1.02776417539619],
+     [1.1074339333236458, 0.9095621888997205, 1.5405400005545749, 1.8916182934135701], 0, 2),
+    ([1.6394457519668428e-06, 9.112597052982531, 0.00019648223133532],
+     [508622.70250938163, 1.9486181376843157e-05], 2, 1),
+    ([867.8946185051253, 45.99587795594492, 1.1527121685689983, 1.572150211578303e-06, 391838.4305534462],
+     [1.4508097953396704e-06, 2.134982055537719, 0.15126292503377042, 0.001389092434932937], 1, 4),
+    ([1.1077546202740118, 1.0559855359203483, 6.990414320888147e-13, 1.8029800752697875],
+     [1.0041608957228854, 1.4700366516695254, 1.2757482183517632], 3, 1),
+]
+
+
+@pytest.mark.parametrize("masses, springs, i, j", _P2P)
+def test_point_to_point_through_an_extreme_ratio_is_exact(masses, springs, i, j):
+    M, K, exact = _chain(masses, springs)
+    n = len(masses)
+    b, c = np.eye(n)[i], np.eye(n)[j]
+    model = ModalModel.from_matrices(M, K, b, c)
+    # the clamped sub-networks' frequencies from the Jacobi SVD: a few ulp each (1e-13 leaves room
+    # for the ratio of their sizes to the stiffest spring's)
+    _assert_tree_exact(model, exact, b, c, rtol=1e-13)
+    assert all(z.type == "MMP" for z in model.zeros())
+    assert model.undecided() is None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_tree_roots_are_the_twin_of_the_pencil_on_well_conditioned_chains(seed):
+    # O(1) masses and springs: the pencil of modes and residues is accurate, and the structure's
+    # roots agree with it to 1e-12 (both a few ulp of the largest root over the gaps)
+    rng = np.random.default_rng(seed)
+    n = 2 + seed
+    M, K, _ = _chain(rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n - 1))
+    tree = spring_tree(M, K)
+    from physzeros.algebra.modal import modes_of
+
+    omegas, phi = modes_of(M, K)
+    for i in range(n):
+        for j in range(n):
+            b, c = np.eye(n)[i], np.eye(n)[j]
+            plain = ModalModel.from_modes(omegas, phi, b, c)
+            assert plain.cancelled_omegas().size == 0  # random masses: nothing cancels
+            pencil = np.sort(plain.S_roots().real)
+            assert np.all(plain.S_roots().imag == 0)
+            tree_roots = np.sort(tree_S_roots(tree, i, j).real)
+            np.testing.assert_allclose(tree_roots, pencil, rtol=1e-12)
+            # and with_structure keeps the pencil's bits where they agree
+            np.testing.assert_array_equal(np.sort(plain.with_structure(tree, b, c).S_roots().real), pencil)
+
+
+def test_equal_sub_chains_give_double_mmp_roots_not_a_quartet():
+    # 23 equal masses, force at mass 6, sensor at mass 18: the sub-chains off the path (masses 1-5
+    # clamped at 6, 19-23 clamped at 18) are the same, so every zero is a double MMP root; from the
+    # residues they split to +-1e-8j, a CMP-CNMP quartet. Clamped-free chain of N unit masses and
+    # springs: S = -4 sin^2((2k - 1) pi / (2 (2N + 1))), k = 1..N
+    n = 23
+    M, K, _ = _chain(np.ones(n), np.ones(n - 1))
+    b, c = np.eye(n)[5], np.eye(n)[17]
+    model = ModalModel.from_matrices(M, K, b, c)
+    N = 5
+    closed = -4.0 * np.sin((2 * np.arange(1, N + 1) - 1) * np.pi / (2 * (2 * N + 1))) ** 2
+    np.testing.assert_allclose(np.sort(model.S_roots().real), np.sort(np.repeat(closed, 2)), rtol=1e-13)
+    assert model.structure() == ("MMP",) * (2 * N)
+    from physzeros.algebra.modal import modes_of
+
+    plain = ModalModel.from_modes(*modes_of(M, K), b, c)  # without the structure: what it fixes
+    assert np.any(plain.S_roots().imag != 0)
+
+
+def test_a_dense_sensor_behind_a_tiny_gear_matches_the_exact_zeros():
+    # adversarial_extreme.py seed 1, MJCF 86: gear 1e-12 made every residue ~1e-13 against omega^2
+    # up to 4e10, and QZ's backward error (relative to the pencil's norm) erased them: three real
+    # pairs instead of one real pair and a quartet. Scaling the residues before QZ fixes it.
+    m = [0.6174559362442518, 1.0066223786814699, 1.7765664154515566, 0.7602787031873566, 1.599672278659339]
+    k = [15882989717.571764, 1.4593359710790155, 1.0025679799602347, 1.4820248549173631]
+    arm = np.array([0.0, 0.0, 6.303719958098722, 0.0, 3.003102556483413e-05])
+    Mx, Kx = chain_MK(m, k, armature=arm)
+    b = 1e-12 * np.eye(5)[1]
+    c = np.array([-0.25464, -0.164093, 0.379566, -0.435794, -0.778691])
+    model = ModalModel.from_matrices(np.array(Mx, dtype=float), np.array(Kx, dtype=float), b, c)
+    assert model.structural_roots is None and model.undecided() is None
+    _assert_matches_exact(model, (Mx, Kx), b, c)
+    assert model.structure() == ("CMP-CNMP", "MMP", "MMP")
+
+
+def test_undecided_zeros_are_refused_by_analyze_and_recorded_by_placement(tmp_path):
+    import json
+
+    from physzeros.algebra.chain import ChainSpec
+    from physzeros.algebra.placement import scan_placements
+    from physzeros.physics.analysis import analyze
+    from physzeros.physics.build import to_xml
+
+    # 23 equal masses, force at mass 1, sensor q10 - q1: a double root at S = -3 that the residues
+    # split into -3 +- 1e-8j; no structure decides a relative sensor, and the bound is 4e-5
+    n = 23
+    M, K, _ = _chain(np.ones(n), np.ones(n - 1))
+    b, c = np.eye(n)[0], np.eye(n)[9] - np.eye(n)[0]
+    reason = ModalModel.from_matrices(M, K, b, c).undecided()
+    assert reason is not None and "cannot decide" in reason
+    spec = ChainSpec(masses=(1.0,) * n, serial=(1.0,) * (n - 1), b=tuple(b), c=tuple(c), name="long")
+    path = tmp_path / "long.xml"
+    path.write_text(to_xml(spec))
+    with pytest.raises(ModelError, match="cannot decide") as exc:
+        analyze(path)
+    assert "\n" not in str(exc.value)
+    ps = scan_placements(M, K, lambdas=(), b=b)
+    und = [p for p in ps if p.undecided is not None]
+    assert und and all(p.rank > max(q.rank for q in ps if q.undecided is None) for p in und)
+    d = json.loads(json.dumps(und[0].to_dict()))
+    assert d["undecided"] == und[0].undecided and d["structure"] == [UNDECIDED]
+    assert d["zeros"] and all(z["type"] == UNDECIDED for z in d["zeros"])
+    # the point sensors are decided by the structure: only MMP zeros, none undecided
+    assert all(p.undecided is None and set(p.structure) <= {"MMP"} for p in ps if p.sensor_kind == "point")
