@@ -12,6 +12,8 @@ tests/_exact_reference.py):
 - a clean refusal (ModelError) is counted, never a failure;
 - otherwise every reported zero must match an exact root, and every exact root
   left over must sit on a pole the model calls cancelled;
+- every reported zero must have its exact counterpart's type (ORIGIN, MMP,
+  RMP-RNMP or CMP-CNMP: a root within a few ulp of 0 is not an exact 0);
 - a collocated chain must have only MMP zeros, strictly interlacing its poles.
 
 Usage: ``python3 scripts/adversarial_extreme.py [N_CHAINS] [N_MJCF] [SEED]``
@@ -102,6 +104,9 @@ def check(model, M, K, b, c, collocated, label):
     if msg:
         return "wrong", f"{label}: {msg}", 0.0
     err = match_err(S, exact)
+    bad = type_mismatch(S, exact)
+    if bad:
+        return "wrong", f"{label}: {bad}", err
     if collocated:
         if not all(z.type == "MMP" for z in zeros):
             return "wrong", f"{label}: collocated but types {[z.type for z in zeros]}", err
@@ -110,6 +115,35 @@ def check(model, M, K, b, c, collocated, label):
         if len(w) != max(len(p) - 1, 0) or not (np.all(p[:-1] < w) and np.all(w < p[1:])):
             return "wrong", f"{label}: collocated zeros {w} do not interlace poles {p}", err
     return "ok", "", err
+
+
+def _kind(S: complex) -> str:
+    """The type a root of N(S) gives its zeros: ORIGIN, MMP (S < 0), RMP-RNMP (S > 0) or CMP-CNMP."""
+    if S == 0:
+        return "ORIGIN"
+    if abs(S.imag) <= 1e-20 * abs(S):  # the exact roots are at 50 digits: real ones have |imag| ~ 1e-45
+        return "MMP" if S.real < 0 else "RMP-RNMP"
+    return "CMP-CNMP"
+
+
+def type_mismatch(S, exact):
+    """A reported root whose type differs from its exact counterpart's (paired nearest first), or None.
+
+    The location test allows a few ulp of max omega^2 near S = 0, so a root at 1e-11 matches an
+    exact 0 in place; in type it is RMP-RNMP against ORIGIN, a confidently wrong type.
+    """
+    got = [complex(x) for x in np.asarray(S, dtype=complex)]
+    ex = [complex(x) for x in np.asarray(exact, dtype=complex)]
+    pairs = sorted((abs(g - e), a, b) for a, g in enumerate(got) for b, e in enumerate(ex))
+    used_a, used_b = set(), set()
+    for _, a, b in pairs:
+        if a in used_a or b in used_b:
+            continue
+        used_a.add(a)
+        used_b.add(b)
+        if _kind(got[a]) != _kind(ex[b]):
+            return f"root {got[a]} is typed {_kind(got[a])}, its exact counterpart {ex[b]} is {_kind(ex[b])}"
+    return None
 
 
 def match_err(S, exact):

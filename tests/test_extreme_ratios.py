@@ -416,3 +416,18 @@ def test_undecided_zeros_are_refused_by_analyze_and_recorded_by_placement(tmp_pa
     assert d["zeros"] and all(z["type"] == UNDECIDED for z in d["zeros"])
     # the point sensors are decided by the structure: only MMP zeros, none undecided
     assert all(p.undecided is None and set(p.structure) <= {"MMP"} for p in ps if p.sensor_kind == "point")
+
+
+def test_a_root_whose_sign_the_solver_cannot_fix_is_undecided():
+    # adversarial_extreme.py seed 2, chain 220: a dense sensor, omega^2 up to 1.3e8 and an exact root
+    # at +1.3e-10 (an RMP-RNMP pair) that the pencil put at -1.9e-10 (MMP). QZ's backward error on
+    # the largest omega^2 moves it by more than its size, so its type is not claimed
+    m = [6413.507374954966, 0.0005702447014741472, 0.2720017570180181, 0.02071284673931688, 5.285944867223563]
+    k = [0.011752143669997966, 71292.8402982753, 2.7699810718259073e-06, 18.75991076105821]
+    b = np.eye(5)[3]
+    c = np.array([-0.647120084781545, 1.0133109415592887, 1.2585958483650677, -0.8033388955370352, -0.4437011796356593])
+    model, (Mx, Kx) = _model(m, k, b, c)
+    exact = exact_S_roots(Mx, Kx, b, c)
+    assert np.any((exact.real > 0) & (exact.real < 1e-9))  # the small positive root is real
+    reason = model.undecided()
+    assert reason is not None and "distance from 0" in reason

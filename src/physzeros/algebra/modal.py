@@ -1027,12 +1027,35 @@ def _point(v: np.ndarray) -> int | None:
     return int(nz[0]) if nz.size == 1 else None
 
 
+def _solver_errors(omegas, residues, S_roots) -> np.ndarray:
+    r"""First-order bounds on each root's error from a backward stable solve of the balanced pencil.
+
+    Entry perturbations of ``n eps`` times the pencil's norm: every :math:`\omega_i^2` by
+    ``n eps max(omega^2)`` (absolute: not relative to its own size), every residue by
+    ``2 n eps sqrt(|alpha_i| max|alpha|)``; as :func:`S_root_errors` carries them to a root.
+    """
+    lam = np.asarray(omegas, dtype=float) ** 2
+    al = np.asarray(residues, dtype=float)
+    S = np.asarray(S_roots, dtype=complex)
+    n = lam.size
+    eps = np.finfo(float).eps
+    e = 2.0 * n * eps * np.sqrt(np.abs(al) * float(np.max(np.abs(al), initial=0.0)))
+    dl = n * eps * float(np.max(lam, initial=0.0))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = S[:, None] + lam[None, :]
+        num = np.sum(e / np.abs(d) + np.abs(al) * dl / np.abs(d) ** 2, axis=1)
+        den = np.abs(np.sum(al / d**2, axis=1))
+        out = num / den
+    out = np.where(np.isfinite(out), out, np.inf)
+    return np.where(S == 0, 0.0, out)
+
+
 def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
     r"""Why rounding leaves the type or existence of a root of N(S) undecided, or None.
 
     With :math:`\delta_k` = :data:`ROUNDING_MULTIPLE` times the first-order
-    bound of :func:`S_root_errors` plus the pencil's backward error (``4 n eps``
-    times the largest :math:`\omega^2`, absolute), a root is undecided when
+    bound of :func:`S_root_errors` (the modes' rounding) plus that of a backward
+    stable solve of the balanced pencil (:func:`_solver_errors`), a root is undecided when
 
     - it is real and :math:`\delta_k \ge |S_k|`: it may be on either side of 0
       (MMP or RMP-RNMP), or anywhere up to twice its size;
@@ -1049,11 +1072,10 @@ def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
     S = np.asarray(S_roots, dtype=complex)
     if S.size == 0 or np.all(al > 0) or np.all(al < 0):
         return None
-    # the data's rounding, plus the pencil's backward error (a few ulp of its norm, the largest
-    # omega^2, on every entry: it is not relative to each mode's own omega^2)
-    lam = np.asarray(omegas, dtype=float) ** 2
-    solver = 4.0 * lam.size * np.finfo(float).eps * float(np.max(lam, initial=0.0))
-    err = ROUNDING_MULTIPLE * (S_root_errors(omegas, al, residue_errors, S) + solver)
+    # the modes' rounding, plus the solver's: QZ on the balanced pencil (and the companion matrix)
+    # is backward stable, entries off by a few ulp of its norm, so each omega^2 by n eps max(omega^2)
+    # and each sqrt|alpha| by n eps max sqrt|alpha|, carried to each root to first order as above
+    err = ROUNDING_MULTIPLE * (S_root_errors(omegas, al, residue_errors, S) + _solver_errors(omegas, al, S))
 
     def at(x: complex) -> str:
         return f"S = {x.real:.6g}" + (f"{x.imag:+.3g}j" if x.imag else "")
