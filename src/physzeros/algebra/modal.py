@@ -504,7 +504,10 @@ def pencil_S_roots(
     the Householder reflection that maps z to a multiple of :math:`e_1`: a
     symmetric matrix, so the roots are real and negative (MMP zeros) and
     interlace :math:`-\lambda_i` by Cauchy's theorem, exactly as the theory
-    says, whatever n.
+    says, whatever n. Otherwise z is first scaled so that :math:`\max z_i^2 =
+    \max\lambda_i` (the roots do not depend on that scale; QZ's backward error,
+    relative to the pencil's norm, would otherwise swamp residues far below the
+    :math:`\lambda_i`, as a gear of 1e-12 makes them).
 
     How many roots are finite (the degree of N, a drop of degree when the
     leading coefficients cancel) and how many are at the origin are decided
