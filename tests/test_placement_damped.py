@@ -118,3 +118,22 @@ def test_cli_placement_on_a_damped_model(capsys):
     assert code == 0 and "FLAG: MP->NMP" in out and "non-proportional" in out
     code, out, _ = _cli(capsys, "placement", str(MODELS / "case_a_top_two_mmp.xml"), "--top", "2", "--json")
     assert code == 0 and all("damped" not in row for row in json.loads(out))
+
+
+def test_an_undecided_placement_is_never_flagged_turned_nmp():
+    # The graded chain's lever at lambda = 0.6 has an exact double root at S = -100: double
+    # precision cannot type it, so the scan calls it undecided. One damper from mass 1 to mass 3
+    # splits that double pair into a CMP and a CNMP pair (a double root moves as the square root
+    # of the perturbation, one pair to each side), which the damped pencil decides. "Turned NMP"
+    # would claim the undamped types say minimum phase; undecided types say nothing, so no flag.
+    from physzeros.algebra.chain import ChainSpec, chain_matrices
+    from physzeros.algebra.damped_placement import evaluate_damped
+    from physzeros.algebra.placement import scan_placements
+
+    M, K, _, _ = chain_matrices(ChainSpec(masses=(1.0, 2.0, 1.5), k12=100.0, k23=60.0, b=(1, 0, 0), c=(0, 0, 1)))
+    undecided = [p for p in scan_placements(M, K) if p.undecided is not None]
+    assert undecided, "the graded chain's double root is no longer undecided: pick another example"
+    C = 0.1 * np.array([[1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 1.0]])  # N s/m
+    for p in undecided:
+        d = evaluate_damped(M, C, K, p)
+        assert d.n_nmp_zeros == 2 and not d.turned_nmp, (p.label, d.types)

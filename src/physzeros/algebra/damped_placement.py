@@ -10,7 +10,7 @@ otherwise; each typed by :func:`~physzeros.algebra.damping.zero_type`.
 
 The flag
 --------
-``turned_nmp``: the undamped types say minimum phase (no RNMP or CNMP zero)
+``turned_nmp``: the undamped types are decided and say minimum phase (no RNMP or CNMP zero)
 but a damped zero is in the open right half plane. Non-proportional damping
 can do this (a single damper can move an undamped MMP pair across the
 imaginary axis), and a validator that trusts the undamped types calls such a
@@ -166,7 +166,8 @@ def evaluate_damped(M, C, K, placement: Placement, *, rayleigh: Rayleigh | None 
     n_nmp = sum(t in _NMP for t in types)
     low, side = _side(z, types)
     nmp_re = [float(s.real) for s, t in zip(z, types) if t in _NMP]
-    turned_nmp = n_nmp > 0 and not placement.nmp
+    # "the undamped types say minimum phase" is a claim only where they are decided
+    turned_nmp = n_nmp > 0 and not placement.nmp and placement.undecided is None
     turned_from: tuple[DampedZero, ...] = ()
     if turned_nmp:  # which undamped zeros crossed: follow them (a homotopy, only where the flag is up)
         turned_from = tuple(d for d in damped_zeros(M, C, K, placement.b, placement.c) if d.nmp)
