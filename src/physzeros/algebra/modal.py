@@ -1628,18 +1628,19 @@ class ModalModel:
         )
         return S
 
-    def undecided(self, S_roots: np.ndarray | None = None) -> str | None:
+    def undecided(self, S_roots: np.ndarray | None = None, *, minimal: "ModalModel | None" = None) -> str | None:
         """Why double precision leaves a zero's type or existence open (:func:`undecided_roots`), or None.
 
         Only for a model with rounding bounds (:attr:`residue_errors`) whose
         roots do not come from its structure (:attr:`structural_roots`):
         ``analyze`` refuses such a model with this reason, and
         :func:`~physzeros.algebra.placement.scan_placements` records such a
-        placement as undecided. ``S_roots``: :meth:`S_roots`, when already computed.
+        placement as undecided. ``S_roots``: :meth:`S_roots`, and ``minimal``:
+        :meth:`minimal`, when already computed.
         """
         if self.structural_roots is not None or self.residue_errors is None:
             return None
-        m = self.minimal()
+        m = self.minimal() if minimal is None else minimal
         S = self.S_roots() if S_roots is None else S_roots
         return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
 

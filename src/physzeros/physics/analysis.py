@@ -100,10 +100,11 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
         warnings.simplefilter("ignore", LinearizationWarning)
         lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
-    undecided = modal.undecided()  # a zero whose type rounding leaves open is not typed (issue 13)
+    # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
+    minimal = modal.minimal()
+    undecided = modal.undecided(minimal=minimal)  # a zero whose type rounding leaves open is not typed (issue 13)
     if undecided is not None:
         raise ModelError(undecided)
-    minimal = modal.minimal()  # raises where paper_view's own first reduction would, with the same message
     try:
         view, reason = paper_view(modal, minimal=minimal), None
     except NotPaperSystemError as exc:
