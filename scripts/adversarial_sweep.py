@@ -237,6 +237,7 @@ def main(argv) -> int:
     wrong_sweep: list[str] = []
     wrong_ana: list[str] = []
     disagree = 0
+    differ: list[str] = []
 
     draws = [draw_chain3(rng) for _ in range(n3)]
     rows, reasons = sweep_rows3(draws)
@@ -252,6 +253,7 @@ def main(argv) -> int:
         tally_row(ana, None if a is None else structure_name(a), exact, label, wrong_ana)
         if got is not None and a is not None and got != structure_name(a):
             disagree += 1
+            differ.append(f"{label}: sweep {got}, analyze {structure_name(a)}")
     for n in (2, 4):
         draws = [draw_serial(rng, n) for _ in range(n24)]
         models, idx = [], []
@@ -278,12 +280,15 @@ def main(argv) -> int:
             tally_row(sweep, got[0], exact, label, wrong_sweep)
             if got[0] is not None and a is not None and got[0] != structure_name(a):
                 disagree += 1
+                differ.append(f"{label}: sweep {got[0]}, analyze {structure_name(a)}")
     print(f"{n3} three-mass chains (evaluate_chunk), {n24} two- and {n24} four-mass (paper_columns of the models):")
     print(f"  sweep:   {sweep}")
     print(f"  analyze: {ana}")
     print(f"  rows where both decide and differ: {disagree}")
     for w in wrong_sweep[:30]:
         print("  SWEEP WRONG:", w)
+    for w in differ[:10]:
+        print("  DIFFER:", w)
     for w in wrong_ana[:10]:
         print("  ANALYZE WRONG:", w)
     return 1 if sweep["wrong"] else 0

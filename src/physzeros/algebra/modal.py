@@ -85,6 +85,9 @@ __all__ = [
     "spring_tree",
     "tree_S_roots",
     "undecided_roots",
+    "root_rounding_bounds",
+    "decided_batched",
+    "pair_deltas",
     "STRUCTURE_RTOL",
     "TWIN_RTOL",
 ]
@@ -1030,27 +1033,72 @@ def _point(v: np.ndarray) -> int | None:
     return int(nz[0]) if nz.size == 1 else None
 
 
+def _roots_array(S_roots) -> np.ndarray:
+    """Roots of N(S) as an array: real (float) when given real, so that many real roots are
+    judged in real arithmetic (the same numbers: a real d has |d + 0j| = |d|, (d + 0j)^2 = d^2);
+    else complex."""
+    S = np.asarray(S_roots)
+    return S.astype(float) if np.isrealobj(S) else S.astype(complex)
+
+
 def _solver_errors(omegas, residues, S_roots) -> np.ndarray:
     r"""First-order bounds on each root's error from a backward stable solve of the balanced pencil.
 
     Entry perturbations of ``n eps`` times the pencil's norm: every :math:`\omega_i^2` by
     ``n eps max(omega^2)`` (absolute: not relative to its own size), every residue by
     ``2 n eps sqrt(|alpha_i| max|alpha|)``; as :func:`S_root_errors` carries them to a root.
+    Works along the last axis: ``(..., n)`` modes and ``(..., d)`` roots of many models at once.
     """
     lam = np.asarray(omegas, dtype=float) ** 2
     al = np.asarray(residues, dtype=float)
-    S = np.asarray(S_roots, dtype=complex)
-    n = lam.size
+    S = _roots_array(S_roots)
+    return _carried(lam, al, S, [_solver_perturbation(lam, al)])[0]
+
+
+def _solver_perturbation(lam: np.ndarray, al: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(residue perturbations (..., 1, n), omega^2 perturbations (..., 1, 1))`` of :func:`_solver_errors`."""
+    n = lam.shape[-1]
     eps = np.finfo(float).eps
-    e = 2.0 * n * eps * np.sqrt(np.abs(al) * float(np.max(np.abs(al), initial=0.0)))
-    dl = n * eps * float(np.max(lam, initial=0.0))
+    e = 2.0 * n * eps * np.sqrt(np.abs(al) * np.max(np.abs(al), axis=-1, keepdims=True, initial=0.0))
+    dl = n * eps * np.max(lam, axis=-1, keepdims=True, initial=0.0)
+    return e[..., None, :], dl[..., None]
+
+
+def _modes_perturbation(lam: np.ndarray, er: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(residue perturbations (..., 1, n), omega^2 perturbations (..., 1, n))`` of :func:`S_root_errors`."""
+    dlam = 4.0 * lam.shape[-1] * np.finfo(float).eps * lam
+    return er[..., None, :], dlam[..., None, :]
+
+
+def _carried(lam: np.ndarray, al: np.ndarray, S: np.ndarray, perturbations) -> list[np.ndarray]:
+    r"""Perturbations of the residues and the :math:`\omega^2` carried to each root to first order
+    (the formula of :func:`S_root_errors`), one array per ``(d_alpha, d_lambda)`` pair; shared work
+    (the distances to the poles, :math:`G'(S^*)`) done once."""
+    out = []
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        d = S[:, None] + lam[None, :]
-        num = np.sum(e / np.abs(d) + np.abs(al) * dl / np.abs(d) ** 2, axis=1)
-        den = np.abs(np.sum(al / d**2, axis=1))
-        out = num / den
-    out = np.where(np.isfinite(out), out, np.inf)
-    return np.where(S == 0, 0.0, out)
+        d = S[..., :, None] + lam[..., None, :]
+        ad = np.abs(d)
+        ad2 = ad**2
+        aal = np.abs(al)[..., None, :]
+        den = np.abs(np.sum(al[..., None, :] / d**2, axis=-1))
+        for da, dlam in perturbations:
+            num = np.sum(da / ad + aal * dlam / ad2, axis=-1)
+            r = num / den
+            r = np.where(np.isfinite(r), r, np.inf)
+            out.append(np.where(S == 0, 0.0, r))
+    return out
+
+
+def root_rounding_bounds(omegas, residues, residue_errors, S_roots) -> np.ndarray:
+    """The bound :func:`undecided_roots` holds each root of N(S) to: :data:`ROUNDING_MULTIPLE` times
+    the modes' rounding (:func:`S_root_errors`) plus the solver's (:func:`_solver_errors`); same units
+    as S, 0 for a root at the origin. Works along the last axis, as both do."""
+    lam = np.asarray(omegas, dtype=float) ** 2
+    al = np.asarray(residues, dtype=float)
+    er = np.asarray(residue_errors, dtype=float)
+    S = _roots_array(S_roots)
+    modes, solver = _carried(lam, al, S, [_modes_perturbation(lam, er), _solver_perturbation(lam, al)])
+    return ROUNDING_MULTIPLE * (modes + solver)
 
 
 def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
@@ -1078,7 +1126,7 @@ def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
     # the modes' rounding, plus the solver's: QZ on the balanced pencil (and the companion matrix)
     # is backward stable, entries off by a few ulp of its norm, so each omega^2 by n eps max(omega^2)
     # and each sqrt|alpha| by n eps max sqrt|alpha|, carried to each root to first order as above
-    err = ROUNDING_MULTIPLE * (S_root_errors(omegas, al, residue_errors, S) + _solver_errors(omegas, al, S))
+    err = root_rounding_bounds(omegas, al, residue_errors, S)
 
     def at(x: complex) -> str:
         return f"S = {x.real:.6g}" + (f"{x.imag:+.3g}j" if x.imag else "")
@@ -1107,6 +1155,58 @@ def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
                     "or the ratios too extreme for this actuator/sensor pair: change them or use a point "
                     "actuator and sensor on a chain")
     return None
+
+
+def decided_batched(residues, S_roots, bounds, *, margin: float = 1.0) -> np.ndarray:
+    """Where :func:`undecided_roots` decides every root, with room to spare, for many models at once.
+
+    Parameters
+    ----------
+    residues : (..., n) ndarray
+    S_roots : (..., d) complex ndarray
+        Real roots with imag exactly 0, as :func:`S_roots_of` gives them.
+    bounds : (..., d) ndarray
+        :func:`root_rounding_bounds` of those roots.
+    margin : float
+        Each of the three tests of :func:`undecided_roots` must pass with the bounds
+        multiplied by this (1: exactly its decision).
+
+    Returns
+    -------
+    (...,) bool ndarray
+        True where every root's type and existence are decided (or the residues have one sign).
+    """
+    al = np.asarray(residues, dtype=float)
+    S = _roots_array(S_roots)
+    err = margin * np.asarray(bounds, dtype=float)
+    real = S.imag == 0
+    with np.errstate(invalid="ignore"):
+        ok = np.where(S == 0, True, np.where(real, err < np.abs(S.real), err < np.abs(S.imag)))
+        ok = np.all(ok, axis=-1)
+        if S.shape[-1] > 1:  # two real roots within their bounds of each other may be a complex pair
+            x = np.where(real & (S != 0), S.real, np.nan)
+            gap = np.abs(x[..., :, None] - x[..., None, :])
+            tot = err[..., :, None] + err[..., None, :]
+            close = (gap <= tot) & ~np.eye(S.shape[-1], dtype=bool)
+            ok &= ~np.any(close, axis=(-2, -1))
+    return ok | np.all(al > 0, axis=-1) | np.all(al < 0, axis=-1)
+
+
+def pair_deltas(omegas, residues) -> np.ndarray:
+    """:func:`_pair_delta` of every flexible mode over all the others, along the last axis (inf for a rigid-body mode).
+
+    The quantity :data:`PAIR_RTOL` judges: a mode's zero's first-order distance from its
+    pole, relative to its frequency squared.
+    """
+    lam = np.asarray(omegas, dtype=float) ** 2
+    al = np.asarray(residues, dtype=float)
+    n = lam.shape[-1]
+    d = lam[..., None, :] - lam[..., :, None]  # [i, j] = lam_j - lam_i
+    off = ~np.eye(n, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        g = np.abs(np.sum(np.where(off & (d != 0), al[..., None, :] / np.where(d != 0, d, 1.0), 0.0), axis=-1))
+        out = np.abs(al) / (lam * g)
+    return np.where((lam > 0) & np.isfinite(out) & (lam * g > 0), out, np.inf)
 
 
 #: A mode with a rounding bound (:attr:`ModalModel.residue_errors`) cancels when
@@ -1191,20 +1291,14 @@ def S_root_errors(omegas, residues, residue_errors, S_roots) -> np.ndarray:
                        + |\alpha_i|\,|\delta\lambda_i| / |S^* + \lambda_i|^2}
                       {|\sum_i \alpha_i / (S^* + \lambda_i)^2|}.
 
-    A root at the origin (0 exactly, decided by the origin test) gets 0.
+    A root at the origin (0 exactly, decided by the origin test) gets 0. Works along the last
+    axis: ``(..., n)`` modes and ``(..., d)`` roots of many models at once.
     """
     lam = np.asarray(omegas, dtype=float) ** 2
     al = np.asarray(residues, dtype=float)
     er = np.asarray(residue_errors, dtype=float)
-    S = np.asarray(S_roots, dtype=complex)
-    dlam = 4.0 * lam.size * np.finfo(float).eps * lam
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        d = S[:, None] + lam[None, :]
-        num = np.sum(er / np.abs(d) + np.abs(al) * dlam / np.abs(d) ** 2, axis=1)
-        den = np.abs(np.sum(al / d**2, axis=1))
-        out = num / den
-    out = np.where(np.isfinite(out), out, np.inf)
-    return np.where(S == 0, 0.0, out)
+    S = _roots_array(S_roots)
+    return _carried(lam, al, S, [_modes_perturbation(lam, er)])[0]
 
 
 def _rounding_of_residues(omegas: np.ndarray, scales: np.ndarray) -> np.ndarray:

@@ -16,8 +16,12 @@ the paper's view of every row, vectorised:
 
 and the structure by :func:`physzeros.algebra.paper.classify_closed_form`. Rows that
 are not the paper's system (a cancelled mode, equal frequencies,
-alpha_R = 0) are finished one by one through :class:`~physzeros.algebra.modal.ModalModel`
-and :func:`~physzeros.algebra.paper.paper_view`, exactly as a loop would. The
+alpha_R = 0), and rows whose answer the closed form does not decide within
+:data:`GATE_MARGIN` of its rounding (extreme ratios, a boundary), are finished one
+by one through :class:`~physzeros.algebra.modal.ModalModel` as ``analyze`` does:
+the spring tree's zeros for a chain without k13 driven and sensed at single
+masses, the undecided rule (a null ``structure``, the reason in
+``paper_reason``), then :func:`~physzeros.algebra.paper.paper_view`. The
 columns are listed in :mod:`physzeros.studies.sweep`; depth "validate" adds those of
 :mod:`physzeros.studies.validation`.
 
@@ -41,6 +45,7 @@ References
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,12 +55,27 @@ import pyarrow as pa
 from physzeros.algebra.chain_modes import chain_modes
 from physzeros.algebra.damping import AXIS_RTOL, DAMPING_KINDS, rayleigh_zeros, rayleigh_zeros_batched
 from physzeros.errors import ModelError, NotPaperSystemError
-from physzeros.algebra.modal import DEGREE_RTOL, OMEGA_RTOL, RESIDUE_RTOL, ModalModel
+from physzeros.algebra.chain import ChainSpec, chain_matrices
+from physzeros.algebra.modal import (
+    DEGREE_RTOL,
+    OMEGA_RTOL,
+    PAIR_RTOL,
+    RESIDUE_RTOL,
+    ROUNDING_MULTIPLE,
+    STRUCTURE_RTOL,
+    ModalModel,
+    decided_batched,
+    pair_deltas,
+    root_rounding_bounds,
+    spring_tree,
+    structure_of_roots,
+)
 from physzeros.algebra.paper import STRUCTURES, structure_name, classify_closed_form, paper_view, special_values_array, structure_code
 from physzeros.studies.configurations import chain_arrays, mjcf_model_for
 from physzeros.studies.schema import ChainBase, Study
 
 __all__ = [
+    "GATE_MARGIN",
     "STRUCTURE_NAMES",
     "ChunkResult",
     "evaluate_chunk",
@@ -67,6 +87,13 @@ __all__ = [
     "SIDES",
 ]
 
+#: A row of the paper's system keeps the closed form only where its answer has this much room
+#: (:func:`paper_columns`): each residue above this many times the cancellation threshold of
+#: :meth:`~physzeros.algebra.modal.ModalModel.minimal`, each pair delta above this many times
+#: :data:`~physzeros.algebra.modal.PAIR_RTOL`, N(S)'s leading and constant coefficients this far
+#: above both degree tests, and each root of N(S) decided by the undecided rule with its rounding
+#: bound multiplied by this. Every other row is finished the slow way, as ``analyze`` would.
+GATE_MARGIN = 16.0
 #: The ``structure`` strings, indexed by ``structure_code``.
 STRUCTURE_NAMES = tuple(structure_name(s) for s in STRUCTURES)
 _CASES = ("a", "b", "c", "d")
@@ -148,7 +175,10 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
         cols[f"omega_{j + 1}"] = omegas[:, j]
     for j in range(omegas.shape[1]):
         cols[f"alpha_{j + 1}"] = residues[:, j]
-    cols.update(paper_columns(omegas, residues, residue_scales=scales, residue_errors=errors))
+    # a slow row finds its spring tree in the chain's numbers, or is the configuration's own analysis
+    chains = None if analyses is not None else {k: arr[k] for k in ("masses", "k12", "k23", "k13", "b", "c")}
+    models = None if analyses is None else [a.modal for a in analyses]
+    cols.update(paper_columns(omegas, residues, residue_scales=scales, residue_errors=errors, chains=chains, models=models))
     t_id = 0.0
     if study.depth == "validate" and study.damped:
         from physzeros.studies.validation_damped import damped_validate_columns  # the damped pipeline
@@ -189,7 +219,8 @@ def _dictionary(codes: np.ndarray, names: tuple[str, ...]) -> pa.DictionaryArray
 
 def paper_columns(
     omegas: np.ndarray, residues: np.ndarray, *, residue_scales: np.ndarray | None = None,
-    residue_errors: np.ndarray | None = None,
+    residue_errors: np.ndarray | None = None, chains: dict[str, np.ndarray] | None = None,
+    models: Sequence[ModalModel] | None = None,
 ) -> dict[str, pa.Array | np.ndarray]:
     """The paper's view and the zero structure of many modal models, vectorised.
 
@@ -201,6 +232,14 @@ def paper_columns(
         Each residue's rounding scale and bound (:class:`~physzeros.algebra.modal.ModalModel`):
         the rows that go the slow way are judged with them (a light mass's soft
         modes keep their residues); None: the relative rules of a model without them.
+    chains : dict or None
+        The three-mass chains the modes are of (``masses`` (n, 3) kg, ``k12``, ``k23``,
+        ``k13`` (n,) N/m, ``b``, ``c`` (n, 3)): a slow row of a chain without a cross
+        spring driven and sensed at single masses takes its zeros from the spring tree
+        (:meth:`~physzeros.algebra.modal.ModalModel.with_structure`), as ``analyze`` does.
+    models : sequence of ModalModel or None
+        Instead of ``chains``: each row's own model (an MJCF base's analyses), which a slow
+        row uses as it is.
 
     Returns
     -------
@@ -211,9 +250,13 @@ def paper_columns(
     -----
     Rows with three distinct modes, a rigid-body mode first and no residue
     below :data:`physzeros.algebra.modal.RESIDUE_RTOL` of the largest are the paper's
-    system and are classified by the closed form; every other row goes
-    through ``ModalModel(...)`` (roots of the minimal N(S)) and
-    :func:`~physzeros.algebra.paper.paper_view`, one by one.
+    system and are classified by the closed form, where its answer is decided with
+    room to spare (with rounding bounds: :data:`GATE_MARGIN`); every other row goes
+    through its ``ModalModel`` (the structure's roots, or those of the minimal N(S)),
+    :meth:`~physzeros.algebra.modal.ModalModel.undecided` and
+    :func:`~physzeros.algebra.paper.paper_view`, one by one. A row whose zeros
+    double precision cannot type gets a null structure and the reason in
+    ``paper_reason``, as ``analyze`` refuses the configuration.
     """
     omegas = np.asarray(omegas, dtype=float)
     residues = np.asarray(residues, dtype=float)
@@ -224,6 +267,8 @@ def paper_columns(
         thr = RESIDUE_RTOL * np.maximum(np.maximum(np.abs(aR), np.abs(au)), np.abs(av))
         gap = OMEGA_RTOL * w_v
         fast = (w0 == 0.0) & (w_u - w0 > gap) & (w_v - w_u > gap) & (np.abs(aR) > thr) & (np.abs(au) > thr) & (np.abs(av) > thr)
+        if residue_errors is not None:
+            fast = _decided_rows(omegas, residues, np.asarray(residue_errors, dtype=float), fast)
     else:
         fast = np.zeros(n, dtype=bool)
     idx = np.flatnonzero(fast)
@@ -251,16 +296,85 @@ def paper_columns(
     slow = np.flatnonzero(~fast)
     if slow.size:
         reasons = np.full(n, None, dtype=object)
-        for i in slow:
-            sc = None if residue_scales is None else residue_scales[i]
-            er = None if residue_errors is None else residue_errors[i]
-            _slow_row(out, reasons, int(i), ModalModel(omegas[i], residues[i], sc, er))
+        for i in slow.tolist():
+            if models is not None:
+                model = models[i]
+            else:
+                sc = None if residue_scales is None else residue_scales[i]
+                er = None if residue_errors is None else residue_errors[i]
+                model = ModalModel(omegas[i], residues[i], sc, er)
+                if chains is not None and er is not None:
+                    model = _with_tree(model, chains, i)
+            _slow_row(out, reasons, i, model)
     out["structure"] = _dictionary(out["structure_code"], STRUCTURE_NAMES)
     out["case"] = _dictionary(out["case"], _CASES)
     out["panel"] = _dictionary(out["panel"], _PANELS)
     out["nearest"] = _dictionary(out["nearest"], _NEAREST)
     out["paper_reason"] = pa.nulls(n, pa.string()) if reasons is None else pa.array(reasons, type=pa.string())
     return out
+
+
+def _paper_numerator(omegas: np.ndarray, residues: np.ndarray) -> tuple[np.ndarray, ...]:
+    r"""``(c2, c1, c0, s2, s1)``: N(S) = c2 S^2 + c1 S + c0 of three-mode rows, and the sums of
+    |terms| of c2 and c1, :math:`N(S) = \alpha_R (S + \omega_u^2)(S + \omega_v^2)
+    + \alpha_u S (S + \omega_v^2) + \alpha_v S (S + \omega_u^2)`."""
+    aR, au, av = residues[:, 0], residues[:, 1], residues[:, 2]
+    lu, lv = omegas[:, 1] ** 2, omegas[:, 2] ** 2
+    c2, s2 = aR + au + av, np.abs(aR) + np.abs(au) + np.abs(av)
+    c1 = aR * (lu + lv) + au * lv + av * lu
+    s1 = np.abs(aR) * (lu + lv) + np.abs(au) * lv + np.abs(av) * lu
+    c0 = aR * lu * lv
+    return c2, c1, c0, s2, s1
+
+
+def _decided_rows(omegas: np.ndarray, residues: np.ndarray, errors: np.ndarray, fast: np.ndarray) -> np.ndarray:
+    """``fast`` less the rows whose structure the closed form would not decide with :data:`GATE_MARGIN` to spare.
+
+    The tests of the slow way, each with the margin: no mode near cancelling by rounding
+    (its residue within ROUNDING_MULTIPLE of its bound) or by coinciding with its zero
+    (:data:`~physzeros.algebra.modal.PAIR_RTOL`, or on a spring tree
+    :data:`~physzeros.algebra.modal.STRUCTURE_RTOL`); N(S)'s leading and constant coefficients
+    clear of both degree tests (the rounding one of
+    :func:`~physzeros.algebra.modal.numerator_coefficients` and the closed form's
+    :data:`~physzeros.algebra.modal.DEGREE_RTOL`); every root typed by the undecided rule
+    (:func:`~physzeros.algebra.modal.decided_batched`).
+    """
+    idx = np.flatnonzero(fast)
+    if idx.size == 0:
+        return fast
+    om, al, er = omegas[idx], residues[idx], errors[idx]
+    g = GATE_MARGIN
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ok = np.all(np.abs(al) > g * ROUNDING_MULTIPLE * er, axis=1)
+        # a zero this near its pole: the slow way cancels it by rounding (PAIR_RTOL) or, on a spring
+        # tree, by structure (STRUCTURE_RTOL, the larger)
+        ok &= np.all(pair_deltas(om, al) > g * max(PAIR_RTOL, STRUCTURE_RTOL), axis=1)
+        c2, c1, c0, s2, _ = _paper_numerator(om, al)
+        eps3 = 3.0 * np.finfo(float).eps
+        amax = np.max(np.abs(al), axis=1)
+        ok &= np.abs(c2) > g * np.maximum(DEGREE_RTOL * s2, ROUNDING_MULTIPLE * (eps3 * s2 + np.sum(er, axis=1)))
+        ok &= np.abs(al[:, 0]) > g * np.maximum(DEGREE_RTOL * amax, ROUNDING_MULTIPLE * (eps3 * np.abs(al[:, 0]) + er[:, 0]))
+        S = _quadratic_roots(np.where(ok, c2, 1.0), np.where(ok, c1, 0.0), np.where(ok, c0, -1.0))
+        real = np.all(S.imag == 0, axis=1)
+        for rows, roots in ((real, S.real), (~real, S)):  # real roots in real arithmetic (the same numbers)
+            if rows.any():
+                r = roots[rows]
+                ok[rows] &= decided_batched(al[rows], r, root_rounding_bounds(om[rows], al[rows], er[rows], r), margin=g)
+    out = fast.copy()
+    out[idx[~ok]] = False
+    return out
+
+
+def _with_tree(model: ModalModel, chains: dict[str, np.ndarray], i: int) -> ModalModel:
+    """Row ``i``'s model with its spring tree's roots (:meth:`~physzeros.algebra.modal.ModalModel.with_structure`),
+    where the chain has no cross spring and single-mass weights; else the model as it is."""
+    b, c = chains["b"][i], chains["c"][i]
+    if float(chains["k13"][i]) != 0.0 or np.count_nonzero(b) != 1 or np.count_nonzero(c) != 1:
+        return model
+    spec = ChainSpec(masses=tuple(chains["masses"][i]), k12=float(chains["k12"][i]), k23=float(chains["k23"][i]),
+                     b=tuple(b), c=tuple(c))
+    M, K, bb, cc = chain_matrices(spec)
+    return model.with_structure(spring_tree(M, K), bb, cc)
 
 
 def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.ndarray]:
@@ -306,11 +420,16 @@ def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.
 def _slow_row(out: dict, reasons: np.ndarray, i: int, model: ModalModel) -> None:
     """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any.
 
-    A model whose cancellations double precision cannot decide (ModelError) gets
-    no structure (null) and the reason, never a guessed one.
+    A model whose cancellations double precision cannot decide (ModelError), or
+    whose zeros it cannot type (:meth:`~physzeros.algebra.modal.ModalModel.undecided`),
+    gets no structure (null) and the reason, never a guessed one.
     """
     try:
-        out["structure_code"][i] = structure_code(model.structure())
+        S = model.S_roots()
+        why = model.undecided(S)
+        if why is not None:
+            raise ModelError(why)
+        out["structure_code"][i] = structure_code(structure_of_roots(S))
         v = paper_view(model)
     except ModelError as exc:
         out["structure_code"][i] = -1
@@ -326,7 +445,8 @@ def _slow_row(out: dict, reasons: np.ndarray, i: int, model: ModalModel) -> None
     out["alpha_v"][i] = v.alpha_v
     out["kappa"][i] = v.kappa
     out["eta"][i] = v.eta
-    out["structure_code"][i] = structure_code(v.predicted)
+    # the structure stays the model's roots' (of its spring tree, where it has one), as analyze's
+    # "structure": the paper's predicted one comes from the residues alone, which the tree outranks
     out["case"][i] = _CASES.index(v.case)
     out["panel"][i] = _PANELS.index(v.panel)
     for col, val in (("break_away", v.alpha_v_break_away), ("rejoin", v.alpha_v_rejoin), ("transition", v.alpha_v_transition)):
@@ -424,12 +544,7 @@ def chain_rayleigh_zeros(omegas: np.ndarray, residues: np.ndarray, a, b) -> np.n
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     idx = np.flatnonzero(fast)
     if idx.size:
-        aR, au, av = residues[idx, 0], residues[idx, 1], residues[idx, 2]
-        lu, lv = omegas[idx, 1] ** 2, omegas[idx, 2] ** 2
-        c2, s2 = aR + au + av, np.abs(aR) + np.abs(au) + np.abs(av)
-        c1 = aR * (lu + lv) + au * lv + av * lu
-        s1 = np.abs(aR) * (lu + lv) + np.abs(au) * lv + np.abs(av) * lu
-        c0 = aR * lu * lv
+        c2, c1, c0, s2, s1 = _paper_numerator(omegas[idx], residues[idx])
         deg2 = np.abs(c2) > DEGREE_RTOL * s2
         deg1 = ~deg2 & (np.abs(c1) > DEGREE_RTOL * s1)
         deg0 = ~deg2 & ~deg1

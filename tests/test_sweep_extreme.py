@@ -1,0 +1,194 @@
+"""Sweep rows at extreme ratios: the sweep's structure column is analyze's, or both say undecided (issue 13).
+
+scripts/adversarial_sweep.py is the long pass (thousands of chains against exact structures); these
+are its fast twins on a fresh seeded set and the helpers the sweep's gate is built from.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from physzeros.algebra.chain import ChainSpec, chain_matrices
+from physzeros.algebra.chain_modes import chain_modes
+from physzeros.algebra.modal import (
+    ModalModel,
+    S_root_errors,
+    _pair_delta,
+    _solver_errors,
+    decided_batched,
+    pair_deltas,
+    root_rounding_bounds,
+    undecided_roots,
+)
+from physzeros.algebra.paper import structure_name
+from physzeros.errors import ModelError
+from physzeros.studies.analytic import evaluate_chunk, paper_columns
+from physzeros.studies.schema import load_study
+
+NAMES = ["m1", "m2", "m3", "k12", "k23", "k13", "b1", "b2", "b3", "c1", "c2", "c3"]
+
+
+def _extreme_chains(seed: int, n: int):
+    """Three-mass chains spanning up to 1e12 (as scripts/adversarial_sweep.py draws them, another seed)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        if rng.random() < 0.5:
+            m, k = 10.0 ** rng.uniform(-6, 6, 3), 10.0 ** rng.uniform(-6, 6, 3)
+        else:
+            m, k = rng.uniform(0.5, 2.0, 3), rng.uniform(0.5, 2.0, 3)
+            which = int(rng.integers(6))
+            val = 10.0 ** rng.choice([-12.0, -10.0, 10.0, 12.0])
+            (m if which < 3 else k)[which % 3] *= val
+        if rng.random() < 0.5:
+            k[2] = 0.0  # a tree: analyze takes its zeros from the structure
+        b = np.zeros(3)
+        b[int(rng.integers(3))] = 1.0
+        if rng.random() < 0.3:
+            b = np.round(rng.normal(size=3), 3)
+        kind = rng.choice(["collocated", "point", "dense"])
+        c = (b * 1.5 if kind == "collocated" else np.eye(3)[int(rng.integers(3))] if kind == "point"
+             else np.round(rng.normal(size=3), 3))
+        out.append((m, k, b, c))
+    return out
+
+
+def _sweep(tmp_path: Path, chains):
+    """The structure and paper_reason columns of one zip study of ``chains``, through evaluate_chunk."""
+    cols = {k: [] for k in NAMES}
+    for m, k, b, c in chains:
+        for j in range(3):
+            cols[f"m{j + 1}"].append(m[j])
+            cols[f"b{j + 1}"].append(b[j])
+            cols[f"c{j + 1}"].append(c[j])
+        for name, v in zip(("k12", "k23", "k13"), k):
+            cols[name].append(v)
+    text = "\n".join(
+        ['depth = "analytic"', f"chunk_size = {len(chains)}", "[base]", "masses = [1.0, 1.0, 1.0]", "k12 = 1.0",
+         "k23 = 1.0", "b = [1.0, 0.0, 0.0]", "c = [1.0, 0.0, 0.0]", "[vary]", 'combine = "zip"']
+        + [f"{k} = {{ values = [{', '.join(repr(float(x)) for x in v)}] }}" for k, v in cols.items()]
+    )
+    f = tmp_path / "extreme.toml"
+    f.write_text(text + "\n")
+    table = evaluate_chunk(load_study(f), 0).table
+    return table.column("structure").to_pylist(), table.column("paper_reason").to_pylist()
+
+
+def _analyze(m, k, b, c):
+    """analyze's answer for the chain: (structure name, None) or (None, its one-line refusal)."""
+    M, K, bb, cc = chain_matrices(ChainSpec(masses=tuple(m), k12=float(k[0]), k23=float(k[1]), k13=float(k[2]),
+                                            b=tuple(b), c=tuple(c)))
+    try:
+        model = ModalModel.from_matrices(M, K, bb, cc)
+        why = model.undecided()
+        return (None, why) if why is not None else (structure_name(model.structure()), None)
+    except ModelError as exc:
+        return None, str(exc)
+
+
+def test_sweep_structure_is_analyzes_on_extreme_chains(tmp_path):
+    # seed 20261215: not the seed the gate was tuned on (scripts/adversarial_sweep.py uses 0)
+    chains = _extreme_chains(20261215, 240)
+    got, reasons = _sweep(tmp_path, chains)
+    decided = undecided = 0
+    for (m, k, b, c), s, why in zip(chains, got, reasons):
+        a, refusal = _analyze(m, k, b, c)
+        label = f"m={m.tolist()} k={k.tolist()} b={b.tolist()} c={c.tolist()}"
+        if a is None:
+            assert s is None, f"{label}: analyze refuses ({refusal}), the sweep says {s}"
+            assert why, f"{label}: an undecided row must say why in paper_reason"
+            undecided += 1
+        else:
+            assert s == a, f"{label}: sweep {s}, analyze {a}"
+            decided += 1
+    # the set has both kinds, so the assertions above could fail either way
+    assert decided > 150 and undecided >= 1, (decided, undecided)
+
+
+def test_light_and_stiff_chains_keep_their_zeros(tmp_path):
+    # issue 13 item 6, decided by the spring tree (exact structures from rationals, as
+    # scripts/adversarial_sweep.py computes them, in the comments):
+    # - k12 = 1, k23 = 1e12 N/m, collocated on mass 1: the MMP pair at +-0.5345j (masses 2 and 3
+    #   welded by the stiff spring, on k12: sqrt(1/3.5)); the stiff clamped frequency lies within 1e-12
+    #   of the stiff pole and cancels with it (exact: MMP+MMP, the second pair on that pole);
+    # - a 1e-10 kg mass 1, collocated on it: the other two masses, clamped at it, have two ordinary
+    #   frequencies: MMP+MMP (exact: MMP+MMP only);
+    # - a 1e10 or 3e12 kg mass 2 between force on 1 and sensor on 3: the path covers the chain, so
+    #   c adj(K + SM) b = k12 k23 has no root (exact: none); N(S) from the residues, whose sum cancels
+    #   to rounding, gave MMP+RMP-RNMP and a CMP-CNMP quartet before the gate
+    chains = [
+        (np.array([1.0, 1.5, 2.0]), np.array([1.0, 1e12, 0.0]), np.eye(3)[0], np.eye(3)[0]),
+        (np.array([1e-10, 1.0, 2.0]), np.array([1.0, 3.0, 0.0]), np.eye(3)[0], np.eye(3)[0]),
+        (np.array([0.5, 1e10, 0.8]), np.array([1.6, 1.2, 0.0]), np.eye(3)[0], np.eye(3)[2]),
+        (np.array([0.5, 3e12, 0.8]), np.array([1.6, 1.2, 0.0]), np.eye(3)[0], np.eye(3)[2]),
+    ]
+    got, reasons = _sweep(tmp_path, chains)
+    assert got == ["MMP", "MMP+MMP", "none", "none"], (got, reasons)
+    for (m, k, b, c), s in zip(chains, got):
+        assert _analyze(m, k, b, c)[0] == s
+
+
+def test_undecided_row_is_null_with_the_reason(tmp_path):
+    # a row analyze refuses: the sweep row's structure is null, paper_reason names double precision
+    chains = _extreme_chains(20261215, 240)
+    refused = [ch for ch in chains if _analyze(*ch)[0] is None]
+    assert refused, "the seeded set has an undecided chain"
+    got, reasons = _sweep(tmp_path, refused[:3])
+    assert got == [None] * len(got)
+    assert all("double precision" in r for r in reasons), reasons
+
+
+def test_gate_leaves_ordinary_rows_to_the_closed_form():
+    # the paper's ordinary chains (masses 1..2000 kg, springs 100 N/m) all keep the fast path: their
+    # columns equal those computed with the gate off (no rounding bounds), row for row
+    rng = np.random.default_rng(3)
+    n = 2000
+    masses = np.column_stack([np.ones(n), 10.0 ** rng.uniform(0.3, 3.3, n), np.ones(n)])
+    c = np.column_stack([rng.uniform(-0.5, 0.5, n), np.zeros(n), np.ones(n)])
+    b = np.tile([1.0, 0.0, 0.0], (n, 1))
+    om, al, sc, er = chain_modes(masses, 100.0, 100.0, 0.0, b, c, rounding=True)
+    gated = paper_columns(om, al, residue_scales=sc, residue_errors=er)
+    plain = paper_columns(om, al)
+    assert gated["structure"].equals(plain["structure"])
+    assert np.array_equal(gated["margin"], plain["margin"], equal_nan=True)
+    assert gated["paper_reason"].null_count == n
+
+
+def _random_models(rng, count):
+    for _ in range(count):
+        n = int(rng.integers(2, 6))
+        om = np.sort(10.0 ** rng.uniform(-3, 3, n))
+        om[0] = 0.0 if rng.random() < 0.5 else om[0]
+        al = rng.normal(size=n) * 10.0 ** rng.uniform(-3, 3, n)
+        er = np.abs(al) * 10.0 ** rng.uniform(-16, 0, n)  # bounds from negligible to the residue's size
+        S = (rng.normal(size=n - 1) + 1j * rng.normal(size=n - 1) * (rng.random(n - 1) < 0.4)) * 10.0 ** rng.uniform(-3, 6, n - 1)
+        yield om, al, er, S
+
+
+def test_decided_batched_is_the_undecided_rule():
+    # at margin 1 decided_batched says exactly what undecided_roots says, model by model (both
+    # outcomes occur); the batched bounds are bit for bit the per-model ones
+    rng = np.random.default_rng(11)
+    seen = {True: 0, False: 0}
+    for om, al, er, S in _random_models(rng, 600):
+        bound = root_rounding_bounds(om[None], al[None], er[None], S[None])[0]
+        assert np.array_equal(bound, 4.0 * (S_root_errors(om, al, er, S) + _solver_errors(om, al, S)))
+        d = bool(decided_batched(al[None], S[None], bound[None])[0])
+        assert d == (undecided_roots(om, al, er, S) is None)
+        seen[d] += 1
+    assert min(seen.values()) > 50, seen
+
+
+def test_pair_deltas_are_pair_delta():
+    # every flexible mode's distance of its zero from its pole, over all the other modes, as the
+    # scalar _pair_delta computes it (same terms, summed in another order: 1e-12 relative)
+    rng = np.random.default_rng(5)
+    for om, al, _, _ in _random_models(rng, 200):
+        got = pair_deltas(om, al)
+        for i in range(om.size):
+            want = _pair_delta(om, al, i, [j for j in range(om.size) if j != i], float(al[i])) if om[i] > 0 else math.inf
+            assert got[i] == pytest.approx(want, rel=1e-12)
