@@ -355,8 +355,11 @@ def _decided_rows(omegas: np.ndarray, residues: np.ndarray, errors: np.ndarray, 
         ok &= np.abs(c2) > g * np.maximum(DEGREE_RTOL * s2, ROUNDING_MULTIPLE * (eps3 * s2 + np.sum(er, axis=1)))
         ok &= np.abs(al[:, 0]) > g * np.maximum(DEGREE_RTOL * amax, ROUNDING_MULTIPLE * (eps3 * np.abs(al[:, 0]) + er[:, 0]))
         S = _quadratic_roots(np.where(ok, c2, 1.0), np.where(ok, c1, 0.0), np.where(ok, c0, -1.0))
+        # residues of one sign have real roots interlacing the poles: decided whatever the bounds
+        # (decided_batched says so too), so only the others pay for them
+        mixed = ok & ~(np.all(al > 0, axis=1) | np.all(al < 0, axis=1))
         real = np.all(S.imag == 0, axis=1)
-        for rows, roots in ((real, S.real), (~real, S)):  # real roots in real arithmetic (the same numbers)
+        for rows, roots in ((mixed & real, S.real), (mixed & ~real, S)):  # real roots in real arithmetic (the same numbers)
             if rows.any():
                 r = roots[rows]
                 ok[rows] &= decided_batched(al[rows], r, root_rounding_bounds(om[rows], al[rows], er[rows], r), margin=g)
