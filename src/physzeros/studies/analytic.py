@@ -54,7 +54,7 @@ import pyarrow as pa
 
 from physzeros.algebra.chain_modes import chain_modes
 from physzeros.algebra.damping import AXIS_RTOL, DAMPING_KINDS, rayleigh_zeros, rayleigh_zeros_batched
-from physzeros.errors import ModelError, NotPaperSystemError
+from physzeros.errors import ModelError, NotPaperSystemError, StudyError
 from physzeros.algebra.chain import ChainSpec, chain_matrices
 from physzeros.algebra.modal import (
     DEGREE_RTOL,
@@ -204,6 +204,30 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
 
 
 # --------------------------------------------------------------------------- the paper's view, vectorised
+def _structure_column(codes: np.ndarray, others: dict[int, str] | None) -> pa.DictionaryArray:
+    """The ``structure`` column: the three-mass structures by code, a longer chain's by name.
+
+    ``others`` maps a row (whose code is -1) to the name of a structure outside
+    :data:`STRUCTURES` (three or more zero pairs); those names follow
+    :data:`STRUCTURE_NAMES` in this chunk's dictionary. Without them the column
+    is the fixed dictionary, as before.
+    """
+    if not others:
+        return _dictionary(codes, STRUCTURE_NAMES)
+    extra = sorted(set(others.values()))
+    if len(STRUCTURE_NAMES) + len(extra) > np.iinfo(np.int8).max:
+        raise StudyError(
+            f"a chunk holds {len(extra)} different structures beyond a three-mass chain's, more than its "
+            "int8 dictionary holds: use a smaller chunk_size"
+        )
+    names = STRUCTURE_NAMES + tuple(extra)
+    at = {name: len(STRUCTURE_NAMES) + k for k, name in enumerate(extra)}
+    full = np.array(codes, dtype=np.int8)
+    for i, name in others.items():
+        full[i] = at[name]
+    return _dictionary(full, names)
+
+
 def _dictionary(codes: np.ndarray, names: tuple[str, ...]) -> pa.DictionaryArray:
     """A dictionary-encoded string column with a fixed dictionary; code -1 is null."""
     codes = np.ascontiguousarray(codes, dtype=np.int8)
@@ -293,6 +317,7 @@ def paper_columns(
             for k, v in _closed_form_rows(omegas[idx], residues[idx]).items():
                 out[k][idx] = v
     reasons = None
+    others: dict[int, str] = {}  # rows whose structure a three-mass chain cannot have: by name
     slow = np.flatnonzero(~fast)
     if slow.size:
         reasons = np.full(n, None, dtype=object)
@@ -305,8 +330,8 @@ def paper_columns(
                 model = ModalModel(omegas[i], residues[i], sc, er)
                 if chains is not None and er is not None:
                     model = _with_tree(model, chains, i)
-            _slow_row(out, reasons, i, model)
-    out["structure"] = _dictionary(out["structure_code"], STRUCTURE_NAMES)
+            _slow_row(out, reasons, others, i, model)
+    out["structure"] = _structure_column(out["structure_code"], others)
     out["case"] = _dictionary(out["case"], _CASES)
     out["panel"] = _dictionary(out["panel"], _PANELS)
     out["nearest"] = _dictionary(out["nearest"], _NEAREST)
@@ -420,19 +445,26 @@ def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.
     }
 
 
-def _slow_row(out: dict, reasons: np.ndarray, i: int, model: ModalModel) -> None:
+def _slow_row(out: dict, reasons: np.ndarray, others: dict[int, str], i: int, model: ModalModel) -> None:
     """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any.
 
     A model whose cancellations double precision cannot decide (ModelError), or
     whose zeros it cannot type (:meth:`~physzeros.algebra.modal.ModalModel.undecided`),
-    gets no structure (null) and the reason, never a guessed one.
+    gets no structure (null) and the reason, never a guessed one. A structure no
+    three-mass chain has (an MJCF base of four or more masses) gets code -1 and
+    its name in ``others`` (row -> name), for :func:`_structure_column`.
     """
     try:
         S = model.S_roots()
         why = model.undecided(S)
         if why is not None:
             raise ModelError(why)
-        out["structure_code"][i] = structure_code(structure_of_roots(S))
+        st = structure_of_roots(S)
+        if tuple(sorted(st)) in STRUCTURES:
+            out["structure_code"][i] = structure_code(st)
+        else:  # a longer chain's structure: no code, its name in the structure column
+            out["structure_code"][i] = -1
+            others[i] = structure_name(st)
         v = paper_view(model)
     except ModelError as exc:
         out["structure_code"][i] = -1

@@ -38,7 +38,8 @@ The columns
 paper's system), ``sign_flipped``, ``alpha_u`` and ``alpha_v`` (normalised by
 alpha_R), ``kappa``, ``eta``, ``structure`` ("CMP-CNMP", "MMP+RMP-RNMP",
 "none", ...) and ``structure_code`` (int8 index into
-:data:`physzeros.algebra.paper.STRUCTURES`), ``case`` ("a".."d"), ``panel``
+:data:`physzeros.algebra.paper.STRUCTURES`; -1 where ``structure`` is null, undecided, or
+names a structure no three-mass chain has, from an MJCF base of four or more masses), ``case`` ("a".."d"), ``panel``
 ("top"/"bottom"), ``alpha_v_break_away``, ``alpha_v_rejoin``,
 ``alpha_v_transition`` (NaN where none exists), ``margin_break_away``,
 ``margin_rejoin``, ``margin_transition`` (signed relative distances
