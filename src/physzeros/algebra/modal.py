@@ -217,6 +217,7 @@ def numerator_coefficients(
     degree_rtol: float | None = None,
     origin_rtol: float | None = None,
     residue_errors: np.ndarray | None = None,
+    degree: int | None = None,
 ) -> np.ndarray:
     """Coefficients of N(S), highest power first, negligible leading terms removed, negligible trailing ones 0.
 
@@ -247,6 +248,11 @@ def numerator_coefficients(
         Relative tolerance of a zero constant term; None: as ``degree_rtol``.
     residue_errors : (n,) ndarray or None
         Rounding bounds of the residues (:attr:`ModalModel.residue_errors`).
+    degree : int or None
+        N(S)'s degree as the physical matrices decide it (:func:`structural_relative_degree`):
+        the leading coefficients above it are dropped instead of tested, so a
+        leading coefficient below the rounding test is kept. Ignored (the tests
+        decide) when the coefficient it leaves leading is not a finite nonzero number.
 
     Returns
     -------
@@ -288,8 +294,11 @@ def numerator_coefficients(
         drop_at = [d_rtol * x for x in scale]
         origin_at = [tol * x for x in reach]
     k = 0
-    while k < n and abs(coef[k]) <= drop_at[k]:
-        k += 1
+    if degree is not None and 0 <= n - 1 - degree < n and coef[n - 1 - degree] != 0.0:
+        k = n - 1 - degree
+    else:
+        while k < n and abs(coef[k]) <= drop_at[k]:
+            k += 1
     last = n - 1
     while last > k and abs(coef[last]) <= origin_at[last]:
         coef[last] = 0.0  # a root at S = 0 exactly: an ORIGIN pair
@@ -353,7 +362,7 @@ def _sym_without(x: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _degree_and_origin(
     lam: np.ndarray, al: np.ndarray, degree_rtol: float | None, origin_rtol: float | None,
-    residue_errors: np.ndarray | None = None,
+    residue_errors: np.ndarray | None = None, forced_degree: int | None = None,
 ) -> tuple[int, int]:
     """``(degree, n_origin)`` of N(S) by the tests of :func:`numerator_coefficients`, without its coefficients.
 
@@ -373,8 +382,15 @@ def _degree_and_origin(
     d_rtol = DEGREE_RTOL if degree_rtol is None else degree_rtol
     o_rtol = d_rtol if origin_rtol is None else origin_rtol
     weight = np.full(n, float(np.max(np.abs(al))))
-    # ---- leading coefficients: a drop of degree
+    # ---- leading coefficients: a drop of degree (decided by the matrices when forced_degree is given)
     drop, K = 0, 2
+    if forced_degree is not None and 0 <= n - 1 - forced_degree < n:
+        _, e_wo = _sym_without(lam, n - 1 - forced_degree)
+        total = float(np.sum(al * e_wo[:, n - 1 - forced_degree]))
+        if not math.isfinite(total):
+            raise ModelError(_OVERFLOW)
+        if total != 0.0:  # else no leading coefficient there in double precision: the tests decide
+            return _origin(lam, al, forced_degree, err, eps_n, o_rtol, weight)
     while True:
         K = min(K, n - 1)
         _, e_wo = _sym_without(lam, K)
@@ -395,6 +411,14 @@ def _degree_and_origin(
             break
         K *= 2
     degree = n - 1 - drop
+    if degree <= 0:
+        return max(degree, 0), 0
+    return _origin(lam, al, degree, err, eps_n, o_rtol, weight)
+
+
+def _origin(lam, al, degree, err, eps_n, o_rtol, weight) -> tuple[int, int]:
+    """``(degree, n_origin)``: the trailing-coefficient tests of :func:`_degree_and_origin` for a known degree."""
+    n = lam.size
     if degree <= 0:
         return max(degree, 0), 0
     # ---- trailing coefficients: roots at the origin
@@ -480,6 +504,7 @@ def pencil_S_roots(
     degree_rtol: float | None = None,
     origin_rtol: float | None = None,
     residue_errors: np.ndarray | None = None,
+    degree: int | None = None,
 ) -> np.ndarray:
     r"""Roots of N(S) of a minimal modal model from a pencil of its modes and residues.
 
@@ -527,7 +552,7 @@ def pencil_S_roots(
         Nonzero.
     degree_rtol, origin_rtol : float
         As in :func:`numerator_coefficients`.
-    residue_errors : (n,) ndarray or None
+    residue_errors, degree : (n,) ndarray or None, int or None
         As in :func:`numerator_coefficients`.
 
     Returns
@@ -551,7 +576,7 @@ def pencil_S_roots(
     if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(al))):
         raise ModelError(_OVERFLOW)
     with np.errstate(over="ignore", invalid="ignore"):
-        degree, n_origin = _degree_and_origin(lam, al, degree_rtol, origin_rtol, residue_errors)
+        degree, n_origin = _degree_and_origin(lam, al, degree_rtol, origin_rtol, residue_errors, degree)
     if degree == 0:
         return np.zeros(0, dtype=complex)
     z = np.sqrt(np.abs(al))
@@ -603,6 +628,7 @@ def S_roots_of(
     degree_rtol: float | None = None,
     origin_rtol: float | None = None,
     residue_errors: np.ndarray | None = None,
+    degree: int | None = None,
 ) -> np.ndarray:
     """Roots of N(S) of a minimal modal model: the one home of that choice.
 
@@ -615,16 +641,19 @@ def S_roots_of(
         A minimal form (distinct frequencies, nonzero residues), sorted.
     degree_rtol, origin_rtol : float
         See :func:`numerator_coefficients`.
-    residue_errors : (n,) ndarray or None
+    residue_errors, degree : (n,) ndarray or None, int or None
         See :func:`numerator_coefficients`.
     """
     if np.size(omegas) <= POLY_MAX_MODES:
         return _roots(
             numerator_coefficients(
-                omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors
+                omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors,
+                degree=degree,
             )
         )
-    return pencil_S_roots(omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors)
+    return pencil_S_roots(
+        omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors, degree=degree
+    )
 
 
 def roots_batched(coef: np.ndarray) -> np.ndarray:
@@ -1346,6 +1375,89 @@ def rounding_of_modes(omegas, x, y, row_c, row_b) -> tuple[np.ndarray, np.ndarra
     return scales, _rounding_of_residues(omegas, scales)
 
 
+#: A Markov parameter h_k is nonzero when it exceeds this multiple of its rounding
+#: bound ``(k + 2) n eps |c| (|M^-1| |K|)^k |M^-1| |b|`` (:func:`structural_relative_degree`):
+#: every product in it carries at most (k + 2) n roundings of eps each.
+MARKOV_MULTIPLE = 8.0
+
+#: :meth:`ModalModel.minimal` keeps a mode whose residue is within rounding of zero
+#: when its term :math:`|\alpha_i| \omega_i^{2r}` is more than this fraction of the
+#: matrices' first nonzero Markov parameter :math:`|h_r|`: a mode that cancels carries
+#: none of it, and the rounding of the others' terms is far below this share.
+MARKOV_SHARE = 1e-6
+
+
+def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, str | None]:
+    r"""The relative degree r of :math:`c^T (K + S M)^{-1} b` in S, from the matrices: ``(r, h_r, None)`` or ``(None, None, reason)``.
+
+    The expansion at infinity is :math:`\sum_k (-1)^k h_k S^{-(k+1)}` with the
+    Markov parameters :math:`h_k = c^T (M^{-1}K)^k M^{-1} b`; r is the first k
+    with :math:`h_k \ne 0` and N(S) has degree n - 1 - r (the degree of the
+    minimal form's N is its number of modes minus 1 minus r: r is a property
+    of G). Each :math:`h_k` is judged against its own rounding bound
+    (:data:`MARKOV_MULTIPLE`): above it, nonzero; the product of absolute
+    values exactly 0 (structurally zero: no path of springs from the actuator
+    to the sensor in k steps), zero; else double precision cannot decide and
+    the reason says so. For point weights on a connected spring network r is
+    the graph distance between the two DoFs (the shortest paths' products
+    share one sign), which this finds. The iterates are rescaled at each step
+    so that nothing overflows. An entry of b or c at most eps of its vector's
+    largest, or an off-diagonal K_ij at most eps sqrt(K_ii K_jj), is taken as
+    zero: it is rounding of the inputs (a linearised sensor), not a path.
+
+    :math:`h_r` (units of the residues times (rad/s)^(2r)) is
+    :math:`\sum_i \alpha_i \omega_i^{2r}` of the modal form: :meth:`ModalModel.minimal`
+    keeps a mode that carries a share of it, whatever its residue's rounding test says.
+
+    Returns ``(None, None, None)`` when every :math:`h_k`, k < n, is zero (G is
+    identically zero) or M cannot be inverted.
+    """
+    M = np.asarray(M, dtype=float)
+    K = np.asarray(K, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    c = np.asarray(c, dtype=float).ravel()
+    n = b.size
+    eps = float(np.finfo(float).eps)
+    with np.errstate(all="ignore"):
+        # entries at most eps of their scale are rounding of the inputs (a linearised sensor's
+        # -2e-17 beside weights of 1): taken as zero, as the coefficient tests take them
+        b = np.where(np.abs(b) <= eps * float(np.max(np.abs(b), initial=0.0)), 0.0, b)
+        c = np.where(np.abs(c) <= eps * float(np.max(np.abs(c), initial=0.0)), 0.0, c)
+        d = np.sqrt(np.abs(np.diag(K)))
+        K = np.where((np.abs(K) <= eps * np.outer(d, d)) & ~np.eye(n, dtype=bool), 0.0, K)
+        if np.count_nonzero(M - np.diag(np.diag(M))) == 0 and np.all(np.diag(M) > 0):
+            Minv = np.diag(1.0 / np.diag(M))
+        else:
+            try:
+                Minv = np.linalg.inv(M)
+            except np.linalg.LinAlgError:
+                return None, None, None
+        A, absA = Minv @ K, np.abs(Minv) @ np.abs(K)
+        v, w = Minv @ b, np.abs(Minv) @ np.abs(b)
+        top_all = 1.0  # the product of the rescalings: h_k = (c @ v) * top_all
+        for k in range(n):
+            h, size = float(c @ v), float(np.abs(c) @ w)
+            if not (math.isfinite(h) and math.isfinite(size)):
+                return None, None, None
+            if size == 0.0:
+                pass  # structurally zero
+            elif abs(h) > MARKOV_MULTIPLE * (k + 2) * n * eps * size:
+                return k, h * top_all, None
+            else:
+                return None, None, (
+                    f"double precision cannot decide N(S)'s degree: the Markov parameter h_{k} = {h:.3g} "
+                    f"is within rounding ({MARKOV_MULTIPLE * (k + 2) * n * eps * size:.2g}) of zero, so whether "
+                    "N(S) has a zero pair at large |S| is open; rescale the masses, springs or weights, "
+                    "or use a point actuator and sensor"
+                )
+            top = float(np.max(w)) if w.size else 0.0
+            if top == 0.0 or not math.isfinite(top):
+                return None, None, None
+            v, w = (A @ v) / top, (absA @ w) / top
+            top_all *= top
+    return None, None, None
+
+
 @dataclass(frozen=True)
 class ModalModel:
     r"""Frequencies and residues of :math:`G(s) = \sum_i \alpha_i / (s^2 + \omega_i^2)`.
@@ -1385,6 +1497,22 @@ class ModalModel:
         it is a root of the full numerator), where that differs from the
         rounding rules of :meth:`minimal` (a mode observable to 1e-12 of its
         scale through a 1e12 N/m spring is real); :meth:`minimal` keeps these.
+    relative_degree : int or None
+        The relative degree r of G in S as the physical matrices decide it
+        (:func:`structural_relative_degree`, :meth:`from_matrices`): the
+        minimal form's N(S) has degree n_modes - 1 - r, and :meth:`S_roots`
+        keeps that many roots instead of testing the leading coefficient
+        against rounding (a leading coefficient below its rounding test that
+        is real stays). None: the leading coefficients are tested.
+    leading_markov : float or None
+        The first nonzero Markov parameter :math:`h_r = \sum_i \alpha_i
+        \omega_i^{2r}` from the matrices (units of the residues times
+        (rad/s)^(2r)): :meth:`minimal` keeps a mode whose residue is within
+        rounding of zero but that carries more than :data:`MARKOV_SHARE` of it.
+    degree_undecided : str or None
+        Why double precision cannot decide N(S)'s degree from the matrices (a
+        Markov parameter within its rounding bound of zero); :meth:`undecided`
+        reports it. None: decided, or not known.
 
     Construction sorts the modes by frequency and makes the arrays read-only.
     Models from :meth:`from_matrices` and :meth:`from_modes` carry both
@@ -1397,6 +1525,9 @@ class ModalModel:
     residue_errors: np.ndarray | None = None
     structural_roots: np.ndarray | None = None
     structural_keep: np.ndarray | None = None
+    relative_degree: int | None = None
+    leading_markov: float | None = None
+    degree_undecided: str | None = None
 
     def __post_init__(self):
         om = np.atleast_1d(np.asarray(self.omegas, dtype=float))
@@ -1430,6 +1561,10 @@ class ModalModel:
             if kp.shape != om.shape:
                 raise InputError(f"structural_keep must have one entry per mode ({om.size}), got {kp!r}")
             object.__setattr__(self, "structural_keep", _readonly(kp[order], dtype=bool))
+        if self.leading_markov is not None and not math.isfinite(float(self.leading_markov)):
+            raise InputError(f"leading_markov must be finite, got {self.leading_markov!r}")
+        if self.relative_degree is not None and not (0 <= int(self.relative_degree) < max(om.size, 1)):
+            raise InputError(f"relative_degree must be in 0..{max(om.size - 1, 0)}, got {self.relative_degree!r}")
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -1469,7 +1604,9 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
-        return cls.from_modes(omegas, phi, b, c).with_structure(spring_tree(M, K), b, c)
+        r, h, why = structural_relative_degree(M, K, b, c)
+        model = replace(cls.from_modes(omegas, phi, b, c), relative_degree=r, leading_markov=h, degree_undecided=why)
+        return model.with_structure(spring_tree(M, K), b, c)
 
     def with_structure(self, tree: SpringTree | None, b, c) -> "ModalModel":
         r"""This model with :attr:`structural_roots` from a spring tree, where the structure decides them.
@@ -1618,9 +1755,15 @@ class ModalModel:
             lies within that bound of it, and either answer changes the zeros.
         """
         groups, om, al, sc, er, keep = self._reduce(residue_rtol, omega_rtol)
+        # the relative degree is G's, so the minimal form's too, unless rounding removed so many modes
+        # that it no longer fits (then the coefficient tests decide, as without matrices)
+        fits = self.relative_degree is not None and self.relative_degree < max(keep.size, 1)
         return ModalModel(
             om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep],
             self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
+            relative_degree=self.relative_degree if fits else None,
+            leading_markov=self.leading_markov if fits else None,
+            degree_undecided=self.degree_undecided,
         )
 
     def _groups(self, omega_rtol: float) -> list[list[int]]:
@@ -1668,6 +1811,15 @@ class ModalModel:
         keep = [i for i in range(om.size) if abs(al[i]) > thr[i]]
         if sc is not None:
             keep = _resolvable(om, al, keep)
+        if self.relative_degree is not None and self.leading_markov:
+            # a residue within rounding of zero that carries a share of the matrices' h_r = sum alpha_i
+            # omega_i^(2r) is real (a mode 1e-16 observable through a 1e-5 N/m cross spring): keep it
+            r, h = int(self.relative_degree), abs(float(self.leading_markov))
+            with np.errstate(over="ignore", invalid="ignore"):
+                share = np.abs(al) * om ** (2.0 * r)
+            kept = set(keep)
+            gone = [i for i in range(om.size) if i not in kept and abs(al[i]) <= thr[i] and al[i] != 0.0]
+            keep = sorted(keep + [i for i in gone if math.isfinite(float(share[i])) and share[i] > MARKOV_SHARE * h])
         if er is not None and sc is not None:
             kept = set(keep)
             for i in range(om.size):
@@ -1701,8 +1853,15 @@ class ModalModel:
         """
         m = self.minimal()
         return numerator_coefficients(
-            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
+            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors,
+            degree=m._matrix_degree(degree_rtol, origin_rtol),
         )
+
+    def _matrix_degree(self, degree_rtol: float | None, origin_rtol: float | None) -> int | None:
+        """N(S)'s degree as :attr:`relative_degree` decides it (this model taken as minimal), or None: the tests decide."""
+        if self.relative_degree is None or degree_rtol is not None or origin_rtol is not None:
+            return None
+        return self.n_modes - 1 - self.relative_degree
 
     def denominator(self) -> np.ndarray:
         """Coefficients of D(S) of the minimal form, highest power of S first."""
@@ -1718,7 +1877,8 @@ class ModalModel:
             return self.structural_roots.copy()
         m = self.minimal()
         S = S_roots_of(
-            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors
+            m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors,
+            degree=m._matrix_degree(degree_rtol, origin_rtol),
         )
         return S
 
@@ -1734,6 +1894,8 @@ class ModalModel:
         """
         if self.structural_roots is not None or self.residue_errors is None:
             return None
+        if self.degree_undecided is not None:
+            return self.degree_undecided
         m = self.minimal() if minimal is None else minimal
         S = self.S_roots() if S_roots is None else S_roots
         return undecided_roots(m.omegas, m.residues, m.residue_errors, S)

@@ -1,0 +1,134 @@
+"""N(S)'s degree from the physical matrices (Markov parameters), not from the residues' leading coefficient.
+
+A leading coefficient of N(S) formed from the residues can be real yet below
+their rounding test (a 2e-5 N/m cross spring beside 8e5 N/m): the coefficient
+test then drops a zero pair and nothing flags it. The relative degree r, the
+first k with h_k = c^T (M^-1 K)^k M^-1 b != 0, fixes deg N = n - 1 - r from the
+matrices themselves; these tests hold it to exact rational arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from _exact_reference import adjugate_numerator, exact_S_roots, match_zeros
+from physzeros.algebra.chain import ChainSpec, chain_matrices
+from physzeros.algebra.modal import ModalModel, structural_relative_degree
+
+EPS = float(np.finfo(float).eps)
+
+
+def _exact_markov(M, K, b, c, k):
+    """h_k = c^T (M^-1 K)^k M^-1 b in exact rationals (M diagonal)."""
+    n = len(b)
+    v = [Fraction(float(b[i])) / Fraction(float(M[i][i])) for i in range(n)]
+    for _ in range(k):
+        Kv = [sum(Fraction(float(K[i][j])) * v[j] for j in range(n)) for i in range(n)]
+        v = [Kv[i] / Fraction(float(M[i][i])) for i in range(n)]
+    return sum(Fraction(float(c[i])) * v[i] for i in range(n))
+
+
+def _distance(K, i, j):
+    n = len(K)
+    dist = {i: 0}
+    queue = deque([i])
+    while queue:
+        a = queue.popleft()
+        for b_ in range(n):
+            if b_ != a and K[a][b_] != 0 and b_ not in dist:
+                dist[b_] = dist[a] + 1
+                queue.append(b_)
+    return dist[j]
+
+
+def test_loop_reproducer_keeps_its_mmp_pair():
+    # issue 13: a 3-mass loop, force on mass 1, sensor on mass 3; the cofactor is
+    # k12 k23 + k13 (k12 + k23) + S m2 k13, one MMP pair at S ~ -1.24e11, which the
+    # coefficient test used to drop (no zeros, no undecided reason)
+    spec = ChainSpec(masses=(2.2e-6, 3443.7, 60217.2), b=(1.0, 0.0, 0.0), c=(0.0, 0.0, 1.0),
+                     k12=8.19e5, k23=11729.0, k13=2.25e-5)
+    M, K, b, c = chain_matrices(spec)
+    r, h, why = structural_relative_degree(M, K, b, c)
+    assert (r, why) == (1, None)
+    exact_h = _exact_markov(M.tolist(), K.tolist(), b, c, 1)
+    assert h == pytest.approx(float(exact_h), rel=1e-13)  # a few roundings of one product
+    model = ModalModel.from_matrices(M, K, b, c)
+    S = model.S_roots()
+    closed = -(8.19e5 * 11729.0 + 2.25e-5 * (8.19e5 + 11729.0)) / (3443.7 * 2.25e-5)
+    assert S.size == 1 and S[0].imag == 0.0
+    # the coefficient behind it is a difference of terms 1e5 times larger than it: 5.6e-6 measured
+    assert abs(S[0].real - closed) <= 1e-4 * abs(closed)
+    assert match_zeros(S, exact_S_roots(M.tolist(), K.tolist(), b, c), model.cancelled_omegas(),
+                       rtol=1e-4, cancel_rtol=1e-6) is None
+    assert [z.type for z in model.zeros()] == ["MMP", "MMP"]
+
+
+def test_point_weights_on_loops_give_the_graph_distance():
+    # shortest paths' products share one sign, so h_d is never a cancellation: r = d(i, j)
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        n = int(rng.integers(3, 6))
+        serial = tuple(float(x) for x in 10.0 ** rng.uniform(-5, 6, n - 1))
+        pairs = [(a, b_) for a in range(1, n + 1) for b_ in range(a + 2, n + 1)]
+        pick = rng.permutation(len(pairs))[: int(rng.integers(1, len(pairs) + 1))]
+        cross = tuple(sorted((*pairs[p], float(10.0 ** rng.uniform(-5, 6))) for p in pick))
+        masses = tuple(float(x) for x in 10.0 ** rng.uniform(-6, 5, n))
+        i, j = (int(x) for x in rng.integers(0, n, 2))
+        b = tuple(float(i == k) for k in range(n))
+        c = tuple(float(j == k) for k in range(n))
+        M, K, bb, cc = chain_matrices(ChainSpec(masses=masses, b=b, c=c, serial=serial, cross=cross))
+        r, h, why = structural_relative_degree(M, K, bb, cc)
+        assert why is None and r == _distance(K.tolist(), i, j), (trial, r)
+        # h_r is a sum of same-sign products: a few ulp per step of the walk
+        assert h == pytest.approx(float(_exact_markov(M.tolist(), K.tolist(), bb, cc, r)), rel=1e-12)
+        exact_degree = len(adjugate_numerator(M.tolist(), K.tolist(), bb, cc)) - 1
+        assert n - 1 - r == exact_degree, (trial, r, exact_degree)
+
+
+def test_dense_weights_on_trees_match_the_exact_degree():
+    # dense weights can cancel h_k exactly (b, c orthogonal through M^-1): the degree then drops,
+    # exactly as the rational cofactor's does; a decided r must always agree with it
+    rng = np.random.default_rng(11)
+    decided = 0
+    for trial in range(40):
+        n = int(rng.integers(3, 6))
+        masses = tuple(float(x) for x in rng.integers(1, 5, n))
+        serial = tuple(float(x) for x in 10.0 ** rng.uniform(-4, 4, n - 1))
+        b = rng.integers(-2, 3, n).astype(float)
+        c = rng.integers(-2, 3, n).astype(float)
+        if trial % 2 == 0:  # c orthogonal to M^-1 b: h_0 = 0 exactly in floats (small integers)
+            Minv_b = b / np.array(masses)
+            if Minv_b[0] != 0.0:
+                c[0] = 0.0
+                c[0] = -float(c @ Minv_b) / Minv_b[0]
+        if not (b.any() and c.any()):
+            continue
+        M, K, bb, cc = chain_matrices(ChainSpec(masses=masses, b=tuple(b), c=tuple(c), serial=serial))
+        r, h, why = structural_relative_degree(M, K, bb, cc)
+        exact = adjugate_numerator(M.tolist(), K.tolist(), bb, cc)
+        if r is None:
+            assert why is not None or all(x == 0 for x in exact)
+            continue
+        decided += 1
+        assert n - 1 - r == len(exact) - 1, (trial, r, exact)
+    assert decided >= 25  # most of these small-integer models are decided
+
+
+def test_a_markov_parameter_within_rounding_is_undecided():
+    # h_0 = 1 - (1 + 2^-52) = -2^-52 beside terms of 1: it may be rounding of a true zero
+    M, K = np.eye(3), np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+    b, c = np.array([1.0, 1.0, 0.0]), np.array([1.0, -1.0 - 2.0**-52, 0.0])
+    r, h, why = structural_relative_degree(M, K, b, c)
+    assert r is None and why is not None and why.startswith("double precision cannot decide N(S)'s degree")
+    assert ModalModel.from_matrices(M, K, b, c).undecided() == why
+    # without the ulp, h_0 is 0.0 in floats but its terms are 1: a true 1e-17 could round to it, so
+    # that is undecided as well (only a structural zero, the product of absolute values 0, is zero)
+    r2, _, why2 = structural_relative_degree(M, K, b, np.array([1.0, -1.0, 0.0]))
+    assert r2 is None and why2 is not None
+    # the sensor on mass 3 alone: h_0 = 0 structurally, h_1 = 0 structurally, h_2 = c K^2 b = 1 (exact)
+    r3, h3, why3 = structural_relative_degree(M, K, b, np.array([0.0, 0.0, 1.0]))
+    assert (r3, why3) == (1, None) and h3 == -1.0  # h_1 = c K b = K_31 + K_32 = -1, exact in floats
