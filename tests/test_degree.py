@@ -60,11 +60,32 @@ def test_loop_reproducer_keeps_its_mmp_pair():
     S = model.S_roots()
     closed = -(8.19e5 * 11729.0 + 2.25e-5 * (8.19e5 + 11729.0)) / (3443.7 * 2.25e-5)
     assert S.size == 1 and S[0].imag == 0.0
-    # the coefficient behind it is a difference of terms 1e5 times larger than it: 5.6e-6 measured
-    assert abs(S[0].real - closed) <= 1e-4 * abs(closed)
+    # the leading coefficient is -h_1 from the matrices (a few ulp), the constant term the rigid-body
+    # mode's alone: 1.2e-16 measured (5.6e-6 from the residues' cancelling sum)
+    assert abs(S[0].real - closed) <= 1e-12 * abs(closed)
     assert match_zeros(S, exact_S_roots(M.tolist(), K.tolist(), b, c), model.cancelled_omegas(),
-                       rtol=1e-4, cancel_rtol=1e-6) is None
+                       rtol=1e-12, cancel_rtol=1e-6) is None
     assert [z.type for z in model.zeros()] == ["MMP", "MMP"]
+
+
+@pytest.mark.parametrize("m, k, i, j", [
+    # adversarial_sweep.py seed 0, rows 572 and 1200: the residues' leading coefficients were rounding
+    # kept as real (an extra RMP-RNMP pair), and once the degree was right the sign of the one left was
+    ((526359.4266945746, 0.0004236989487909576, 857870.6003211219),
+     (71355.86620520451, 3.4330033737352004, 0.0005869661285674201), 2, 0),
+    ((2288.225849204033, 308.19395539943747, 6.125906338786743e-06),
+     (0.0008631782357155232, 167567.26614670805, 0.13079010340142547), 1, 0),
+])
+def test_loop_chains_with_point_weights_match_the_exact_zeros(m, k, i, j):
+    b = tuple(float(i == x) for x in range(3))
+    c = tuple(float(j == x) for x in range(3))
+    M, K, bb, cc = chain_matrices(ChainSpec(masses=m, b=b, c=c, k12=k[0], k23=k[1], k13=k[2]))
+    model = ModalModel.from_matrices(M, K, bb, cc)
+    exact = exact_S_roots(M.tolist(), K.tolist(), bb, cc)
+    assert model.relative_degree == 1 and exact.size == 1  # the k13 spring: distance 1
+    # a root from h_1 and the rigid-body term: a few ulp of each; 1e-10 leaves room for the modes'
+    assert match_zeros(model.S_roots(), exact, model.cancelled_omegas(), rtol=1e-10, cancel_rtol=1e-6) is None
+    assert model.undecided() is None and [z.type for z in model.zeros()] == ["MMP", "MMP"]
 
 
 def test_point_weights_on_loops_give_the_graph_distance():

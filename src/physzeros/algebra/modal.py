@@ -218,6 +218,7 @@ def numerator_coefficients(
     origin_rtol: float | None = None,
     residue_errors: np.ndarray | None = None,
     degree: int | None = None,
+    leading: float | None = None,
 ) -> np.ndarray:
     """Coefficients of N(S), highest power first, negligible leading terms removed, negligible trailing ones 0.
 
@@ -253,6 +254,12 @@ def numerator_coefficients(
         the leading coefficients above it are dropped instead of tested, so a
         leading coefficient below the rounding test is kept. Ignored (the tests
         decide) when the coefficient it leaves leading is not a finite nonzero number.
+    leading : float or None
+        With ``degree``: that leading coefficient as the matrices give it,
+        :math:`(-1)^r h_r` (:attr:`ModalModel.leading_markov`; N = G D with D
+        monic). It replaces the one formed from the residues where the two
+        differ by more than :data:`TWIN_RTOL` of it (the residues' sum cancels
+        to rounding); otherwise the residues' bits are kept.
 
     Returns
     -------
@@ -294,7 +301,11 @@ def numerator_coefficients(
         drop_at = [d_rtol * x for x in scale]
         origin_at = [tol * x for x in reach]
     k = 0
-    if degree is not None and 0 <= n - 1 - degree < n and coef[n - 1 - degree] != 0.0:
+    if degree is not None and 0 <= n - 1 - degree < n and leading is not None and leading != 0.0:
+        k = n - 1 - degree
+        if abs(coef[k] - leading) > TWIN_RTOL * abs(leading):
+            coef[k] = leading
+    elif degree is not None and 0 <= n - 1 - degree < n and coef[n - 1 - degree] != 0.0:
         k = n - 1 - degree
     else:
         while k < n and abs(coef[k]) <= drop_at[k]:
@@ -629,6 +640,7 @@ def S_roots_of(
     origin_rtol: float | None = None,
     residue_errors: np.ndarray | None = None,
     degree: int | None = None,
+    leading: float | None = None,
 ) -> np.ndarray:
     """Roots of N(S) of a minimal modal model: the one home of that choice.
 
@@ -641,14 +653,14 @@ def S_roots_of(
         A minimal form (distinct frequencies, nonzero residues), sorted.
     degree_rtol, origin_rtol : float
         See :func:`numerator_coefficients`.
-    residue_errors, degree : (n,) ndarray or None, int or None
-        See :func:`numerator_coefficients`.
+    residue_errors, degree, leading : (n,) ndarray or None, int or None, float or None
+        See :func:`numerator_coefficients` (``leading`` is used by the coefficients' path only).
     """
     if np.size(omegas) <= POLY_MAX_MODES:
         return _roots(
             numerator_coefficients(
                 omegas, residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=residue_errors,
-                degree=degree,
+                degree=degree, leading=leading,
             )
         )
     return pencil_S_roots(
@@ -1854,8 +1866,14 @@ class ModalModel:
         m = self.minimal()
         return numerator_coefficients(
             m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors,
-            degree=m._matrix_degree(degree_rtol, origin_rtol),
+            degree=m._matrix_degree(degree_rtol, origin_rtol), leading=m._matrix_leading(degree_rtol, origin_rtol),
         )
+
+    def _matrix_leading(self, degree_rtol: float | None, origin_rtol: float | None) -> float | None:
+        """N(S)'s leading coefficient (-1)^r h_r from the matrices (:attr:`leading_markov`), or None."""
+        if self._matrix_degree(degree_rtol, origin_rtol) is None or self.leading_markov is None:
+            return None
+        return float(self.leading_markov) * (-1.0) ** int(self.relative_degree or 0)
 
     def _matrix_degree(self, degree_rtol: float | None, origin_rtol: float | None) -> int | None:
         """N(S)'s degree as :attr:`relative_degree` decides it (this model taken as minimal), or None: the tests decide."""
@@ -1878,7 +1896,7 @@ class ModalModel:
         m = self.minimal()
         S = S_roots_of(
             m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors,
-            degree=m._matrix_degree(degree_rtol, origin_rtol),
+            degree=m._matrix_degree(degree_rtol, origin_rtol), leading=m._matrix_leading(degree_rtol, origin_rtol),
         )
         return S
 
