@@ -899,16 +899,7 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
         return np.sqrt(np.maximum(lam, 0.0)), phi
     # the accurate path: singular values of the edge matrix
     L = np.linalg.cholesky(M)
-    cols = []
-    for i, j, k in edges:
-        v = np.zeros(n)
-        v[i], v[j] = -1.0, 1.0
-        cols.append(np.sqrt(k) * v)
-    for i, g in grounds:
-        v = np.zeros(n)
-        v[i] = 1.0
-        cols.append(np.sqrt(g) * v)
-    Bt = np.column_stack(cols)
+    Bt = _edge_matrix(n, edges, grounds)
     Gt = scipy.linalg.solve_triangular(L, Bt, lower=True)
     sig, u = _edge_svd(Gt)
     order = np.argsort(sig, kind="stable")[::-1][: n - r][::-1]  # the n - r flexible modes, ascending
@@ -977,12 +968,8 @@ def spring_tree(M: np.ndarray, K: np.ndarray) -> SpringTree | None:
     return SpringTree(masses=_readonly(d), edges=tuple(edges), grounds=tuple(grounds))
 
 
-def _network_lambdas(m: np.ndarray, edges, grounds) -> np.ndarray:
-    r"""Eigenvalues :math:`\omega^2` (ascending) of a spring network on masses ``m``; 0 exactly for each free group."""
-    n = m.size
-    r = sum(1 for g in _components(n, edges) if not any(i in g for i, _ in grounds))
-    if r == n:
-        return np.zeros(n)
+def _edge_matrix(n: int, edges, grounds) -> np.ndarray:
+    r"""The columns :math:`\sqrt{k}\,(e_j - e_i)` of each spring and :math:`\sqrt{g}\,e_i` of each spring to ground: :math:`K = B^T B`."""
     cols = []
     for i, j, k in edges:
         v = np.zeros(n)
@@ -992,7 +979,16 @@ def _network_lambdas(m: np.ndarray, edges, grounds) -> np.ndarray:
         v = np.zeros(n)
         v[i] = 1.0
         cols.append(np.sqrt(g) * v)
-    Gt = np.column_stack(cols) / np.sqrt(m)[:, None]  # L^-1 B^T diag(sqrt k), L = M^1/2
+    return np.column_stack(cols)
+
+
+def _network_lambdas(m: np.ndarray, edges, grounds) -> np.ndarray:
+    r"""Eigenvalues :math:`\omega^2` (ascending) of a spring network on masses ``m``; 0 exactly for each free group."""
+    n = m.size
+    r = sum(1 for g in _components(n, edges) if not any(i in g for i, _ in grounds))
+    if r == n:
+        return np.zeros(n)
+    Gt = _edge_matrix(n, edges, grounds) / np.sqrt(m)[:, None]  # L^-1 B^T diag(sqrt k), L = M^1/2
     sig, _ = _edge_svd(Gt)
     sig = np.sort(sig)[::-1][: n - r]
     return np.concatenate([np.zeros(r), np.sort(sig**2)])
