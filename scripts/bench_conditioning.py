@@ -21,8 +21,12 @@ relative error of the soft mode against mpmath's eigenvalues at 60 digits.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from _exact_reference import mp_roots  # noqa: E402  (the mpmath reference the tests use)
 
 
 def chain(masses, springs):
@@ -42,32 +46,6 @@ def match(got, want):
     C = np.abs(got[:, None] - want[None, :]) / np.abs(want[None, :])
     i, j = linear_sum_assignment(C)
     return float(C[i, j].max())
-
-
-def mp_roots(omegas, residues, dps):
-    import mpmath as mp
-
-    with mp.workdps(dps):
-        lam = [mp.mpf(float(w)) ** 2 for w in omegas]
-        al = [mp.mpf(float(a)) for a in residues]
-        n = len(lam)
-        coef = [mp.mpf(0)] * n
-        for i in range(n):
-            p = [mp.mpf(1)]
-            for j in range(n):
-                if j != i:
-                    p = [x + lam[j] * y for x, y in zip(p + [mp.mpf(0)], [mp.mpf(0)] + p)]
-            for k in range(n):
-                coef[k] += al[i] * p[k]
-        import inspect
-
-        # mpmath 1.4 deprecates coefficients given highest power first and takes them lowest first
-        # with asc=True; 1.3 has no asc and takes them highest first
-        if "asc" in inspect.signature(mp.polyroots).parameters:
-            roots = mp.polyroots(coef[::-1], maxsteps=2000, extraprec=4 * dps, asc=True)
-        else:
-            roots = mp.polyroots(coef, maxsteps=2000, extraprec=4 * dps)
-        return np.array([complex(r) for r in roots])
 
 
 def main() -> int:

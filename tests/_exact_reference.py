@@ -159,3 +159,28 @@ def match_zeros(got_S, exact_S, cancelled_omegas, *, rtol: float, atol=0.0, canc
             return f"exact root {e} is missing and no cancelled pole is near it (cancelled {list(cancelled_omegas)})"
         poles.pop(int(np.argmin(d)))
     return None
+
+
+def mp_roots(omegas, residues, dps: int, *, maxsteps: int = 2000) -> np.ndarray:
+    """Roots of N(S) = sum_i alpha_i prod_{j != i} (S + omega_j^2), from its coefficients in mpmath at ``dps`` digits."""
+    import inspect
+
+    import mpmath as mp
+
+    with mp.workdps(dps):
+        lam = [mp.mpf(float(w)) ** 2 for w in omegas]
+        al = [mp.mpf(float(a)) for a in residues]
+        n = len(lam)
+        coef = [mp.mpf(0)] * n
+        for i in range(n):
+            p = [mp.mpf(1)]
+            for j in range(n):
+                if j != i:
+                    p = [x + lam[j] * y for x, y in zip(p + [mp.mpf(0)], [mp.mpf(0)] + p)]
+            for k in range(n):
+                coef[k] += al[i] * p[k]
+        # mpmath 1.4 deprecates coefficients given highest power first and takes them lowest
+        # first with asc=True; 1.3 has no asc and takes them highest first
+        kw = {"asc": True} if "asc" in inspect.signature(mp.polyroots).parameters else {}
+        c = coef[::-1] if kw else coef
+        return np.array([complex(r) for r in mp.polyroots(c, maxsteps=maxsteps, extraprec=4 * dps, **kw)])

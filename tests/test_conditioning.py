@@ -21,6 +21,8 @@ from physzeros.algebra.modal import (
 )
 from physzeros.errors import ModelError
 
+from _exact_reference import mp_roots
+
 
 def chain(masses, springs):
     """M, K of a free serial chain."""
@@ -99,30 +101,6 @@ def test_collocated_chains_have_only_mmp_zeros_interlacing_the_poles(n, seed, wh
         np.testing.assert_allclose(w, np.sort(held), rtol=1e-8)
 
 
-def _mp_roots(omegas, residues, dps):
-    """Roots of N(S) from its coefficients in mpmath at ``dps`` digits: the independent reference."""
-    import mpmath as mp
-
-    with mp.workdps(dps):
-        lam = [mp.mpf(float(w)) ** 2 for w in omegas]
-        al = [mp.mpf(float(a)) for a in residues]
-        n = len(lam)
-        coef = [mp.mpf(0)] * n
-        for i in range(n):
-            p = [mp.mpf(1)]
-            for j in range(n):
-                if j != i:
-                    p = [x + lam[j] * y for x, y in zip(p + [mp.mpf(0)], [mp.mpf(0)] + p)]
-            for k in range(n):
-                coef[k] += al[i] * p[k]
-        import inspect
-
-        # mpmath >= 1.4 deprecates descending coefficients and takes asc=True; 1.3 has no asc
-        kw = {"asc": True} if "asc" in inspect.signature(mp.polyroots).parameters else {}
-        c = coef[::-1] if kw else coef
-        return np.array([complex(r) for r in mp.polyroots(c, maxsteps=500, extraprec=4 * dps, **kw)])
-
-
 def test_signed_residues_of_a_20_mass_chain_match_mpmath():
     # a non-collocated sensor (c = e1 - 0.6 e2 + 0.2 e11): residues of both signs, the QZ path
     rng = np.random.default_rng(1)
@@ -131,7 +109,7 @@ def test_signed_residues_of_a_20_mass_chain_match_mpmath():
     e = np.eye(n)
     m = ModalModel.from_matrices(M, K, e[0], e[0] - 0.6 * e[1] + 0.2 * e[n // 2]).minimal()
     assert np.any(m.residues < 0) and np.any(m.residues > 0)
-    ref = _mp_roots(m.omegas, m.residues, 110)
+    ref = mp_roots(m.omegas, m.residues, 110, maxsteps=500)
     got = m.S_roots()
     # the same modal data in 110 digits: measured 1.2e-14 for the pencil, 1.8e-8 for the
     # coefficients' roots in double; 1e-11 leaves room for other BLAS builds

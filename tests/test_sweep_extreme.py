@@ -1,7 +1,7 @@
 """Sweep rows at extreme ratios: the sweep's structure column is analyze's, or both say undecided (issue 13).
 
 scripts/adversarial_sweep.py is the long pass (thousands of chains against exact structures); these
-are its fast twins on a fresh seeded set and the helpers the sweep's gate is built from.
+are its fast twins on a fresh random set and the helpers the sweep's gate is built from.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ NAMES = ["m1", "m2", "m3", "k12", "k23", "k13", "b1", "b2", "b3", "c1", "c2", "c
 
 
 def _extreme_chains(seed: int, n: int):
-    """Three-mass chains spanning up to 1e12 (as scripts/adversarial_sweep.py draws them, another seed)."""
+    """Three-mass chains spanning up to 1e12 (as scripts/adversarial_sweep.py draws them, from another random state)."""
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
@@ -91,7 +91,7 @@ def _analyze(m, k, b, c):
 
 
 def test_sweep_structure_is_analyzes_on_extreme_chains(tmp_path):
-    # seed 20261215: not the seed the gate was tuned on (scripts/adversarial_sweep.py uses 0)
+    # random state 20261215: not the one the gate was tuned on (scripts/adversarial_sweep.py uses 0)
     chains = _extreme_chains(20261215, 240)
     got, reasons = _sweep(tmp_path, chains)
     decided = undecided = 0
@@ -136,7 +136,7 @@ def test_undecided_row_is_null_with_the_reason(tmp_path):
     # a row analyze refuses: the sweep row's structure is null, paper_reason names double precision
     chains = _extreme_chains(20261215, 240)
     refused = [ch for ch in chains if _analyze(*ch)[0] is None]
-    assert refused, "the seeded set has an undecided chain"
+    assert refused, "the random set has an undecided chain"
     got, reasons = _sweep(tmp_path, refused[:3])
     assert got == [None] * len(got)
     assert all("double precision" in r for r in reasons), reasons
