@@ -1762,6 +1762,16 @@ class ModalModel:
             bound (:attr:`residue_errors`) reaches the threshold, its residue
             lies within that bound of it, and either answer changes the zeros.
         """
+        default = residue_rtol == RESIDUE_RTOL and omega_rtol == OMEGA_RTOL
+        if default and "_minimal_memo" in self.__dict__:
+            return self.__dict__["_minimal_memo"]
+        m = self._minimal(residue_rtol, omega_rtol)
+        if default:  # a pure function of the frozen fields (read-only arrays): computed once per model
+            object.__setattr__(self, "_minimal_memo", m)
+        return m
+
+    def _minimal(self, residue_rtol: float = RESIDUE_RTOL, omega_rtol: float = OMEGA_RTOL) -> "ModalModel":
+        """:meth:`minimal`, computed afresh (the twin of its memo, tested bit for bit)."""
         groups, om, al, sc, er, keep = self._reduce(residue_rtol, omega_rtol)
         # the relative degree is G's, so the minimal form's too, unless rounding removed so many modes
         # that it no longer fits (then the coefficient tests decide, as without matrices)
@@ -1773,6 +1783,10 @@ class ModalModel:
             leading_markov=self.leading_markov if fits else None,
             degree_undecided=self.degree_undecided,
         )
+
+    def __getstate__(self):
+        """Pickled without the memo of :meth:`minimal` (recomputed on first use)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_minimal_memo"}
 
     def _groups(self, omega_rtol: float) -> list[list[int]]:
         """Indices of the modes whose frequencies merge (:meth:`minimal`), in order."""
