@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 from pathlib import Path
 
@@ -83,3 +84,138 @@ def test_an_undecided_cancellation_is_refused_every_time():
             m.minimal()
         assert str(memo.value) == str(fresh.value)
     assert "_minimal_memo" not in m.__dict__
+
+
+# --------------------------------------------------------------------------- the comparison's moves, batched
+def _bits(x: np.ndarray) -> bytes:
+    """The exact bits (a -0.0 differs from 0.0), with the dtype and shape."""
+    x = np.asarray(x)
+    return x.dtype.str.encode() + str(x.shape).encode() + x.tobytes()
+
+
+def _move_cases(seed: int):
+    """(omegas, residues) rows of one size: generic, degree drops, zeros at the origin, complex roots,
+    unsorted, not minimal (equal frequencies, a negligible residue), not finite, negative frequencies."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for n in (1, 2, 3, 4, 5):
+        rows = [(np.sort(rng.uniform(0, 30, n)) if k % 3 else rng.uniform(0, 30, n), rng.normal(size=n))
+                for k in range(60)]
+        out[n] = rows
+    base = np.array([0.0, 10.0, 20.0])
+    out[3] += [
+        (base, np.array([1.0, -3.0, 2.0])),  # the leading coefficient cancels: a drop of degree
+        (base, np.array([1.0, -3.0, 2.0 + 1e-12])),  # within the degree tolerance of it
+        (np.array([1.0, 10.0, 20.0]), np.array([0.0 + 1e-3, 1.0, 1.0])),
+        (base, np.array([1.0, -0.5, 0.3])),  # complex pair (alternating signs)
+        (np.array([0.0, 10.0, 10.0]), np.array([1.0, 0.5, 0.5])),  # equal frequencies: another path
+        (base, np.array([1.0, 1e-14, 0.5])),  # a negligible residue: another path
+        (np.array([0.0, 10.0, np.inf]), np.array([1.0, 0.5, 0.5])),  # not finite: refused as before
+        (np.array([-1.0, 10.0, 20.0]), np.array([1.0, 0.5, 0.5])),  # a negative frequency: refused
+        (np.array([0.0, 1e-160, 1e160]), np.array([1e200, 1e200, 1.0])),  # coefficients overflow: refused
+    ]
+    # a zero constant term to rounding: alpha_R = 0 up to 1e-12 of the rest (an ORIGIN pair)
+    out[3] += [(np.array([1e-7, 10.0, 20.0]), np.array([1.0, -1.0, 2.0]))]
+    return out
+
+
+def _outcome(fn):
+    try:
+        return ("ok", _bits(fn()))
+    except Exception as exc:  # the refusal must be the same, with the same message
+        return (type(exc).__name__, str(exc))
+
+
+@pytest.mark.parametrize("rtol", [1e-9, 1e-6, None])
+def test_batched_roots_of_moved_models_equal_each_row_bit_for_bit(rtol):
+    from physzeros.algebra.modal import S_roots_of, S_roots_rows
+    from physzeros.validate.comparison import _batched_roots, _model_roots, _roots_of
+
+    batched = 0
+    for seed in (0, 1):
+        for n, rows in _move_cases(seed).items():
+            solved = _batched_roots([(om, al, rtol) for om, al in rows])
+            for (om, al), S in zip(rows, solved):
+                want = _outcome(lambda: _model_roots(om, al, rtol))
+                assert _outcome(lambda: _roots_of(om, al, rtol)) == want
+                if S is not None:  # else the caller solves it with _roots_of, as above
+                    assert ("ok", _bits(S)) == want, (om, al)
+            # the batch itself, on the rows that are minimal and sorted
+            ok = [(om, al) for om, al in rows if np.all(np.isfinite(om)) and np.all(np.diff(om) > 0) and om[0] >= 0
+                  and np.all(np.abs(al) > 1e-10 * np.max(np.abs(al)))]
+            if not ok:
+                continue
+            got = S_roots_rows(np.array([r[0] for r in ok]), np.array([r[1] for r in ok]), degree_rtol=rtol)
+            for (om, al), S in zip(ok, got):
+                if S is None:  # another path: more modes than the coefficients' path takes, degree 3, overflow
+                    continue
+                batched += 1
+                assert _bits(S) == _outcome(lambda: S_roots_of(om, al, degree_rtol=rtol))[1]
+    assert batched > 250  # most rows went the batched way
+
+
+def test_zero_std_and_structure_check_batched_equal_their_per_move_twins():
+    from physzeros.validate.comparison import _model_roots, _roots_of, _structure_uncertain, _zero_std
+
+    rng = np.random.default_rng(77)
+    checked = uncertain = inf = 0
+    for _ in range(150):
+        n = int(rng.integers(2, 5))
+        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
+        m = ModalModel(om, rng.normal(size=n))
+        for k in (1e-9, 1e-3, 1e-1, 1.0):  # error bars from noise-free to ones that flip a type or the degree
+            sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
+            sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
+            if rng.uniform() < 0.1:
+                sa[int(rng.integers(n))] = np.inf  # an unbounded parameter
+            for rtol in (1e-9, 1e-6):
+                want = _outcome(lambda: _zero_std(m, sw, sa, rtol, roots=_model_roots))
+                assert _outcome(lambda: _zero_std(m, sw, sa, rtol)) == want
+                assert _outcome(lambda: _zero_std(m, sw, sa, rtol, roots=_roots_of)) == want
+                u = _outcome(lambda: _structure_uncertain(m, sw, sa, rtol, 6.0, roots=_model_roots))
+                assert _outcome(lambda: _structure_uncertain(m, sw, sa, rtol, 6.0)) == u
+                checked += 1
+                uncertain += u == ("ok", _bits(np.True_))
+                inf += want[0] == "ok" and not np.all(np.isfinite(_zero_std(m, sw, sa, rtol, roots=_model_roots)))
+    # both answers of each check are exercised: a structure that flips and one that holds, bounded and
+    # unbounded standard errors
+    assert checked == 1200 and 50 < uncertain < 1150 and 50 < inf < 1150, (uncertain, inf)
+
+
+def _outcome_of(fn):
+    """A comparison, or (type, message) of what it raised: errors compare by what they say."""
+    try:
+        c = fn()
+    except PhyszerosError as exc:
+        return (type(exc).__name__, str(exc))
+    return (type(c).__name__, str(c)) if isinstance(c, Exception) else c
+
+
+def test_compare_many_equals_compare_one_by_one():
+    from physzeros.validate.comparison import Tolerances, compare, compare_many
+    from physzeros.validate.experiment import validate_many
+
+    from test_validate import random_chain
+
+    models = [random_chain(np.random.default_rng(s)) for s in range(12)]
+    vs = validate_many(models, names=[f"c{s}" for s in range(12)], periods=2.0, batch=False)
+    truths = [v.analysis.modal for v in vs]
+    idents = [v.identification for v in vs]
+    papers = [v.analysis.paper for v in vs]
+    # noise-free error bars, then ones wide enough to flip types and degrees, then an unbounded one
+    for scale in (1.0, 1e11, 1e12):
+        scaled = [dataclasses.replace(i, omega_std=i.omega_std * scale, residue_std=i.residue_std * scale)
+                  for i in idents]
+        if scale == 1e12:
+            scaled[3] = dataclasses.replace(scaled[3], residue_std=np.full(scaled[3].residue_std.shape, np.inf))
+        for tol in (Tolerances(), Tolerances(sigmas=1.0)):
+            many = compare_many(truths, scaled, papers=papers, tolerances=tol)
+            one = [_outcome_of(lambda: compare(t, i, paper=p, tolerances=tol)) for t, i, p in zip(truths, scaled, papers)]
+            assert [_outcome_of(lambda: c) for c in many] == one
+    # the unbounded standard error is refused, by both, at that record only (the structure's moves reach inf)
+    assert isinstance(many[3], PhyszerosError) and not any(isinstance(c, Exception) for k, c in enumerate(many) if k != 3)
+    wide = compare_many(truths, [dataclasses.replace(i, omega_std=i.omega_std * 1e11, residue_std=i.residue_std * 1e11)
+                                 for i in idents], papers=papers)
+    # the moves decide something: some structures within the bars of a change, some not; zero limits widened
+    assert 0 < sum(c.near_boundary for c in wide) < len(wide)
+    assert any(c.thresholds.zeros > Tolerances().zeros for c in wide)

@@ -77,6 +77,7 @@ __all__ = [
     "rounding_of_modes",
     "S_roots_of",
     "roots_batched",
+    "S_roots_rows",
     "RIGID_RTOL",
     "NETWORK_RTOL",
     "spring_network",
@@ -693,6 +694,95 @@ def roots_batched(coef: np.ndarray) -> np.ndarray:
         idx = np.arange(d - 1)
         comp[:, idx + 1, idx] = 1.0
     return np.linalg.eigvals(comp).astype(complex)
+
+
+def S_roots_rows(omegas: np.ndarray, residues: np.ndarray, *, degree_rtol=None) -> list:
+    """:func:`S_roots_of` of many minimal forms of one size at once, where its coefficients' path applies.
+
+    The batched twin of ``S_roots_of(omegas[r], residues[r], degree_rtol=degree_rtol)``
+    (no rounding bounds, no matrices' degree): :func:`numerator_coefficients`'
+    sums and tests and the quadratic formula of its roots, each operation the
+    scalar path's on a column of rows, so each row's result is the same bits
+    (tested). For the comparison's perturbation moves (a handful of modes,
+    dozens of moves per record).
+
+    Parameters
+    ----------
+    omegas, residues : (m, n) ndarray
+        Row r is a minimal form: sorted frequencies (rad/s), nonzero residues.
+    degree_rtol : float, None or (m,) sequence of them
+        As in :func:`numerator_coefficients` (None: :data:`DEGREE_RTOL`), one for all rows or one per row.
+
+    Returns
+    -------
+    list of m (complex ndarray or None)
+        Row r's roots of N(S); None where a row takes another path
+        (more than :data:`POLY_MAX_MODES` modes, a coefficient that is not
+        finite, N(S) of degree 3 or more): the caller solves it with :func:`S_roots_of`.
+    """
+    om = np.asarray(omegas, dtype=float)
+    al = np.asarray(residues, dtype=float)
+    m, n = om.shape
+    out: list = [None] * m
+    if m == 0 or n == 0 or n > POLY_MAX_MODES:
+        return out
+    with np.errstate(all="ignore"):
+        lam = om**2
+        amax = np.max(np.abs(al), axis=1)
+        # numerator_coefficients' loop with its operations in its order, on arrays: axis 0 the rows, axis 1
+        # the mode i of alpha_i prod_{j != i} (S + lam_j), axis 2 the power; the product grows one factor
+        # lam_j (j != i, ascending) at a time, as there: p <- [a + lam_j b for a, b in zip(p + [0], [0] + p)]
+        others = lam[:, [[j for j in range(n) if j != i] for i in range(n)]]  # (m, n, n - 1)
+        P = np.ones((m, n, 1))
+        for t in range(n - 1):
+            pad = np.zeros((m, n, 1))
+            P = np.concatenate([P, pad], axis=2) + others[:, :, t, None] * np.concatenate([pad, P], axis=2)
+        T = al[:, :, None] * P
+        W = amax[:, None, None] * np.abs(P)
+        aT = np.abs(T)
+        C, Sc, R = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+        for i in range(n):  # the sums over the modes in the loop's order (coef[k] += t, ...)
+            C, Sc, R = C + T[:, i], Sc + aT[:, i], R + W[:, i]
+        finite = np.all(np.isfinite(C), axis=1) & np.all(np.isfinite(Sc), axis=1) & np.all(np.isfinite(R), axis=1)
+        rtols = degree_rtol if isinstance(degree_rtol, (list, tuple, np.ndarray)) else [degree_rtol] * m
+        d_rtol = np.array([DEGREE_RTOL if r is None else r for r in rtols], dtype=float)[:, None]
+        kept = np.abs(C) > d_rtol * Sc  # the leading coefficients at most drop_at go
+        first = np.where(kept.any(axis=1), np.argmax(kept, axis=1), n)
+        C = C.copy()
+        still = np.ones(m, dtype=bool)
+        origin_at = d_rtol * R
+        for col in range(n - 1, 0, -1):  # trailing coefficients at most origin_at are 0: roots at S = 0
+            zero = still & (col > first) & (np.abs(C[:, col]) <= origin_at[:, col])
+            C[zero, col] = 0.0
+            still &= zero
+        deg = n - 1 - first
+        for r in np.flatnonzero(finite & (deg <= 0)).tolist():
+            out[r] = np.zeros(0, dtype=complex)
+        lin = np.flatnonzero(finite & (deg == 1))
+        if lin.size:
+            c0, c1 = C[lin, n - 2], C[lin, n - 1]
+            S = np.zeros((lin.size, 1), dtype=complex)
+            S.real[:, 0] = -c1 / c0
+            for r, row in zip(lin.tolist(), S):
+                out[r] = row
+        quad = np.flatnonzero(finite & (deg == 2))
+        if quad.size:
+            a, b, c = C[quad, n - 3], C[quad, n - 2], C[quad, n - 1]
+            disc = b * b - 4.0 * a * c
+            q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
+            r1 = q / a
+            r2 = np.where(q != 0.0, c / q, -b / a - r1)
+            re = -b / (2.0 * a)
+            im = np.sqrt(-disc) / (2.0 * np.abs(a))
+            real = disc >= 0.0
+            S = np.zeros((quad.size, 2), dtype=complex)
+            S.real[:, 0] = np.where(real, r1, re)
+            S.real[:, 1] = np.where(real, r2, re)
+            S.imag[:, 0] = np.where(real, 0.0, im)
+            S.imag[:, 1] = np.where(real, 0.0, -im)
+            for r, row in zip(quad.tolist(), S):
+                out[r] = row
+    return out
 
 
 #: For a stiffness matrix that is not a spring network (:func:`spring_network`):

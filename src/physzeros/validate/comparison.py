@@ -27,13 +27,14 @@ from physzeros.algebra.modal import (
     RESIDUE_RTOL,
     ModalModel,
     S_roots_of,
+    S_roots_rows,
     classify_roots,
     structure_of_roots,
 )
 from physzeros.algebra.paper import PaperView, structure_name
 from physzeros.identify import Identification
 
-__all__ = ["Tolerances", "ValidationErrors", "Comparison", "compare"]
+__all__ = ["Tolerances", "ValidationErrors", "Comparison", "compare", "compare_many"]
 
 #: A paper system this close (relative margin) to a special value of alpha_v is on it.
 _ON_SPECIAL_MARGIN = 1e-6
@@ -155,9 +156,60 @@ def compare(
     -------
     Comparison
     """
-    tol = tolerances
+    return _compare(truth, identification, paper, tolerances, minimal)
+
+
+def compare_many(truths, identifications, *, papers, tolerances: Tolerances = Tolerances(), minimals=None) -> list:
+    """:func:`compare` of each ``(truth, identification, paper)``, the perturbation moves of all of them solved at once.
+
+    The identified models' moves by their standard errors (the zeros'
+    uncertainty, the structure's) are a few dozen small N(S) per record; here
+    every record's go through one batch
+    (:func:`~physzeros.algebra.modal.S_roots_rows`), the same bits as each
+    move's own solve, so each result equals :func:`compare`'s (tested).
+
+    Parameters
+    ----------
+    truths, identifications, papers : sequences of one length
+        As :func:`compare`'s ``truth``, ``identification`` and ``paper``.
+    tolerances : Tolerances
+    minimals : sequence of ModalModel or None, optional
+        Each truth's minimal form, when the caller has it.
+
+    Returns
+    -------
+    list
+        One :class:`Comparison` per record, or the
+        :class:`~physzeros.errors.PhyszerosError` its comparison raised.
+    """
+    from physzeros.errors import PhyszerosError
+
+    identifications = list(identifications)
+    minimals = [None] * len(identifications) if minimals is None else list(minimals)
+    rows: list = []
+    spans = []
+    for ident in identifications:
+        got = ident.model
+        std, _ = _std_moves(got, ident.omega_std, ident.residue_std)
+        st = _structure_moves(got, ident.omega_std, ident.residue_std, tolerances.sigmas)
+        spans.append((len(rows), len(std), len(st)))
+        rows += [(om, al, ident.degree_rtol) for om, al in std + st]
+    solved = _batched_roots(rows)
+    out: list = []
+    for truth, ident, paper, minimal, (at, n_std, n_st) in zip(truths, identifications, papers, minimals, spans):
+        try:
+            out.append(_compare(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
+                                solved[at + n_std:at + n_std + n_st]))
+        except PhyszerosError as exc:
+            out.append(exc)
+    return out
+
+
+def _compare(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
+             minimal: ModalModel | None, solved_std: list | None = None, solved_structure: list | None = None):
+    """:func:`compare`; ``solved_std``, ``solved_structure``: the roots of the moves of
+    :func:`_zero_std` and :func:`_structure_uncertain`, solved already (:func:`compare_many`)."""
     true = truth.minimal() if minimal is None else minimal
-    ident = identification
     got = ident.model
     reasons: list[str] = []
 
@@ -168,11 +220,13 @@ def compare(
     i_struct = structure_of_roots(roots_i)
     e_w, e_r, t_w, t_r = _mode_errors(true, ident, tol, reasons)
     undecided: list[str] = []
-    e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided, zeros=(classify_roots(roots_a), classify_roots(roots_i)))
+    e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided, zeros=(classify_roots(roots_a), classify_roots(roots_i)),
+                            solved=solved_std)
 
     near = bool(
         (paper is not None and paper.margin is not None and paper.margin <= _ON_SPECIAL_MARGIN)
-        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct)
+        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct,
+                                solved=solved_structure)
     )
     structure_agrees = a_struct == i_struct
     origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
@@ -226,7 +280,7 @@ def _mode_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
 
 
 def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reasons: list[str],
-                 undecided: list[str] | None = None, *, zeros: tuple | None = None):
+                 undecided: list[str] | None = None, *, zeros: tuple | None = None, solved: list | None = None):
     """Largest zero error, zeros matched with multiplicity, and the limit it was held to.
 
     Each error is relative to the analytic zero's magnitude, or, for a zero at
@@ -234,7 +288,7 @@ def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
     distance from the origin has no scale of its own. ``undecided`` collects
     what the precision cannot decide (see :class:`Comparison`). ``zeros``:
     ``(true.zeros(), ident.model.zeros(degree_rtol=ident.degree_rtol))`` when
-    the caller has them already.
+    the caller has them already; ``solved``: :func:`_zero_std`'s.
     """
     undecided = [] if undecided is None else undecided
     got = ident.model
@@ -249,7 +303,7 @@ def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
     if za.size == 0:
         return 0.0, tol.zeros
     w_scale = float(np.max(true.omegas)) if true.n_modes and np.max(true.omegas) > 0 else 1.0
-    zstd = _zero_std(got, ident.omega_std, ident.residue_std, ident.degree_rtol, base=zi)
+    zstd = _zero_std(got, ident.omega_std, ident.residue_std, ident.degree_rtol, base=zi, solved=solved)
     ii, ia_, _ = match_zeros(zi, za)
     dist = np.abs(zi[ii] - za[ia_])
     scale = np.where(np.abs(za[ia_]) > 0, np.abs(za[ia_]), w_scale)
@@ -316,25 +370,47 @@ def _model_roots(omegas: np.ndarray, residues: np.ndarray, degree_rtol: float) -
     return ModalModel(omegas, residues).S_roots(degree_rtol=degree_rtol)
 
 
-def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_roots_of,
-              base: np.ndarray | None = None) -> np.ndarray:
-    """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences.
+def _batched_roots(rows: list) -> list:
+    """:func:`_roots_of` of each ``(omegas, residues, degree_rtol)`` where the batch gives its bits, else None.
 
-    Each parameter in turn is moved by one standard error; the zeros, matched
-    with multiplicity, move by ``dz_i``; the standard error is
-    ``sqrt(sum over parameters of dz^2)`` (inf when a move changes the degree).
-    ``roots`` solves N(S) of the moved model (:func:`_model_roots` is the twin
-    the tests compare with). ``base``: the model's own zeros' ``s`` when the caller has them.
+    The rows that are minimal as they stand (:func:`_roots_of`'s own test: sorted
+    as ``ModalModel`` sorts, distinct finite frequencies >= 0, no negligible
+    residue) are solved by :func:`~physzeros.algebra.modal.S_roots_rows`, one call
+    per size (each row its own tolerance); None marks a row the caller solves itself
+    (:func:`_roots_of`, when the loop reaches it, so refusals come in its order).
     """
-    if base is None:
-        base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
-    if base.size == 0:
-        return np.zeros(0)
-    var = np.zeros(base.size)
+    got: list = [None] * len(rows)
+    groups: dict[int, list[int]] = {}
+    for k, (om, _, _) in enumerate(rows):
+        groups.setdefault(len(om), []).append(k)
+    for n, idx in groups.items():
+        if n == 0:
+            continue
+        om = np.array([rows[k][0] for k in idx], dtype=float)
+        al = np.array([rows[k][1] for k in idx], dtype=float)
+        with np.errstate(all="ignore"):
+            order = np.argsort(om, axis=1, kind="stable")  # as ModalModel (and _roots_of) sort
+            om_s, al_s = np.take_along_axis(om, order, axis=1), np.take_along_axis(al, order, axis=1)
+            ok = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(al), axis=1) & (np.min(om, axis=1) >= 0.0)
+            top, amax = om_s[:, -1], np.max(np.abs(al_s), axis=1)
+            ok &= ~np.any(np.diff(om_s, axis=1) <= OMEGA_RTOL * top[:, None], axis=1)
+            ok &= ~np.any(np.abs(al_s) <= RESIDUE_RTOL * amax[:, None], axis=1)
+        sel = np.flatnonzero(ok)
+        if sel.size:
+            rtols = [rows[idx[j]][2] for j in sel.tolist()]
+            for j, S in zip(sel.tolist(), S_roots_rows(om_s[sel], al_s[sel], degree_rtol=rtols)):
+                got[idx[j]] = S
+    return got
+
+
+def _std_moves(model: ModalModel, omega_std, residue_std) -> tuple[list, bool]:
+    """The moved models of :func:`_zero_std`, in its order, up to a standard error that is not finite
+    (``(moves, True)`` then), each ``(omegas, residues)``."""
+    moves = []
     for which, stds in (("omega", omega_std), ("residue", residue_std)):
         for i, sd in enumerate(stds):
             if not np.isfinite(sd):
-                return np.full(base.size, np.inf)
+                return moves, True
             if sd == 0.0:
                 continue
             om, al = model.omegas.copy(), model.residues.copy()
@@ -342,22 +418,13 @@ def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=_
                 om[i] += sd
             else:
                 al[i] += sd
-            pert = np.array([z.s for z in classify_roots(roots(om, al, degree_rtol))])
-            if pert.size != base.size:
-                return np.full(base.size, np.inf)  # the degree itself is uncertain
-            ia, ib, _ = match_zeros(pert, base)
-            dz = np.zeros(base.size)
-            dz[ib] = np.abs(pert[ia] - base[ib])
-            var += dz**2
-    return np.sqrt(var)
+            moves.append((om, al))
+    return moves, False
 
 
-def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas, *, roots=_roots_of,
-                         ref: tuple[str, ...] | None = None) -> bool:
-    """Whether moving any one parameter by +-sigmas standard errors changes the structure
-    (``ref``: the model's own structure when the caller has it)."""
-    if ref is None:
-        ref = model.structure(degree_rtol=degree_rtol)
+def _structure_moves(model: ModalModel, omega_std, residue_std, sigmas) -> list:
+    """The moved models of :func:`_structure_uncertain`, in its order: each parameter by +-sigmas standard errors."""
+    moves = []
     for which, stds in (("omega", omega_std), ("residue", residue_std)):
         for i, sd in enumerate(stds):
             for sign in (-1.0, 1.0):
@@ -368,6 +435,59 @@ def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol,
                     al[i] += sign * sigmas * sd
                 if np.array_equal(om, model.omegas) and np.array_equal(al, model.residues):
                     continue  # not moved (the rigid-body mode's frequency, a zero standard error): ref itself
-                if structure_of_roots(roots(om, al, degree_rtol)) != ref:
-                    return True
-    return False
+                moves.append((om, al))
+    return moves
+
+
+def _solver(moves: list, degree_rtol, roots, solved: list | None):
+    """Move k's roots: ``solved[k]`` where given (not None), else ``roots`` (default :func:`_roots_of`)."""
+    roots = _roots_of if roots is None else roots
+
+    def solve(k: int) -> np.ndarray:
+        S = None if solved is None else solved[k]
+        return roots(*moves[k], degree_rtol) if S is None else S
+
+    return solve
+
+
+def _zero_std(model: ModalModel, omega_std, residue_std, degree_rtol, *, roots=None,
+              base: np.ndarray | None = None, solved: list | None = None) -> np.ndarray:
+    """First-order standard errors of the zeros (sorted as ``model.zeros()``), by finite differences.
+
+    Each parameter in turn is moved by one standard error; the zeros, matched
+    with multiplicity, move by ``dz_i``; the standard error is
+    ``sqrt(sum over parameters of dz^2)`` (inf when a move changes the degree).
+    ``roots`` solves N(S) of one moved model (default :func:`_roots_of`;
+    :func:`_model_roots` is the twin the tests compare with); ``solved``: the
+    moves' roots already solved (:func:`compare_many`, None entries solved
+    here). ``base``: the model's own zeros' ``s`` when the caller has them.
+    """
+    if base is None:
+        base = np.array([z.s for z in model.zeros(degree_rtol=degree_rtol)])
+    if base.size == 0:
+        return np.zeros(0)
+    moves, unbounded = _std_moves(model, omega_std, residue_std)
+    solve = _solver(moves, degree_rtol, roots, solved)
+    var = np.zeros(base.size)
+    for k in range(len(moves)):
+        pert = np.array([z.s for z in classify_roots(solve(k))])
+        if pert.size != base.size:
+            return np.full(base.size, np.inf)  # the degree itself is uncertain
+        ia, ib, _ = match_zeros(pert, base)
+        dz = np.zeros(base.size)
+        dz[ib] = np.abs(pert[ia] - base[ib])
+        var += dz**2
+    if unbounded:
+        return np.full(base.size, np.inf)
+    return np.sqrt(var)
+
+
+def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol, sigmas, *, roots=None,
+                         ref: tuple[str, ...] | None = None, solved: list | None = None) -> bool:
+    """Whether moving any one parameter by +-sigmas standard errors changes the structure
+    (``ref``: the model's own structure when the caller has it; ``roots``, ``solved`` as in :func:`_zero_std`)."""
+    if ref is None:
+        ref = model.structure(degree_rtol=degree_rtol)
+    moves = _structure_moves(model, omega_std, residue_std, sigmas)
+    solve = _solver(moves, degree_rtol, roots, solved)
+    return any(structure_of_roots(solve(k)) != ref for k in range(len(moves)))

@@ -36,7 +36,7 @@ from physzeros.physics.mjcf import load_model
 from physzeros.physics.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.physics.simulate import DEFAULT_INPUT, default_steps, make_input, simulate, simulate_many, simulate_models
 from physzeros.records import Response
-from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare
+from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare, compare_many
 from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
@@ -164,16 +164,17 @@ class Validation:
 def validation_of(analysis: Analysis, response: Response, identification: Identification, *,
                   tolerances: Tolerances = Tolerances(), amplitude: float | None = None,
                   superposition: float | None = None, limits: tuple[str, ...] = (),
-                  coordinates: float = 0.0) -> Validation:
+                  coordinates: float = 0.0, comparison: Comparison | None = None) -> Validation:
     """The :class:`Validation` of one experiment: :func:`~physzeros.validate.comparison.compare`
     of the analytic modal model with the identification, the verdict, and the record and the fit kept beside it.
 
     ``limits`` are what the experiment's design could not reach (they explain
     an unresolved verdict); ``coordinates`` is the size of the absolute
-    coordinates the record was computed from (m or rad; sets its rounding floor).
+    coordinates the record was computed from (m or rad; sets its rounding floor). ``comparison``:
+    that comparison, when the caller made it already (:func:`~physzeros.validate.comparison.compare_many`).
     """
-    c: Comparison = compare(analysis.modal, identification, paper=analysis.paper, tolerances=tolerances,
-                            minimal=analysis.minimal)
+    c: Comparison = comparison if comparison is not None else compare(
+        analysis.modal, identification, paper=analysis.paper, tolerances=tolerances, minimal=analysis.minimal)
     y_fit = identification.response(response.u)
     verdict, reasons, r_a = decide(analysis.modal, c, response, identification, y_fit=y_fit,
                                    superposition=superposition, limits=limits, coordinates=coordinates)
@@ -411,18 +412,30 @@ def identify_and_compare_many(truths, responses, *, papers, n_dofs: int | None =
     """:func:`identify_and_compare` of each ``(truth, response, paper)``, the records identified in one
     batch (:func:`identified_many`); one ``(identification, comparison)`` per record, or the
     :class:`~physzeros.errors.PhyszerosError` that record's step raised. Warnings are issued in the
-    loop's order. ``batch=False`` is the twin: the records identified one by one (the same bits, tested).
+    loop's order. ``batch=False`` is the twin: the records identified one by one and compared one by one
+    (:func:`~physzeros.validate.comparison.compare`; the batch compares with
+    :func:`~physzeros.validate.comparison.compare_many`; the same bits, tested).
     """
     from physzeros.errors import PhyszerosError
 
     responses = list(responses)
+    truths, papers = list(truths), list(papers)
     got = identified_many(responses, n_dofs=[n_dofs] * len(responses), unresolved_allowed=[False] * len(responses),
                           batch=batch)
+    compared: dict = {}
+    if batch:  # the comparisons' perturbation moves solved in one batch too (the same bits)
+        ok = [i for i, (ident, _) in enumerate(got) if not isinstance(ident, Exception)]
+        compared = dict(zip(ok, compare_many([truths[i] for i in ok], [got[i][0] for i in ok],
+                                             papers=[papers[i] for i in ok], tolerances=tolerances)))
     out: list = []
-    for truth, paper, (ident, ws) in zip(truths, papers, got):
+    for i, (truth, paper, (ident, ws)) in enumerate(zip(truths, papers, got)):
         reissue_caught(ws)
         if isinstance(ident, Exception):
             out.append(ident)
+            continue
+        if batch:
+            c = compared[i]
+            out.append(c if isinstance(c, PhyszerosError) else (ident, c))
             continue
         try:
             out.append((ident, compare(truth, ident, paper=paper, tolerances=tolerances)))
@@ -1015,6 +1028,12 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
         idents = dict(zip(undamped, identified_many(
             [runs[i][0] for i in undamped], n_dofs=[analyses[i].linearization.n_dofs for i in undamped],
             unresolved_allowed=[bool(designs[i].limits or runs[i][3]) for i in undamped], batch=batch)))
+        compared: dict = {}
+        if batch:  # the comparisons' perturbation moves in one batch (compare_many: the same bits)
+            ok = [i for i in undamped if not isinstance(idents[i][0], Exception)]
+            compared = dict(zip(ok, compare_many(
+                [analyses[i].modal for i in ok], [idents[i][0] for i in ok], papers=[analyses[i].paper for i in ok],
+                tolerances=tolerances, minimals=[analyses[i].minimal for i in ok])))
         out = []
         for i, (m, a, d, (r, amp, defect, limits)) in enumerate(zip(mjmodels, analyses, designs, runs)):
             if a.damped is not None:  # damped models: their own pipeline, as in validate_mjmodel
@@ -1024,8 +1043,11 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
             reissue_caught(ws)  # in the loop's order: this record's identification, then its comparison
             if isinstance(ident, Exception):
                 raise ident
+            c = compared.get(i)
+            if isinstance(c, Exception):
+                raise c
             out.append(validation_of(a, r, ident, tolerances=tolerances, amplitude=amp, superposition=defect,
-                                     limits=d.limits + limits, coordinates=d.coordinate_scale))
+                                     limits=d.limits + limits, coordinates=d.coordinate_scale, comparison=c))
     return out, [(w.category, str(w.message)) for w in caught]
 
 
