@@ -219,3 +219,128 @@ def test_compare_many_equals_compare_one_by_one():
     # the moves decide something: some structures within the bars of a change, some not; zero limits widened
     assert 0 < sum(c.near_boundary for c in wide) < len(wide)
     assert any(c.thresholds.zeros > Tolerances().zeros for c in wide)
+
+
+# --------------------------------------------------------------------------- paper views, batched
+def test_paper_views_equal_paper_view_one_by_one():
+    from physzeros.algebra.chain_modes import chain_modes
+    from physzeros.algebra.paper import paper_view, paper_views
+
+    from test_sweep_extreme import _extreme_chains
+
+    chains = _extreme_chains(1215, 300)
+    m = np.array([c[0] for c in chains])
+    k = np.array([c[1] for c in chains])
+    b = np.array([c[2] for c in chains])
+    c = np.array([c[3] for c in chains])
+    om, al, sc, er = chain_modes(m, k[:, 0], k[:, 1], k[:, 2], b, c, rounding=True)
+    rng = np.random.default_rng(3)
+    models = [ModalModel(om[i], al[i], sc[i], er[i]) for i in range(len(chains))]
+    models += [ModalModel(om[i], al[i]) for i in range(len(chains))]  # without rounding bounds, as the truths
+    models += [ModalModel(np.array([0.0, w, 1.0]), rng.normal(size=3)) for w in rng.uniform(0.05, 0.95, 200)]
+    kinds = {}
+    for minimals in (None, "given"):
+        mins = None if minimals is None else [_outcome_of(lambda: mm.minimal()) for mm in models]
+        mins = None if mins is None else [x if isinstance(x, ModalModel) else None for x in mins]
+        got = paper_views(models, minimals=mins)
+        for j, (model, v) in enumerate(zip(models, got)):
+            want = _outcome_of(lambda: paper_view(model, minimal=None if mins is None else mins[j]))
+            assert _outcome_of(lambda: v) == want, j
+            kinds[want[0] if isinstance(want, tuple) else "view"] = 1 + kinds.get(
+                want[0] if isinstance(want, tuple) else "view", 0)
+    # both outcomes are exercised: views, and refusals (not the paper's system)
+    assert kinds.get("view", 0) > 400 and kinds.get("NotPaperSystemError", 0) > 50, kinds
+
+
+def test_paper_columns_slow_rows_batched_equal_one_by_one():
+    from physzeros.algebra.chain_modes import chain_modes
+    from physzeros.studies.analytic import paper_columns
+
+    from test_sweep_extreme import _extreme_chains
+
+    chains = _extreme_chains(77, 400)
+    m, k = np.array([c[0] for c in chains]), np.array([c[1] for c in chains])
+    b, c = np.array([c[2] for c in chains]), np.array([c[3] for c in chains])
+    om, al, sc, er = chain_modes(m, k[:, 0], k[:, 1], k[:, 2], b, c, rounding=True)
+    chain = {"masses": m, "k12": k[:, 0], "k23": k[:, 1], "k13": k[:, 2], "b": b, "c": c}
+    fast = paper_columns(om, al, residue_scales=sc, residue_errors=er, chains=chain)
+    slow = paper_columns(om, al, residue_scales=sc, residue_errors=er, chains=chain, batch=False)
+    assert fast.keys() == slow.keys()
+    for key in fast:
+        a, s = fast[key], slow[key]
+        if isinstance(a, np.ndarray):
+            assert a.dtype == s.dtype and a.tobytes() == s.tobytes(), key
+        else:
+            assert a.equals(s), key  # the pyarrow columns (structure, reasons, dictionaries)
+    reasons = fast["paper_reason"].to_pylist()
+    assert sum(r is not None for r in reasons) > 20 and np.asarray(fast["paper"]).sum() > 100  # both kinds of row
+
+
+# --------------------------------------------------------------------------- a pool kept across validate_many calls
+def _validations_equal(a, b) -> bool:
+    return all(x.errors == y.errors and x.verdict == y.verdict and x.reasons == y.reasons
+               and np.array_equal(x.identified.omegas, y.identified.omegas)
+               and np.array_equal(x.identified.residues, y.identified.residues)
+               and np.array_equal(x.response.y, y.response.y) for x, y in zip(a, b)) and len(a) == len(b)
+
+
+def test_a_kept_pool_gives_the_serial_results_with_the_same_workers():
+    from physzeros.errors import InputError
+    from physzeros.validate import ValidationPool, validate_many
+
+    from test_validate import random_chain
+
+    models = [random_chain(np.random.default_rng(s)) for s in range(8)]
+    names = [f"c{s}" for s in range(8)]
+    serial = validate_many(models, names=names, periods=2.0)
+    with ValidationPool(workers=2) as pool:
+        first = validate_many(models[:5], names=names[:5], periods=2.0, pool=pool)
+        pids = pool.pids
+        second = validate_many(models, names=names, periods=2.0, pool=pool)
+        assert pool.pids == pids and len(pids) == 2  # not forked again
+    assert pool.pids == ()  # the block's end closed it
+    assert _validations_equal(first, serial[:5]) and _validations_equal(second, serial)
+    with pytest.raises(InputError, match="not a ValidationPool"):
+        validate_many(models, names=names, pool=2)
+    with pytest.raises(InputError, match="workers = -1"):
+        ValidationPool(workers=-1)
+
+
+def test_a_killed_parent_leaves_no_pool_workers(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_hardening import _running
+
+    script = tmp_path / "hold.py"
+    script.write_text(
+        "import sys, time\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "import numpy as np\n"
+        "from test_validate import random_chain\n"
+        "from physzeros.validate import ValidationPool, validate_many\n"
+        "pool = ValidationPool(workers=2)\n"
+        "models = [random_chain(np.random.default_rng(s)) for s in range(2)]\n"
+        "validate_many(models, names=['a', 'b'], periods=2.0, pool=pool)\n"
+        "print(' '.join(str(p) for p in pool.pids), flush=True)\n"
+        "time.sleep(60)\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).parents[1] / "src"),
+                                                        os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    line = proc.stdout.readline()
+    assert line.strip(), proc.communicate()
+    workers = [int(p) for p in line.split()]
+    assert len(workers) == 2 and all(_running(w) for w in workers)  # alive between calls, held by the pool
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 10  # a worker checks its parent every 0.5 s
+    while any(_running(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    orphans = [w for w in workers if _running(w)]
+    for w in orphans:
+        os.kill(w, signal.SIGKILL)
+    assert not orphans, f"pool workers {orphans} outlived their killed parent"

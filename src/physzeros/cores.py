@@ -34,6 +34,13 @@ class OneBlasThread:
         self._limiter = None
         self._controller = None
 
+    def prepare(self) -> "OneBlasThread":
+        """Build the controller now (~20 ms the first time): in a parent before it forks its
+        workers, which inherit it instead of each building its own inside its first task."""
+        with self:
+            pass
+        return self
+
     def __enter__(self):
         with self._lock:
             if self._depth == 0:

@@ -48,6 +48,7 @@ __all__ = [
     "structure_name",
     "PaperView",
     "paper_view",
+    "paper_views",
     "case_of",
     "special_values",
     "special_values_array",
@@ -404,12 +405,70 @@ def paper_view(model: ModalModel, *, minimal: ModalModel | None = None) -> Paper
         raise NotPaperSystemError(reason)
     m = model.minimal() if minimal is None else minimal
     aR, au, av = (float(x) for x in m.residues)
-    flipped = aR < 0
     alpha_u, alpha_v = au / aR, av / aR
     omega_u, omega_v = float(m.omegas[1]), float(m.omegas[2])
     kappa = alpha_u / alpha_v
     eta = omega_u / omega_v
     brk, rej, trans = special_values(kappa, eta)
+    return _view(aR, alpha_u, alpha_v, omega_u, omega_v, kappa, eta, brk, rej, trans,
+                 predicted_structure(kappa, eta, alpha_v))
+
+
+def paper_views(models, *, minimals=None) -> list:
+    """:func:`paper_view` of each model, the closed form's special values and structures computed for all at once.
+
+    The batched twin of ``[paper_view(m, minimal=mm) for ...]``: the same
+    formulas (:func:`special_values_array`, :func:`classify_closed_form`) on a
+    column of rows instead of one row each, so each view is the same bits
+    (tested); the rest is :func:`paper_view`'s own code per row.
+
+    Parameters
+    ----------
+    models : sequence of ModalModel
+    minimals : sequence of (ModalModel or None), optional
+        Each model's minimal form when the caller has it.
+
+    Returns
+    -------
+    list
+        One :class:`PaperView` per model, or the :class:`~physzeros.errors.PhyszerosError`
+        (:class:`~physzeros.errors.NotPaperSystemError`, a ModelError of the minimal form) that
+        :func:`paper_view` raises for it.
+    """
+    from physzeros.errors import PhyszerosError
+
+    models = list(models)
+    minimals = [None] * len(models) if minimals is None else list(minimals)
+    out: list = [None] * len(models)
+    rows = []  # (index, aR, alpha_u, alpha_v, omega_u, omega_v, kappa, eta) of the paper systems
+    for k, (model, minimal) in enumerate(zip(models, minimals)):
+        try:
+            reason = _why_not(model, minimal)
+            if reason is not None:
+                raise NotPaperSystemError(reason)
+            m = model.minimal() if minimal is None else minimal
+        except PhyszerosError as exc:
+            out[k] = exc
+            continue
+        aR, au, av = (float(x) for x in m.residues)
+        alpha_u, alpha_v = au / aR, av / aR
+        omega_u, omega_v = float(m.omegas[1]), float(m.omegas[2])
+        rows.append((k, aR, alpha_u, alpha_v, omega_u, omega_v, alpha_u / alpha_v, omega_u / omega_v))
+    if not rows:
+        return out
+    kappa = np.array([r[6] for r in rows])
+    eta = np.array([r[7] for r in rows])
+    av_all = np.array([r[3] for r in rows])
+    brk_a, rej_a, trans_a = special_values_array(kappa, eta)
+    codes = classify_closed_form(kappa, eta, av_all)
+    for j, (k, aR, alpha_u, alpha_v, omega_u, omega_v, kap, et) in enumerate(rows):
+        brk, rej, trans = (None if np.isnan(v[j]) else float(v[j]) for v in (brk_a, rej_a, trans_a))
+        out[k] = _view(aR, alpha_u, alpha_v, omega_u, omega_v, kap, et, brk, rej, trans, STRUCTURES[int(codes[j])])
+    return out
+
+
+def _view(aR, alpha_u, alpha_v, omega_u, omega_v, kappa, eta, brk, rej, trans, predicted) -> PaperView:
+    """The :class:`PaperView` of these numbers (:func:`paper_view`'s and :func:`paper_views`' one assembly)."""
     a, b, c = (float(x) for x in paper_coefficients(kappa, eta, alpha_v, omega_v))
     # only the special values of alpha_v's own panel (its sign): those it can reach without
     # passing through alpha_v = 0, where the system stops being the paper's
@@ -428,7 +487,7 @@ def paper_view(model: ModalModel, *, minimal: ModalModel | None = None) -> Paper
         alpha_R=abs(aR),
         alpha_u=alpha_u,
         alpha_v=alpha_v,
-        sign_flipped=flipped,
+        sign_flipped=aR < 0,
         kappa=kappa,
         eta=eta,
         case=case_of(kappa, eta),
@@ -439,7 +498,7 @@ def paper_view(model: ModalModel, *, minimal: ModalModel | None = None) -> Paper
         a=a,
         b=b,
         c=c,
-        predicted=predicted_structure(kappa, eta, alpha_v),
+        predicted=predicted,
         alternating_signs=bool(alpha_u < 0 < alpha_v),
         margin=None if margin is None else float(margin),
         nearest=nearest,

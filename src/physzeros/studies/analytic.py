@@ -70,7 +70,7 @@ from physzeros.algebra.modal import (
     spring_tree,
     structure_of_roots,
 )
-from physzeros.algebra.paper import STRUCTURES, structure_name, classify_closed_form, paper_view, special_values_array, structure_code
+from physzeros.algebra.paper import STRUCTURES, structure_name, classify_closed_form, paper_view, paper_views, special_values_array, structure_code
 from physzeros.studies.configurations import chain_arrays, mjcf_model_for
 from physzeros.studies.schema import ChainBase, Study
 
@@ -244,7 +244,7 @@ def _dictionary(codes: np.ndarray, names: tuple[str, ...]) -> pa.DictionaryArray
 def paper_columns(
     omegas: np.ndarray, residues: np.ndarray, *, residue_scales: np.ndarray | None = None,
     residue_errors: np.ndarray | None = None, chains: dict[str, np.ndarray] | None = None,
-    models: Sequence[ModalModel] | None = None,
+    models: Sequence[ModalModel] | None = None, batch: bool = True,
 ) -> dict[str, pa.Array | np.ndarray]:
     """The paper's view and the zero structure of many modal models, vectorised.
 
@@ -264,6 +264,9 @@ def paper_columns(
     models : sequence of ModalModel or None
         Instead of ``chains``: each row's own model (an MJCF base's analyses), which a slow
         row uses as it is.
+    batch : bool
+        The slow rows' paper views computed together (:func:`~physzeros.algebra.paper.paper_views`);
+        False: one by one (:func:`~physzeros.algebra.paper.paper_view`), the twin (same bits, tested).
 
     Returns
     -------
@@ -321,6 +324,7 @@ def paper_columns(
     slow = np.flatnonzero(~fast)
     if slow.size:
         reasons = np.full(n, None, dtype=object)
+        items = []
         for i in slow.tolist():
             if models is not None:
                 model = models[i]
@@ -330,7 +334,12 @@ def paper_columns(
                 model = ModalModel(omegas[i], residues[i], sc, er)
                 if chains is not None and er is not None:
                     model = _with_tree(model, chains, i)
-            _slow_row(out, reasons, others, i, model)
+            items.append((i, model))
+        if batch:
+            _slow_rows(out, reasons, others, items)
+        else:
+            for i, model in items:
+                _slow_row(out, reasons, others, i, model)
     out["structure"] = _structure_column(out["structure_code"], others)
     out["case"] = _dictionary(out["case"], _CASES)
     out["panel"] = _dictionary(out["panel"], _PANELS)
@@ -445,6 +454,44 @@ def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.
     }
 
 
+def _slow_rows(out: dict, reasons: np.ndarray, others: dict[int, str], items: list) -> None:
+    """:func:`_slow_row` of each ``(i, model)``, their paper views computed together
+    (:func:`~physzeros.algebra.paper.paper_views`; the same bits, tested against :func:`_slow_row`)."""
+    viewed = []
+    for i, model in items:
+        try:
+            _structure_of_row(out, others, i, model)
+        except ModelError as exc:
+            out["structure_code"][i] = -1
+            reasons[i] = str(exc)
+            continue
+        viewed.append((i, model))
+    for (i, _), v in zip(viewed, paper_views([m for _, m in viewed])):
+        if isinstance(v, ModelError):
+            out["structure_code"][i] = -1
+            reasons[i] = str(v)
+        elif isinstance(v, NotPaperSystemError):
+            reasons[i] = str(v)
+        elif isinstance(v, Exception):
+            raise v  # what paper_view raises beyond these
+        else:
+            _paper_row(out, i, v)
+
+
+def _structure_of_row(out: dict, others: dict[int, str], i: int, model: ModalModel) -> None:
+    """Row ``i``'s structure code from its model's roots (ModelError: undecided, as :func:`_slow_row` says)."""
+    S = model.S_roots()
+    why = model.undecided(S)
+    if why is not None:
+        raise ModelError(why)
+    st = structure_of_roots(S)
+    if tuple(sorted(st)) in STRUCTURES:
+        out["structure_code"][i] = structure_code(st)
+    else:  # a longer chain's structure: no code, its name in the structure column
+        out["structure_code"][i] = -1
+        others[i] = structure_name(st)
+
+
 def _slow_row(out: dict, reasons: np.ndarray, others: dict[int, str], i: int, model: ModalModel) -> None:
     """Fill row ``i`` from one ModalModel: the structure from the roots, the paper's view if any.
 
@@ -455,16 +502,7 @@ def _slow_row(out: dict, reasons: np.ndarray, others: dict[int, str], i: int, mo
     its name in ``others`` (row -> name), for :func:`_structure_column`.
     """
     try:
-        S = model.S_roots()
-        why = model.undecided(S)
-        if why is not None:
-            raise ModelError(why)
-        st = structure_of_roots(S)
-        if tuple(sorted(st)) in STRUCTURES:
-            out["structure_code"][i] = structure_code(st)
-        else:  # a longer chain's structure: no code, its name in the structure column
-            out["structure_code"][i] = -1
-            others[i] = structure_name(st)
+        _structure_of_row(out, others, i, model)
         v = paper_view(model)
     except ModelError as exc:
         out["structure_code"][i] = -1
@@ -473,6 +511,11 @@ def _slow_row(out: dict, reasons: np.ndarray, others: dict[int, str], i: int, mo
     except NotPaperSystemError as exc:
         reasons[i] = str(exc)
         return
+    _paper_row(out, i, v)
+
+
+def _paper_row(out: dict, i: int, v) -> None:
+    """Fill row ``i``'s paper columns from its :class:`~physzeros.algebra.paper.PaperView`."""
     nan = float("nan")
     out["paper"][i] = True
     out["sign_flipped"][i] = v.sign_flipped

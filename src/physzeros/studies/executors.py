@@ -78,6 +78,7 @@ def _preload(depth: str = "analytic") -> None:
     pa.array(["warm"], type=pa.string())
     if depth == "validate":
         import physzeros.studies.validation  # noqa: F401
+    one_blas_thread.prepare()  # the BLAS controller, built once here rather than in each worker's first chunk
 
 
 def _worker_init() -> None:

@@ -41,7 +41,7 @@ import pyarrow as pa
 
 from physzeros.algebra.chain import ChainSpec
 from physzeros.algebra.modal import ModalModel
-from physzeros.algebra.paper import STRUCTURES, PaperView, paper_view, structure_name
+from physzeros.algebra.paper import STRUCTURES, PaperView, paper_view, paper_views, structure_name
 from physzeros.errors import NotPaperSystemError, PhyszerosError, StudyError
 from physzeros.physics.build import integrator_name, to_spec
 from physzeros.physics.simulate import make_input
@@ -80,11 +80,22 @@ def _set_chain(m, arr: dict[str, np.ndarray], i: int) -> None:
             m.wrap_prm[w] = arr[f][i, int(m.wrap_objid[w])]
 
 
-def _chain_truths(omegas: np.ndarray, residues: np.ndarray, n: int) -> list[tuple[ModalModel, PaperView | None]]:
-    """The analytic modal model and paper view of each chain configuration, from the vectorised modes."""
+def _chain_truths(omegas: np.ndarray, residues: np.ndarray, n: int, *,
+                  batch: bool = True) -> list[tuple[ModalModel, PaperView | None]]:
+    """The analytic modal model and paper view of each chain configuration, from the vectorised modes.
+
+    The views come from :func:`~physzeros.algebra.paper.paper_views` (the chunk's at once);
+    ``batch=False`` is its twin, :func:`~physzeros.algebra.paper.paper_view` one by one (same bits, tested).
+    """
+    modals = [ModalModel(omegas[i], residues[i]) for i in range(n)]
+    if batch:
+        views = paper_views(modals)
+        for v in views:
+            if isinstance(v, Exception) and not isinstance(v, NotPaperSystemError):
+                raise v  # what paper_view raises beyond "not the paper's system"
+        return [(m, v if isinstance(v, PaperView) else None) for m, v in zip(modals, views)]
     out: list[tuple[ModalModel, PaperView | None]] = []
-    for i in range(n):
-        modal = ModalModel(omegas[i], residues[i])
+    for modal in modals:
         try:
             view: PaperView | None = paper_view(modal)
         except NotPaperSystemError:
@@ -126,7 +137,8 @@ def _chain_fields(study: Study, m, arr: dict[str, np.ndarray], rows) -> dict[str
 
 def _identify_compare_batch(truths, responses, sims, n_dofs: int, *, batch: bool = True) -> dict:
     """``{i: (identification, comparison) or the PhyszerosError raised}`` for the simulated configurations
-    ``sims``: their records identified in one batch (``identify_and_compare_many``), compared one by one."""
+    ``sims``: their records identified in one batch and their comparisons' moves solved in one
+    (``identify_and_compare_many``); ``batch=False``: one by one, the twin."""
     got = identify_and_compare_many([truths[i][0] for i in sims], [responses[i] for i in sims],
                                     papers=[truths[i][1] for i in sims], n_dofs=n_dofs, batch=batch)
     return dict(zip(sims, got))
@@ -154,14 +166,16 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
     can (no chain weight varied); ``one_model=False`` is its slow twin, a model
     copy per configuration with its own ``mj_setConst`` (same bits, tested).
     With ``batch`` the chunk's records are identified in one batch
-    (:func:`~physzeros.identify.batch.identify_many`); ``batch=False`` is its
-    twin, one by one (same bits, tested).
+    (:func:`~physzeros.identify.batch.identify_many`), the comparisons'
+    perturbation moves solved in one (:func:`~physzeros.validate.comparison.compare_many`)
+    and the chains' paper views computed together (:func:`~physzeros.algebra.paper.paper_views`);
+    ``batch=False`` is its twin, one by one (same bits, tested).
     """
     n, nm = omegas.shape
     opts = study.validate
     if isinstance(study.base, ChainBase):
         arr = chain_arrays(study, params, n)
-        truths = _chain_truths(omegas, residues, n)
+        truths = _chain_truths(omegas, residues, n, batch=batch)
         base_model = _chain_template(study, params)
     else:
         base_model = study.base.load()

@@ -25,6 +25,7 @@ _HOMES = {
     "validate": "physzeros.validate.experiment",
     "validate_mjmodel": "physzeros.validate.experiment",
     "validate_many": "physzeros.validate.experiment",
+    "ValidationPool": "physzeros.validate.experiment",
 }
 
 __all__ = list(_HOMES)
@@ -33,6 +34,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare
     from physzeros.validate.experiment import (
         Validation,
+        ValidationPool,
         record_steps,
         validate,
         validate_many,

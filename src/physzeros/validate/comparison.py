@@ -403,40 +403,48 @@ def _batched_roots(rows: list) -> list:
     return got
 
 
+def _moved(model: ModalModel, changes: list) -> list:
+    """The moved models ``[(omegas, residues)]`` of ``changes`` [(which, i, value)]: the model's
+    arrays with entry i of ``which`` (0: omegas, 1: residues) set to value, one row each."""
+    k = len(changes)
+    om = np.tile(model.omegas, (k, 1))
+    al = np.tile(model.residues, (k, 1))
+    for r, (which, i, value) in enumerate(changes):
+        (om if which == 0 else al)[r, i] = value
+    return list(zip(om, al))
+
+
 def _std_moves(model: ModalModel, omega_std, residue_std) -> tuple[list, bool]:
     """The moved models of :func:`_zero_std`, in its order, up to a standard error that is not finite
     (``(moves, True)`` then), each ``(omegas, residues)``."""
-    moves = []
-    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+    changes: list[tuple[int, int, float]] = []
+    for which, values, stds in ((0, model.omegas, omega_std), (1, model.residues, residue_std)):
         for i, sd in enumerate(stds):
             if not np.isfinite(sd):
-                return moves, True
+                return _moved(model, changes), True
             if sd == 0.0:
                 continue
-            om, al = model.omegas.copy(), model.residues.copy()
-            if which == "omega":
-                om[i] += sd
-            else:
-                al[i] += sd
-            moves.append((om, al))
-    return moves, False
+            changes.append((which, i, values[i] + sd))
+    return _moved(model, changes), False
 
 
 def _structure_moves(model: ModalModel, omega_std, residue_std, sigmas) -> list:
     """The moved models of :func:`_structure_uncertain`, in its order: each parameter by +-sigmas standard errors."""
-    moves = []
-    for which, stds in (("omega", omega_std), ("residue", residue_std)):
+    changes: list[tuple[int, int, float]] = []
+    for which, values, stds in ((0, model.omegas, omega_std), (1, model.residues, residue_std)):
         for i, sd in enumerate(stds):
             for sign in (-1.0, 1.0):
-                om, al = model.omegas.copy(), model.residues.copy()
-                if which == "omega":
-                    om[i] = max(0.0, om[i] + sign * sigmas * sd) if om[i] > 0 else om[i]
+                v = values[i]
+                if which == 0:
+                    new = max(0.0, v + sign * sigmas * sd) if v > 0 else v
                 else:
-                    al[i] += sign * sigmas * sd
-                if np.array_equal(om, model.omegas) and np.array_equal(al, model.residues):
-                    continue  # not moved (the rigid-body mode's frequency, a zero standard error): ref itself
-                moves.append((om, al))
-    return moves
+                    new = v + sign * sigmas * sd
+                # not moved (the rigid-body mode's frequency, a zero standard error): the model itself (its
+                # fields are finite, so an equal entry is the whole array equal)
+                if new == v:
+                    continue
+                changes.append((which, i, new))
+    return _moved(model, changes)
 
 
 def _solver(moves: list, degree_rtol, roots, solved: list | None):

@@ -17,6 +17,7 @@ type flip.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import warnings
@@ -933,6 +934,7 @@ def validate_many(
     workers: int = 1,
     tolerances: Tolerances = Tolerances(),
     batch: bool = True,
+    pool: "ValidationPool | None" = None,
 ) -> list[Validation]:
     """Validate many models of equal sizes at once.
 
@@ -970,6 +972,11 @@ def validate_many(
         (:func:`physzeros.identify.batch.identify_many`: the small matrices of
         their subspace starts stacked into single LAPACK calls), the default;
         False identifies them one by one, the twin (the same bits, tested).
+    pool : ValidationPool, optional
+        Worker processes kept across calls (:class:`ValidationPool`): the
+        chunks go to its workers, whose number replaces ``workers``; the same
+        results as without it, bit for bit. Without it, ``workers > 1`` forks a
+        fresh pool for this call, which ends with it.
 
     Returns
     -------
@@ -986,27 +993,92 @@ def validate_many(
         h = float(timestep)
         if not (np.isfinite(h) and h > 0):
             raise InputError(f"timestep = {timestep!r} is out of range: it must be a finite number > 0 (s)")
+    if pool is not None and not isinstance(pool, ValidationPool):
+        raise InputError(f"pool = {pool!r} is not a ValidationPool: give one (physzeros.validate.ValidationPool) or None")
     if not mjmodels:
         return []
-    workers = min(int(workers) or (os.cpu_count() or 1), len(mjmodels))
+    workers = pool.workers if pool is not None else int(workers) or (os.cpu_count() or 1)
+    workers = min(workers, len(mjmodels))
     job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances, batch=bool(batch))
     if workers == 1:
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    import concurrent.futures as cf
-
     # two chunks per worker: a slow chunk (another process on the core) holds back less
     bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
     chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
-    with cf.ProcessPoolExecutor(workers, mp_context=mp_context(), initializer=watch_parent) as pool:
-        futures = [pool.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
+    with contextlib.ExitStack() as stack:
+        if pool is None:  # a pool for this call alone
+            pool = stack.enter_context(ValidationPool(workers=workers))
+        executor = pool._executor()
+        futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
     out = []
     for part, caught in parts:
         out.extend(part)
         _reissue(caught)
     return out
+
+
+class ValidationPool:
+    """Worker processes for :func:`validate_many`, kept across calls (``pool=``).
+
+    Each ``validate_many(..., workers=n)`` without a pool forks ``n`` fresh
+    workers and ends them; on short calls the forks and their first touches of
+    the parent's memory cost as much as the validations. A pool forks its
+    workers once, at its first use, and keeps them until :meth:`close` (or the
+    end of its ``with`` block). The results are those of ``workers=1``, bit for
+    bit (tested).
+
+    The workers are forked from this process as it is at the pool's first use:
+    a module changed after that (a test's monkeypatch) is not seen in them.
+    Patch before the first use, or use a fresh pool (or ``workers=1``) for code
+    that patches. Each worker exits as soon as this process dies, however it
+    dies (:func:`physzeros.cores.watch_parent`); none is left behind.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes; 0 (default): one per CPU.
+
+    Examples
+    --------
+    >>> with ValidationPool(workers=2) as pool:  # doctest: +SKIP
+    ...     first = validate_many(models, names=names, pool=pool)
+    ...     second = validate_many(others, names=other_names, pool=pool)
+    """
+
+    def __init__(self, workers: int = 0):
+        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 0:
+            raise InputError(f"workers = {workers!r} is out of range: it must be an integer >= 0 (0: every CPU)")
+        self.workers = int(workers) or (os.cpu_count() or 1)
+        self._pool: Any = None
+
+    def __enter__(self) -> "ValidationPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End the workers (a later use forks new ones)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    @property
+    def pids(self) -> tuple[int, ...]:
+        """The worker processes' ids (empty before the first use and after :meth:`close`)."""
+        return () if self._pool is None else tuple(sorted(p.pid for p in self._pool._processes.values()))
+
+    def _executor(self):
+        """The process pool, forked at the first call."""
+        if self._pool is None:
+            import concurrent.futures as cf
+
+            one_blas_thread.prepare()  # built once here: the workers inherit it
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp_context(), initializer=watch_parent)
+        return self._pool
 
 
 #: Records whose lengths differ by at most this factor are simulated in one batch.
