@@ -193,6 +193,29 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+def live_children_cpu() -> dict[int, float]:
+    """CPU seconds of each live child process (a kept pool's workers, not yet waited for), by pid."""
+    import psutil
+
+    out = {}
+    for p in psutil.Process().children(recursive=True):
+        try:
+            t = p.cpu_times()
+            out[p.pid] = t.user + t.system
+        except psutil.Error:
+            pass
+    return out
+
+
+@contextlib.contextmanager
+def cpu_meter(out: list):
+    """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block."""
+    c0, live0 = cpu_seconds(), live_children_cpu()
+    yield
+    live1 = live_children_cpu()
+    out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items()))
+
+
 @contextlib.contextmanager
 def old_path(on: bool):
     """The validation as it was before the per-model reuse (the twin path), when ``on``.
@@ -217,7 +240,58 @@ def old_path(on: bool):
         lz._scratch_data, Analysis.minimal = scratch, cached
 
 
+@contextlib.contextmanager
+def before_reuse_pass(on: bool):
+    """The pipeline outside the identifier as it was before issue 12's reuse pass, when ``on``: the twins.
+
+    ``ModalModel.minimal()`` computed afresh at every call, always a new model
+    (``ModalModel._minimal(reuse=False)``, no memo, nor of its reduction), each record's comparison on its own (``compare`` one by one, its
+    perturbation moves solved one at a time by ``_roots_of``), the chains' paper
+    views one by one (``paper_view``; the sweep's truths and slow rows). Set
+    before a pool forks, so the workers run it too; the same bits (tested).
+    """
+    import functools
+
+    import physzeros.studies.analytic as an
+    import physzeros.studies.validation as sv
+    import physzeros.validate.comparison as cmp
+    import physzeros.validate.experiment as ex
+    from physzeros.algebra.modal import OMEGA_RTOL, RESIDUE_RTOL, ModalModel
+    from physzeros.errors import PhyszerosError
+
+    if not on:
+        yield
+        return
+
+    def minimal(self, *, residue_rtol=RESIDUE_RTOL, omega_rtol=OMEGA_RTOL):
+        return self._minimal(residue_rtol, omega_rtol, reuse=False)
+
+    def compare_loop(truths, identifications, *, papers, tolerances=cmp.Tolerances(), minimals=None):
+        minimals = [None] * len(identifications) if minimals is None else minimals
+        out = []
+        for t, i, p, m in zip(truths, identifications, papers, minimals):
+            try:
+                out.append(cmp.compare(t, i, paper=p, tolerances=tolerances, minimal=m))
+            except PhyszerosError as exc:
+                out.append(exc)
+        return out
+
+    saved = (ModalModel.minimal, ModalModel._reduce, ex.compare_many, an.paper_columns, sv._chain_truths)
+    ModalModel.minimal = minimal  # type: ignore[method-assign]
+    ModalModel._reduce = ModalModel._reduced  # type: ignore[method-assign]
+    ex.compare_many = compare_loop
+    an.paper_columns = functools.partial(saved[3], batch=False)
+    sv._chain_truths = functools.partial(saved[4], batch=False)
+    try:
+        yield
+    finally:
+        (ModalModel.minimal, ModalModel._reduce, ex.compare_many, an.paper_columns,  # type: ignore[method-assign]
+         sv._chain_truths) = saved
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
+    from physzeros.validate import ValidationPool
+
     models = []
     for m in random_chains(n):
         m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())  # (b)'s setting, per chain
@@ -234,45 +308,53 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
-    print("workers: 'b' = the chunk's records identified in one batch (identify_many), else one by one (its twin); "
-          "'o' = batched on the old path (a fresh MjData per linearisation, the minimal form recomputed at each use)")
-    print(f"{'workers':>7s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} {'vs loop':>8s} {'== loop':>8s} "
-          f"{'CPU ms':>8s} {'load':>5s}")
-    # the four settings interleaved, one call each per round (the first round a warm-up, not counted), so that
-    # the other processes' load falls on all of them alike; medians over the rounds
-    settings = ((1, False, False), (1, True, True), (1, True, False), (2, False, False), (2, True, True),
-                (2, True, False))
+    print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
+          "compare one by one), 'now' = as shipped; 'kept pool' = workers kept across the calls (ValidationPool), "
+          "else a fresh pool per call; all with the chunk's records identified in one batch")
+    print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
+          f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
+    # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
+    # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
+    settings = ((1, "before"), (1, "now"), (2, "before"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
-    for rnd in range(repeat + 1):
-        for key in settings:
-            workers, batch, old = key
-            with old_path(old):
-                cpu0, t0 = cpu_seconds(), time.perf_counter()
-                outs[key] = validate_many(models, names=names, periods=periods, workers=workers, batch=batch)
-                if rnd:
-                    walls[key].append(time.perf_counter() - t0)
-                    cpus[key].append(cpu_seconds() - cpu0)  # this process and its workers
+    with ValidationPool(workers=2) as kept:
+        for rnd in range(repeat + 1):
+            for key in settings:
+                workers, setting = key
+                with before_reuse_pass(setting == "before"):
+                    cpu: list[float] = []
+                    with cpu_meter(cpu):
+                        t0 = time.perf_counter()
+                        outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
+                                                  pool=kept if "kept" in setting else None)
+                        wall = time.perf_counter() - t0
+                    if rnd:
+                        walls[key].append(wall)
+                        cpus[key].append(cpu[0])  # this process and its workers
     for key in settings:
-        workers, batch, old = key
+        workers, setting = key
         t, cpu, out = float(np.median(walls[key])), float(np.median(cpus[key])), outs[key]
         same = all(a.errors == b.errors and a.verdict == b.verdict and np.array_equal(a.identified.omegas, b.identified.omegas)
                    and np.array_equal(a.identified.residues, b.identified.residues)
                    and np.array_equal(a.response.y, b.response.y) for a, b in zip(out, loop))
         agree = sum(v.agree for v in out)
         share = t_step / (t * workers)  # of the core-time the workers had
-        print(f"{workers:4d}{'b' if batch else ' '}{'o' if old else ' '} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} {t_loop / t:7.2f}x "
-              f"{'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
-        if workers == 2:
-            # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
-            # cores (its one-thread time over the 2 workers)
-            ratio = t / (t_step / workers)
-            print(f"issue 12 goal 1 ({'batched' if batch else 'one by one'}{', old path' if old else ''}): time / MuJoCo stepping on {workers} "
-                  f"cores = {ratio:.2f} (target <= 2: "
-                  f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
-                  f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
-                  f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
+        print(f"{workers:7d} {setting:>16s} {n / t:8.0f} {t / n * 1e3:8.2f} {share:9.1%} {agree:4d}/{n:<3d} "
+              f"{t_loop / t:7.2f}x {'yes' if same else 'NO':>8s} {cpu / n * 1e3:8.2f} {os.getloadavg()[0]:5.2f}")
+    for key in settings:
+        workers, setting = key
+        if workers != 2:
+            continue
+        t, cpu = float(np.median(walls[key])), float(np.median(cpus[key]))
+        # issue 12, goal 1: no more than 2x the time MuJoCo needs to step the same records on the same
+        # cores (its one-thread time over the 2 workers)
+        ratio = t / (t_step / workers)
+        print(f"issue 12 goal 1 ({setting}): time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
+              f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
+              f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
+              f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:

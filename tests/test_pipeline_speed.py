@@ -50,17 +50,20 @@ def test_the_minimal_memo_equals_computing_it_afresh_and_is_computed_once():
     models = _models()
     assert len(models) > 110
     merged = 0
+    reused = 0
     for m in models:
-        fresh = m._minimal()
+        fresh = m._minimal(reuse=False)  # the twin: always a new model
+        assert _same(m._minimal(), fresh)
         got = m.minimal()
         assert _same(got, fresh)
+        reused += got is m
         assert m.minimal() is got  # the memo, not a second computation
-        assert _same(got.minimal(), got._minimal())
+        assert _same(got.minimal(), got._minimal(reuse=False))
         merged += got.n_modes < m.n_modes
-        # other tolerances are not memoised: computed afresh each call, as before
-        assert m.minimal(residue_rtol=1e-3) is not m.minimal(residue_rtol=1e-3)
-        assert _same(m.minimal(residue_rtol=1e-3), m._minimal(1e-3))
-    assert merged >= 2  # the reducing branch is exercised, not only the identity
+        # other tolerances are not memoised: computed afresh each call, as before, and the memo keeps the default's
+        assert _same(m.minimal(residue_rtol=1e-3), m._minimal(1e-3, reuse=False))
+        assert m.__dict__["_minimal_memo"] is got
+    assert merged >= 2 and reused >= 50  # both branches: reduced to a new model, and already minimal
 
 
 def test_the_memo_stays_out_of_pickles_and_copies():
@@ -344,3 +347,20 @@ def test_a_killed_parent_leaves_no_pool_workers(tmp_path):
     for w in orphans:
         os.kill(w, signal.SIGKILL)
     assert not orphans, f"pool workers {orphans} outlived their killed parent"
+
+
+def test_the_reduction_memo_equals_computing_it_afresh():
+    for m in _models():
+        try:
+            fresh = m._reduced(1e-10, 1e-10)
+        except ModelError:
+            continue
+        got = m._reduce(1e-10, 1e-10)
+        assert m._reduce(1e-10, 1e-10) is got
+        assert got[0] == fresh[0]
+        for a, b in zip(got[1:], fresh[1:]):
+            assert (a is None and b is None) or (a.dtype == b.dtype and np.array_equal(a, b))
+        assert np.array_equal(m.cancelled_omegas(), np.sort(m.omegas[[i for k, g in enumerate(fresh[0])
+                                                                      if k not in set(fresh[5].tolist()) for i in g]]))
+    back = pickle.loads(pickle.dumps(m))
+    assert "_reduce_memo" not in back.__dict__ and "_reduce_memo" in m.__dict__

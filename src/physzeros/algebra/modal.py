@@ -1860,12 +1860,21 @@ class ModalModel:
             object.__setattr__(self, "_minimal_memo", m)
         return m
 
-    def _minimal(self, residue_rtol: float = RESIDUE_RTOL, omega_rtol: float = OMEGA_RTOL) -> "ModalModel":
-        """:meth:`minimal`, computed afresh (the twin of its memo, tested bit for bit)."""
+    def _minimal(self, residue_rtol: float = RESIDUE_RTOL, omega_rtol: float = OMEGA_RTOL, *,
+                 reuse: bool = True) -> "ModalModel":
+        """:meth:`minimal`, computed afresh (the twin of its memo, tested bit for bit).
+
+        With ``reuse``, a model that is its own minimal form (nothing merged, nothing
+        cancelled, no structural keep, its degree kept) is returned itself: its fields
+        are the ones a new model would have. ``reuse=False`` builds the new model (the twin).
+        """
         groups, om, al, sc, er, keep = self._reduce(residue_rtol, omega_rtol)
         # the relative degree is G's, so the minimal form's too, unless rounding removed so many modes
         # that it no longer fits (then the coefficient tests decide, as without matrices)
         fits = self.relative_degree is not None and self.relative_degree < max(keep.size, 1)
+        if (reuse and len(groups) == self.n_modes and keep.size == self.n_modes and self.structural_keep is None
+                and (self.relative_degree is None or fits)):
+            return self
         return ModalModel(
             om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep],
             self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
@@ -1875,8 +1884,8 @@ class ModalModel:
         )
 
     def __getstate__(self):
-        """Pickled without the memo of :meth:`minimal` (recomputed on first use)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_minimal_memo"}
+        """Pickled without the memos of :meth:`minimal` and :meth:`_reduce` (recomputed on first use)."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("_minimal_memo", "_reduce_memo")}
 
     def _groups(self, omega_rtol: float) -> list[list[int]]:
         """Indices of the modes whose frequencies merge (:meth:`minimal`), in order."""
@@ -1895,7 +1904,18 @@ class ModalModel:
         return groups
 
     def _reduce(self, residue_rtol: float, omega_rtol: float):
-        """``(groups, omegas, residues, scales, errors, keep)`` of the merged modes, keep the indices :meth:`minimal` keeps."""
+        """``(groups, omegas, residues, scales, errors, keep)`` of the merged modes, keep the indices :meth:`minimal` keeps
+        (at the default tolerances computed once per model, as :meth:`minimal`; callers only read them)."""
+        default = residue_rtol == RESIDUE_RTOL and omega_rtol == OMEGA_RTOL
+        if default and "_reduce_memo" in self.__dict__:
+            return self.__dict__["_reduce_memo"]
+        out = self._reduced(residue_rtol, omega_rtol)
+        if default:
+            object.__setattr__(self, "_reduce_memo", out)
+        return out
+
+    def _reduced(self, residue_rtol: float, omega_rtol: float):
+        """:meth:`_reduce`, computed afresh."""
         om_all = self.omegas.tolist()
         groups = self._groups(omega_rtol)
 
