@@ -26,6 +26,21 @@ RK4 angle inversions (same bits). CPU per configuration on 2 local workers: 3.93
 4.3) and 3.22 -> 2.61 ms (load 7). cProfile of 8 chunks of 32 after it: identification 47 % (the
 per-record fit, pruning and checks 26 points, the stacked start 9, the record's scaling 9),
 compare 22 %, the chains' analytic models 10 %, MuJoCo's rollout 8 %.
+
+Issue 12's reuse pass outside the identifier (section 4b's "before" against "now"; cProfile of 8
+chunks of 32 in one process, load 2-3). The benchmark's chains are driven at mass 1 and sensed at
+masses 2 and 3, so N(S) drops a degree on every row (alpha_v sits on its transition value): every
+row goes the slow way in paper_columns, and ``ModalModel.minimal()`` ran 11 times per configuration
+(a new model each time), paper_view twice (0.1-0.18 ms each, mostly numpy calls on 0-d arrays),
+and each comparison solved 5-7 perturbed N(S) one by one. Now: the minimal form is computed once
+per model (a model already minimal is its own), the chunk's paper views take their special values
+and closed-form structures as arrays (``paper_views``), and the comparisons' moves of the whole chunk
+are solved in one batch (``compare_many``), all the same bits (tested, and section 4b's tables are
+equal). Profile after: identification 50 %, comparison 18 %, paper columns 12 %, MuJoCo 12 %
+(rollout 8 %), the truths' models and views 3 %. In-process CPU per configuration, the twins
+against the new path interleaved (5 rounds, load 2.3-2.5): 2.54 -> 2.04 ms (best), 2.63 -> 2.11
+(median). Each worker's first chunk also built threadpoolctl's BLAS controller (20 ms); the
+parent builds it before forking.
 """
 
 from __future__ import annotations
@@ -230,33 +245,43 @@ def main() -> None:
               f"{r.n_configs}, worst errors omega {worst['omega']:.1e}, residue {worst['residue']:.1e}, "
               f"zeros {worst['zeros']:.1e} ({load()})")
 
-    # 4b. issue 12, goal 3: the chunk's records identified in one batch (identify_many) against one by one
-    #     (validate_columns(batch=False), its twin), interleaved on the local executor; the forked workers
-    #     inherit the switch. CPU time of all processes is the load-robust measure on a shared machine.
+    # 4b. issue 12, goal 3, interleaved on the local executor (the forked workers inherit each switch):
+    #     "one by one" = validate_columns(batch=False), every record identified and compared on its own (the twin);
+    #     "before" = batched identification, the rest as before issue 12's reuse pass (bench_validate's
+    #     before_reuse_pass: no minimal-form memo, compare and paper views one by one); "now" = as shipped.
+    #     CPU time of all processes is the load-robust measure on a shared machine.
     import functools
+
+    from bench_validate import before_reuse_pass
 
     from physzeros.studies import validation as _validation
 
     plain = _validation.validate_columns
-    twin_rows = {False: [], True: []}
+    settings = ("one by one", "before", "now")
+    twin_rows: dict[str, list] = {k: [] for k in settings}
     for k in range(args.rounds):
-        for batched in (False, True):
-            _validation.validate_columns = functools.partial(plain, batch=batched)
+        for setting in settings:
+            _validation.validate_columns = functools.partial(plain, batch=setting != "one by one")
             try:
-                cpu_b: list[float] = []
-                t, r = validate_local(args.workers, tmp / f"validate-batch{int(batched)}", cpu_b)
+                with before_reuse_pass(setting == "before"):
+                    cpu_b: list[float] = []
+                    t, r = validate_local(args.workers, tmp / f"validate-{setting.replace(' ', '-')}", cpu_b)
             finally:
                 _validation.validate_columns = plain
-            twin_rows[batched].append((r.n_configs / t, 1e3 * cpu_b[0] / r.n_configs))
-            print(f"  round {k + 1}, {'batched' if batched else 'one by one'}: {r.n_configs / t:,.1f} configs/s on "
-                  f"{args.workers} workers, CPU of all processes {1e3 * cpu_b[0] / r.n_configs:.2f} ms/config ({load()})")
-    same = read_results(tmp / "validate-batch0").equals(read_results(tmp / "validate-batch1"))
-    (r0, c0), (r1, c1) = (max(twin_rows[b]) for b in (False, True))
-    best_c0, best_c1 = (min(c for _, c in twin_rows[b]) for b in (False, True))
-    print(f"validate depth (issue 12 goal 3: >= 800 configs/s on 2 workers), best of {args.rounds}: one by one "
-          f"{r0:,.1f}, batched {r1:,.1f} configs/s ({r1 / r0:.2f}x); CPU {best_c0:.2f} -> {best_c1:.2f} ms/config "
-          f"({best_c0 / best_c1:.2f}x; {2e3 / best_c1:,.0f} configs/s if both cores were ours); "
-          f"results identical: {same} ({load()})")
+            twin_rows[setting].append((r.n_configs / t, 1e3 * cpu_b[0] / r.n_configs))
+            print(f"  round {k + 1}, {setting}: {r.n_configs / t:,.1f} configs/s on {args.workers} workers, "
+                  f"CPU of all processes {1e3 * cpu_b[0] / r.n_configs:.2f} ms/config ({load()})")
+    same = all(read_results(tmp / "validate-now").equals(read_results(tmp / f"validate-{x.replace(' ', '-')}"))
+               for x in settings[:2])
+    best_rate = {x: max(v for v, _ in twin_rows[x]) for x in settings}
+    best_cpu = {x: min(c for _, c in twin_rows[x]) for x in settings}
+    med_cpu = {x: float(np.median([c for _, c in twin_rows[x]])) for x in settings}
+    print(f"validate depth (issue 12 goal 3: >= 800 configs/s on 2 workers), best of {args.rounds}: "
+          + ", ".join(f"{x} {best_rate[x]:,.1f}" for x in settings) + " configs/s; CPU ms/config best "
+          + ", ".join(f"{x} {best_cpu[x]:.2f}" for x in settings) + " (median "
+          + ", ".join(f"{med_cpu[x]:.2f}" for x in settings) + f"); now / before {best_cpu['now'] / best_cpu['before']:.2f} "
+          f"(best), {med_cpu['now'] / med_cpu['before']:.2f} (median); {2e3 / best_cpu['now']:,.0f} configs/s if both "
+          f"cores were ours; results identical: {same} ({load()})")
 
     # 5. validate on a dask LocalCluster (2 workers) against the local executor (2 workers), interleaved:
     #    the issue's target is within 10 % of each other; each round's pair ran under the same load.

@@ -20,11 +20,12 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     CPU time per validation (this process and the workers) and the 1-minute
     load average (other processes on the machine share its cores); and issue 12's goal 1,
     the time on 2 workers over MuJoCo's stepping time of the same records on 2 cores
-    (target <= 2). Each worker count runs three times: the chunk's records identified in one
-    batch (``identify_many``, "b"), one by one (its twin), and batched on the old path
-    ("bo", :func:`old_path`: a fresh ``MjData`` per linearisation and the analytic
-    minimal form recomputed at each use, the twins of the per-model reuse), the six
-    settings interleaved round by round (medians of R rounds after a warm-up round);
+    (target <= 2). Five settings, interleaved round by round (medians of R rounds after a
+    warm-up round): 1 and 2 workers "before" (:func:`before_reuse_pass`: the twins of issue
+    12's reuse pass outside the identifier) and "now", and 2 workers on a pool kept across
+    the calls (``ValidationPool``, forked in the warm-up round; its live workers' CPU is
+    counted with psutil). :func:`old_path` (the previous pass's twins: a fresh ``MjData``
+    per linearisation, the minimal form recomputed at each use) stays for reruns of those figures;
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
@@ -57,6 +58,37 @@ On 2 workers the CPU per validation is 3-4 ms above 1 worker's: each call forks
 a fresh pool, and the copy-on-write faults of both processes after the fork
 cost more than the fork itself (an empty pool: 14 ms wall, 20 ms CPU; a kept
 pool measured 14 % less wall time on 200 chains at load 3.3, not built here).
+
+Issue 12's reuse pass outside the identifier (profile first: cProfile of
+``validate_many(workers=1)`` on the 200 chains, ms per validation, the twins
+(:func:`before_reuse_pass`) against the new path in one process at load 4.1,
+2-core machine; the load inflates both columns alike):
+
+==============================  ==============  ==============
+stage                           before          now
+==============================  ==============  ==============
+linearisation (analyze_mjmodel) 3.14 (35.2 %)   2.09 (25.2 %)
+experiment design               0.63 (7.0 %)    0.69 (8.3 %)
+simulation                      1.05 (11.8 %)   1.23 (14.9 %)
+identification                  1.85 (20.7 %)   2.77 (33.4 %)
+comparison                      1.98 (22.2 %)   1.13 (13.6 %)
+verdict (validation_of)         0.26 (2.9 %)    0.36 (4.3 %)
+total                           8.93            8.29
+==============================  ==============  ==============
+
+(The identification is unchanged code: its swing is the load's; a second pair at
+load 4.2 gave comparison 2.9-3.9 against 1.0-1.5 ms.) What made the difference:
+``ModalModel.minimal()`` ran 11 times per sweep configuration and 4-5 times per
+validation, each a new model; it is now computed once per model (a memo on the
+frozen model), a model that is its own minimal form is returned itself, and the
+reduction behind it is shared with ``cancelled_omegas()``. The comparison's
+perturbation moves (the zeros' standard errors: one move per parameter; the
+structure check: two) were 15-20 small N(S) per record, each solved through
+Python-float loops; ``compare_many`` builds every record's moves as arrays and
+solves them in one ``S_roots_rows`` call per chunk (the numerator's sums and
+the quadratic formula on columns of rows, the same bits). A kept pool
+(``ValidationPool``) saves each call's fork and copy-on-write faults: 6.85 ->
+6.10 CPU ms per validation on 2 workers at load 3.1.
 """
 
 from __future__ import annotations
