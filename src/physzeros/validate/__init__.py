@@ -19,6 +19,7 @@ _HOMES = {
     "ValidationErrors": "physzeros.validate.comparison",
     "Comparison": "physzeros.validate.comparison",
     "compare": "physzeros.validate.comparison",
+    "compare_many": "physzeros.validate.comparison",
     "Validation": "physzeros.validate.experiment",
     "validation_of": "physzeros.validate.experiment",
     "record_steps": "physzeros.validate.experiment",
@@ -31,7 +32,7 @@ _HOMES = {
 __all__ = list(_HOMES)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare
+    from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare, compare_many
     from physzeros.validate.experiment import (
         Validation,
         ValidationPool,

@@ -970,8 +970,10 @@ def validate_many(
     batch : bool
         Identify each chunk's records in one batch
         (:func:`physzeros.identify.batch.identify_many`: the small matrices of
-        their subspace starts stacked into single LAPACK calls), the default;
-        False identifies them one by one, the twin (the same bits, tested).
+        their subspace starts stacked into single LAPACK calls) and solve their
+        comparisons' perturbation moves in one
+        (:func:`~physzeros.validate.comparison.compare_many`), the default;
+        False identifies and compares them one by one, the twin (the same bits, tested).
     pool : ValidationPool, optional
         Worker processes kept across calls (:class:`ValidationPool`): the
         chunks go to its workers, whose number replaces ``workers``; the same
