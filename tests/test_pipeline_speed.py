@@ -303,6 +303,21 @@ def test_a_kept_pool_gives_the_serial_results_with_the_same_workers():
         assert pool.pids == pids and len(pids) == 2  # not forked again
     assert pool.pids == ()  # the block's end closed it
     assert _validations_equal(first, serial[:5]) and _validations_equal(second, serial)
+    # a worker killed between calls breaks that pool: the next call forks new workers and gives the same results
+    import os
+    import signal
+    import time
+
+    with ValidationPool(workers=2) as pool:
+        validate_many(models[:2], names=names[:2], periods=2.0, pool=pool)
+        before = pool.pids
+        os.kill(before[0], signal.SIGKILL)
+        deadline = time.monotonic() + 10
+        while not getattr(pool._pool, "_broken", False) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        again = validate_many(models, names=names, periods=2.0, pool=pool)
+        assert pool.pids and not set(pool.pids) & set(before)
+    assert _validations_equal(again, serial)
     with pytest.raises(InputError, match="not a ValidationPool"):
         validate_many(models, names=names, pool=2)
     with pytest.raises(InputError, match="workers = -1"):

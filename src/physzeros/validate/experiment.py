@@ -1036,7 +1036,9 @@ class ValidationPool:
     a module changed after that (a test's monkeypatch) is not seen in them.
     Patch before the first use, or use a fresh pool (or ``workers=1``) for code
     that patches. Each worker exits as soon as this process dies, however it
-    dies (:func:`physzeros.cores.watch_parent`); none is left behind.
+    dies (:func:`physzeros.cores.watch_parent`); none is left behind. A call
+    during which a worker dies fails (``BrokenProcessPool``); the next call
+    forks new workers.
 
     Parameters
     ----------
@@ -1074,7 +1076,10 @@ class ValidationPool:
         return () if self._pool is None else tuple(sorted(p.pid for p in self._pool._processes.values()))
 
     def _executor(self):
-        """The process pool, forked at the first call."""
+        """The process pool, forked at the first call, and again after a worker died (a broken pool)."""
+        if self._pool is not None and getattr(self._pool, "_broken", False):
+            self._pool.shutdown(wait=True, cancel_futures=True)  # a worker was killed: its pool takes no more work
+            self._pool = None
         if self._pool is None:
             import concurrent.futures as cf
 
