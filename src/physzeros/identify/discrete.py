@@ -64,6 +64,8 @@ References
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from physzeros.algebra.integrators import canonical_integrator
@@ -237,8 +239,14 @@ def omegas_from_angles(theta, dt: float, *, integrator: str) -> np.ndarray:
     if kind == "euler":
         return 2.0 * np.sin(np.minimum(th, np.pi) / 2.0) / dt
     x_hi = _X_MAX_RK4
-    th = np.minimum(th, _angle_rk4(np.array([x_hi]))[0])
+    th = np.minimum(th, _rk4_angle_cap())
     return np.abs(_newton_rk4(th, x_hi)) / dt
+
+
+@functools.cache
+def _rk4_angle_cap() -> np.float64:
+    """The largest angle the RK4 inversion takes, ``_angle_rk4(np.array([_X_MAX_RK4]))[0]`` (computed once)."""
+    return _angle_rk4(np.array([_X_MAX_RK4]))[0]
 
 
 #: Newton iterations of the RK4 angle inversion at most.
@@ -252,26 +260,54 @@ def _newton_rk4(th: np.ndarray, x_hi: float, *, cycles: bool = True) -> np.ndarr
     iterations back (rounding makes some angles alternate between two
     neighbouring floats for ever) the rest is known: the iterate of the last
     iteration is the one of the same parity. ``cycles=False`` is the slow twin
-    that runs every iteration (bit-identical, tested).
+    that runs every iteration with the formulas written out (bit-identical,
+    tested); the fast one also computes each of R(jx)'s parts once per
+    iteration (the angle and its derivative share them: the same operations
+    on the same numbers) through the ufuncs themselves, without their wrappers.
     """
+    if not cycles:
+        return _newton_rk4_slow(th, x_hi)
     x = th.copy()
     prev = None
+    mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
     for it in range(_NEWTON_RK4):
-        x2 = x * x
-        re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
-        im = x - x2 * x / 6.0
+        x2 = mul(x, x)
+        a = sub(1.0, div(x2, 2.0))  # 1 - x^2/2
+        re = add(a, div(mul(x2, x2), 24.0))
+        t = div(mul(x2, x), 6.0)  # x^3/6
+        im = sub(x, t)
         # d arg R(jx)/dx = (re im' - im re') / |R|^2 > 0 on [0, x_hi]
-        d = (re * (1.0 - x2 / 2.0) - im * (-x + x2 * x / 6.0)) / (re * re + im * im)
-        step = (_angle_rk4(x) - th) / d
-        x_new = np.clip(x - step, 0.0, x_hi)
+        d = div(sub(mul(re, a), mul(im, add(np.negative(x), t))), add(mul(re, re), mul(im, im)))
+        step = div(sub(np.arctan2(im, re), th), d)
+        x_new = _clip(sub(x, step), 0.0, x_hi)
         # at a fixed point every later iteration returns the same x: stop there too
-        if np.array_equal(x_new, x) or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300)):
+        if (x_new == x).all() or (np.abs(step) <= mul(1e-16, np.maximum(np.abs(x_new), 1e-300))).all():
             return x_new
-        if cycles and prev is not None and np.array_equal(x_new, prev):
+        if prev is not None and (x_new == prev).all():
             # a 2-cycle (the stopping tests above repeat with it, so they never pass): the
             # remaining iterations alternate x, x_new, x, ...; the last one is of this parity
             return x_new if (_NEWTON_RK4 - 1 - it) % 2 == 0 else x
         prev, x = x, x_new
+    return x
+
+
+#: numpy's clip ufunc (``np.clip`` without its Python wrapper; the same loop).
+_clip = np.clip if not hasattr(np, "_core") or not hasattr(np._core.umath, "clip") else np._core.umath.clip
+
+
+def _newton_rk4_slow(th: np.ndarray, x_hi: float) -> np.ndarray:
+    """The slow twin of :func:`_newton_rk4`: all ``_NEWTON_RK4`` iterations, formulas written out."""
+    x = th.copy()
+    for _ in range(_NEWTON_RK4):
+        x2 = x * x
+        re = 1.0 - x2 / 2.0 + x2 * x2 / 24.0
+        im = x - x2 * x / 6.0
+        d = (re * (1.0 - x2 / 2.0) - im * (-x + x2 * x / 6.0)) / (re * re + im * im)
+        step = (_angle_rk4(x) - th) / d
+        x_new = np.clip(x - step, 0.0, x_hi)
+        if np.array_equal(x_new, x) or np.all(np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300)):
+            return x_new
+        x = x_new
     return x
 
 
@@ -447,6 +483,70 @@ def _responses(omegas, u, dt, integrator, *, derivatives: bool, closed_form: boo
             assert dh is not None
             dh[i] = z.imag / eps
     return h, dh
+
+
+def rigid_response(u: np.ndarray, dt: float, kind: str) -> np.ndarray:
+    """``mode_responses([0.0], u, dt, integrator=kind)[0]``, the rigid-body mode's response, bit for bit.
+
+    That path runs the complex-step recursion at omega = 0 + 1e-30j and keeps
+    its real part; there every coefficient's imaginary part is exactly 0, so
+    the real part is the real recursion of the real coefficients
+    (:func:`_rigid_coefficients`, the same numbers), at a third of the cost
+    (tested bit for bit, the signs of zeros included). ``u`` a float (N,)
+    array, ``dt`` > 0 (s), ``kind`` canonical.
+    """
+    b, a = _rigid_coefficients(float(dt), kind)
+    return lfilter(b, a, u)
+
+
+def _rigid_coefficients(dt: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    """``mode_coefficients([0.0], dt)`` in closed form, row 0: the maps at omega = 0 (bit for bit, tested)."""
+    if kind == "zoh":
+        b1 = 0.5 * dt * dt
+        b = (0.0, b1, b1)
+    elif kind == "euler":
+        b = (0.0, dt * dt, dt * dt - dt * dt)
+    else:  # rk4: Bd = dt (dt/2, 1), b2 = Ad01 Bd1 - Ad11 Bd0
+        b1 = dt * dt * 0.5
+        b = (0.0, b1, dt * dt - b1)
+    return np.array(b), np.array([1.0, -2.0, 1.0])
+
+
+def input_head(u: np.ndarray) -> int:
+    """Samples up to the last nonzero force (0 for a zero force): the head :func:`_responses` runs
+    before a force that ends; :func:`responses_planned` takes it once per record."""
+    nz = np.flatnonzero(u)
+    return int(nz[-1]) + 1 if nz.size else 0
+
+
+#: omega dt above which each integrator's map is no oscillating mode (see :func:`_check_omega`).
+_X_LIMIT = {"euler": 2.0, "rk4": _X_MAX_RK4, "zoh": np.pi}
+
+
+def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: int, derivatives: bool):
+    """:func:`_responses` for a caller that evaluates one record many times: ``(h, dh)`` bit for bit.
+
+    ``w`` (n,) float array of omegas >= 0 (rad/s), ``u`` (N,) float array, ``dt``
+    a float > 0 (s), ``kind`` the canonical integrator name and ``head``
+    :func:`input_head` of ``u``, all already checked; the per-call checks and
+    conversions of the public functions are skipped, the arithmetic is theirs.
+    A mode below the complex form's ``_X_COMPLEX`` goes the general way.
+    Raises InputError for an omega dt beyond the map's oscillating range, as they do.
+    """
+    x = w * dt
+    if (np.abs(x) > _X_LIMIT[kind]).any() or not (x > _X_COMPLEX).all():
+        return _responses(w, u, dt, kind, derivatives=derivatives)
+    p, dp, r, dr = _modal_form(w, dt, kind, kind)
+    if head <= _HEAD_MAX and u.size > head:
+        g, g2 = _free_tail(p, u, head, derivatives)
+    else:
+        g, g2 = _recursion(p, u, derivatives)
+    h = np.multiply((r[:, None] * g).real, 2.0)
+    if not derivatives:
+        return h, None
+    t = dr[:, None] * g
+    np.add(t, (r * dp)[:, None] * g2, out=t)
+    return h, np.multiply(t.real, 2.0)
 
 
 def _recursion(p: np.ndarray, u: np.ndarray, derivatives: bool):

@@ -306,10 +306,16 @@ class _Fit:
 def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
     """Phi = [rigid column, unit-mode responses, ones] (the ones only for an offset) and dh/domega."""
     h, dh = mode_responses_and_derivatives(omegas, u, dt, integrator=integrator)
+    return _stack(h, rigid_col, offset), dh.T
+
+
+def _stack(h: np.ndarray, rigid_col, offset: bool) -> np.ndarray:
+    """Phi from the (k, N) mode responses: numpy's stacking decides its memory order (mostly
+    Fortran's), which the column norms' sums follow, so every path builds it this one way."""
     Phi = h.T if rigid_col is None else np.column_stack([rigid_col, h.T])
     if offset:
-        Phi = np.column_stack([Phi, np.ones(u.size)])
-    return Phi, dh.T
+        Phi = np.column_stack([Phi, np.ones(h.shape[1])])
+    return Phi
 
 
 def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -337,6 +343,18 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x[:n]
 
 
+def _column_norms(A: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.norm(A, axis=0)`` with zero norms set to 1 (the solves' column scaling).
+
+    numpy's own expression (the squares summed along axis 0 in A's memory order, then the
+    root) without its wrapper; bit-identical to it (tested).
+    """
+    sc = np.sqrt(np.add.reduce(A * A, axis=0))
+    if not sc.all():
+        sc[sc == 0] = 1.0
+    return sc
+
+
 #: dgelsd's workspace sizes per matrix shape (the query costs a call of its own).
 _GELSD_WORK: dict[tuple[int, int], tuple[int, int]] = {}
 
@@ -346,30 +364,34 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
     ``lstsq=lambda A, b: np.linalg.lstsq(A, b, rcond=None)[0]`` is the twin the tests compare with.
     """
-    sc = np.linalg.norm(Phi, axis=0)
-    sc[sc == 0] = 1.0
+    sc = _column_norms(Phi)
     a = lstsq(Phi / sc, y) / sc
     r = y - Phi @ a
     return a, r
 
 
-def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False):
+def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
     given), the flexible residues and, with ``offset``, a constant output offset.
+    ``columns(omegas)`` gives ``(Phi, dPhi)`` as :func:`_columns` does (default:
+    :func:`_columns` itself, the twin of :meth:`_Record.columns`); ``first``, when given, is
+    its value at ``omegas0``, already computed.
     """
+    if columns is None:
+        def columns(wv):
+            return _columns(wv, rigid_col, u, dt, integrator, offset)
     w = np.array(omegas0, dtype=float)
     k = w.size
     nr = 0 if rigid_col is None else 1
-    Phi, dPhi = _columns(w, rigid_col, u, dt, integrator, offset)
+    Phi, dPhi = columns(w) if first is None else first
     a, r = _solve(Phi, y)
     rss = float(r @ r)
     converged = k == 0
     for _ in range(max_iter if k else 0):
         J = np.column_stack([dPhi * a[nr : nr + k], Phi])
-        sc = np.linalg.norm(J, axis=0)
-        sc[sc == 0] = 1.0
+        sc = _column_norms(J)
         try:
             step = _lstsq(J / sc, r) / sc
         except np.linalg.LinAlgError:
@@ -381,8 +403,8 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             wt = np.abs(w + t * dw)
             try:
                 with np.errstate(all="ignore"):
-                    Pt, dPt = _columns(wt, rigid_col, u, dt, integrator, offset)
-                    if not (np.all(np.isfinite(Pt)) and np.all(np.isfinite(dPt))):
+                    Pt, dPt = columns(wt)
+                    if not (np.isfinite(Pt).all() and np.isfinite(dPt).all()):
                         raise FloatingPointError
                     at, rt = _solve(Pt, y)
             except (InputError, FloatingPointError, np.linalg.LinAlgError):
@@ -396,7 +418,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         if not accepted:
             converged = True  # no descent left: at the minimum to rounding
             break
-        small = np.all(np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300))
+        small = (np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300)).all()
         w, Phi, dPhi, a, r = wt, Pt, dPt, at, rt
         drop = (rss - rsst) / max(rss, 1e-300)
         rss = rsst
@@ -623,7 +645,8 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
         # no fit at the precision floor, all runs as before (a free response gains nothing here)
         try:
-            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
+            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL,
+                                        columns=_COLUMNS_SMALL), rigid, hi)
         except IdentificationError:  # too short for this start: the full one decides, as before
             search = None
     if search is None:
@@ -704,6 +727,10 @@ class _Record:
         The rigid-body mode's response to ``us``.
     offset : bool
         Whether a constant output offset is fitted (the record does not start from rest).
+    kind : str
+        The canonical integrator name (:func:`~physzeros.algebra.integrators.canonical_integrator`).
+    head : int
+        :func:`~physzeros.identify.discrete.input_head` of ``us``.
     """
 
     us: np.ndarray
@@ -717,6 +744,8 @@ class _Record:
     sigma_hint: float
     rigid_col: np.ndarray
     offset: bool = False
+    kind: str = ""
+    head: int = 0
 
     @property
     def N(self) -> int:
@@ -727,11 +756,24 @@ class _Record:
         """Record length, s."""
         return self.N * self.dt
 
-    def fit(self, omegas0, rigid: bool) -> _Fit:
-        """Variable projection from the flexible ``omegas0``, the rigid-body column in or out."""
+    def fit(self, omegas0, rigid: bool, first: tuple | None = None) -> _Fit:
+        """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
+        (``first``: :meth:`columns` at ``omegas0``, when already computed)."""
         return _varpro(
-            self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset
+            self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
+            columns=lambda w: self.columns(w, rigid), first=first,
         )
+
+    def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
+        """:func:`_columns` of this record (``(Phi, dPhi)``; ``dPhi`` None without ``derivatives``), bit for bit.
+
+        The lean twin: the record's integrator and input head are known once
+        (:func:`~physzeros.identify.discrete.responses_planned`), and Phi is
+        filled in place instead of stacked; the same values in the same
+        (C) memory order (tested).
+        """
+        h, dh = discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives)
+        return _stack(h, self.rigid_col if rigid else None, self.offset), (dh.T if dh is not None else None)
 
     def n_params(self, n_flex: int, rigid: bool) -> int:
         """Parameters of a fit: two per flexible mode, one for the rigid-body mode and for the offset."""
@@ -769,7 +811,8 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     yscale = float(np.sqrt(np.mean(y * y)))
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
-    rigid_col = discrete.mode_responses([0.0], us, dt, integrator=integrator)[0]
+    kind = canonical_integrator(integrator)
+    rigid_col = discrete.rigid_response(us, dt, kind)
     sigma_hint = _noise_hint(ys) if sigma_known is None else sigma_known
     return _Record(
         us=us,
@@ -783,6 +826,8 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         sigma_hint=sigma_hint,
         rigid_col=rigid_col,
         offset=not _from_rest(y, float(sigma_hint) * yscale, noise_floor),
+        kind=kind,
+        head=discrete.input_head(us),
     )
 
 
@@ -799,11 +844,11 @@ class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, sub: Subspace | None = None):
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None):
         """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
@@ -849,11 +894,11 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -892,6 +937,9 @@ _ROWS_SMALL = 8
 #: Samples per block row the small subspace's output rows span with a persistent input (the full
 #: one: 24); the shortcut's fit must still reach the precision floor, else the full subspace is used.
 _WINDOW_SMALL = 8
+#: Most columns (time instants, every s-th) of the small subspace's factorisation: a few times its
+#: ~80 rows of input lags and outputs, so that its work no longer grows with the record.
+_COLUMNS_SMALL = 200
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None:

@@ -32,7 +32,7 @@ class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
     def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
-                 window: int = 24):
+                 window: int = 24, columns: int | None = None):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
 
         With a persistent input the output rows span at most ``window`` samples
@@ -44,8 +44,16 @@ class Subspace:
         the input's rows). ``lq=False`` is the slow twin of the MOESP path's
         projection: the input's row space from the eigenvectors of its Gram
         matrix (rank-revealing, 3-4x the work of the LQ factor).
+
+        ``columns``: with a persistent input, the factorisation takes every
+        s-th column (time instant), ``s = ncol // columns``, so that between
+        ``columns`` and twice as many remain (None: all). The data equation
+        (outputs = observability times states plus Toeplitz times inputs)
+        holds column by column, so a noise-free record's subspace is the same
+        from any columns whose states and inputs keep full rank; the work
+        falls with the columns.
         """
-        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window)
+        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns)
         Us, s, _ = np.linalg.svd(R.T)
         self._set(y.size, path, m, r, Us, s)
 
@@ -92,7 +100,8 @@ class Subspace:
 
 
 
-def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int):
+def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int,
+            columns: int | None = None):
     """``(path, m, r, R)``: the subspace's plan and the small triangular factor whose SVD it takes
     (see :class:`Subspace`; split out so that a batch of records can stack the SVDs)."""
     N = y.size
@@ -119,10 +128,13 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
             raise IdentificationError(
                 f"record of {N} samples is too short for a subspace start with a persistent input"
             )
-        He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
-        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+        # every s-th column when they are more than asked for (the column count stays >= columns)
+        s = max(1, ncol // columns) if columns else 1
+        He = np.stack([y[i * m : i * m + ncol : s] for i in range(r + 1)])
+        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol : s] for i in range(r + 1)])
         H = np.vstack([He, Ho])
-        U = np.stack([u[l : l + ncol] for l in range(span)])
+        U = np.stack([u[l : l + ncol : s] for l in range(span)])
+        ncol = H.shape[1]
         if offset:
             U = np.vstack([U, np.ones(ncol)])
     if path == "MOESP" and lq and ncol >= U.shape[0] + H.shape[0]:

@@ -1,0 +1,124 @@
+"""The identifier's lean paths (issue 12) against their twins: bit for bit where the arithmetic is the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from physzeros.algebra.integrators import canonical_integrator
+from physzeros.cores import one_blas_thread
+from physzeros.errors import InputError
+from physzeros.identify import discrete, fit
+
+INTEGRATORS = ("zoh", "RK4", "Euler", "implicitfast", "implicit")
+
+
+def _inputs(rng, n):
+    """A one-step pulse, a short burst (a head of 5) and white noise, each scaled to unit peak."""
+    pulse = np.zeros(n)
+    pulse[0] = 1.0
+    burst = np.zeros(n)
+    burst[:5] = rng.standard_normal(5)
+    noise = rng.standard_normal(n)
+    return [v / np.abs(v).max() for v in (pulse, burst, noise)]
+
+
+def _same(a, b) -> bool:
+    """Equal bytes (signs of zeros included) and equal memory order."""
+    return (a.tobytes() == b.tobytes() and a.flags["C_CONTIGUOUS"] == b.flags["C_CONTIGUOUS"]
+            and a.flags["F_CONTIGUOUS"] == b.flags["F_CONTIGUOUS"])
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_rigid_response_is_the_complex_step_path_bit_for_bit(integrator):
+    # mode_responses([0]) runs the complex-step recursion and keeps its real part; every imaginary
+    # part of its coefficients is exactly 0 there, so the real recursion gives the same bits
+    kind = canonical_integrator(integrator)
+    rng = np.random.default_rng(7)
+    for dt in 10 ** rng.uniform(-6, 0, 40):
+        b, a = discrete.mode_coefficients(np.array([0.0]), dt, integrator=integrator)
+        b2, a2 = discrete._rigid_coefficients(float(dt), kind)
+        assert b[0].tobytes() == b2.tobytes() and a[0].tobytes() == a2.tobytes()
+        for u in _inputs(rng, int(rng.integers(16, 2000))):
+            ref = discrete.mode_responses([0.0], u, dt, integrator=integrator)[0]
+            assert discrete.rigid_response(u, dt, kind).tobytes() == ref.tobytes()
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_planned_responses_are_the_general_path_bit_for_bit(integrator):
+    kind = canonical_integrator(integrator)
+    rng = np.random.default_rng(3)
+    dt = 0.01
+    for u in _inputs(rng, 700):
+        head = discrete.input_head(u)
+        # flexible modes, one below the complex form's omega dt (the general way), and one sorted down
+        for w in (np.array([2.0, 9.0]), np.array([30.0]), np.array([5.0, 1e-5, 40.0]), np.array([12.0, 3.0, 7.0])):
+            for derivatives in (False, True):
+                h, dh = discrete.responses_planned(w, u, dt, kind, head, derivatives)
+                h0, dh0 = discrete._responses(w, u, dt, integrator, derivatives=derivatives)
+                assert h.tobytes() == h0.tobytes()
+                assert (dh is None and dh0 is None) or dh.tobytes() == dh0.tobytes()
+    with pytest.raises(InputError, match="omega\\*dt"):  # beyond the map's oscillating range, as the public path
+        discrete.responses_planned(np.array([400.0]), u, dt, kind, discrete.input_head(u), True)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+def test_record_columns_are_the_twin_columns_in_bits_and_memory_order(integrator):
+    # the column norms sum along axis 0 in the array's memory order, so the order must match too
+    rng = np.random.default_rng(5)
+    for u in _inputs(rng, 500):
+        y = rng.standard_normal(500)
+        y[0] = 0.0
+        rec = fit._scale(u, y, 0.01, integrator, None)
+        for offset in (False, True):
+            r2 = rec if not offset else fit._Record(**{**rec.__dict__, "offset": True})
+            for w in (np.array([4.0]), np.array([3.0, 11.0]), np.array([2.0, 6.0, 17.0])):
+                for rigid in (False, True):
+                    P, dP = r2.columns(w, rigid)
+                    P0, dP0 = fit._columns(w, rec.rigid_col if rigid else None, r2.us, r2.dt, integrator, offset)
+                    assert _same(P, P0) and _same(dP, dP0)
+                    # and the fit from them: every number of the twin's
+                    f = r2.fit(w, rigid)
+                    f0 = fit._varpro(r2.us, r2.ys, r2.dt, integrator, w, rec.rigid_col if rigid else None, offset=offset)
+                    for a, b in ((f.omegas, f0.omegas), (f.alpha, f0.alpha), (f.J, f0.J)):
+                        assert _same(a, b)
+                    assert (f.rss, f.converged) == (f0.rss, f0.converged)
+
+
+def test_column_norms_are_numpys_norm_bit_for_bit():
+    rng = np.random.default_rng(1)
+    for shape in ((88, 3), (700, 5), (2500, 7)):
+        A = rng.standard_normal(shape) * np.logspace(0, -9, shape[1])
+        for M in (A, np.asfortranarray(A)):  # both memory orders: the sums follow each
+            M = M.copy(order="K")
+            M[:, 1] = 0.0
+            ref = np.linalg.norm(M, axis=0)
+            ref[ref == 0] = 1.0
+            assert fit._column_norms(M).tobytes() == ref.tobytes()
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_subspace_on_few_columns_is_all_columns_to_rounding(integrator):
+    # the data equation of a noise-free record holds column by column: the small start from every
+    # s-th column gives the same poles as from all of them, to rounding, and the fit from either
+    # start reaches the same minimum
+    omegas, residues = np.array([0.0, 3.0, 7.5]), np.array([1.0, -0.6, 0.4])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.random.default_rng(2).standard_normal(n)
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, integrator, None)
+        few = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL,
+                          columns=fit._COLUMNS_SMALL)
+        every = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
+        assert n - 60 > 2 * fit._COLUMNS_SMALL  # the record has more than twice the columns taken
+        # the small start's 8-sample rows fix the angles to ~1e-8 either way; Gauss-Newton converges
+        # from far coarser starts (~1e-3)
+        np.testing.assert_allclose(few.flexible(6), omegas[1:], rtol=1e-7)
+        np.testing.assert_allclose(every.flexible(6), omegas[1:], rtol=1e-7)
+        a, b = fit._jump(rec, few, True, 10), fit._jump(rec, every, True, 10)
+    assert a is not None and b is not None
+    # both fits at the precision floor of the same functional: rounding of 2 periods apart (~1e-14)
+    np.testing.assert_allclose(a.fits[0].omegas, b.fits[0].omegas, rtol=1e-12)
+    np.testing.assert_allclose(a.fits[0].omegas, omegas[1:], rtol=1e-10)
