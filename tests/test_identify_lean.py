@@ -122,3 +122,82 @@ def test_small_subspace_on_few_columns_is_all_columns_to_rounding(integrator):
     # both fits at the precision floor of the same functional: rounding of 2 periods apart (~1e-14)
     np.testing.assert_allclose(a.fits[0].omegas, b.fits[0].omegas, rtol=1e-12)
     np.testing.assert_allclose(a.fits[0].omegas, omegas[1:], rtol=1e-10)
+
+
+def _persistent_record(integrator, seed=4, kind="random"):
+    omegas, residues = np.array([0.0, 2.0, 6.5]), np.array([1.0, 0.5, -0.7])
+    dt = 0.03 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    u = rng.standard_normal(n) if kind == "random" else np.sin(0.75 * omegas.max() * t**2 / t[-1])
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    return omegas, u, y, dt
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+@pytest.mark.parametrize("kind", ["random", "chirp"])
+def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integrator, kind):
+    # from the same coarse start, Gauss-Newton with lean_stop skips the step rounding cannot resolve
+    # (and the halvings of a rejected one at that level): the same minimum to rounding, fewer
+    # evaluations of the mode responses
+    omegas, u, y, dt = _persistent_record(integrator, kind=kind)
+    rec = fit._scale(u, y, dt, integrator, None)
+    calls = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(1)
+            return super().columns(w, rigid, **kw)
+
+    crec = Counting(**rec.__dict__)
+    got = {}
+    for lean in (False, True):
+        calls.clear()
+        w0 = omegas[1:] * (1 + np.array([3e-8, -5e-8]))  # the small start's precision (~1e-8)
+        got[lean] = (crec.fit(w0, True, lean_stop=lean), len(calls))
+    (slow, n_slow), (fast, n_fast) = got[False], got[True]
+    assert fast.converged and slow.converged
+    assert n_fast < n_slow, (n_fast, n_slow)
+    # both at the precision floor of a noise-free record: rounding of 2 periods (~1e-14) apart
+    assert np.sqrt(fast.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=1e-12)
+    np.testing.assert_allclose(fast.alpha, slow.alpha, rtol=0, atol=1e-11 * np.abs(slow.alpha).max())
+    np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-10)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_pick_keeps_the_columns_of_its_choice_bit_for_bit(integrator):
+    # a pulse record whose rank-6 poles give one candidate more than the order: the columns the pick
+    # keeps are those the fit would compute at its choice, and the fit from them is the same fit
+    omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    rec = fit._scale(u, y, dt, integrator, None)
+    cand = np.array([omegas[1], 3.0, omegas[2]])  # one spurious candidate between the modes
+    for rigid in (True, False):
+        keep: dict = {}
+        chosen = fit._pick(cand, 2, rec, rigid, keep)
+        assert chosen.tobytes() == fit._pick(cand, 2, rec, rigid).tobytes()
+        Phi, dPhi = keep[(rigid, chosen.tobytes())]
+        P0, dP0 = rec.columns(chosen, rigid)
+        assert _same(Phi, P0) and _same(dPhi, dP0)
+        a, b = rec.fit(chosen, rigid, first=(Phi, dPhi)), rec.fit(chosen, rigid)
+        assert _same(a.omegas, b.omegas) and _same(a.J, b.J) and a.rss == b.rss
+
+
+def test_noise_hint_median_is_numpys():
+    rng = np.random.default_rng(0)
+    for t in range(600):
+        n = int(rng.integers(5, 400))
+        y = rng.standard_normal(n)
+        if t % 3 == 0:
+            y[rng.integers(0, n, n // 2)] = 0.0  # ties at zero
+        elif t % 3 == 1:
+            y = np.round(y, 1)  # many ties
+        d4 = np.diff(y, 4)
+        assert fit._noise_hint(y) == float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
+        assert fit._median(y) == np.median(y)

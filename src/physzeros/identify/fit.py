@@ -370,7 +370,8 @@ def _solve(Phi, y, *, lstsq=_lstsq):
     return a, r
 
 
-def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None):
+def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
+            lean_stop=False):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -378,6 +379,12 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     ``columns(omegas)`` gives ``(Phi, dPhi)`` as :func:`_columns` does (default:
     :func:`_columns` itself, the twin of :meth:`_Record.columns`); ``first``, when given, is
     its value at ``omegas0``, already computed.
+
+    ``lean_stop``: stop without evaluating a step that rounding cannot resolve
+    (every frequency's step at most ``_STEP_ROUNDING`` of it), and without
+    halving a rejected full step below ``_STEP_FLAT`` of the frequencies (the
+    functional is flat there to rounding). Without it (the twin) such steps
+    are evaluated and halved, which moves the frequencies by rounding only.
     """
     if columns is None:
         def columns(wv):
@@ -399,7 +406,14 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         dw = step[:k]
         t = 1.0
         accepted = False
-        for _ in range(8):
+        if lean_stop:
+            rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+            if rel_step <= _STEP_ROUNDING:
+                converged = True
+                break
+        for trial in range(8):
+            if lean_stop and trial == 1 and rel_step <= _STEP_FLAT:
+                break  # the full step did not descend, and it is at the level of rounding
             wt = np.abs(w + t * dw)
             try:
                 with np.errstate(all="ignore"):
@@ -433,6 +447,13 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
 
 
+#: A Gauss-Newton step below this fraction of every frequency is not evaluated with ``lean_stop``
+#: (the precision of the minimum itself; the twin's test for a step too small to go on).
+_STEP_ROUNDING = 1e-13
+#: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
+_STEP_FLAT = 1e-11
+
+
 def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     """cov of (flexible omegas, residues) in scaled units and s^2."""
     J = fit.J
@@ -443,7 +464,7 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
     sc = np.linalg.norm(J, axis=0)
     sc[sc == 0] = 1.0
-    _, R = np.linalg.qr(J / sc)
+    R = np.linalg.qr(J / sc, mode="r")  # the reduced mode's R (the same geqrf, the same triu), without Q
     try:
         Ri = np.linalg.solve(R, np.eye(p))
     except np.linalg.LinAlgError:
@@ -491,7 +512,10 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     for name, v in (("maximum", y.max()), ("minimum", y.min())):
         if v == 0.0:
             continue
-        eq = np.concatenate([[False], y == v, [False]])
+        at = y == v
+        if np.count_nonzero(at) < 3:
+            continue  # no run of three: the usual case, decided by one count
+        eq = np.concatenate([[False], at, [False]])
         edges = np.flatnonzero(np.diff(eq.astype(np.int8)))
         runs = edges[1::2] - edges[::2]
         if runs.size and runs.max() >= 3:
@@ -510,7 +534,19 @@ def _noise_hint(y: np.ndarray) -> float:
     for noise-free data; used only to steer the order search, never for error bars.
     """
     d4 = np.diff(y, 4)
-    return float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
+    return float(1.4826 * _median(np.abs(d4 - _median(d4))) / np.sqrt(70.0))
+
+
+def _median(x: np.ndarray) -> float:
+    """``numpy.median`` of a finite, non-empty 1-D float array: the middle order statistic, or the
+    mean of the two, from one partition (numpy's own steps without its wrapper; the same value,
+    tested; :func:`_noise_hint` checks it against numpy's)."""
+    n = x.size
+    h = n // 2
+    if n % 2:
+        return float(np.partition(x, h)[h])
+    part = np.partition(x, (h - 1, h))
+    return float((part[h - 1] + part[h]) / 2.0)
 
 
 def _f_stat(rss0, rss1, dp, dof):
@@ -646,7 +682,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         # no fit at the precision floor, all runs as before (a free response gains nothing here)
         try:
             search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL,
-                                        columns=_COLUMNS_SMALL), rigid, hi)
+                                        columns=_COLUMNS_SMALL), rigid, hi, lean_stop=True)
         except IdentificationError:  # too short for this start: the full one decides, as before
             search = None
     if search is None:
@@ -756,12 +792,12 @@ class _Record:
         """Record length, s."""
         return self.N * self.dt
 
-    def fit(self, omegas0, rigid: bool, first: tuple | None = None) -> _Fit:
+    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
-        (``first``: :meth:`columns` at ``omegas0``, when already computed)."""
+        (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
-            columns=lambda w: self.columns(w, rigid), first=first,
+            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop,
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
@@ -852,6 +888,12 @@ class _Starts:
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
+        #: the columns at a start :func:`_pick` chose, by (rigid, the start's bytes) (:meth:`columns_at`)
+        self.first: dict[tuple, tuple] = {}
+
+    def columns_at(self, w0: np.ndarray, rigid: bool) -> tuple | None:
+        """:meth:`_Record.columns` at the start ``w0``, when :func:`_pick` computed them (taken once), else None."""
+        return self.first.pop((rigid, w0.tobytes()), None) if self.first else None
 
     @staticmethod
     def rows_for(n_modes: int) -> int:
@@ -872,6 +914,7 @@ class _Starts:
             return False
         self.sub = sub
         self.flex = {}
+        self.first = {}
         return True
 
     def flexible(self, q: int) -> np.ndarray:
@@ -922,7 +965,7 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
             break
         w = starts.flexible(q)
         if w.size >= want:
-            return w if w.size == want else _pick(w, want, rec, rigid)
+            return w if w.size == want else _pick(w, want, rec, rigid, starts.first)
     return None
 
 
@@ -942,7 +985,7 @@ _WINDOW_SMALL = 8
 _COLUMNS_SMALL = 200
 
 
-def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None:
+def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -971,7 +1014,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None
     w0 = _start(rec, starts, n, rigid)
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
@@ -1053,7 +1096,7 @@ def _search_order(rec: _Record, starts: _Starts, lo: int, hi: int, rigid: bool, 
                 )
             rule = f"record length ({N} samples) limits the order to {fits[-1].omegas.size + nr} modes"
             break
-        fit = rec.fit(w0, rigid)
+        fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid))
         if fits:
             fit = _retry_starts(rec, fit, fits[-1], w0, rigid)
         f = rec.better(fit, fits[-1])[1] if fits else np.nan
@@ -1289,16 +1332,27 @@ def _unexplained(rec: _Record, fit: _Fit, rel: float) -> list[str]:
     return []
 
 
-def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool) -> np.ndarray:
+def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool, keep: dict | None = None) -> np.ndarray:
     r"""The ``want`` candidate frequencies that carry most of the record's energy.
 
     One linear least-squares fit of all candidates' residues; each candidate's
-    weight is :math:`|\alpha_i|\,\|h(\omega_i)\|`.
+    weight is :math:`|\alpha_i|\,\|h(\omega_i)\|`. With ``keep`` (a dict), the
+    chosen modes' columns ``(Phi, dPhi)``, as :meth:`_Record.columns` gives
+    them for the returned frequencies (each mode's response is computed row by
+    row, the same bits among any other modes; tested), are stored under
+    ``(rigid, frequencies' bytes)``, so that the fit from them need not
+    compute them again.
     """
-    h = discrete.mode_responses(w, rec.us, rec.dt, integrator=rec.integrator)
+    h, dh = discrete.responses_planned(w, rec.us, rec.dt, rec.kind, rec.head, keep is not None)
     Phi = h.T if not rigid else np.column_stack([h.T, rec.rigid_col])
     if rec.offset:
         Phi = np.column_stack([Phi, np.ones(rec.N)])
     a, _ = _solve(Phi, rec.ys)
     weight = np.abs(a[: w.size]) * np.linalg.norm(h, axis=1)
-    return np.sort(w[np.argsort(weight)[::-1][:want]])
+    top = np.argsort(weight)[::-1][:want]
+    chosen = np.sort(w[top])
+    if keep is not None and dh is not None:
+        sel = top[np.argsort(w[top], kind="stable")]
+        if np.array_equal(w[sel], chosen):
+            keep[(rigid, chosen.tobytes())] = (_stack(h[sel], rec.rigid_col if rigid else None, rec.offset), dh[sel].T)
+    return chosen
