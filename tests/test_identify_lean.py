@@ -201,3 +201,29 @@ def test_noise_hint_median_is_numpys():
         d4 = np.diff(y, 4)
         assert fit._noise_hint(y) == float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
         assert fit._median(y) == np.median(y)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_start_takes_the_rank_a_late_chirp_leaves_below_the_first_gap(integrator):
+    # a chirp up to 0.75 omega_max reaches the two close modes late: in 8-sample rows their last
+    # singular values sit at 1e-11 .. 1e-9 of the largest, above rounding (1e-14): the rank at the
+    # 1e-9 gap is 4, whose fit misses the floor; the small start's 1e-12 gap gives 6 and the fit at
+    # the floor, the same model as the full subspace's to rounding
+    omegas, residues, dt, n = np.array([0.0, 2.97324776, 3.34001998]), np.array([1.0, 0.79043928, 0.37539108]), 0.00485365970655, 871
+    t = np.arange(n) * dt
+    u = np.sin(0.75 * omegas.max() * t**2 / t[-1])
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, integrator, None)
+        st = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL,
+                         columns=fit._COLUMNS_SMALL)
+        sv = st.sub.sv
+        q9, q12 = (int(np.count_nonzero(sv > g * sv[0])) for g in (fit._RANK_GAP, fit._RANK_GAP_SMALL))
+        assert q9 < q12 == 6
+        assert fit._jump_at(rec, st, True, 100, q9, True) is None
+        got = fit._small_jump(rec, True, 100)
+        full = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
+    assert got is not None and got.fits[0].n_modes == 3
+    # at the precision floor of a noise-free record: rounding of 2 periods (~1e-13) from the full start's fit
+    np.testing.assert_allclose(got.fits[0].omegas, full.model.omegas[1:], rtol=1e-12)
+    np.testing.assert_allclose(got.fits[0].omegas, omegas[1:], rtol=1e-10)

@@ -129,7 +129,7 @@ def test_small_first_subspace_is_the_full_one_to_rounding(integrator):
                 full = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
                 rec = fit._scale(u, y, dt, integrator, None)
                 small = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
-                jumped = small.sub.path == "MOESP" and fit._jump(rec, small, True, 100) is not None
+                jumped = small.sub.path == "MOESP" and fit._small_jump(rec, True, 100) is not None
             assert fast.model.n_modes == full.model.n_modes == omegas.size
             assert fast.structure() == full.structure()
             if kind == "pulse" or name == "five":

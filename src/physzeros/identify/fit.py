@@ -681,8 +681,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
         # no fit at the precision floor, all runs as before (a free response gains nothing here)
         try:
-            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL,
-                                        columns=_COLUMNS_SMALL), rigid, hi, lean_stop=True)
+            search = _small_jump(rec, rigid, hi)
         except IdentificationError:  # too short for this start: the full one decides, as before
             search = None
     if search is None:
@@ -972,6 +971,12 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
 #: Hankel singular values below this fraction of the largest are rounding, not signal
 #: (float64 records of a few thousand steps put rounding at 1e-16 .. 1e-11 of the largest).
 _RANK_GAP = 1e-9
+#: The small start's first rank gap (then ``_RANK_GAP``'s rank, when it differs and this one's fit misses the
+#: precision floor): in 8-sample rows a mode weakly excited (a chirp that reaches it late) leaves singular
+#: values of 1e-11 .. 1e-9 above the rounding (1e-16 .. 1e-13). On this benchmark's 264 noise-free persistent
+#: records the two ranks differ on 22, and this one's fit reaches the floor on all 22 (``_RANK_GAP``'s on 7);
+#: the floor decides either way, and a miss costs one fit before the full subspace.
+_RANK_GAP_SMALL = 1e-12
 #: Modes the Hankel rows are sized for at first; they grow when an order needs more.
 _ROWS_MODES = 6
 #: Block rows of the small subspace the shortcut tries first: ranks up to 8 (three flexible modes
@@ -985,7 +990,16 @@ _WINDOW_SMALL = 8
 _COLUMNS_SMALL = 200
 
 
-def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False) -> _Search | None:
+def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
+    """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
+    ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
+    then ``_RANK_GAP``, refined with ``lean_stop``; None where no fit reaches the precision floor."""
+    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL)
+    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None))
+
+
+def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
+          gaps: tuple = (None,)) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -996,9 +1010,27 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
     the search from one mode up stops too, with the same fit and rule;
     otherwise (noise, a mode too weak for the gap, more modes than the first
     rows show) None, and the search runs from one mode up. Only ``order_trials`` differs: it holds the one order.
+    ``lean_stop`` (the small persistent-input start only) refines without the
+    steps rounding cannot resolve (:func:`_varpro`): the same minimum to rounding.
+    ``gaps``: the rank gaps tried in turn (None: ``_RANK_GAP``), each rank once,
+    until one fit reaches the precision floor.
     """
     sv = starts.sub.sv
-    q = int(np.count_nonzero(sv > _RANK_GAP * sv[0]))
+    tried: set[int] = set()
+    for gap in gaps:
+        q = int(np.count_nonzero(sv > (_RANK_GAP if gap is None else gap) * sv[0]))
+        if q in tried:
+            continue
+        tried.add(q)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop)
+        if search is not None:
+            return search
+    return None
+
+
+def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool) -> _Search | None:
+    """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
+    sv = starts.sub.sv
     if q == sv.size:
         return None  # no gap among the singular values: noise, or more modes than rows
     if q == 0 or not starts.supports(q):
