@@ -985,9 +985,11 @@ _ROWS_SMALL = 8
 #: Samples per block row the small subspace's output rows span with a persistent input (the full
 #: one: 24); the shortcut's fit must still reach the precision floor, else the full subspace is used.
 _WINDOW_SMALL = 8
-#: Most columns (time instants, every s-th) of the small subspace's factorisation: a few times its
-#: ~80 rows of input lags and outputs, so that its work no longer grows with the record.
-_COLUMNS_SMALL = 200
+#: Columns (time instants, every s-th: between this and twice as many) of the small subspace's
+#: factorisation, above its 76 rows of input lags and outputs (58 + 18), so that its work no longer
+#: grows with the record: 0.36 -> 0.20 ms per record against 200 columns, with the same fallbacks
+#: (none) and Gauss-Newton evaluations (2.0 random, 2.8 chirp, 2.4 multisine) on the benchmark's chains.
+_COLUMNS_SMALL = 120
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
