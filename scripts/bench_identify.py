@@ -85,6 +85,54 @@ Ratios to ERA in the same run, two alternating runs each: random 6.4-8.3 (before
 chirp 7.0-8.8 (12.1-12.5), multisine 6.6-8.3 (10.0-10.6), pulse 2.0-2.6 (2.0-2.3);
 accuracy unchanged (the same maxima to the digits printed, multisine zeros 9.68e-12
 against 9.61e-12).
+
+Third pass (issue 12 goal 2; 2-core machine shared with other jobs, load average 2-5; mean
+wall ms per record of each stage, the fastest of 5 runs per record, 44 pulse records and 132
+persistent-input records (44 each random / chirp / multisine) of this script's chains; before =
+the tree before the pass, two alternating runs of each, the range over them):
+
+    stage                          pulses               persistent inputs
+                                   before     after     before     after
+    Hankel subspace (factor, SVD)  0.39-0.49  0.35-0.50  2.7-3.6   0.30-0.44
+    poles (TLS, eig)               0.22-0.28  0.19-0.29  0.37-0.41 0.17-0.26
+    RK4 angle inversion            0.10-0.13  0.05-0.08  0.14-0.19 0.05-0.08
+    candidate pick                 0.12-0.16  0.14-0.19  0         0
+    Gauss-Newton fit               0.58-0.75  0.40-0.58  1.7-2.0   0.59-0.88
+    pruning + covariance           0.15-0.19  0.13-0.18  0.17-0.21 0.12-0.19
+    uncertainty                    0.08-0.10  0.08-0.11  0.09-0.12 0.07-0.11
+    scale, noise hint              0.25-0.30  0.09-0.14  0.27-0.33 0.09-0.13
+    validation of the arguments    0.06-0.07  0.03-0.05  0.07-0.08 0.03-0.04
+    total                          2.1-2.7    1.6-2.3    5.8-7.2   1.5-2.4
+
+(The persistent "before" means include the 9 chirp and 5 multisine records of 44 whose small
+start missed and that ran the full subspace too.) Gauss-Newton evaluations of the mode
+responses per record: pulses 2.2 (unchanged), random 4.0 -> 2.0, chirp 6.2 -> 2.8, multisine
+5.4 -> 2.4. What made the difference:
+
+- pulses (bit-identical, tested; tests/golden unchanged): the fit's mode responses skip the
+  public functions' checks and conversions, with the record's integrator and input head known
+  once (``discrete.responses_planned``); the rigid-body column by the real recursion of the
+  same coefficients (the complex-step path's imaginary parts are exactly 0 there); the RK4
+  angle inversion computes each part of R(jx) once per Newton iteration; the noise hint's two
+  medians from one partition each; the covariance's R without Q; the pick's columns reused by
+  the fit from its choice; the clipping check by one count. Pulses keep every bit, so what
+  remains is their one subspace SVD, one set of poles, two evaluations and their solves.
+- persistent inputs (rounding-level changes, ~1e-13 omega, ~5e-13 residue, each tested against
+  its twin): the small subspace factors 120-240 of the columns (every s-th time instant; the
+  data equation holds column by column), 0.36 -> 0.20 ms against 200 columns and about 10x less
+  than all of them on long records; its rank at a 1e-12 gap first (a chirp that reaches the
+  modes late leaves them at 1e-11 .. 1e-9 of the largest singular value, below the 1e-9 gap:
+  those records used to fall back to the full subspace); Gauss-Newton from the small start
+  stops at a step rounding cannot resolve (1e-13 of the frequencies) instead of evaluating it,
+  and does not halve a rejected step below 1e-11 (``lean_stop``).
+Ratios to ERA in the same run (two alternating runs of each tree, load average 3-4): pulse
+2.10-2.21 -> 1.76-1.79, random 3.24-3.54 -> 1.78-1.82, chirp 3.55-4.25 -> 1.86-1.92,
+multisine 3.45-3.71 -> 1.68-1.81; the accuracy maxima unchanged to the digits printed
+(chirp omega 5.20e-11 -> 5.19e-11, multisine zeros 9.68e-12 -> 9.75e-12). Not met: the
+pulses' remaining cost is LAPACK calls and their wrappers at fixed bits. ``lean_stop`` on
+pulses too measured 1.53-1.62 of ERA (against 1.76-1.86 in the runs around it) but moves their
+results by rounding (8e-14 omega, 1e-12 residue), and so the golden files' last digits; left
+off for the lead to decide.
 """
 
 from __future__ import annotations
