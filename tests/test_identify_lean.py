@@ -227,3 +227,30 @@ def test_small_start_takes_the_rank_a_late_chirp_leaves_below_the_first_gap(inte
     # at the precision floor of a noise-free record: rounding of 2 periods (~1e-13) from the full start's fit
     np.testing.assert_allclose(got.fits[0].omegas, full.model.omegas[1:], rtol=1e-12)
     np.testing.assert_allclose(got.fits[0].omegas, omegas[1:], rtol=1e-10)
+
+
+def test_linalg_gufunc_calls_are_numpys_bit_for_bit():
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(9)
+    for shape in ((8, 12), (9, 12), (18, 18), (34, 34), (5, 3)):
+        A = rng.standard_normal(shape)
+        for got, ref in zip(subspace._svd(A), np.linalg.svd(A)):
+            assert _same(got, ref)
+        assert _same(subspace._svd(A.T)[1], np.linalg.svd(A.T)[1])  # a transposed (Fortran) view
+    for n in (3, 6, 8):
+        A = rng.standard_normal((n, n))
+        B = rng.standard_normal((n, n))
+        assert _same(subspace._solve(A, B), np.linalg.solve(A, B))
+        w, V = np.linalg.eig(A)  # complex eigenvectors: the complex solve
+        assert _same(subspace._solve(V, B @ V), np.linalg.solve(V, B @ V))
+        S = A + A.T  # real eigenvalues: numpy returns real arrays, and so must the twin
+        for M in (A, S, A.T):
+            for got, ref in zip(subspace._eig(M), np.linalg.eig(M)):
+                assert got.dtype == ref.dtype and _same(np.ascontiguousarray(got), np.ascontiguousarray(ref))
+    with pytest.raises(np.linalg.LinAlgError):
+        subspace._solve(np.zeros((3, 3)), np.eye(3))  # singular, as numpy refuses it
+    with pytest.raises(np.linalg.LinAlgError):
+        subspace._eig(np.full((3, 3), np.nan))
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.eig(np.full((3, 3), np.nan))

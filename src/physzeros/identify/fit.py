@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -85,6 +86,7 @@ from physzeros.errors import IdentificationError, IdentificationWarning, InputEr
 from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
 from physzeros.identify.subspace import Subspace, tail_plan
+from physzeros.identify.subspace import _solve as _linalg_solve
 
 __all__ = [
     "Identification",
@@ -464,9 +466,9 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
     sc = np.linalg.norm(J, axis=0)
     sc[sc == 0] = 1.0
-    R = np.linalg.qr(J / sc, mode="r")  # the reduced mode's R (the same geqrf, the same triu), without Q
+    R = cast(np.ndarray, np.linalg.qr(J / sc, mode="r"))  # the reduced mode's R (the same geqrf and triu), no Q
     try:
-        Ri = np.linalg.solve(R, np.eye(p))
+        Ri = _linalg_solve(R, np.eye(p))
     except np.linalg.LinAlgError:
         Ri = np.linalg.pinv(R)
     cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
@@ -763,9 +765,10 @@ class _Record:
     offset : bool
         Whether a constant output offset is fitted (the record does not start from rest).
     kind : str
-        The canonical integrator name (:func:`~physzeros.algebra.integrators.canonical_integrator`).
+        The canonical integrator name (:func:`~physzeros.algebra.integrators.canonical_integrator`;
+        derived from ``integrator`` when not given).
     head : int
-        :func:`~physzeros.identify.discrete.input_head` of ``us``.
+        :func:`~physzeros.identify.discrete.input_head` of ``us`` (derived with ``kind``).
     """
 
     us: np.ndarray
@@ -781,6 +784,11 @@ class _Record:
     offset: bool = False
     kind: str = ""
     head: int = 0
+
+    def __post_init__(self):
+        if not self.kind:  # a record made without them: derived here, as _scale does
+            object.__setattr__(self, "kind", canonical_integrator(self.integrator))
+            object.__setattr__(self, "head", discrete.input_head(self.us))
 
     @property
     def N(self) -> int:

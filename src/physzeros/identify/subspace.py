@@ -27,6 +27,61 @@ from physzeros.errors import IdentificationError
 
 __all__ = ["Subspace", "r_factor", "tail_plan", "tls"]
 
+try:  # numpy's own LAPACK gufuncs, which numpy.linalg's svd, solve and eig call
+    from numpy.linalg import _umath_linalg as _gufuncs
+
+    _GUFUNCS = all(hasattr(_gufuncs, f) for f in ("svd_f", "solve", "eig"))
+except ImportError:  # pragma: no cover - depends on the numpy build
+    _GUFUNCS = False
+
+
+
+def _linalg_errstate() -> np.errstate:
+    """numpy.linalg's floating-point error policy around its gufuncs, with "invalid" (how a failed
+    LAPACK call reports itself) raised instead of called back."""
+    return np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore")
+
+
+def _svd(a: np.ndarray):
+    """``numpy.linalg.svd(a)`` (full matrices) of a float 2-D array: numpy's gufunc without its
+    wrapper, the same routine on the same array (bit-identical, tested)."""
+    if not _GUFUNCS or a.dtype != np.float64 or a.ndim != 2:
+        return np.linalg.svd(a)
+    try:
+        with _linalg_errstate():
+            return _gufuncs.svd_f(a, signature="d->ddd")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("SVD did not converge") from None
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` for a square ``a`` and a 2-D ``b``, float or complex (bit-identical, tested)."""
+    if not _GUFUNCS or a.ndim != 2 or b.ndim != 2 or a.shape[0] != a.shape[1]:
+        return np.linalg.solve(a, b)
+    cplx = np.iscomplexobj(a) or np.iscomplexobj(b)
+    try:
+        with _linalg_errstate():
+            return _gufuncs.solve(a, b, signature="DD->D" if cplx else "dd->d")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("Singular matrix") from None
+
+
+def _eig(a: np.ndarray):
+    """``numpy.linalg.eig(a)`` of a real square array: ``(w, v)``, real where every eigenvalue is
+    (numpy's own rule), bit-identical (tested)."""
+    if not _GUFUNCS or a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != a.shape[1]:
+        return np.linalg.eig(a)
+    if not np.isfinite(a).all():
+        raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
+    try:
+        with _linalg_errstate():
+            w, v = _gufuncs.eig(a, signature="d->DD")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("Eigenvalues did not converge") from None
+    if (w.imag == 0.0).all():
+        return w.real, v.real
+    return w, v
+
 
 class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
@@ -54,7 +109,7 @@ class Subspace:
         falls with the columns.
         """
         path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns)
-        Us, s, _ = np.linalg.svd(R.T)
+        Us, s, _ = _svd(R.T)
         self._set(y.size, path, m, r, Us, s)
 
     def _set(self, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> None:
@@ -86,10 +141,10 @@ class Subspace:
         Ge, Go = G[: r + 1], G[r + 1 :]
         Pm = tls(Ge[:-1], Ge[1:])
         P1 = tls(Ge, Go)
-        mu, V = np.linalg.eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
+        mu, V = _eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
         # rough unaliased poles in the same eigenbasis
         try:
-            rough = np.diag(np.linalg.solve(V, P1.T @ V))
+            rough = np.diag(_solve(V, P1.T @ V))
         except np.linalg.LinAlgError:
             rough = np.linalg.eigvals(P1.T)
         ang_m = np.angle(mu)
@@ -216,10 +271,10 @@ def r_factor(A: np.ndarray) -> np.ndarray:
 def tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Total-least-squares solution X of A X = B (TLS-ESPRIT; Roy & Kailath 1989)."""
     q = A.shape[1]
-    _, _, Vh = np.linalg.svd(np.hstack([A, B]))
+    _, _, Vh = _svd(np.hstack([A, B]))
     V = Vh.T
     V12, V22 = V[:q, q:], V[q:, q:]
     try:
-        return -np.linalg.solve(V22.T, V12.T).T
+        return -_solve(V22.T, V12.T).T
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(A, B, rcond=None)[0]
