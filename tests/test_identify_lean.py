@@ -254,3 +254,26 @@ def test_linalg_gufunc_calls_are_numpys_bit_for_bit():
         subspace._eig(np.full((3, 3), np.nan))
     with pytest.raises(np.linalg.LinAlgError):
         np.linalg.eig(np.full((3, 3), np.nan))
+
+
+def test_free_response_hankel_rows_are_the_stacked_slices():
+    # the strided copy of the free response's Hankel rows against stacking the slices: the same
+    # factor, bit for bit (the polynomial removal's products follow the memory order)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(4)
+    for n in (120, 489, 1301):
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = np.cumsum(rng.standard_normal(n))
+        y[0] = 0.0
+        for n_rows in (8, 16):
+            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=False, lq=True, window=24)
+            k0 = 1
+            z = y[k0:]
+            ncol = (n - k0) - (r * m + 1)
+            H = np.vstack([np.stack([z[i * m : i * m + ncol] for i in range(r + 1)]),
+                           np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])])
+            P = subspace._polynomial_basis(ncol)
+            assert path == "free response"
+            assert R.tobytes() == subspace.r_factor((H - (H @ P) @ P.T).T).tobytes()

@@ -166,9 +166,12 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         z = y[k0:]
         m = max(1, (L // 2 - 1) // r)
         ncol = L - (r * m + 1)
-        He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
-        Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-        H = np.vstack([He, Ho])
+        # rows z[i m :][:ncol] (i = 0 .. r), then the same one sample later: one C-ordered copy
+        # of two strided views (the values and memory order of stacking the slices)
+        H = np.empty((2 * (r + 1), ncol))
+        step = z.strides[0]
+        H[: r + 1] = np.lib.stride_tricks.as_strided(z, (r + 1, ncol), (m * step, step), writeable=False)
+        H[r + 1 :] = np.lib.stride_tricks.as_strided(z[1:], (r + 1, ncol), (m * step, step), writeable=False)
         # remove 1, j, j^2 along the columns: the fixed forced response of a constant
         # force and the rigid-body mode's polynomial, which would otherwise dominate
         # the subspace; the flexible modes' states keep full rank
