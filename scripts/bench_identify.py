@@ -86,23 +86,23 @@ chirp 7.0-8.8 (12.1-12.5), multisine 6.6-8.3 (10.0-10.6), pulse 2.0-2.6 (2.0-2.3
 accuracy unchanged (the same maxima to the digits printed, multisine zeros 9.68e-12
 against 9.61e-12).
 
-Third pass (issue 12 goal 2; 2-core machine shared with other jobs, load average 2-5; mean
+Third pass (issue 12 goal 2; 2-core machine shared with other jobs, load average 4.9; mean
 wall ms per record of each stage, the fastest of 5 runs per record, 44 pulse records and 132
 persistent-input records (44 each random / chirp / multisine) of this script's chains; before =
 the tree before the pass, two alternating runs of each, the range over them):
 
     stage                          pulses               persistent inputs
                                    before     after     before     after
-    Hankel subspace (factor, SVD)  0.39-0.49  0.35-0.50  2.7-3.6   0.30-0.44
-    poles (TLS, eig)               0.22-0.28  0.19-0.29  0.37-0.41 0.17-0.26
-    RK4 angle inversion            0.10-0.13  0.05-0.08  0.14-0.19 0.05-0.08
-    candidate pick                 0.12-0.16  0.14-0.19  0         0
-    Gauss-Newton fit               0.58-0.75  0.40-0.58  1.7-2.0   0.59-0.88
-    pruning + covariance           0.15-0.19  0.13-0.18  0.17-0.21 0.12-0.19
-    uncertainty                    0.08-0.10  0.08-0.11  0.09-0.12 0.07-0.11
-    scale, noise hint              0.25-0.30  0.09-0.14  0.27-0.33 0.09-0.13
-    validation of the arguments    0.06-0.07  0.03-0.05  0.07-0.08 0.03-0.04
-    total                          2.1-2.7    1.6-2.3    5.8-7.2   1.5-2.4
+    Hankel subspace (factor, SVD)  0.33-0.36  0.30-0.33  2.2-2.5   0.28-0.29
+    poles (TLS, eig)               0.19-0.20  0.16-0.19  0.23-0.27 0.15-0.16
+    RK4 angle inversion            0.09       0.05-0.06  0.11-0.12 0.05
+    candidate pick                 0.11-0.12  0.12-0.14  0         0
+    Gauss-Newton fit               0.50-0.55  0.37-0.42  1.3-1.5   0.59-0.61
+    pruning + covariance           0.13-0.14  0.12-0.14  0.14-0.16 0.12
+    uncertainty                    0.07       0.06       0.08      0.06
+    scale, noise hint              0.21-0.22  0.08-0.09  0.21-0.24 0.09
+    validation of the arguments    0.05       0.03       0.05-0.06 0.03
+    total                          1.80-1.96  1.43-1.61  4.5-5.1   1.49-1.55
 
 (The persistent "before" means include the 9 chirp and 5 multisine records of 44 whose small
 start missed and that ran the full subspace too.) Gauss-Newton evaluations of the mode
@@ -115,7 +115,9 @@ responses per record: pulses 2.2 (unchanged), random 4.0 -> 2.0, chirp 6.2 -> 2.
   same coefficients (the complex-step path's imaginary parts are exactly 0 there); the RK4
   angle inversion computes each part of R(jx) once per Newton iteration; the noise hint's two
   medians from one partition each; the covariance's R without Q; the pick's columns reused by
-  the fit from its choice; the clipping check by one count. Pulses keep every bit, so what
+  the fit from its choice; the clipping check by one count; the subspace's SVDs, solves and
+  eigen-decomposition through numpy's LAPACK gufuncs without numpy.linalg's wrappers; the free
+  response's Hankel rows in one strided copy. Pulses keep every bit, so what
   remains is their one subspace SVD, one set of poles, two evaluations and their solves.
 - persistent inputs (rounding-level changes, ~1e-13 omega, ~5e-13 residue, each tested against
   its twin): the small subspace factors 120-240 of the columns (every s-th time instant; the
@@ -125,11 +127,11 @@ responses per record: pulses 2.2 (unchanged), random 4.0 -> 2.0, chirp 6.2 -> 2.
   those records used to fall back to the full subspace); Gauss-Newton from the small start
   stops at a step rounding cannot resolve (1e-13 of the frequencies) instead of evaluating it,
   and does not halve a rejected step below 1e-11 (``lean_stop``).
-Ratios to ERA in the same run (two alternating runs of each tree, load average 3-4): pulse
-2.10-2.21 -> 1.76-1.79, random 3.24-3.54 -> 1.78-1.82, chirp 3.55-4.25 -> 1.86-1.92,
-multisine 3.45-3.71 -> 1.68-1.81; the accuracy maxima unchanged to the digits printed
-(chirp omega 5.20e-11 -> 5.19e-11, multisine zeros 9.68e-12 -> 9.75e-12). Not met: the
-pulses' remaining cost is LAPACK calls and their wrappers at fixed bits. ``lean_stop`` on
+Ratios to ERA in the same run (three alternating runs of each tree, load average 5.6-6.1, ERA
+0.87-0.98 ms in all six): pulse 2.06-2.28 -> 1.62-1.65, random 3.08-3.48 -> 1.67-1.69, chirp
+3.49-4.10 -> 1.77-1.83, multisine 3.27-3.71 -> 1.70-1.76; the accuracy maxima unchanged to the
+digits printed (chirp omega 5.20e-11 -> 5.19e-11, multisine zeros 9.68e-12 -> 9.61e-12). Not met: at
+fixed bits the pulses' remaining cost is their LAPACK calls and the numpy calls around them. ``lean_stop`` on
 pulses too measured 1.53-1.62 of ERA (against 1.76-1.86 in the runs around it) but moves their
 results by rounding (8e-14 omega, 1e-12 residue), and so the golden files' last digits; left
 off for the lead to decide.
