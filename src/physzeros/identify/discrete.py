@@ -386,9 +386,13 @@ def _modal_form(w: np.ndarray, dt: float, kind: str, integrator: str):
     return p, dp, r, dr
 
 
+#: omega dt above which each integrator's map is no oscillating mode (:func:`_check_omega`).
+_X_LIMIT = {"euler": 2.0, "rk4": _X_MAX_RK4, "zoh": np.pi}
+
+
 def _check_omega(w: np.ndarray, dt: float, kind: str) -> None:
     x = np.abs(w) * dt
-    lim = 2.0 if kind == "euler" else (_X_MAX_RK4 if kind == "rk4" else np.pi)
+    lim = _X_LIMIT[kind]
     if np.any(x > lim):
         raise InputError(
             f"omega*dt must stay below {lim:g} for the {kind} map (an oscillating mode), got {x.max():.6g}"
@@ -491,7 +495,7 @@ def rigid_response(u: np.ndarray, dt: float, kind: str) -> np.ndarray:
     That path runs the complex-step recursion at omega = 0 + 1e-30j and keeps
     its real part; there every coefficient's imaginary part is exactly 0, so
     the real part is the real recursion of the real coefficients
-    (:func:`_rigid_coefficients`, the same numbers), at a third of the cost
+    (:func:`_rigid_coefficients`, the same numbers), at a fifth of the cost
     (tested bit for bit, the signs of zeros included). ``u`` a float (N,)
     array, ``dt`` > 0 (s), ``kind`` canonical.
     """
@@ -517,10 +521,6 @@ def input_head(u: np.ndarray) -> int:
     before a force that ends; :func:`responses_planned` takes it once per record."""
     nz = np.flatnonzero(u)
     return int(nz[-1]) + 1 if nz.size else 0
-
-
-#: omega dt above which each integrator's map is no oscillating mode (see :func:`_check_omega`).
-_X_LIMIT = {"euler": 2.0, "rk4": _X_MAX_RK4, "zoh": np.pi}
 
 
 def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: int, derivatives: bool):

@@ -811,9 +811,9 @@ class _Record:
         """:func:`_columns` of this record (``(Phi, dPhi)``; ``dPhi`` None without ``derivatives``), bit for bit.
 
         The lean twin: the record's integrator and input head are known once
-        (:func:`~physzeros.identify.discrete.responses_planned`), and Phi is
-        filled in place instead of stacked; the same values in the same
-        (C) memory order (tested).
+        (:func:`~physzeros.identify.discrete.responses_planned`); Phi is stacked
+        as :func:`_columns` stacks it, so the same values in the same memory
+        order (tested).
         """
         h, dh = discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives)
         return _stack(h, self.rigid_col if rigid else None, self.offset), (dh.T if dh is not None else None)
@@ -981,9 +981,9 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
 _RANK_GAP = 1e-9
 #: The small start's first rank gap (then ``_RANK_GAP``'s rank, when it differs and this one's fit misses the
 #: precision floor): in 8-sample rows a mode weakly excited (a chirp that reaches it late) leaves singular
-#: values of 1e-11 .. 1e-9 above the rounding (1e-16 .. 1e-13). On this benchmark's 264 noise-free persistent
-#: records the two ranks differ on 22, and this one's fit reaches the floor on all 22 (``_RANK_GAP``'s on 7);
-#: the floor decides either way, and a miss costs one fit before the full subspace.
+#: values of 1e-11 .. 1e-9 above the rounding (1e-16 .. 1e-13). On the 132 noise-free persistent-input records
+#: of scripts/bench_identify.py (RK4, and again zoh) the two ranks differ on 22, and this one's fit reaches
+#: the floor on all 22 (``_RANK_GAP``'s on 7); the floor decides either way, and a miss costs one fit.
 _RANK_GAP_SMALL = 1e-12
 #: Modes the Hankel rows are sized for at first; they grow when an order needs more.
 _ROWS_MODES = 6
