@@ -35,7 +35,6 @@ except ImportError:  # pragma: no cover - depends on the numpy build
     _GUFUNCS = False
 
 
-
 def _linalg_errstate() -> np.errstate:
     """numpy.linalg's floating-point error policy around its gufuncs, with "invalid" (how a failed
     LAPACK call reports itself) raised instead of called back."""
