@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -85,6 +86,7 @@ from physzeros.errors import IdentificationError, IdentificationWarning, InputEr
 from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
 from physzeros.identify.subspace import Subspace, tail_plan
+from physzeros.identify.subspace import _solve as _linalg_solve
 
 __all__ = [
     "Identification",
@@ -306,10 +308,16 @@ class _Fit:
 def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
     """Phi = [rigid column, unit-mode responses, ones] (the ones only for an offset) and dh/domega."""
     h, dh = mode_responses_and_derivatives(omegas, u, dt, integrator=integrator)
+    return _stack(h, rigid_col, offset), dh.T
+
+
+def _stack(h: np.ndarray, rigid_col, offset: bool) -> np.ndarray:
+    """Phi from the (k, N) mode responses: numpy's stacking decides its memory order (mostly
+    Fortran's), which the column norms' sums follow, so every path builds it this one way."""
     Phi = h.T if rigid_col is None else np.column_stack([rigid_col, h.T])
     if offset:
-        Phi = np.column_stack([Phi, np.ones(u.size)])
-    return Phi, dh.T
+        Phi = np.column_stack([Phi, np.ones(h.shape[1])])
+    return Phi
 
 
 def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -337,6 +345,18 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x[:n]
 
 
+def _column_norms(A: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.norm(A, axis=0)`` with zero norms set to 1 (the solves' column scaling).
+
+    numpy's own expression (the squares summed along axis 0 in A's memory order, then the
+    root) without its wrapper; bit-identical to it (tested).
+    """
+    sc = np.sqrt(np.add.reduce(A * A, axis=0))
+    if not sc.all():
+        sc[sc == 0] = 1.0
+    return sc
+
+
 #: dgelsd's workspace sizes per matrix shape (the query costs a call of its own).
 _GELSD_WORK: dict[tuple[int, int], tuple[int, int]] = {}
 
@@ -346,30 +366,41 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
     ``lstsq=lambda A, b: np.linalg.lstsq(A, b, rcond=None)[0]`` is the twin the tests compare with.
     """
-    sc = np.linalg.norm(Phi, axis=0)
-    sc[sc == 0] = 1.0
+    sc = _column_norms(Phi)
     a = lstsq(Phi / sc, y) / sc
     r = y - Phi @ a
     return a, r
 
 
-def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False):
+def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
+            lean_stop=False):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
     given), the flexible residues and, with ``offset``, a constant output offset.
+    ``columns(omegas)`` gives ``(Phi, dPhi)`` as :func:`_columns` does (default:
+    :func:`_columns` itself, the twin of :meth:`_Record.columns`); ``first``, when given, is
+    its value at ``omegas0``, already computed.
+
+    ``lean_stop``: stop without evaluating a step that rounding cannot resolve
+    (every frequency's step at most ``_STEP_ROUNDING`` of it), and without
+    halving a rejected full step below ``_STEP_FLAT`` of the frequencies (the
+    functional is flat there to rounding). Without it (the twin) such steps
+    are evaluated and halved, which moves the frequencies by rounding only.
     """
+    if columns is None:
+        def columns(wv):
+            return _columns(wv, rigid_col, u, dt, integrator, offset)
     w = np.array(omegas0, dtype=float)
     k = w.size
     nr = 0 if rigid_col is None else 1
-    Phi, dPhi = _columns(w, rigid_col, u, dt, integrator, offset)
+    Phi, dPhi = columns(w) if first is None else first
     a, r = _solve(Phi, y)
     rss = float(r @ r)
     converged = k == 0
     for _ in range(max_iter if k else 0):
         J = np.column_stack([dPhi * a[nr : nr + k], Phi])
-        sc = np.linalg.norm(J, axis=0)
-        sc[sc == 0] = 1.0
+        sc = _column_norms(J)
         try:
             step = _lstsq(J / sc, r) / sc
         except np.linalg.LinAlgError:
@@ -377,12 +408,19 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         dw = step[:k]
         t = 1.0
         accepted = False
-        for _ in range(8):
+        if lean_stop:
+            rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+            if rel_step <= _STEP_ROUNDING:
+                converged = True
+                break
+        for trial in range(8):
+            if lean_stop and trial == 1 and rel_step <= _STEP_FLAT:
+                break  # the full step did not descend, and it is at the level of rounding
             wt = np.abs(w + t * dw)
             try:
                 with np.errstate(all="ignore"):
-                    Pt, dPt = _columns(wt, rigid_col, u, dt, integrator, offset)
-                    if not (np.all(np.isfinite(Pt)) and np.all(np.isfinite(dPt))):
+                    Pt, dPt = columns(wt)
+                    if not (np.isfinite(Pt).all() and np.isfinite(dPt).all()):
                         raise FloatingPointError
                     at, rt = _solve(Pt, y)
             except (InputError, FloatingPointError, np.linalg.LinAlgError):
@@ -396,7 +434,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         if not accepted:
             converged = True  # no descent left: at the minimum to rounding
             break
-        small = np.all(np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300))
+        small = (np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300)).all()
         w, Phi, dPhi, a, r = wt, Pt, dPt, at, rt
         drop = (rss - rsst) / max(rss, 1e-300)
         rss = rsst
@@ -411,6 +449,13 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
 
 
+#: A Gauss-Newton step below this fraction of every frequency is not evaluated with ``lean_stop``
+#: (the precision of the minimum itself; the twin's test for a step too small to go on).
+_STEP_ROUNDING = 1e-13
+#: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
+_STEP_FLAT = 1e-11
+
+
 def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     """cov of (flexible omegas, residues) in scaled units and s^2."""
     J = fit.J
@@ -421,9 +466,9 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
     sc = np.linalg.norm(J, axis=0)
     sc[sc == 0] = 1.0
-    _, R = np.linalg.qr(J / sc)
+    R = cast(np.ndarray, np.linalg.qr(J / sc, mode="r"))  # the reduced mode's R (the same geqrf and triu), no Q
     try:
-        Ri = np.linalg.solve(R, np.eye(p))
+        Ri = _linalg_solve(R, np.eye(p))
     except np.linalg.LinAlgError:
         Ri = np.linalg.pinv(R)
     cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
@@ -469,7 +514,10 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     for name, v in (("maximum", y.max()), ("minimum", y.min())):
         if v == 0.0:
             continue
-        eq = np.concatenate([[False], y == v, [False]])
+        at = y == v
+        if np.count_nonzero(at) < 3:
+            continue  # no run of three: the usual case, decided by one count
+        eq = np.concatenate([[False], at, [False]])
         edges = np.flatnonzero(np.diff(eq.astype(np.int8)))
         runs = edges[1::2] - edges[::2]
         if runs.size and runs.max() >= 3:
@@ -488,7 +536,19 @@ def _noise_hint(y: np.ndarray) -> float:
     for noise-free data; used only to steer the order search, never for error bars.
     """
     d4 = np.diff(y, 4)
-    return float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
+    return float(1.4826 * _median(np.abs(d4 - _median(d4))) / np.sqrt(70.0))
+
+
+def _median(x: np.ndarray) -> float:
+    """``numpy.median`` of a finite, non-empty 1-D float array: the middle order statistic, or the
+    mean of the two, from one partition (numpy's own steps without its wrapper; the same value,
+    tested; :func:`_noise_hint` checks it against numpy's)."""
+    n = x.size
+    h = n // 2
+    if n % 2:
+        return float(np.partition(x, h)[h])
+    part = np.partition(x, (h - 1, h))
+    return float((part[h - 1] + part[h]) / 2.0)
 
 
 def _f_stat(rss0, rss1, dp, dof):
@@ -623,7 +683,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
         # no fit at the precision floor, all runs as before (a free response gains nothing here)
         try:
-            search = _jump(rec, _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL), rigid, hi)
+            search = _small_jump(rec, rigid, hi)
         except IdentificationError:  # too short for this start: the full one decides, as before
             search = None
     if search is None:
@@ -704,6 +764,11 @@ class _Record:
         The rigid-body mode's response to ``us``.
     offset : bool
         Whether a constant output offset is fitted (the record does not start from rest).
+    kind : str
+        The canonical integrator name (:func:`~physzeros.algebra.integrators.canonical_integrator`;
+        derived from ``integrator`` when not given).
+    head : int
+        :func:`~physzeros.identify.discrete.input_head` of ``us`` (derived with ``kind``).
     """
 
     us: np.ndarray
@@ -717,6 +782,13 @@ class _Record:
     sigma_hint: float
     rigid_col: np.ndarray
     offset: bool = False
+    kind: str = ""
+    head: int = 0
+
+    def __post_init__(self):
+        if not self.kind:  # a record made without them: derived here, as _scale does
+            object.__setattr__(self, "kind", canonical_integrator(self.integrator))
+            object.__setattr__(self, "head", discrete.input_head(self.us))
 
     @property
     def N(self) -> int:
@@ -727,11 +799,24 @@ class _Record:
         """Record length, s."""
         return self.N * self.dt
 
-    def fit(self, omegas0, rigid: bool) -> _Fit:
-        """Variable projection from the flexible ``omegas0``, the rigid-body column in or out."""
+    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False) -> _Fit:
+        """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
+        (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`)."""
         return _varpro(
-            self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset
+            self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
+            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop,
         )
+
+    def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
+        """:func:`_columns` of this record (``(Phi, dPhi)``; ``dPhi`` None without ``derivatives``), bit for bit.
+
+        The lean twin: the record's integrator and input head are known once
+        (:func:`~physzeros.identify.discrete.responses_planned`); Phi is stacked
+        as :func:`_columns` stacks it, so the same values in the same memory
+        order (tested).
+        """
+        h, dh = discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives)
+        return _stack(h, self.rigid_col if rigid else None, self.offset), (dh.T if dh is not None else None)
 
     def n_params(self, n_flex: int, rigid: bool) -> int:
         """Parameters of a fit: two per flexible mode, one for the rigid-body mode and for the offset."""
@@ -769,7 +854,8 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     yscale = float(np.sqrt(np.mean(y * y)))
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
-    rigid_col = discrete.mode_responses([0.0], us, dt, integrator=integrator)[0]
+    kind = canonical_integrator(integrator)
+    rigid_col = discrete.rigid_response(us, dt, kind)
     sigma_hint = _noise_hint(ys) if sigma_known is None else sigma_known
     return _Record(
         us=us,
@@ -783,6 +869,8 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         sigma_hint=sigma_hint,
         rigid_col=rigid_col,
         offset=not _from_rest(y, float(sigma_hint) * yscale, noise_floor),
+        kind=kind,
+        head=discrete.input_head(us),
     )
 
 
@@ -799,14 +887,20 @@ class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, sub: Subspace | None = None):
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None):
         """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
+        #: the columns at a start :func:`_pick` chose, by (rigid, the start's bytes) (:meth:`columns_at`)
+        self.first: dict[tuple, tuple] = {}
+
+    def columns_at(self, w0: np.ndarray, rigid: bool) -> tuple | None:
+        """:meth:`_Record.columns` at the start ``w0``, when :func:`_pick` computed them (taken once), else None."""
+        return self.first.pop((rigid, w0.tobytes()), None) if self.first else None
 
     @staticmethod
     def rows_for(n_modes: int) -> int:
@@ -827,6 +921,7 @@ class _Starts:
             return False
         self.sub = sub
         self.flex = {}
+        self.first = {}
         return True
 
     def flexible(self, q: int) -> np.ndarray:
@@ -849,11 +944,11 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -877,13 +972,19 @@ def _start(rec: _Record, starts: _Starts, n: int, rigid: bool) -> np.ndarray | N
             break
         w = starts.flexible(q)
         if w.size >= want:
-            return w if w.size == want else _pick(w, want, rec, rigid)
+            return w if w.size == want else _pick(w, want, rec, rigid, starts.first)
     return None
 
 
 #: Hankel singular values below this fraction of the largest are rounding, not signal
 #: (float64 records of a few thousand steps put rounding at 1e-16 .. 1e-11 of the largest).
 _RANK_GAP = 1e-9
+#: The small start's first rank gap (then ``_RANK_GAP``'s rank, when it differs and this one's fit misses the
+#: precision floor): in 8-sample rows a mode weakly excited (a chirp that reaches it late) leaves singular
+#: values of 1e-11 .. 1e-9 above the rounding (1e-16 .. 1e-13). On the 132 noise-free persistent-input records
+#: of scripts/bench_identify.py (RK4, and again zoh) the two ranks differ on 22, and this one's fit reaches
+#: the floor on all 22 (``_RANK_GAP``'s on 7); the floor decides either way, and a miss costs one fit.
+_RANK_GAP_SMALL = 1e-12
 #: Modes the Hankel rows are sized for at first; they grow when an order needs more.
 _ROWS_MODES = 6
 #: Block rows of the small subspace the shortcut tries first: ranks up to 8 (three flexible modes
@@ -892,9 +993,23 @@ _ROWS_SMALL = 8
 #: Samples per block row the small subspace's output rows span with a persistent input (the full
 #: one: 24); the shortcut's fit must still reach the precision floor, else the full subspace is used.
 _WINDOW_SMALL = 8
+#: Columns (time instants, every s-th: between this and twice as many) of the small subspace's
+#: factorisation, above its 76 rows of input lags and outputs (58 + 18), so that its work no longer
+#: grows with the record: 0.36 -> 0.20 ms per record against 200 columns, with the same fallbacks
+#: (none) and Gauss-Newton evaluations (2.0 random, 2.8 chirp, 2.4 multisine) on the benchmark's chains.
+_COLUMNS_SMALL = 120
 
 
-def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None:
+def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
+    """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
+    ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
+    then ``_RANK_GAP``, refined with ``lean_stop``; None where no fit reaches the precision floor."""
+    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL)
+    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None))
+
+
+def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
+          gaps: tuple = (None,)) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -905,9 +1020,27 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None
     the search from one mode up stops too, with the same fit and rule;
     otherwise (noise, a mode too weak for the gap, more modes than the first
     rows show) None, and the search runs from one mode up. Only ``order_trials`` differs: it holds the one order.
+    ``lean_stop`` (the small persistent-input start only) refines without the
+    steps rounding cannot resolve (:func:`_varpro`): the same minimum to rounding.
+    ``gaps``: the rank gaps tried in turn (None: ``_RANK_GAP``), each rank once,
+    until one fit reaches the precision floor.
     """
     sv = starts.sub.sv
-    q = int(np.count_nonzero(sv > _RANK_GAP * sv[0]))
+    tried: set[int] = set()
+    for gap in gaps:
+        q = int(np.count_nonzero(sv > (_RANK_GAP if gap is None else gap) * sv[0]))
+        if q in tried:
+            continue
+        tried.add(q)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop)
+        if search is not None:
+            return search
+    return None
+
+
+def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool) -> _Search | None:
+    """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
+    sv = starts.sub.sv
     if q == sv.size:
         return None  # no gap among the singular values: noise, or more modes than rows
     if q == 0 or not starts.supports(q):
@@ -923,7 +1056,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int) -> _Search | None
     w0 = _start(rec, starts, n, rigid)
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
@@ -1005,7 +1138,7 @@ def _search_order(rec: _Record, starts: _Starts, lo: int, hi: int, rigid: bool, 
                 )
             rule = f"record length ({N} samples) limits the order to {fits[-1].omegas.size + nr} modes"
             break
-        fit = rec.fit(w0, rigid)
+        fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid))
         if fits:
             fit = _retry_starts(rec, fit, fits[-1], w0, rigid)
         f = rec.better(fit, fits[-1])[1] if fits else np.nan
@@ -1165,9 +1298,8 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
         offset_std = float(np.sqrt(max(cov[k + n, k + n], 0.0)) * rec.yscale)
         cov = cov[: k + n, : k + n]
     C = np.zeros((2 * n, 2 * n))
-    idx = np.concatenate([np.arange(nr, n), np.arange(n, 2 * n)])  # flexible omegas, then residues
     scale = np.concatenate([np.ones(k), np.full(n, ratio)])
-    C[np.ix_(idx, idx)] = cov * np.outer(scale, scale)
+    C[nr:, nr:] = cov * np.outer(scale, scale)  # flexible omegas, then residues: all but the rigid omega
     omega_std = np.sqrt(np.maximum(np.diag(C)[:n], 0.0))
     residue_std = np.sqrt(np.maximum(np.diag(C)[n:], 0.0))
     Ca = C[n:, n:]
@@ -1241,16 +1373,27 @@ def _unexplained(rec: _Record, fit: _Fit, rel: float) -> list[str]:
     return []
 
 
-def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool) -> np.ndarray:
+def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool, keep: dict | None = None) -> np.ndarray:
     r"""The ``want`` candidate frequencies that carry most of the record's energy.
 
     One linear least-squares fit of all candidates' residues; each candidate's
-    weight is :math:`|\alpha_i|\,\|h(\omega_i)\|`.
+    weight is :math:`|\alpha_i|\,\|h(\omega_i)\|`. With ``keep`` (a dict), the
+    chosen modes' columns ``(Phi, dPhi)``, as :meth:`_Record.columns` gives
+    them for the returned frequencies (each mode's response is computed row by
+    row, the same bits among any other modes; tested), are stored under
+    ``(rigid, frequencies' bytes)``, so that the fit from them need not
+    compute them again.
     """
-    h = discrete.mode_responses(w, rec.us, rec.dt, integrator=rec.integrator)
+    h, dh = discrete.responses_planned(w, rec.us, rec.dt, rec.kind, rec.head, keep is not None)
     Phi = h.T if not rigid else np.column_stack([h.T, rec.rigid_col])
     if rec.offset:
         Phi = np.column_stack([Phi, np.ones(rec.N)])
     a, _ = _solve(Phi, rec.ys)
     weight = np.abs(a[: w.size]) * np.linalg.norm(h, axis=1)
-    return np.sort(w[np.argsort(weight)[::-1][:want]])
+    top = np.argsort(weight)[::-1][:want]
+    chosen = np.sort(w[top])
+    if keep is not None and dh is not None:
+        sel = top[np.argsort(w[top], kind="stable")]
+        if np.array_equal(w[sel], chosen):
+            keep[(rigid, chosen.tobytes())] = (_stack(h[sel], rec.rigid_col if rigid else None, rec.offset), dh[sel].T)
+    return chosen

@@ -27,12 +27,66 @@ from physzeros.errors import IdentificationError
 
 __all__ = ["Subspace", "r_factor", "tail_plan", "tls"]
 
+try:  # numpy's own LAPACK gufuncs, which numpy.linalg's svd, solve and eig call
+    from numpy.linalg import _umath_linalg as _gufuncs
+
+    _GUFUNCS = all(hasattr(_gufuncs, f) for f in ("svd_f", "solve", "eig"))
+except ImportError:  # pragma: no cover - depends on the numpy build
+    _GUFUNCS = False
+
+
+def _linalg_errstate() -> np.errstate:
+    """numpy.linalg's floating-point error policy around its gufuncs, with "invalid" (how a failed
+    LAPACK call reports itself) raised instead of called back."""
+    return np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore")
+
+
+def _svd(a: np.ndarray):
+    """``numpy.linalg.svd(a)`` (full matrices) of a float 2-D array: numpy's gufunc without its
+    wrapper, the same routine on the same array (bit-identical, tested)."""
+    if not _GUFUNCS or a.dtype != np.float64 or a.ndim != 2:
+        return np.linalg.svd(a)
+    try:
+        with _linalg_errstate():
+            return _gufuncs.svd_f(a, signature="d->ddd")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("SVD did not converge") from None
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` for a square ``a`` and a 2-D ``b``, float or complex (bit-identical, tested)."""
+    if not _GUFUNCS or a.ndim != 2 or b.ndim != 2 or a.shape[0] != a.shape[1]:
+        return np.linalg.solve(a, b)
+    cplx = np.iscomplexobj(a) or np.iscomplexobj(b)
+    try:
+        with _linalg_errstate():
+            return _gufuncs.solve(a, b, signature="DD->D" if cplx else "dd->d")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("Singular matrix") from None
+
+
+def _eig(a: np.ndarray):
+    """``numpy.linalg.eig(a)`` of a real square array: ``(w, v)``, real where every eigenvalue is
+    (numpy's own rule), bit-identical (tested)."""
+    if not _GUFUNCS or a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != a.shape[1]:
+        return np.linalg.eig(a)
+    if not np.isfinite(a).all():
+        raise np.linalg.LinAlgError("Array must not contain infs or NaNs")
+    try:
+        with _linalg_errstate():
+            w, v = _gufuncs.eig(a, signature="d->DD")
+    except FloatingPointError:
+        raise np.linalg.LinAlgError("Eigenvalues did not converge") from None
+    if (w.imag == 0.0).all():
+        return w.real, v.real
+    return w, v
+
 
 class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
     def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
-                 window: int = 24):
+                 window: int = 24, columns: int | None = None):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
 
         With a persistent input the output rows span at most ``window`` samples
@@ -44,9 +98,17 @@ class Subspace:
         the input's rows). ``lq=False`` is the slow twin of the MOESP path's
         projection: the input's row space from the eigenvectors of its Gram
         matrix (rank-revealing, 3-4x the work of the LQ factor).
+
+        ``columns``: with a persistent input, the factorisation takes every
+        s-th column (time instant), ``s = ncol // columns``, so that between
+        ``columns`` and twice as many remain (None: all). The data equation
+        (outputs = observability times states plus Toeplitz times inputs)
+        holds column by column, so a noise-free record's subspace is the same
+        from any columns whose states and inputs keep full rank; the work
+        falls with the columns.
         """
-        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window)
-        Us, s, _ = np.linalg.svd(R.T)
+        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns)
+        Us, s, _ = _svd(R.T)
         self._set(y.size, path, m, r, Us, s)
 
     def _set(self, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> None:
@@ -78,10 +140,10 @@ class Subspace:
         Ge, Go = G[: r + 1], G[r + 1 :]
         Pm = tls(Ge[:-1], Ge[1:])
         P1 = tls(Ge, Go)
-        mu, V = np.linalg.eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
+        mu, V = _eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
         # rough unaliased poles in the same eigenbasis
         try:
-            rough = np.diag(np.linalg.solve(V, P1.T @ V))
+            rough = np.diag(_solve(V, P1.T @ V))
         except np.linalg.LinAlgError:
             rough = np.linalg.eigvals(P1.T)
         ang_m = np.angle(mu)
@@ -92,7 +154,8 @@ class Subspace:
 
 
 
-def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int):
+def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int,
+            columns: int | None = None):
     """``(path, m, r, R)``: the subspace's plan and the small triangular factor whose SVD it takes
     (see :class:`Subspace`; split out so that a batch of records can stack the SVDs)."""
     N = y.size
@@ -102,9 +165,12 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         z = y[k0:]
         m = max(1, (L // 2 - 1) // r)
         ncol = L - (r * m + 1)
-        He = np.stack([z[i * m : i * m + ncol] for i in range(r + 1)])
-        Ho = np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
-        H = np.vstack([He, Ho])
+        # rows z[i m :][:ncol] (i = 0 .. r), then the same one sample later: one C-ordered copy
+        # of two strided views (the values and memory order of stacking the slices)
+        H = np.empty((2 * (r + 1), ncol))
+        step = z.strides[0]
+        H[: r + 1] = np.lib.stride_tricks.as_strided(z, (r + 1, ncol), (m * step, step), writeable=False)
+        H[r + 1 :] = np.lib.stride_tricks.as_strided(z[1:], (r + 1, ncol), (m * step, step), writeable=False)
         # remove 1, j, j^2 along the columns: the fixed forced response of a constant
         # force and the rigid-body mode's polynomial, which would otherwise dominate
         # the subspace; the flexible modes' states keep full rank
@@ -119,10 +185,13 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
             raise IdentificationError(
                 f"record of {N} samples is too short for a subspace start with a persistent input"
             )
-        He = np.stack([y[i * m : i * m + ncol] for i in range(r + 1)])
-        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])
+        # every s-th column when they are more than asked for (the column count stays >= columns)
+        s = max(1, ncol // columns) if columns else 1
+        He = np.stack([y[i * m : i * m + ncol : s] for i in range(r + 1)])
+        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol : s] for i in range(r + 1)])
         H = np.vstack([He, Ho])
-        U = np.stack([u[l : l + ncol] for l in range(span)])
+        U = np.stack([u[l : l + ncol : s] for l in range(span)])
+        ncol = H.shape[1]
         if offset:
             U = np.vstack([U, np.ones(ncol)])
     if path == "MOESP" and lq and ncol >= U.shape[0] + H.shape[0]:
@@ -204,10 +273,10 @@ def r_factor(A: np.ndarray) -> np.ndarray:
 def tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Total-least-squares solution X of A X = B (TLS-ESPRIT; Roy & Kailath 1989)."""
     q = A.shape[1]
-    _, _, Vh = np.linalg.svd(np.hstack([A, B]))
+    _, _, Vh = _svd(np.hstack([A, B]))
     V = Vh.T
     V12, V22 = V[:q, q:], V[q:, q:]
     try:
-        return -np.linalg.solve(V22.T, V12.T).T
+        return -_solve(V22.T, V12.T).T
     except np.linalg.LinAlgError:
         return np.linalg.lstsq(A, B, rcond=None)[0]

@@ -1,0 +1,279 @@
+"""The identifier's lean paths (issue 12) against their twins: bit for bit where the arithmetic is the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from physzeros.algebra.integrators import canonical_integrator
+from physzeros.cores import one_blas_thread
+from physzeros.errors import InputError
+from physzeros.identify import discrete, fit
+
+INTEGRATORS = ("zoh", "RK4", "Euler", "implicitfast", "implicit")
+
+
+def _inputs(rng, n):
+    """A one-step pulse, a short burst (a head of 5) and white noise, each scaled to unit peak."""
+    pulse = np.zeros(n)
+    pulse[0] = 1.0
+    burst = np.zeros(n)
+    burst[:5] = rng.standard_normal(5)
+    noise = rng.standard_normal(n)
+    return [v / np.abs(v).max() for v in (pulse, burst, noise)]
+
+
+def _same(a, b) -> bool:
+    """Equal bytes (signs of zeros included) and equal memory order."""
+    return (a.tobytes() == b.tobytes() and a.flags["C_CONTIGUOUS"] == b.flags["C_CONTIGUOUS"]
+            and a.flags["F_CONTIGUOUS"] == b.flags["F_CONTIGUOUS"])
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_rigid_response_is_the_complex_step_path_bit_for_bit(integrator):
+    # mode_responses([0]) runs the complex-step recursion and keeps its real part; every imaginary
+    # part of its coefficients is exactly 0 there, so the real recursion gives the same bits
+    kind = canonical_integrator(integrator)
+    rng = np.random.default_rng(7)
+    for dt in 10 ** rng.uniform(-6, 0, 40):
+        b, a = discrete.mode_coefficients(np.array([0.0]), dt, integrator=integrator)
+        b2, a2 = discrete._rigid_coefficients(float(dt), kind)
+        assert b[0].tobytes() == b2.tobytes() and a[0].tobytes() == a2.tobytes()
+        for u in _inputs(rng, int(rng.integers(16, 2000))):
+            ref = discrete.mode_responses([0.0], u, dt, integrator=integrator)[0]
+            assert discrete.rigid_response(u, dt, kind).tobytes() == ref.tobytes()
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_planned_responses_are_the_general_path_bit_for_bit(integrator):
+    kind = canonical_integrator(integrator)
+    rng = np.random.default_rng(3)
+    dt = 0.01
+    for u in _inputs(rng, 700):
+        head = discrete.input_head(u)
+        # flexible modes, one below the complex form's omega dt (the general way), and one sorted down
+        for w in (np.array([2.0, 9.0]), np.array([30.0]), np.array([5.0, 1e-5, 40.0]), np.array([12.0, 3.0, 7.0])):
+            for derivatives in (False, True):
+                h, dh = discrete.responses_planned(w, u, dt, kind, head, derivatives)
+                h0, dh0 = discrete._responses(w, u, dt, integrator, derivatives=derivatives)
+                assert h.tobytes() == h0.tobytes()
+                assert (dh is None and dh0 is None) or dh.tobytes() == dh0.tobytes()
+    with pytest.raises(InputError, match="omega\\*dt"):  # beyond the map's oscillating range, as the public path
+        discrete.responses_planned(np.array([400.0]), u, dt, kind, discrete.input_head(u), True)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+def test_record_columns_are_the_twin_columns_in_bits_and_memory_order(integrator):
+    # the column norms sum along axis 0 in the array's memory order, so the order must match too
+    rng = np.random.default_rng(5)
+    for u in _inputs(rng, 500):
+        y = rng.standard_normal(500)
+        y[0] = 0.0
+        rec = fit._scale(u, y, 0.01, integrator, None)
+        for offset in (False, True):
+            r2 = rec if not offset else fit._Record(**{**rec.__dict__, "offset": True})
+            for w in (np.array([4.0]), np.array([3.0, 11.0]), np.array([2.0, 6.0, 17.0])):
+                for rigid in (False, True):
+                    P, dP = r2.columns(w, rigid)
+                    P0, dP0 = fit._columns(w, rec.rigid_col if rigid else None, r2.us, r2.dt, integrator, offset)
+                    assert _same(P, P0) and _same(dP, dP0)
+                    # and the fit from them: every number of the twin's
+                    f = r2.fit(w, rigid)
+                    f0 = fit._varpro(r2.us, r2.ys, r2.dt, integrator, w, rec.rigid_col if rigid else None, offset=offset)
+                    for a, b in ((f.omegas, f0.omegas), (f.alpha, f0.alpha), (f.J, f0.J)):
+                        assert _same(a, b)
+                    assert (f.rss, f.converged) == (f0.rss, f0.converged)
+
+
+def test_column_norms_are_numpys_norm_bit_for_bit():
+    rng = np.random.default_rng(1)
+    for shape in ((88, 3), (700, 5), (2500, 7)):
+        A = rng.standard_normal(shape) * np.logspace(0, -9, shape[1])
+        for M in (A, np.asfortranarray(A)):  # both memory orders: the sums follow each
+            M = M.copy(order="K")
+            M[:, 1] = 0.0
+            ref = np.linalg.norm(M, axis=0)
+            ref[ref == 0] = 1.0
+            assert fit._column_norms(M).tobytes() == ref.tobytes()
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_subspace_on_few_columns_is_all_columns_to_rounding(integrator):
+    # the data equation of a noise-free record holds column by column: the small start from every
+    # s-th column gives the same poles as from all of them, to rounding, and the fit from either
+    # start reaches the same minimum
+    omegas, residues = np.array([0.0, 3.0, 7.5]), np.array([1.0, -0.6, 0.4])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.random.default_rng(2).standard_normal(n)
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, integrator, None)
+        few = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL,
+                          columns=fit._COLUMNS_SMALL)
+        every = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
+        assert n - 60 > 2 * fit._COLUMNS_SMALL  # the record has more than twice the columns taken
+        # the small start's 8-sample rows fix the angles to ~1e-8 either way; Gauss-Newton converges
+        # from far coarser starts (~1e-3)
+        np.testing.assert_allclose(few.flexible(6), omegas[1:], rtol=1e-7)
+        np.testing.assert_allclose(every.flexible(6), omegas[1:], rtol=1e-7)
+        a, b = fit._jump(rec, few, True, 10), fit._jump(rec, every, True, 10)
+    assert a is not None and b is not None
+    # both fits at the precision floor of the same functional: rounding of 2 periods apart (~1e-14)
+    np.testing.assert_allclose(a.fits[0].omegas, b.fits[0].omegas, rtol=1e-12)
+    np.testing.assert_allclose(a.fits[0].omegas, omegas[1:], rtol=1e-10)
+
+
+def _persistent_record(integrator, seed=4, kind="random"):
+    omegas, residues = np.array([0.0, 2.0, 6.5]), np.array([1.0, 0.5, -0.7])
+    dt = 0.03 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    u = rng.standard_normal(n) if kind == "random" else np.sin(0.75 * omegas.max() * t**2 / t[-1])
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    return omegas, u, y, dt
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+@pytest.mark.parametrize("kind", ["random", "chirp"])
+def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integrator, kind):
+    # from the same coarse start, Gauss-Newton with lean_stop skips the step rounding cannot resolve
+    # (and the halvings of a rejected one at that level): the same minimum to rounding, fewer
+    # evaluations of the mode responses
+    omegas, u, y, dt = _persistent_record(integrator, kind=kind)
+    rec = fit._scale(u, y, dt, integrator, None)
+    calls = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(1)
+            return super().columns(w, rigid, **kw)
+
+    crec = Counting(**rec.__dict__)
+    got = {}
+    for lean in (False, True):
+        calls.clear()
+        w0 = omegas[1:] * (1 + np.array([3e-8, -5e-8]))  # the small start's precision (~1e-8)
+        got[lean] = (crec.fit(w0, True, lean_stop=lean), len(calls))
+    (slow, n_slow), (fast, n_fast) = got[False], got[True]
+    assert fast.converged and slow.converged
+    assert n_fast < n_slow, (n_fast, n_slow)
+    # both at the precision floor of a noise-free record: rounding of 2 periods (~1e-14) apart
+    assert np.sqrt(fast.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=1e-12)
+    np.testing.assert_allclose(fast.alpha, slow.alpha, rtol=0, atol=1e-11 * np.abs(slow.alpha).max())
+    np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-10)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_pick_keeps_the_columns_of_its_choice_bit_for_bit(integrator):
+    # a pulse record whose rank-6 poles give one candidate more than the order: the columns the pick
+    # keeps are those the fit would compute at its choice, and the fit from them is the same fit
+    omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    rec = fit._scale(u, y, dt, integrator, None)
+    cand = np.array([omegas[1], 3.0, omegas[2]])  # one spurious candidate between the modes
+    for rigid in (True, False):
+        keep: dict = {}
+        chosen = fit._pick(cand, 2, rec, rigid, keep)
+        assert chosen.tobytes() == fit._pick(cand, 2, rec, rigid).tobytes()
+        Phi, dPhi = keep[(rigid, chosen.tobytes())]
+        P0, dP0 = rec.columns(chosen, rigid)
+        assert _same(Phi, P0) and _same(dPhi, dP0)
+        a, b = rec.fit(chosen, rigid, first=(Phi, dPhi)), rec.fit(chosen, rigid)
+        assert _same(a.omegas, b.omegas) and _same(a.J, b.J) and a.rss == b.rss
+
+
+def test_noise_hint_median_is_numpys():
+    rng = np.random.default_rng(0)
+    for t in range(600):
+        n = int(rng.integers(5, 400))
+        y = rng.standard_normal(n)
+        if t % 3 == 0:
+            y[rng.integers(0, n, n // 2)] = 0.0  # ties at zero
+        elif t % 3 == 1:
+            y = np.round(y, 1)  # many ties
+        d4 = np.diff(y, 4)
+        assert fit._noise_hint(y) == float(1.4826 * np.median(np.abs(d4 - np.median(d4))) / np.sqrt(70.0))
+        assert fit._median(y) == np.median(y)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_start_takes_the_rank_a_late_chirp_leaves_below_the_first_gap(integrator):
+    # a chirp up to 0.75 omega_max reaches the two close modes late: in 8-sample rows their last
+    # singular values sit at 1e-11 .. 1e-9 of the largest, above rounding (1e-14): the rank at the
+    # 1e-9 gap is 4, whose fit misses the floor; the small start's 1e-12 gap gives 6 and the fit at
+    # the floor, the same model as the full subspace's to rounding
+    omegas, residues, dt, n = np.array([0.0, 2.97324776, 3.34001998]), np.array([1.0, 0.79043928, 0.37539108]), 0.00485365970655, 871
+    t = np.arange(n) * dt
+    u = np.sin(0.75 * omegas.max() * t**2 / t[-1])
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, integrator, None)
+        st = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL,
+                         columns=fit._COLUMNS_SMALL)
+        sv = st.sub.sv
+        q9, q12 = (int(np.count_nonzero(sv > g * sv[0])) for g in (fit._RANK_GAP, fit._RANK_GAP_SMALL))
+        assert q9 < q12 == 6
+        assert fit._jump_at(rec, st, True, 100, q9, True) is None
+        got = fit._small_jump(rec, True, 100)
+        full = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
+    assert got is not None and got.fits[0].n_modes == 3
+    # at the precision floor of a noise-free record: rounding of 2 periods (~1e-13) from the full start's fit
+    np.testing.assert_allclose(got.fits[0].omegas, full.model.omegas[1:], rtol=1e-12)
+    np.testing.assert_allclose(got.fits[0].omegas, omegas[1:], rtol=1e-10)
+
+
+def test_linalg_gufunc_calls_are_numpys_bit_for_bit():
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(9)
+    for shape in ((8, 12), (9, 12), (18, 18), (34, 34), (5, 3)):
+        A = rng.standard_normal(shape)
+        for got, ref in zip(subspace._svd(A), np.linalg.svd(A)):
+            assert _same(got, ref)
+        assert _same(subspace._svd(A.T)[1], np.linalg.svd(A.T)[1])  # a transposed (Fortran) view
+    for n in (3, 6, 8):
+        A = rng.standard_normal((n, n))
+        B = rng.standard_normal((n, n))
+        assert _same(subspace._solve(A, B), np.linalg.solve(A, B))
+        w, V = np.linalg.eig(A)  # complex eigenvectors: the complex solve
+        assert _same(subspace._solve(V, B @ V), np.linalg.solve(V, B @ V))
+        S = A + A.T  # real eigenvalues: numpy returns real arrays, and so must the twin
+        for M in (A, S, A.T):
+            for got, ref in zip(subspace._eig(M), np.linalg.eig(M)):
+                assert got.dtype == ref.dtype and _same(np.ascontiguousarray(got), np.ascontiguousarray(ref))
+    with pytest.raises(np.linalg.LinAlgError):
+        subspace._solve(np.zeros((3, 3)), np.eye(3))  # singular, as numpy refuses it
+    with pytest.raises(np.linalg.LinAlgError):
+        subspace._eig(np.full((3, 3), np.nan))
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.eig(np.full((3, 3), np.nan))
+
+
+def test_free_response_hankel_rows_are_the_stacked_slices():
+    # the strided copy of the free response's Hankel rows against stacking the slices: the same
+    # factor, bit for bit (the polynomial removal's products follow the memory order)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(4)
+    for n in (120, 489, 1301):
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = np.cumsum(rng.standard_normal(n))
+        y[0] = 0.0
+        for n_rows in (8, 16):
+            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=False, lq=True, window=24)
+            k0 = 1
+            z = y[k0:]
+            ncol = (n - k0) - (r * m + 1)
+            H = np.vstack([np.stack([z[i * m : i * m + ncol] for i in range(r + 1)]),
+                           np.stack([z[i * m + 1 : i * m + 1 + ncol] for i in range(r + 1)])])
+            P = subspace._polynomial_basis(ncol)
+            assert path == "free response"
+            assert R.tobytes() == subspace.r_factor((H - (H @ P) @ P.T).T).tobytes()
