@@ -88,6 +88,9 @@ __all__ = [
     "root_rounding_bounds",
     "decided_batched",
     "pair_deltas",
+    "rigid_residue_zero",
+    "structural_relative_degree",
+    "first_markov_decided",
     "STRUCTURE_RTOL",
     "TWIN_RTOL",
 ]
@@ -1395,6 +1398,92 @@ MARKOV_MULTIPLE = 8.0
 MARKOV_SHARE = 1e-6
 
 
+def _rounding_zeroed(v: np.ndarray) -> np.ndarray:
+    """``v`` with its entries of at most eps of its largest set to 0 (along the last axis: a row per model).
+
+    Such entries are rounding of the inputs (a linearised sensor's -2e-17 beside
+    weights of 1), not structure: :func:`structural_relative_degree` and
+    :func:`rigid_residue_zero` take them as zero, as the coefficient tests do.
+    """
+    v = np.asarray(v, dtype=float)
+    with np.errstate(all="ignore"):
+        return np.where(np.abs(v) <= np.finfo(float).eps * np.max(np.abs(v), axis=-1, keepdims=True, initial=0.0), 0.0, v)
+
+
+def rigid_residue_zero(M, K, b, c) -> bool | None:
+    r"""Whether the rigid-body modes' residue is exactly 0 by structure, from the matrices.
+
+    Where K is a spring network (:func:`spring_network`), the rigid-body modes
+    span the indicators :math:`\mathbf 1_g` of its groups without a spring to
+    ground (exactly, whatever the ratios: :func:`modes_of`), so their residue is
+    exactly 0 when :math:`c^T \mathbf 1_g = 0` for every such group, or
+    :math:`b^T \mathbf 1_g = 0` for every one, or (M diagonal: the groups'
+    modes are M-orthogonal) one of the two in each group. The sums are exact
+    (``math.fsum`` is correctly rounded, so it is 0 only for an exact 0), after
+    the weights' entries within eps of their largest are taken as zero
+    (:func:`_rounding_zeroed`). Weights of 0.1, 0.2 and -0.3 do not sum to 0 in
+    binary: their exact residue is about 1e-17 of the others', and a zero pair
+    lies that close to S = 0.
+
+    Returns
+    -------
+    bool or None
+        True: exactly 0 (b or c is orthogonal to the rigid-body modes); False:
+        not provably 0; None: no rigid-body mode, or K is not a spring network
+        (its rigid-body modes are not known by structure).
+    """
+    M = np.asarray(M, dtype=float)
+    K = np.asarray(K, dtype=float)
+    net = spring_network(K)
+    if net is None:
+        return None
+    edges, grounds = net
+    n = K.shape[0]
+    free = [g for g in _components(n, edges) if not any(i in g for i, _ in grounds)]
+    if not free:
+        return None
+    b = _rounding_zeroed(np.asarray(b, dtype=float).ravel())
+    c = _rounding_zeroed(np.asarray(c, dtype=float).ravel())
+    zb = [math.fsum(b[g].tolist()) == 0.0 for g in free]
+    zc = [math.fsum(c[g].tolist()) == 0.0 for g in free]
+    if all(zb) or all(zc):
+        return True
+    diagonal = not np.any(M - np.diag(np.diag(M)))
+    return bool(diagonal and all(x or y for x, y in zip(zb, zc)))
+
+
+def _markov_bound(k, n: int, size):
+    """The rounding bound of the Markov parameter h_k of n DoFs whose product of absolute values is ``size`` (:data:`MARKOV_MULTIPLE`)."""
+    return MARKOV_MULTIPLE * (k + 2) * n * np.finfo(float).eps * size
+
+
+def first_markov_decided(masses, b, c, *, margin: float = 1.0) -> np.ndarray:
+    r"""Where :func:`structural_relative_degree` finds r = 0 with ``margin`` to spare, for many diagonal-M models at once.
+
+    :math:`h_0 = c^T M^{-1} b = \sum_i c_i b_i / m_i` against ``margin`` times
+    its rounding bound, the weights' entries within eps of their largest taken
+    as zero, as there: rows where this holds have r = 0 in the slow way too
+    (the two differ by a few ulp of the bound at most).
+
+    Parameters
+    ----------
+    masses : (n, d) array, kg (the diagonal of M per row)
+    b, c : (n, d) arrays, actuator and sensor weights
+    margin : float
+
+    Returns
+    -------
+    (n,) bool ndarray
+    """
+    m = np.asarray(masses, dtype=float)
+    with np.errstate(all="ignore"):
+        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
+        v = b / m
+        h = np.sum(c * v, axis=-1)
+        size = np.sum(np.abs(c) * np.abs(v), axis=-1)
+        return np.abs(h) > margin * _markov_bound(0, m.shape[-1], size)
+
+
 def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, str | None]:
     r"""The relative degree r of :math:`c^T (K + S M)^{-1} b` in S, from the matrices: ``(r, h_r, None)`` or ``(None, None, reason)``.
 
@@ -1427,10 +1516,7 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
     n = b.size
     eps = float(np.finfo(float).eps)
     with np.errstate(all="ignore"):
-        # entries at most eps of their scale are rounding of the inputs (a linearised sensor's
-        # -2e-17 beside weights of 1): taken as zero, as the coefficient tests take them
-        b = np.where(np.abs(b) <= eps * float(np.max(np.abs(b), initial=0.0)), 0.0, b)
-        c = np.where(np.abs(c) <= eps * float(np.max(np.abs(c), initial=0.0)), 0.0, c)
+        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
         d = np.sqrt(np.abs(np.diag(K)))
         K = np.where((np.abs(K) <= eps * np.outer(d, d)) & ~np.eye(n, dtype=bool), 0.0, K)
         if np.count_nonzero(M - np.diag(np.diag(M))) == 0 and np.all(np.diag(M) > 0):
@@ -1449,12 +1535,12 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
                 return None, None, None
             if size == 0.0:
                 pass  # structurally zero
-            elif abs(h) > MARKOV_MULTIPLE * (k + 2) * n * eps * size:
+            elif abs(h) > _markov_bound(k, n, size):
                 return k, h * top_all, None
             else:
                 return None, None, (
                     f"double precision cannot decide N(S)'s degree: the Markov parameter h_{k} = {h:.3g} "
-                    f"is within rounding ({MARKOV_MULTIPLE * (k + 2) * n * eps * size:.2g}) of zero, so whether "
+                    f"is within rounding ({_markov_bound(k, n, size):.2g}) of zero, so whether "
                     "N(S) has a zero pair at large |S| is open; rescale the masses, springs or weights, "
                     "or use a point actuator and sensor"
                 )
@@ -1521,6 +1607,13 @@ class ModalModel:
         Why double precision cannot decide N(S)'s degree from the matrices (a
         Markov parameter within its rounding bound of zero); :meth:`undecided`
         reports it. None: decided, or not known.
+    rigid_residue_zero : bool or None
+        Whether the rigid-body modes' residue is exactly 0 by the matrices'
+        structure (:func:`rigid_residue_zero`): False (not provably 0) makes a
+        model whose rigid-body mode :meth:`minimal` drops as zero to rounding
+        undecided (:meth:`undecided`: the exact residue may be 1e-21, with a
+        zero pair that near S = 0). None: not known (no matrices, or K not a
+        spring network).
 
     Construction sorts the modes by frequency and makes the arrays read-only.
     Models from :meth:`from_matrices` and :meth:`from_modes` carry both
@@ -1536,6 +1629,7 @@ class ModalModel:
     relative_degree: int | None = None
     leading_markov: float | None = None
     degree_undecided: str | None = None
+    rigid_residue_zero: bool | None = None
 
     def __post_init__(self):
         om = np.atleast_1d(np.asarray(self.omegas, dtype=float))
@@ -1612,9 +1706,21 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
+        return cls.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_structure(spring_tree(M, K), b, c)
+
+    def with_matrices(self, M, K, b, c) -> "ModalModel":
+        """This model with what its matrices decide beyond the modes: N(S)'s degree and the rigid-body residue.
+
+        :attr:`relative_degree`, :attr:`leading_markov` and :attr:`degree_undecided`
+        from :func:`structural_relative_degree`, :attr:`rigid_residue_zero` from
+        :func:`rigid_residue_zero`: what :meth:`from_matrices` adds to
+        :meth:`from_modes`, for a model whose modes were solved elsewhere (a
+        sweep's batched chains, a placement scan's one solve). ``M`` (kg),
+        ``K`` (N/m), ``b``, ``c`` as in :meth:`from_matrices`.
+        """
         r, h, why = structural_relative_degree(M, K, b, c)
-        model = replace(cls.from_modes(omegas, phi, b, c), relative_degree=r, leading_markov=h, degree_undecided=why)
-        return model.with_structure(spring_tree(M, K), b, c)
+        return replace(self, relative_degree=r, leading_markov=h, degree_undecided=why,
+                       rigid_residue_zero=rigid_residue_zero(M, K, b, c))
 
     def with_structure(self, tree: SpringTree | None, b, c) -> "ModalModel":
         r"""This model with :attr:`structural_roots` from a spring tree, where the structure decides them.
@@ -1771,7 +1877,7 @@ class ModalModel:
             self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
             relative_degree=self.relative_degree if fits else None,
             leading_markov=self.leading_markov if fits else None,
-            degree_undecided=self.degree_undecided,
+            degree_undecided=self.degree_undecided, rigid_residue_zero=self.rigid_residue_zero,
         )
 
     def _groups(self, omega_rtol: float) -> list[list[int]]:
@@ -1911,6 +2017,15 @@ class ModalModel:
         if self.degree_undecided is not None:
             return self.degree_undecided
         m = self.minimal() if minimal is None else minimal
+        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not m.has_rigid_body_mode:
+            rigid = self.omegas == 0.0
+            a = math.fsum(self.residues[rigid].tolist())
+            bound = ROUNDING_MULTIPLE * math.fsum(self.residue_errors[rigid].tolist())
+            return (f"double precision cannot decide whether the rigid-body mode cancels: its residue {a:.3g} is "
+                    f"within rounding ({bound:.2g}) of zero, but the actuator and sensor weights are not "
+                    "orthogonal to it (neither sums to exactly 0 over the free masses), so a zero pair near "
+                    "S = 0 is open; make the weights sum to exactly 0 (binary fractions such as 0.5, -0.25) "
+                    "or clearly away from it")
         S = self.S_roots() if S_roots is None else S_roots
         return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
 

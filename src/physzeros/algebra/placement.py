@@ -437,8 +437,10 @@ def _collocated(b: np.ndarray, c: np.ndarray) -> bool:
 
 def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kind, lam) -> Placement:
     """One placement; ``modes`` is ``(omegas, phi)`` of the chain, solved once for the whole scan."""
-    omegas, phi, tree = modes
-    model = ModalModel.from_modes(omegas, phi, b, c).with_structure(tree, b, c)  # from_matrices, not re-solved
+    omegas, phi, tree, M, K = modes
+    # from_matrices, not re-solved: the modes, then what the matrices decide (N(S)'s degree, the
+    # rigid-body residue's structure), then the spring tree's zeros
+    model = ModalModel.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_structure(tree, b, c)
     try:
         roots = model.S_roots()  # once: zeros and structure are both typed from them
         undecided = model.undecided(roots)
@@ -492,14 +494,14 @@ def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kin
 
 
 def _modes(M: np.ndarray, K: np.ndarray):
-    """The chain's frequencies, mass-normalised shapes and spring tree (or None), as ModalModel.from_matrices has them."""
+    """The chain's frequencies, mass-normalised shapes, spring tree (or None), M and K, as ModalModel.from_matrices has them."""
     from physzeros.algebra.modal import modes_of, spring_tree
 
     e = np.zeros(M.shape[0])
     e[0] = 1.0
     ModalModel.from_matrices(M, K, e, e)  # the same checks and errors (shapes, finite, definite)
     omegas, phi = modes_of(M, K)
-    return omegas, phi, spring_tree(M, K)
+    return omegas, phi, spring_tree(M, K), M, K
 
 
 def _scanned_sensors(n: int, lambdas: np.ndarray) -> list[tuple[str, str, float | None, np.ndarray]]:
