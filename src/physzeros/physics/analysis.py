@@ -42,6 +42,13 @@ class Analysis:
         Poles, complex-residue modes, typed zeros and the damping kind when
         the model has damping (then ``modal`` and ``paper`` describe the
         same model with its damping removed); None for an undamped model.
+    undecided : str or None
+        Why double precision leaves the zeros' types or existence open
+        (:meth:`~physzeros.algebra.modal.ModalModel.undecided`, or a
+        cancellation :meth:`~physzeros.algebra.modal.ModalModel.minimal` cannot
+        decide); then ``paper`` is None, ``paper_reason`` is this reason and
+        the zeros must not be typed. Only from ``analyze_mjmodel(...,
+        keep_undecided=True)`` (a sweep's row); otherwise such a model raises.
     """
 
     model_name: str
@@ -50,6 +57,7 @@ class Analysis:
     paper: PaperView | None
     paper_reason: str | None
     damped: DampedAnalysis | None = None
+    undecided: str | None = None
 
     @functools.cached_property
     def minimal(self) -> ModalModel:
@@ -92,19 +100,34 @@ class Analysis:
         return d
 
 
-def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: str | None = None) -> Analysis:
-    """:func:`analyze` for a compiled ``mujoco.MjModel``."""
+def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: str | None = None,
+                    keep_undecided: bool = False) -> Analysis:
+    """:func:`analyze` for a compiled ``mujoco.MjModel``.
+
+    ``keep_undecided``: a model whose zeros double precision leaves open is
+    returned with the reason in :attr:`Analysis.undecided` (and
+    ``paper_reason``), its modes intact, instead of raised (a sweep writes
+    such a configuration's row with a null structure).
+    """
     with warnings.catch_warnings():
         # the non-linearity is reported in Analysis.linearization.note; the
         # CLI prints it, library users read it there
         warnings.simplefilter("ignore", LinearizationWarning)
         lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
-    # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
-    minimal = modal.minimal()
-    undecided = modal.undecided(minimal=minimal)  # a zero whose type rounding leaves open is not typed (issue 13)
+    try:
+        # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
+        minimal = modal.minimal()
+        undecided = modal.undecided(minimal=minimal)  # a zero whose type rounding leaves open is not typed (issue 13)
+    except ModelError as exc:  # a cancellation double precision cannot decide
+        if not keep_undecided:
+            raise
+        undecided = str(exc)
     if undecided is not None:
-        raise ModelError(undecided)
+        if not keep_undecided:
+            raise ModelError(undecided)
+        return Analysis(model_name=name, linearization=lin, modal=modal, paper=None, paper_reason=undecided,
+                        undecided=undecided)
     try:
         view, reason = paper_view(modal, minimal=minimal), None
     except NotPaperSystemError as exc:

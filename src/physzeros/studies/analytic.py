@@ -19,9 +19,14 @@ are not the paper's system (a cancelled mode, equal frequencies,
 alpha_R = 0), and rows whose answer the closed form does not decide within
 :data:`GATE_MARGIN` of its rounding (extreme ratios, a boundary), are finished one
 by one through :class:`~physzeros.algebra.modal.ModalModel` as ``analyze`` does:
-the spring tree's zeros for a chain without k13 driven and sensed at single
-masses, the undecided rule (a null ``structure``, the reason in
-``paper_reason``), then :func:`~physzeros.algebra.paper.paper_view`. The
+the chain's own :meth:`~physzeros.algebra.modal.ModalModel.from_matrices` (N(S)'s
+degree from the Markov parameters, the rigid-body residue's structure, the
+spring tree's zeros for a chain without k13 driven and sensed at single
+masses), the undecided rule (a null ``structure``, the reason in
+``paper_reason``), then :func:`~physzeros.algebra.paper.paper_view`. An MJCF
+configuration that ``analyze`` refuses as undecided is such a row too (the
+analysis kept with ``keep_undecided``), and depth "validate" does not simulate
+it (its reasons say why; a damped row's verdict is ``unresolved``). The
 columns are listed in :mod:`physzeros.studies.sweep`; depth "validate" adds those of
 :mod:`physzeros.studies.validation`.
 
@@ -65,9 +70,9 @@ from physzeros.algebra.modal import (
     STRUCTURE_RTOL,
     ModalModel,
     decided_batched,
+    first_markov_decided,
     pair_deltas,
     root_rounding_bounds,
-    spring_tree,
     structure_of_roots,
 )
 from physzeros.algebra.paper import STRUCTURES, structure_name, classify_closed_form, paper_view, special_values_array, structure_code
@@ -165,7 +170,10 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
         t1 = time.perf_counter()
         for i in range(n):
             m = mjcf_model_for(base_model, study, params, i)
-            analyses.append(analyze_mjmodel(m, name=Path(study.base.path).name, actuator=study.base.actuator, sensor=study.base.sensor))
+            # a configuration whose zeros double precision leaves open is a row with a null structure
+            # and the reason (as a chain's), not the end of the sweep
+            analyses.append(analyze_mjmodel(m, name=Path(study.base.path).name, actuator=study.base.actuator,
+                                            sensor=study.base.sensor, keep_undecided=True))
         t_mj += time.perf_counter() - t1
         omegas = np.array([a.modal.omegas for a in analyses])
         residues = np.array([a.modal.residues for a in analyses])
@@ -178,26 +186,32 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
     # a slow row finds its spring tree in the chain's numbers, or is the configuration's own analysis
     chains = None if analyses is not None else {k: arr[k] for k in ("masses", "k12", "k23", "k13", "b", "c")}
     models = None if analyses is None else [a.modal for a in analyses]
-    cols.update(paper_columns(omegas, residues, residue_scales=scales, residue_errors=errors, chains=chains, models=models))
+    pcols = paper_columns(omegas, residues, residue_scales=scales, residue_errors=errors, chains=chains, models=models)
+    cols.update(pcols)
+    # the rows whose structure is null (undecided, or a cancellation double precision cannot decide): never
+    # simulated and compared as if the analysis had an answer; the reason is the row's paper_reason
+    st, why = pcols["structure"], pcols["paper_reason"]
+    assert isinstance(st, pa.Array) and isinstance(why, pa.Array)
+    undecided = [str(r) if u else None for u, r in zip(st.is_null().to_pylist(), why.to_pylist())]
     t_id = 0.0
     if study.depth == "validate" and study.damped:
         from physzeros.studies.validation_damped import damped_validate_columns  # the damped pipeline
 
-        vcols, t_sim, t_id = damped_validate_columns(study, params, start, n, nthread, analyses)
+        vcols, t_sim, t_id = damped_validate_columns(study, params, start, n, nthread, analyses, undecided=undecided)
         t_mj += t_sim
         cols.update(vcols)
     elif study.depth == "validate":
         from physzeros.studies.validation import validate_columns  # simulate and identify: only at this depth
 
         truths = None if analyses is None else [(a.modal, a.paper) for a in analyses]
-        vcols, t_sim, t_id = validate_columns(study, params, omegas, residues, start, truths, nthread)
+        vcols, t_sim, t_id = validate_columns(study, params, omegas, residues, start, truths, nthread, undecided=undecided)
         t_mj += t_sim
         cols.update(vcols)
     if study.damped:
         if analyses is None:
             cols.update(damped_columns(omegas, residues, arr["rayleigh_a"], arr["rayleigh_b"], arr["zeta"]))
         else:
-            cols.update(_mjcf_damped_columns(analyses))
+            cols.update(_mjcf_damped_columns(analyses, undecided))
     table = pa.table(cols)
     return ChunkResult(index=index, table=table, seconds=time.perf_counter() - t0, mujoco_seconds=t_mj, identify_seconds=t_id)
 
@@ -258,9 +272,12 @@ def paper_columns(
         modes keep their residues); None: the relative rules of a model without them.
     chains : dict or None
         The three-mass chains the modes are of (``masses`` (n, 3) kg, ``k12``, ``k23``,
-        ``k13`` (n,) N/m, ``b``, ``c`` (n, 3)): a slow row of a chain without a cross
-        spring driven and sensed at single masses takes its zeros from the spring tree
-        (:meth:`~physzeros.algebra.modal.ModalModel.with_structure`), as ``analyze`` does.
+        ``k13`` (n,) N/m, ``b``, ``c`` (n, 3)): a slow row is the chain's own
+        :meth:`~physzeros.algebra.modal.ModalModel.from_matrices`, as ``analyze``'s
+        (N(S)'s degree from the Markov parameters, the rigid-body residue's structure,
+        the spring tree's zeros of a chain without a cross spring driven and sensed at
+        single masses), and a fast row needs the matrices' relative degree 0
+        (:func:`~physzeros.algebra.modal.first_markov_decided`).
     models : sequence of ModalModel or None
         Instead of ``chains``: each row's own model (an MJCF base's analyses), which a slow
         row uses as it is.
@@ -293,6 +310,11 @@ def paper_columns(
         fast = (w0 == 0.0) & (w_u - w0 > gap) & (w_v - w_u > gap) & (np.abs(aR) > thr) & (np.abs(au) > thr) & (np.abs(av) > thr)
         if residue_errors is not None:
             fast = _decided_rows(omegas, residues, np.asarray(residue_errors, dtype=float), fast)
+        # N(S)'s degree as the matrices decide it (the slow way's, analyze's): a fast row needs r = 0
+        if chains is not None and residue_errors is not None:
+            fast &= first_markov_decided(chains["masses"], chains["b"], chains["c"], margin=GATE_MARGIN)
+        elif models is not None:
+            fast &= np.array([m.degree_undecided is None and m.relative_degree in (None, 0) for m in models], dtype=bool)
     else:
         fast = np.zeros(n, dtype=bool)
     idx = np.flatnonzero(fast)
@@ -329,7 +351,12 @@ def paper_columns(
                 er = None if residue_errors is None else residue_errors[i]
                 model = ModalModel(omegas[i], residues[i], sc, er)
                 if chains is not None and er is not None:
-                    model = _with_tree(model, chains, i)
+                    try:
+                        model = _with_chain(chains, i)
+                    except ModelError as exc:  # analyze refuses the chain (a coupling below resolution)
+                        out["structure_code"][i] = -1
+                        reasons[i] = str(exc)
+                        continue
             _slow_row(out, reasons, others, i, model)
     out["structure"] = _structure_column(out["structure_code"], others)
     out["case"] = _dictionary(out["case"], _CASES)
@@ -393,16 +420,20 @@ def _decided_rows(omegas: np.ndarray, residues: np.ndarray, errors: np.ndarray, 
     return out
 
 
-def _with_tree(model: ModalModel, chains: dict[str, np.ndarray], i: int) -> ModalModel:
-    """Row ``i``'s model with its spring tree's roots (:meth:`~physzeros.algebra.modal.ModalModel.with_structure`),
-    where the chain has no cross spring and single-mass weights; else the model as it is."""
-    b, c = chains["b"][i], chains["c"][i]
-    if float(chains["k13"][i]) != 0.0 or np.count_nonzero(b) != 1 or np.count_nonzero(c) != 1:
-        return model
+def _with_chain(chains: dict[str, np.ndarray], i: int) -> ModalModel:
+    """Row ``i``'s model as ``analyze`` builds it: :meth:`~physzeros.algebra.modal.ModalModel.from_matrices`
+    of its chain's matrices (N(S)'s degree from the Markov parameters, the rigid-body residue's structure,
+    the spring tree's roots where the chain has no cross spring and single-mass weights, and the rounding
+    bounds of its own solve), so a slow row's answer is analyze's.
+
+    Raises
+    ------
+    ModelError
+        Where analyze refuses the chain.
+    """
     spec = ChainSpec(masses=tuple(chains["masses"][i]), k12=float(chains["k12"][i]), k23=float(chains["k23"][i]),
-                     b=tuple(b), c=tuple(c))
-    M, K, bb, cc = chain_matrices(spec)
-    return model.with_structure(spring_tree(M, K), bb, cc)
+                     k13=float(chains["k13"][i]), b=tuple(chains["b"][i]), c=tuple(chains["c"][i]))
+    return ModalModel.from_matrices(*chain_matrices(spec))
 
 
 def _closed_form_rows(omegas: np.ndarray, residues: np.ndarray) -> dict[str, np.ndarray]:
@@ -669,14 +700,23 @@ def _damped_columns(kind, a, b, zeta_1, summ) -> dict[str, object]:
     }
 
 
-def _mjcf_damped_columns(analyses) -> dict[str, object]:
-    """The damped columns of MJCF rows, from each configuration's damped analysis (undamped when its damping is 0)."""
+def _mjcf_damped_columns(analyses, undecided: Sequence[str | None] | None = None) -> dict[str, object]:
+    """The damped columns of MJCF rows, from each configuration's damped analysis (undamped when its damping is 0).
+
+    A row in ``undecided`` (a reason, else None) has no zero summary: ``nmp_count`` -1,
+    ``min_abs_re`` NaN, ``min_abs_re_side`` null (its zeros are not typed).
+    """
     n = len(analyses)
-    zs = []
+    zs: list[list[complex]] = []
     kind = np.zeros(n, dtype=np.int8)
     a, b, zeta_1 = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    open_ = np.zeros(n, dtype=bool) if undecided is None else np.array([u is not None for u in undecided], dtype=bool)
     for i, an in enumerate(analyses):
         d = an.damped
+        if open_[i] or an.undecided is not None:
+            open_[i] = True
+            zs.append([])
+            continue
         if d is None:
             zs.append([z.s for z in an.modal.zeros()])
             a[i] = b[i] = 0.0
@@ -693,4 +733,7 @@ def _mjcf_damped_columns(analyses) -> dict[str, object]:
     for i, z in enumerate(zs):
         arr[i, : len(z)] = z
     summ = zero_summary(arr)
+    summ["nmp_count"][open_] = -1
+    summ["min_abs_re"][open_] = np.nan
+    summ["min_abs_re_side"][open_] = -1
     return _damped_columns(kind, a, b, zeta_1, summ)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import mujoco
@@ -146,8 +147,14 @@ def comparison_columns(n: int) -> dict[str, np.ndarray]:
     }
 
 def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int, *,
-                     one_model: bool = True, batch: bool = True):
+                     one_model: bool = True, batch: bool = True, undecided: Sequence[str | None] | None = None):
     """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying).
+
+    ``undecided`` (one entry per row, a reason or None): rows whose analysis
+    double precision leaves open (a null ``structure``) are not simulated, so
+    never compared against an answer the analysis does not have; their
+    ``agree`` is False and ``reasons`` says "not simulated: " and why, the
+    unresolved outcome of the other rows that cannot be simulated.
 
     With ``one_model`` the configurations' numbers go into one MuJoCo batch of
     the base model as per-simulation fields (masses, stiffnesses), where they
@@ -172,6 +179,9 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
     reasons: list[list[str]] = [[] for _ in range(n)]
     inputs: dict[int, np.ndarray] = {}
     for i, (modal, _) in enumerate(truths):
+        if undecided is not None and undecided[i] is not None:
+            reasons[i].append(f"not simulated: the analysis is undecided: {undecided[i]}")
+            continue
         steps, refusal = record_plan(modal, dt, integrator, periods=opts.periods, max_steps=None)
         if refusal is not None or steps is None:
             reasons[i].append(refusal or "no record length")

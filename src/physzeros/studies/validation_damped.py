@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,16 +118,19 @@ def _types_name(types) -> str:
     return "+".join(sorted(types)) if types else "none"
 
 
-def damped_validate_columns(study: Study, params, start: int, n: int, nthread: int, analyses=None):
+def damped_validate_columns(study: Study, params, start: int, n: int, nthread: int, analyses=None, *,
+                            undecided: Sequence[str | None] | None = None):
     """The depth-"validate" columns of a damped chunk; (columns, seconds in MuJoCo, seconds identifying).
 
     Configurations ``start .. start + n - 1``; ``analyses`` are the chunk's MJCF analyses when the analytic depth made them
-    (reused; chain configurations are analysed here, their damping written in).
+    (reused; chain configurations are analysed here, their damping written in). A row whose analysis is
+    undecided (its entry in ``undecided``, or :attr:`~physzeros.physics.analysis.Analysis.undecided`) is not
+    simulated: its verdict is ``unresolved`` with the reason, never ``disagree``.
     """
     opts = study.validate
     models = _models(study, params, n)
     name = Path(study.base.path).name if not isinstance(study.base, ChainBase) else (study.base.spec.name or "chain")
-    kw = {} if isinstance(study.base, ChainBase) else dict(actuator=study.base.actuator, sensor=study.base.sensor)
+    kw: dict[str, Any] = {} if isinstance(study.base, ChainBase) else dict(actuator=study.base.actuator, sensor=study.base.sensor)
     width = 2 * int(models[0].nv) if models else 0
     f = np.full
     cols: dict[str, object] = {
@@ -151,6 +155,10 @@ def damped_validate_columns(study: Study, params, start: int, n: int, nthread: i
         for i, m in enumerate(models):
             try:
                 a = analyses[i] if analyses is not None else analyze_mjmodel(m, name=name, **kw)
+                why = a.undecided if a.undecided is not None else (None if undecided is None else undecided[i])
+                if why is not None:
+                    reasons[i].append(f"not simulated: the analysis is undecided: {' '.join(why.split())}")
+                    continue
                 ans[i] = a
                 designs[i] = design(m, a, float(m.opt.timestep), input_kind=opts.input_kind, periods=opts.periods,
                                     seed=opts.seed + start + i)
