@@ -153,3 +153,91 @@ def test_a_markov_parameter_within_rounding_is_undecided():
     # the sensor on mass 3 alone: h_0 = 0 structurally, h_1 = 0 structurally, h_2 = c K^2 b = 1 (exact)
     r3, h3, why3 = structural_relative_degree(M, K, b, np.array([0.0, 0.0, 1.0]))
     assert (r3, why3) == (1, None) and h3 == -1.0  # h_1 = c K b = K_31 + K_32 = -1, exact in floats
+
+
+# ------------------------------------------------------------------ a rigid-body residue within rounding
+#: A tree (masses 2.6e4, 7e-3, 89 kg; springs 1.2e-3, 23.8 N/m) forced on mass 1 with a sensor whose
+#: weights sum to 0 in decimal but not in binary: sum(c) = -1.1e-16 exactly (math.fsum), so the
+#: exact rigid-body residue is about -4e-21 and N(S) has a root 9.2e-22 from S = 0 (exact: MMP+MMP).
+#: The eigen-solve's residue, -2.5e-21, is below its rounding bound (6e-17) and was dropped: "MMP".
+RIGID_TREE = ([25756.75383660409, 0.0069944062452364335, 89.19982770632436], [0.0012041965544128833, 23.797647760792476])
+C_NOT_ZERO = [-1.622, 0.63, 0.992]
+C_ZERO = [-1.5, 0.5, 1.0]  # binary fractions: the sum is exactly 0, so is the rigid-body residue
+
+
+def _rigid_tree(c):
+    (m, k), b = RIGID_TREE, np.array([1.0, 0.0, 0.0])
+    M, K, bb, cc = chain_matrices(ChainSpec(masses=tuple(m), k12=k[0], k23=k[1], b=tuple(b), c=tuple(c)))
+    return M, K, bb, cc
+
+
+def test_rigid_residue_zero_is_decided_by_exact_sums():
+    from physzeros.algebra.modal import rigid_residue_zero
+
+    M, K, b, _ = _rigid_tree(C_ZERO)
+    assert rigid_residue_zero(M, K, b, np.array(C_ZERO)) is True
+    assert rigid_residue_zero(M, K, b, np.array(C_NOT_ZERO)) is False  # fsum = -1.1e-16, not 0
+    assert rigid_residue_zero(M, K, b, np.array([1.0, -1.0, 2e-17])) is True  # an entry within eps: rounding
+    assert rigid_residue_zero(M, K, b, np.array([1.0, -1.0, 1e-15])) is False  # above eps: a weight
+    assert rigid_residue_zero(M, K, b, np.array([0.0, 0.0, 1.0])) is False  # point weights see the rigid mode
+    grounded = K + np.diag([1.0, 0.0, 0.0])
+    assert rigid_residue_zero(M, grounded, b, np.array(C_NOT_ZERO)) is None  # no rigid-body mode
+    assert rigid_residue_zero(M, -K, b, np.array(C_NOT_ZERO)) is None  # not a spring network
+
+
+def test_rigid_residue_within_rounding_with_weights_not_orthogonal_is_undecided():
+    M, K, b, c = _rigid_tree(C_NOT_ZERO)
+    model = ModalModel.from_matrices(M, K, b, c)
+    assert model.rigid_residue_zero is False
+    # the premise: the rigid-body mode is dropped as zero to rounding, so the answer would lose a pair
+    assert model.has_rigid_body_mode and not model.minimal().has_rigid_body_mode
+    (m, k) = RIGID_TREE
+    Mx, Kx = _exact_chain(m, k)
+    exact = exact_S_roots(Mx, Kx, b, c)
+    assert exact.size == 2 and 0 < -exact.real.max() < 1e-20  # the exact root 9.2e-22 from 0 (mpmath, 50 digits)
+    why = model.undecided()
+    assert why is not None and why.startswith("double precision cannot decide whether the rigid-body mode cancels")
+    assert "\n" not in why
+    # the same chain with weights that sum to exactly 0: decided, and the exact answer (one MMP pair;
+    # the rigid-body mode cancels exactly)
+    M, K, b, c0 = _rigid_tree(C_ZERO)
+    ok = ModalModel.from_matrices(M, K, b, c0)
+    assert ok.rigid_residue_zero is True and ok.undecided() is None
+    msg = match_zeros(ok.S_roots(), exact_S_roots(Mx, Kx, b, c0), [0.0], rtol=1e-9, cancel_rtol=1e-9)
+    assert msg is None, msg  # 1e-9: the clamped sub-networks' roots, well conditioned at these ratios
+
+
+def _exact_chain(m, k):
+    from _exact_reference import chain_MK
+
+    return chain_MK(m, [k[0], k[1]])  # serial springs
+
+
+def test_rigid_rule_holds_in_analyze_the_sweep_and_placement(tmp_path):
+    from physzeros.algebra.placement import UNDECIDED, scan_placements
+    from physzeros.errors import ModelError
+    from physzeros.physics.analysis import analyze
+    from physzeros.physics.build import to_xml
+    from physzeros.studies.analytic import evaluate_chunk
+    from physzeros.studies.schema import load_study
+
+    (m, k) = RIGID_TREE
+    spec = ChainSpec(masses=tuple(m), k12=k[0], k23=k[1], b=(1.0, 0.0, 0.0), c=tuple(C_NOT_ZERO))
+    (tmp_path / "rigid.xml").write_text(to_xml(spec))
+    with pytest.raises(ModelError, match="rigid-body mode cancels") as err:
+        analyze(tmp_path / "rigid.xml")
+    assert "\n" not in str(err.value)
+    # a chain study: the row is null with the reason (and the exact-sum twin next to it is typed)
+    f = tmp_path / "rigid.toml"
+    f.write_text(f'depth = "analytic"\n[base]\nmasses = {list(m)}\nk12 = {k[0]!r}\nk23 = {k[1]!r}\n'
+                 f'b = [1.0, 0.0, 0.0]\nc = [1.0, 0.0, 0.0]\n[vary]\ncombine = "zip"\n'
+                 f"c1 = {{ values = [{C_NOT_ZERO[0]}, {C_ZERO[0]}] }}\nc2 = {{ values = [{C_NOT_ZERO[1]}, {C_ZERO[1]}] }}\n"
+                 f"c3 = {{ values = [{C_NOT_ZERO[2]}, {C_ZERO[2]}] }}\n")
+    t = evaluate_chunk(load_study(f), 0).table
+    st, why = t.column("structure").to_pylist(), t.column("paper_reason").to_pylist()
+    assert st[0] is None and "rigid-body mode cancels" in why[0]
+    assert st[1] == "MMP"
+    # placement: the model's own actuator and sensor pair is UNDECIDED, with the reason
+    M, K, b, c = _rigid_tree(C_NOT_ZERO)
+    got = [p for p in scan_placements(M, K, b=b, c=c) if p.actuator_kind == "model" and p.sensor_kind == "model"]
+    assert len(got) == 1 and got[0].structure == (UNDECIDED,) and "rigid-body mode cancels" in got[0].undecided
