@@ -431,3 +431,77 @@ def test_a_root_whose_sign_the_solver_cannot_fix_is_undecided():
     assert np.any((exact.real > 0) & (exact.real < 1e-9))  # the small positive root is real
     reason = model.undecided()
     assert reason is not None and "distance from 0" in reason
+
+
+# ------------------------------------------------------------------ residues from the tree's products
+def _mp_residues(masses, springs, b, c, dps=60):
+    """Every mode's residue (c^T phi)(b^T phi) from mpmath's symmetric eigen-solve at ``dps`` digits of
+    M^-1/2 K M^-1/2 (K the serial springs' Laplacian, exact in the floats' values): its rounding is
+    1e-60 of the largest entries, far below any residue these tests compare."""
+    import mpmath as mp
+
+    with mp.workdps(dps):
+        n = len(masses)
+        K = mp.zeros(n, n)
+        for i, k in enumerate(springs):
+            k = mp.mpf(float(k))
+            K[i, i] += k
+            K[i + 1, i + 1] += k
+            K[i, i + 1] -= k
+            K[i + 1, i] -= k
+        s = [1 / mp.sqrt(mp.mpf(float(m))) for m in masses]
+        A = mp.matrix(n, n)
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = s[i] * K[i, j] * s[j]
+        lam, V = mp.eigsy(A)
+        out = []
+        for l in range(n):
+            x = mp.fsum(mp.mpf(float(c[i])) * s[i] * V[i, l] for i in range(n))
+            y = mp.fsum(mp.mpf(float(b[i])) * s[i] * V[i, l] for i in range(n))
+            out.append((lam[l], x * y))
+        out.sort(key=lambda t: t[0])
+        return np.array([float(a) for _, a in out])
+
+
+def test_tree_residues_are_within_their_bound_of_the_exact_ones():
+    # random serial chains of 3 to 5 masses, ratios to 1e12, dense or point weights: each residue from
+    # the tree's products (tree_residues) lies within its own stated bound of the 60-digit residue
+    # (the bound's constants are measured on another random state: TREE_SVD_ULPS); the set includes
+    # modes the eigen-solve leaves within its rounding of zero, for which the bound is what decides
+    from physzeros.algebra.modal import ROUNDING_MULTIPLE, modes_of, spring_tree, tree_residues
+
+    rng = np.random.default_rng(20261217)
+    checked = weak = 0
+    for _ in range(60):
+        n = int(rng.integers(3, 6))
+        masses, springs = 10.0 ** rng.uniform(-6, 6, n), 10.0 ** rng.uniform(-6, 6, n - 1)
+        b = np.round(rng.normal(size=n), 3) if rng.random() < 0.5 else np.eye(n)[int(rng.integers(n))]
+        c = np.round(rng.normal(size=n), 3)
+        model, (Mx, Kx) = _model(masses, springs, b, c)
+        M, K = np.array(Mx, dtype=float), np.array(Kx, dtype=float)
+        eig = ModalModel.from_modes(*modes_of(M, K), b, c)
+        ra, re = tree_residues(spring_tree(M, K), eig.omegas, b, c)
+        exact = _mp_residues(masses, springs, b, c)
+        for l in range(n):
+            if not np.isfinite(ra[l]):
+                continue
+            checked += 1
+            assert abs(ra[l] - exact[l]) <= re[l], (masses, springs, b, c, l, ra[l], re[l], exact[l])
+            weak += abs(eig.residues[l]) <= ROUNDING_MULTIPLE * eig.residue_errors[l]
+    assert checked > 150 and weak >= 3, (checked, weak)
+
+
+def test_a_light_masss_stiff_mode_keeps_its_zero_beside_its_pole():
+    # masses 8.8e-11, 1.92, 0.74 kg on springs 0.546 and 1.55 N/m, force on mass 3, sensor weights
+    # (-2.017, 0.668, -0.03): the stiff local mode of mass 1 is observable to 1e-15 of its rounding scale,
+    # so the eigen-solve's residue is below its bound and it used to cancel ("MMP"); exact: MMP+MMP, the
+    # second pair 9e-9 of omega_3^2 from that pole (beyond any cancellation tolerance: PAIR_RTOL 1e-13)
+    masses, springs = [8.814559406325005e-11, 1.9193155142970366, 0.739714898651133], [0.5456101277501019, 1.5513805567482473]
+    b, c = np.array([0.0, 0.0, 1.0]), np.array([-2.017, 0.668, -0.03])
+    model, exact = _model(masses, springs, b, c)
+    assert model.undecided() is None and model.structure() == ("MMP", "MMP")
+    _assert_matches_exact(model, exact, b, c)
+    S = np.sort(model.S_roots().real)
+    lam3 = float(model.omegas[-1]) ** 2
+    assert 1e-9 < abs(S[0] + lam3) / lam3 < 1e-7  # the pair is beside the pole, not on it

@@ -84,6 +84,7 @@ __all__ = [
     "SpringTree",
     "spring_tree",
     "tree_S_roots",
+    "tree_residues",
     "undecided_roots",
     "root_rounding_bounds",
     "decided_batched",
@@ -1033,6 +1034,18 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
        matrix with an acyclic pattern (each term of the Leibniz sum is a set
        of disjoint cycles of the graph, which for a tree are edges and fixed points).
     """
+    f = _tree_factor(tree, i, j)
+    return None if f is None else f[1]
+
+
+def _tree_factor(tree: SpringTree, i: int, j: int) -> tuple[float, np.ndarray] | None:
+    r""":math:`\operatorname{adj}(K + SM)_{ji} = \kappa \prod_\rho (S - \rho)` of a tree (:func:`tree_S_roots`): ``(kappa, roots)``.
+
+    :math:`\kappa` is the product of the springs on the path from i to j
+    times the masses off it (the leading coefficients of the clamped
+    sub-networks' determinants); ``roots`` as :func:`tree_S_roots` returns
+    them. None when i and j are not connected.
+    """
     n = tree.masses.size
     adj: dict[int, list[int]] = {v: [] for v in range(n)}
     for a, b_, _ in tree.edges:
@@ -1054,6 +1067,8 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
         path.add(v)
         v = parent[v]
     rest = [v for v in range(n) if v not in path]
+    # a tree has no chord: the edges with both ends on the path are the path's
+    kappa = math.prod(k for a, b_, k in tree.edges if a in path and b_ in path) * math.prod(tree.masses[rest].tolist())
     local = {v: t for t, v in enumerate(rest)}
     sub = [(local[a], local[b_], k) for a, b_, k in tree.edges if a in local and b_ in local]
     clamp = [(local[v], g) for v, g in tree.grounds if v in local]
@@ -1065,7 +1080,95 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
         e = [(idx[a], idx[b_], k) for a, b_, k in sub if a in idx]
         gr = [(idx[v], k) for v, k in clamp if v in idx]
         lams.append(_network_lambdas(m[g], e, gr))
-    return np.sort(-np.concatenate(lams)).astype(complex)
+    return float(kappa), np.sort(-np.concatenate(lams)).astype(complex)
+
+
+#: Each eigenvalue of :func:`tree_residues`' factors from the Jacobi SVD (the clamped
+#: sub-networks' omega^2, and the model's where the spread exceeds EIGH_MAX_SPREAD) is taken as
+#: accurate to this many n eps of itself: measured against mpmath at 60 digits on 300 random
+#: serial chains of 3 to 5 masses with ratios to 1e12, the worst was 1.2e4 n eps (graded edge
+#: matrices lose some of the SVD's relative accuracy), so 2^16 leaves a factor 5.6.
+TREE_SVD_ULPS = 65536.0
+#: Where :func:`modes_of` used the symmetric eigensolver (flexible eigenvalues within
+#: EIGH_MAX_SPREAD of each other), the model's omega^2 are taken as accurate to this many n eps
+#: of the largest (measured worst on the same chains: 0.58).
+TREE_EIGH_ULPS = 8.0
+
+
+def tree_residues(tree: SpringTree, omegas, b, c) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""Each mode's residue from the tree's products, and a bound on its rounding: ``(residues, errors)``, or None.
+
+    With :math:`N(S) = \sum_{i,j} b_i c_j \operatorname{adj}(K + SM)_{ji}`, each
+    adjugate entry :math:`\kappa_{ij}\prod_\rho (S - \rho)` (:func:`_tree_factor`)
+    and :math:`\det(K + SM) = \prod_k m_k \prod_k (S + \lambda_k)`,
+
+    .. math::
+
+        \alpha_l = \frac{N(-\lambda_l)}{\prod_k m_k \prod_{k \ne l} (\lambda_k - \lambda_l)},
+
+    a sum of products whose factors are differences of accurate eigenvalues
+    (:data:`TREE_SVD_ULPS`, :data:`TREE_EIGH_ULPS`). Unlike the eigen-solve's :math:`(c^T\phi_l)(b^T\phi_l)`,
+    whose rounding is a few ulp of the largest entries of the shapes, this is
+    accurate relative to its own terms: a light mass's stiff local mode,
+    observable to 1e-15 of its rounding scale through a heavy mass, gets its
+    true residue where the eigen-solve's is below its rounding bound. ``errors``
+    bounds each result to first order (each factor's relative error
+    :math:`(\delta_x + \delta_y)/|x - y|`, summed over the terms' sizes); a mode
+    whose :math:`\lambda_l` is not simple gets NaN (its residue is not this quotient).
+
+    Parameters
+    ----------
+    tree : SpringTree
+    omegas : (n,) array, rad/s (the model's, ascending, as :func:`modes_of` gives them)
+    b, c : (n,) arrays, actuator and sensor weights
+
+    Returns
+    -------
+    residues, errors : (n,) ndarrays (1/kg), or None when the sizes do not match
+    """
+    om = np.asarray(omegas, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    c = np.asarray(c, dtype=float).ravel()
+    n = tree.masses.size
+    if om.size != n or b.size != n or c.size != n:
+        return None
+    eps = float(np.finfo(float).eps)
+    lam = om**2
+    flex = lam[lam > 0]
+    eigh = flex.size and flex[-1] <= EIGH_MAX_SPREAD * flex[0]
+    d_lam = (TREE_EIGH_ULPS * n * eps * float(flex[-1]) * (lam > 0)) if eigh else TREE_SVD_ULPS * n * eps * lam
+    terms = []
+    for i in np.flatnonzero(b):
+        for j in np.flatnonzero(c):
+            f = _tree_factor(tree, int(i), int(j))
+            if f is not None:
+                terms.append((float(b[i] * c[j]) * f[0], -f[1].real))  # the clamped omega^2 (>= 0)
+    res, err = np.full(n, np.nan), np.full(n, np.nan)
+    mass = math.prod(tree.masses.tolist())
+    for l in range(n):
+        others = np.delete(np.arange(n), l)
+        gaps = lam[others] - lam[l]
+        if np.any(gaps == 0):
+            continue
+        den = mass * math.prod(gaps.tolist())
+        den_low = mass * math.prod((np.abs(gaps) - d_lam[others] - d_lam[l]).tolist())  # |den| at least this
+        vals, errs = [], []
+        for coef, w2 in terms:
+            diff = w2 - lam[l]
+            d = TREE_SVD_ULPS * n * eps * w2 + d_lam[l]  # each factor's error (a factor may be 0.0)
+            v = coef * math.prod(diff.tolist())
+            vals.append(v)
+            # |product of (x +- e)| - |product of x|: exact in the errors, so a zero factor counts
+            errs.append(abs(coef) * (math.prod((np.abs(diff) + d).tolist()) - math.prod(np.abs(diff).tolist()))
+                        + 2 * n * eps * abs(v))
+        num, num_err = math.fsum(vals), math.fsum(errs) + 2 * n * eps * math.fsum(abs(v) for v in vals)
+        if not den_low > 0:
+            continue  # a gap within its own error: the quotient is not decided
+        a = num / den
+        e = (abs(num) + num_err) / den_low - abs(a)  # the largest |N| over the smallest |den|, less |a|
+        if math.isfinite(a) and math.isfinite(e):
+            res[l], err[l] = a, max(e, 0.0) + 2 * n * eps * abs(a)
+    return res, err
 
 
 def _point(v: np.ndarray) -> int | None:
@@ -1706,7 +1809,47 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
-        return cls.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_structure(spring_tree(M, K), b, c)
+        tree = spring_tree(M, K)
+        model = cls.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_tree_residues(tree, b, c)
+        return model.with_structure(tree, b, c)
+
+    def with_tree_residues(self, tree: SpringTree | None, b, c) -> "ModalModel":
+        """This model with the spring tree's residues (:func:`tree_residues`) for the modes rounding leaves at zero.
+
+        A mode whose residue is within :data:`ROUNDING_MULTIPLE` of its rounding
+        bound (:attr:`residue_errors`) would cancel as zero to rounding; where the
+        tree's products decide its residue nonzero (beyond the same multiple of
+        their own bound), that residue and bound replace the eigen-solve's, so the
+        mode and its zero stay (a light mass's stiff mode observable to 1e-15 of its
+        scale, its zero 1e-8 of its frequency squared from its pole). Every other
+        mode keeps its bits. Point weights on both sides are left to
+        :meth:`with_structure` (their zeros are exact); so are models without a
+        tree or rounding bounds.
+
+        Parameters
+        ----------
+        tree : SpringTree or None
+            :func:`spring_tree` of the model's M and K.
+        b, c : (n,) arrays
+            The actuator and sensor weights the model was built with.
+        """
+        b = np.asarray(b, dtype=float).ravel()
+        c = np.asarray(c, dtype=float).ravel()
+        if tree is None or self.residue_errors is None or (_point(b) is not None and _point(c) is not None):
+            return self
+        al, er = self.residues, self.residue_errors
+        weak = np.abs(al) <= ROUNDING_MULTIPLE * er
+        if not weak.any():
+            return self
+        got = tree_residues(tree, self.omegas, b, c)
+        if got is None:
+            return self
+        ra, re = got
+        with np.errstate(invalid="ignore"):
+            better = weak & np.isfinite(ra) & np.isfinite(re) & (np.abs(ra) > ROUNDING_MULTIPLE * re)
+        if not better.any():
+            return self
+        return replace(self, residues=np.where(better, ra, al), residue_errors=np.where(better, re, er))
 
     def with_matrices(self, M, K, b, c) -> "ModalModel":
         """This model with what its matrices decide beyond the modes: N(S)'s degree and the rigid-body residue.

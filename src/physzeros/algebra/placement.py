@@ -439,8 +439,9 @@ def _evaluate(modes, b, c, *, label, actuator, sensor, actuator_kind, sensor_kin
     """One placement; ``modes`` is ``(omegas, phi)`` of the chain, solved once for the whole scan."""
     omegas, phi, tree, M, K = modes
     # from_matrices, not re-solved: the modes, then what the matrices decide (N(S)'s degree, the
-    # rigid-body residue's structure), then the spring tree's zeros
-    model = ModalModel.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_structure(tree, b, c)
+    # rigid-body residue's structure), then the spring tree's residues and zeros
+    model = ModalModel.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_tree_residues(tree, b, c)
+    model = model.with_structure(tree, b, c)
     try:
         roots = model.S_roots()  # once: zeros and structure are both typed from them
         undecided = model.undecided(roots)
