@@ -192,7 +192,9 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
     # simulated and compared as if the analysis had an answer; the reason is the row's paper_reason
     st, why = pcols["structure"], pcols["paper_reason"]
     assert isinstance(st, pa.Array) and isinstance(why, pa.Array)
-    undecided = [str(r) if u else None for u, r in zip(st.is_null().to_pylist(), why.to_pylist())]
+    undecided: list[str | None] | None = None  # None: every row typed (the common case, no per-row work)
+    if st.null_count:
+        undecided = [str(r) if u else None for u, r in zip(st.is_null().to_pylist(), why.to_pylist())]
     t_id = 0.0
     if study.depth == "validate" and study.damped:
         from physzeros.studies.validation_damped import damped_validate_columns  # the damped pipeline
