@@ -51,6 +51,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Sequence
@@ -1513,6 +1514,17 @@ def _rounding_zeroed(v: np.ndarray) -> np.ndarray:
         return np.where(np.abs(v) <= np.finfo(float).eps * np.max(np.abs(v), axis=-1, keepdims=True, initial=0.0), 0.0, v)
 
 
+@functools.lru_cache(maxsize=4)  # keys are K's bytes: a few models' worth
+def _free_groups(K_bytes: bytes, n: int) -> tuple[list[int], ...] | None:
+    """The groups of DoFs without a spring to ground of the spring network K (given as its bytes), or None."""
+    K = np.frombuffer(K_bytes, dtype=float).reshape(n, n)
+    net = spring_network(K)
+    if net is None:
+        return None
+    edges, grounds = net
+    return tuple(g for g in _components(n, edges) if not any(i in g for i, _ in grounds))
+
+
 def rigid_residue_zero(M, K, b, c) -> bool | None:
     r"""Whether the rigid-body modes' residue is exactly 0 by structure, from the matrices.
 
@@ -1536,13 +1548,8 @@ def rigid_residue_zero(M, K, b, c) -> bool | None:
         (its rigid-body modes are not known by structure).
     """
     M = np.asarray(M, dtype=float)
-    K = np.asarray(K, dtype=float)
-    net = spring_network(K)
-    if net is None:
-        return None
-    edges, grounds = net
-    n = K.shape[0]
-    free = [g for g in _components(n, edges) if not any(i in g for i, _ in grounds)]
+    K = np.ascontiguousarray(K, dtype=float)
+    free = _free_groups(K.tobytes(), K.shape[0])  # once per K (a placement scan asks for every pair)
     if not free:
         return None
     b = _rounding_zeroed(np.asarray(b, dtype=float).ravel())
