@@ -14,7 +14,7 @@ The reference is exact: the minimal numerator ``p / gcd(p, det(K + S M))`` of
 exact real-root isolation), so each structure (ORIGIN, MMP, RMP-RNMP, CMP-CNMP per root) is
 decided without rounding. Each row is counted
 
-- ok: its structure is the exact one (less, optionally, zero pairs within CANCEL_RTOL of a pole,
+- ok: its structure is the exact one (less, optionally, zero pairs within CANCEL_RTOL (tests/_exact_reference.py) of a pole,
   which double precision cannot tell from a cancellation);
 - undecided: a null structure with the reason in ``paper_reason`` (sweep), or a one-line
   refusal (analyze: ModelError, the undecided rule included);
@@ -29,14 +29,13 @@ from __future__ import annotations
 
 import sys
 import tempfile
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from _exact_reference import adjugate_numerator  # noqa: E402
+from _exact_reference import exact_MK, exact_structures  # noqa: E402
 
 
 def draw_values(rng, n_masses: int, n_springs: int):
@@ -89,66 +88,6 @@ def draw_serial(rng, n: int):
     m, k = draw_values(rng, n, n - 1)
     b, c = draw_weights(rng, n)
     return m, k, b, c
-
-
-def exact_MK(m, springs):
-    """M and K in rationals: springs as ((i, j, k), ...), K the Laplacian summed exactly."""
-    n = len(m)
-    M = [[Fraction(0)] * n for _ in range(n)]
-    K = [[Fraction(0)] * n for _ in range(n)]
-    for i in range(n):
-        M[i][i] = Fraction(float(m[i]))
-    for i, j, k in springs:
-        k = Fraction(float(k))
-        K[i][i] += k
-        K[j][j] += k
-        K[i][j] -= k
-        K[j][i] -= k
-    return M, K
-
-
-#: An exact zero within this fraction of a pole may be reported as cancelled with it (the
-#: package cancels a pole-zero pair that double precision cannot separate;
-#: scripts/adversarial_extreme.py accepts the same).
-CANCEL_RTOL = 1e-9
-
-
-def exact_structures(M, K, b, c) -> set[tuple[str, ...]]:
-    """The structures an exact answer may have: that of the minimal G decided in rationals (no
-    rounding anywhere), and the same less any MMP pairs within CANCEL_RTOL of a pole."""
-    import sympy as sp
-
-    S = sp.Symbol("S")
-    n = len(b)
-    p = adjugate_numerator(M, K, b, c)
-    P = sp.Poly([sp.Rational(x.numerator, x.denominator) for x in reversed(p)], S, domain="QQ")
-    if P.is_zero:
-        return {()}
-    A = sp.Matrix(n, n, lambda i, j: sp.Rational(K[i][j].numerator, K[i][j].denominator)
-                  + S * sp.Rational(M[i][j].numerator, M[i][j].denominator))
-    D = sp.Poly(A.det(method="berkowitz"), S, domain="QQ")
-    N = sp.quo(P, sp.gcd(P, D))
-    out = []
-    while N.degree() > 0 and N.eval(0) == 0:
-        out.append("ORIGIN")
-        N = sp.quo(N, sp.Poly(S, S, domain="QQ"))
-    near = 0
-    if N.degree() > 0:
-        real = N.real_roots()
-        poles = [p.evalf(50) for p in D.real_roots() if p != 0]
-        for r in real:
-            out.append("MMP" if r < 0 else "RMP-RNMP")
-            x = r.evalf(50)
-            if r < 0 and any(abs(x - q) <= CANCEL_RTOL * abs(q) for q in poles):
-                near += 1
-        out += ["CMP-CNMP"] * ((N.degree() - len(real)) // 2)
-    ok = set()
-    for j in range(near + 1):
-        s = list(out)
-        for _ in range(j):
-            s.remove("MMP")
-        ok.add(tuple(sorted(s)))
-    return ok
 
 
 def analyze_structure(M, K, b, c):

@@ -196,12 +196,10 @@ def test_pair_deltas_are_pair_delta():
 
 # ------------------------------------------------------------------ the slow rows are analyze's models
 def _exact_structures(m, k, b, c):
-    """The exact structure(s) of a chain, decided in rationals (scripts/adversarial_sweep.py's reference:
-    the minimal p / gcd(p, det(K + S M)), sympy's exact real-root isolation), as names."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-    from adversarial_sweep import exact_MK, exact_structures
+    """The exact structure(s) of a chain, decided in rationals (tests/_exact_reference.exact_structures, which
+    scripts/adversarial_sweep.py uses: the minimal p / gcd(p, det(K + S M)), sympy's exact real-root
+    isolation), as names."""
+    from _exact_reference import exact_MK, exact_structures
 
     springs = [(0, 1, k[0]), (1, 2, k[1])] + ([(0, 2, k[2])] if k[2] else [])
     return {structure_name(s) for s in exact_structures(*exact_MK(m, springs), b, c)}
