@@ -51,6 +51,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Sequence
@@ -85,10 +86,14 @@ __all__ = [
     "SpringTree",
     "spring_tree",
     "tree_S_roots",
+    "tree_residues",
     "undecided_roots",
     "root_rounding_bounds",
     "decided_batched",
     "pair_deltas",
+    "rigid_residue_zero",
+    "structural_relative_degree",
+    "first_markov_decided",
     "STRUCTURE_RTOL",
     "TWIN_RTOL",
 ]
@@ -1120,6 +1125,18 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
        matrix with an acyclic pattern (each term of the Leibniz sum is a set
        of disjoint cycles of the graph, which for a tree are edges and fixed points).
     """
+    f = _tree_factor(tree, i, j)
+    return None if f is None else f[1]
+
+
+def _tree_factor(tree: SpringTree, i: int, j: int) -> tuple[float, np.ndarray] | None:
+    r""":math:`\operatorname{adj}(K + SM)_{ji} = \kappa \prod_\rho (S - \rho)` of a tree (:func:`tree_S_roots`): ``(kappa, roots)``.
+
+    :math:`\kappa` is the product of the springs on the path from i to j
+    times the masses off it (the leading coefficients of the clamped
+    sub-networks' determinants); ``roots`` as :func:`tree_S_roots` returns
+    them. None when i and j are not connected.
+    """
     n = tree.masses.size
     adj: dict[int, list[int]] = {v: [] for v in range(n)}
     for a, b_, _ in tree.edges:
@@ -1141,6 +1158,8 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
         path.add(v)
         v = parent[v]
     rest = [v for v in range(n) if v not in path]
+    # a tree has no chord: the edges with both ends on the path are the path's
+    kappa = math.prod(k for a, b_, k in tree.edges if a in path and b_ in path) * math.prod(tree.masses[rest].tolist())
     local = {v: t for t, v in enumerate(rest)}
     sub = [(local[a], local[b_], k) for a, b_, k in tree.edges if a in local and b_ in local]
     clamp = [(local[v], g) for v, g in tree.grounds if v in local]
@@ -1152,7 +1171,95 @@ def tree_S_roots(tree: SpringTree, i: int, j: int) -> np.ndarray | None:
         e = [(idx[a], idx[b_], k) for a, b_, k in sub if a in idx]
         gr = [(idx[v], k) for v, k in clamp if v in idx]
         lams.append(_network_lambdas(m[g], e, gr))
-    return np.sort(-np.concatenate(lams)).astype(complex)
+    return float(kappa), np.sort(-np.concatenate(lams)).astype(complex)
+
+
+#: Each eigenvalue of :func:`tree_residues`' factors from the Jacobi SVD (the clamped
+#: sub-networks' omega^2, and the model's where the spread exceeds EIGH_MAX_SPREAD) is taken as
+#: accurate to this many n eps of itself: measured against mpmath at 60 digits on 300 random
+#: serial chains of 3 to 5 masses with ratios to 1e12, the worst was 1.2e4 n eps (graded edge
+#: matrices lose some of the SVD's relative accuracy), so 2^16 leaves a factor 5.6.
+TREE_SVD_ULPS = 65536.0
+#: Where :func:`modes_of` used the symmetric eigensolver (flexible eigenvalues within
+#: EIGH_MAX_SPREAD of each other), the model's omega^2 are taken as accurate to this many n eps
+#: of the largest (measured worst on the same chains: 0.58).
+TREE_EIGH_ULPS = 8.0
+
+
+def tree_residues(tree: SpringTree, omegas, b, c) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""Each mode's residue from the tree's products, and a bound on its rounding: ``(residues, errors)``, or None.
+
+    With :math:`N(S) = \sum_{i,j} b_i c_j \operatorname{adj}(K + SM)_{ji}`, each
+    adjugate entry :math:`\kappa_{ij}\prod_\rho (S - \rho)` (:func:`_tree_factor`)
+    and :math:`\det(K + SM) = \prod_k m_k \prod_k (S + \lambda_k)`,
+
+    .. math::
+
+        \alpha_l = \frac{N(-\lambda_l)}{\prod_k m_k \prod_{k \ne l} (\lambda_k - \lambda_l)},
+
+    a sum of products whose factors are differences of accurate eigenvalues
+    (:data:`TREE_SVD_ULPS`, :data:`TREE_EIGH_ULPS`). Unlike the eigen-solve's :math:`(c^T\phi_l)(b^T\phi_l)`,
+    whose rounding is a few ulp of the largest entries of the shapes, this is
+    accurate relative to its own terms: a light mass's stiff local mode,
+    observable to 1e-15 of its rounding scale through a heavy mass, gets its
+    true residue where the eigen-solve's is below its rounding bound. ``errors``
+    bounds each result to first order (each factor's relative error
+    :math:`(\delta_x + \delta_y)/|x - y|`, summed over the terms' sizes); a mode
+    whose :math:`\lambda_l` is not simple gets NaN (its residue is not this quotient).
+
+    Parameters
+    ----------
+    tree : SpringTree
+    omegas : (n,) array, rad/s (the model's, ascending, as :func:`modes_of` gives them)
+    b, c : (n,) arrays, actuator and sensor weights
+
+    Returns
+    -------
+    residues, errors : (n,) ndarrays (1/kg), or None when the sizes do not match
+    """
+    om = np.asarray(omegas, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    c = np.asarray(c, dtype=float).ravel()
+    n = tree.masses.size
+    if om.size != n or b.size != n or c.size != n:
+        return None
+    eps = float(np.finfo(float).eps)
+    lam = om**2
+    flex = lam[lam > 0]
+    eigh = flex.size and flex[-1] <= EIGH_MAX_SPREAD * flex[0]
+    d_lam = (TREE_EIGH_ULPS * n * eps * float(flex[-1]) * (lam > 0)) if eigh else TREE_SVD_ULPS * n * eps * lam
+    terms = []
+    for i in np.flatnonzero(b):
+        for j in np.flatnonzero(c):
+            f = _tree_factor(tree, int(i), int(j))
+            if f is not None:
+                terms.append((float(b[i] * c[j]) * f[0], -f[1].real))  # the clamped omega^2 (>= 0)
+    res, err = np.full(n, np.nan), np.full(n, np.nan)
+    mass = math.prod(tree.masses.tolist())
+    for l in range(n):
+        others = np.delete(np.arange(n), l)
+        gaps = lam[others] - lam[l]
+        if np.any(gaps == 0):
+            continue
+        den = mass * math.prod(gaps.tolist())
+        den_low = mass * math.prod((np.abs(gaps) - d_lam[others] - d_lam[l]).tolist())  # |den| at least this
+        vals, errs = [], []
+        for coef, w2 in terms:
+            diff = w2 - lam[l]
+            d = TREE_SVD_ULPS * n * eps * w2 + d_lam[l]  # each factor's error (a factor may be 0.0)
+            v = coef * math.prod(diff.tolist())
+            vals.append(v)
+            # |product of (x +- e)| - |product of x|: exact in the errors, so a zero factor counts
+            errs.append(abs(coef) * (math.prod((np.abs(diff) + d).tolist()) - math.prod(np.abs(diff).tolist()))
+                        + 2 * n * eps * abs(v))
+        num, num_err = math.fsum(vals), math.fsum(errs) + 2 * n * eps * math.fsum(abs(v) for v in vals)
+        if not den_low > 0:
+            continue  # a gap within its own error: the quotient is not decided
+        a = num / den
+        e = (abs(num) + num_err) / den_low - abs(a)  # the largest |N| over the smallest |den|, less |a|
+        if math.isfinite(a) and math.isfinite(e):
+            res[l], err[l] = a, max(e, 0.0) + 2 * n * eps * abs(a)
+    return res, err
 
 
 def _point(v: np.ndarray) -> int | None:
@@ -1485,6 +1592,98 @@ MARKOV_MULTIPLE = 8.0
 MARKOV_SHARE = 1e-6
 
 
+def _rounding_zeroed(v: np.ndarray) -> np.ndarray:
+    """``v`` with its entries of at most eps of its largest set to 0 (along the last axis: a row per model).
+
+    Such entries are rounding of the inputs (a linearised sensor's -2e-17 beside
+    weights of 1), not structure: :func:`structural_relative_degree` and
+    :func:`rigid_residue_zero` take them as zero, as the coefficient tests do.
+    """
+    v = np.asarray(v, dtype=float)
+    with np.errstate(all="ignore"):
+        return np.where(np.abs(v) <= np.finfo(float).eps * np.max(np.abs(v), axis=-1, keepdims=True, initial=0.0), 0.0, v)
+
+
+@functools.lru_cache(maxsize=4)  # keys are K's bytes: a few models' worth
+def _free_groups(K_bytes: bytes, n: int) -> tuple[list[int], ...] | None:
+    """The groups of DoFs without a spring to ground of the spring network K (given as its bytes), or None."""
+    K = np.frombuffer(K_bytes, dtype=float).reshape(n, n)
+    net = spring_network(K)
+    if net is None:
+        return None
+    edges, grounds = net
+    return tuple(g for g in _components(n, edges) if not any(i in g for i, _ in grounds))
+
+
+def rigid_residue_zero(M, K, b, c) -> bool | None:
+    r"""Whether the rigid-body modes' residue is exactly 0 by structure, from the matrices.
+
+    Where K is a spring network (:func:`spring_network`), the rigid-body modes
+    span the indicators :math:`\mathbf 1_g` of its groups without a spring to
+    ground (exactly, whatever the ratios: :func:`modes_of`), so their residue is
+    exactly 0 when :math:`c^T \mathbf 1_g = 0` for every such group, or
+    :math:`b^T \mathbf 1_g = 0` for every one, or (M diagonal: the groups'
+    modes are M-orthogonal) one of the two in each group. The sums are exact
+    (``math.fsum`` is correctly rounded, so it is 0 only for an exact 0), after
+    the weights' entries within eps of their largest are taken as zero
+    (:func:`_rounding_zeroed`). Weights of 0.1, 0.2 and -0.3 do not sum to 0 in
+    binary: their exact residue is about 1e-17 of the others', and a zero pair
+    lies that close to S = 0.
+
+    Returns
+    -------
+    bool or None
+        True: exactly 0 (b or c is orthogonal to the rigid-body modes); False:
+        not provably 0; None: no rigid-body mode, or K is not a spring network
+        (its rigid-body modes are not known by structure).
+    """
+    M = np.asarray(M, dtype=float)
+    K = np.ascontiguousarray(K, dtype=float)
+    free = _free_groups(K.tobytes(), K.shape[0])  # once per K (a placement scan asks for every pair)
+    if not free:
+        return None
+    b = _rounding_zeroed(np.asarray(b, dtype=float).ravel())
+    c = _rounding_zeroed(np.asarray(c, dtype=float).ravel())
+    zb = [math.fsum(b[g].tolist()) == 0.0 for g in free]
+    zc = [math.fsum(c[g].tolist()) == 0.0 for g in free]
+    if all(zb) or all(zc):
+        return True
+    diagonal = not np.any(M - np.diag(np.diag(M)))
+    return bool(diagonal and all(x or y for x, y in zip(zb, zc)))
+
+
+def _markov_bound(k, n: int, size):
+    """The rounding bound of the Markov parameter h_k of n DoFs whose product of absolute values is ``size`` (:data:`MARKOV_MULTIPLE`)."""
+    return MARKOV_MULTIPLE * (k + 2) * n * np.finfo(float).eps * size
+
+
+def first_markov_decided(masses, b, c, *, margin: float = 1.0) -> np.ndarray:
+    r"""Where :func:`structural_relative_degree` finds r = 0 with ``margin`` to spare, for many diagonal-M models at once.
+
+    :math:`h_0 = c^T M^{-1} b = \sum_i c_i b_i / m_i` against ``margin`` times
+    its rounding bound, the weights' entries within eps of their largest taken
+    as zero, as there: rows where this holds have r = 0 in the slow way too
+    (the two differ by a few ulp of the bound at most).
+
+    Parameters
+    ----------
+    masses : (n, d) array, kg (the diagonal of M per row)
+    b, c : (n, d) arrays, actuator and sensor weights
+    margin : float
+
+    Returns
+    -------
+    (n,) bool ndarray
+    """
+    m = np.asarray(masses, dtype=float)
+    with np.errstate(all="ignore"):
+        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
+        v = b / m
+        h = np.sum(c * v, axis=-1)
+        size = np.sum(np.abs(c) * np.abs(v), axis=-1)
+        return np.abs(h) > margin * _markov_bound(0, m.shape[-1], size)
+
+
 def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, str | None]:
     r"""The relative degree r of :math:`c^T (K + S M)^{-1} b` in S, from the matrices: ``(r, h_r, None)`` or ``(None, None, reason)``.
 
@@ -1517,10 +1716,7 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
     n = b.size
     eps = float(np.finfo(float).eps)
     with np.errstate(all="ignore"):
-        # entries at most eps of their scale are rounding of the inputs (a linearised sensor's
-        # -2e-17 beside weights of 1): taken as zero, as the coefficient tests take them
-        b = np.where(np.abs(b) <= eps * float(np.max(np.abs(b), initial=0.0)), 0.0, b)
-        c = np.where(np.abs(c) <= eps * float(np.max(np.abs(c), initial=0.0)), 0.0, c)
+        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
         d = np.sqrt(np.abs(np.diag(K)))
         K = np.where((np.abs(K) <= eps * np.outer(d, d)) & ~np.eye(n, dtype=bool), 0.0, K)
         if np.count_nonzero(M - np.diag(np.diag(M))) == 0 and np.all(np.diag(M) > 0):
@@ -1539,12 +1735,12 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
                 return None, None, None
             if size == 0.0:
                 pass  # structurally zero
-            elif abs(h) > MARKOV_MULTIPLE * (k + 2) * n * eps * size:
+            elif abs(h) > _markov_bound(k, n, size):
                 return k, h * top_all, None
             else:
                 return None, None, (
                     f"double precision cannot decide N(S)'s degree: the Markov parameter h_{k} = {h:.3g} "
-                    f"is within rounding ({MARKOV_MULTIPLE * (k + 2) * n * eps * size:.2g}) of zero, so whether "
+                    f"is within rounding ({_markov_bound(k, n, size):.2g}) of zero, so whether "
                     "N(S) has a zero pair at large |S| is open; rescale the masses, springs or weights, "
                     "or use a point actuator and sensor"
                 )
@@ -1611,6 +1807,13 @@ class ModalModel:
         Why double precision cannot decide N(S)'s degree from the matrices (a
         Markov parameter within its rounding bound of zero); :meth:`undecided`
         reports it. None: decided, or not known.
+    rigid_residue_zero : bool or None
+        Whether the rigid-body modes' residue is exactly 0 by the matrices'
+        structure (:func:`rigid_residue_zero`): False (not provably 0) makes a
+        model whose rigid-body mode :meth:`minimal` drops as zero to rounding
+        undecided (:meth:`undecided`: the exact residue may be 1e-21, with a
+        zero pair that near S = 0). None: not known (no matrices, or K not a
+        spring network).
 
     Construction sorts the modes by frequency and makes the arrays read-only.
     Models from :meth:`from_matrices` and :meth:`from_modes` carry both
@@ -1626,6 +1829,7 @@ class ModalModel:
     relative_degree: int | None = None
     leading_markov: float | None = None
     degree_undecided: str | None = None
+    rigid_residue_zero: bool | None = None
 
     def __post_init__(self):
         om = np.atleast_1d(np.asarray(self.omegas, dtype=float))
@@ -1702,9 +1906,61 @@ class ModalModel:
             if not np.all(np.isfinite(arr)):
                 raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
+        tree = spring_tree(M, K)
+        model = cls.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_tree_residues(tree, b, c)
+        return model.with_structure(tree, b, c)
+
+    def with_tree_residues(self, tree: SpringTree | None, b, c) -> "ModalModel":
+        """This model with the spring tree's residues (:func:`tree_residues`) for the modes rounding leaves at zero.
+
+        A mode whose residue is within :data:`ROUNDING_MULTIPLE` of its rounding
+        bound (:attr:`residue_errors`) would cancel as zero to rounding; where the
+        tree's products decide its residue nonzero (beyond the same multiple of
+        their own bound), that residue and bound replace the eigen-solve's, so the
+        mode and its zero stay (a light mass's stiff mode observable to 1e-15 of its
+        scale, its zero 1e-8 of its frequency squared from its pole). Every other
+        mode keeps its bits. Point weights on both sides are left to
+        :meth:`with_structure` (their zeros are exact); so are models without a
+        tree or rounding bounds.
+
+        Parameters
+        ----------
+        tree : SpringTree or None
+            :func:`spring_tree` of the model's M and K.
+        b, c : (n,) arrays
+            The actuator and sensor weights the model was built with.
+        """
+        b = np.asarray(b, dtype=float).ravel()
+        c = np.asarray(c, dtype=float).ravel()
+        if tree is None or self.residue_errors is None or (_point(b) is not None and _point(c) is not None):
+            return self
+        al, er = self.residues, self.residue_errors
+        weak = np.abs(al) <= ROUNDING_MULTIPLE * er
+        if not weak.any():
+            return self
+        got = tree_residues(tree, self.omegas, b, c)
+        if got is None:
+            return self
+        ra, re = got
+        with np.errstate(invalid="ignore"):
+            better = weak & np.isfinite(ra) & np.isfinite(re) & (np.abs(ra) > ROUNDING_MULTIPLE * re)
+        if not better.any():
+            return self
+        return replace(self, residues=np.where(better, ra, al), residue_errors=np.where(better, re, er))
+
+    def with_matrices(self, M, K, b, c) -> "ModalModel":
+        """This model with what its matrices decide beyond the modes: N(S)'s degree and the rigid-body residue.
+
+        :attr:`relative_degree`, :attr:`leading_markov` and :attr:`degree_undecided`
+        from :func:`structural_relative_degree`, :attr:`rigid_residue_zero` from
+        :func:`rigid_residue_zero`: what :meth:`from_matrices` adds to
+        :meth:`from_modes`, for a model whose modes were solved elsewhere (a
+        sweep's batched chains, a placement scan's one solve). ``M`` (kg),
+        ``K`` (N/m), ``b``, ``c`` as in :meth:`from_matrices`.
+        """
         r, h, why = structural_relative_degree(M, K, b, c)
-        model = replace(cls.from_modes(omegas, phi, b, c), relative_degree=r, leading_markov=h, degree_undecided=why)
-        return model.with_structure(spring_tree(M, K), b, c)
+        return replace(self, relative_degree=r, leading_markov=h, degree_undecided=why,
+                       rigid_residue_zero=rigid_residue_zero(M, K, b, c))
 
     def with_structure(self, tree: SpringTree | None, b, c) -> "ModalModel":
         r"""This model with :attr:`structural_roots` from a spring tree, where the structure decides them.
@@ -1880,7 +2136,7 @@ class ModalModel:
             self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
             relative_degree=self.relative_degree if fits else None,
             leading_markov=self.leading_markov if fits else None,
-            degree_undecided=self.degree_undecided,
+            degree_undecided=self.degree_undecided, rigid_residue_zero=self.rigid_residue_zero,
         )
 
     def __getstate__(self):
@@ -2035,6 +2291,15 @@ class ModalModel:
         if self.degree_undecided is not None:
             return self.degree_undecided
         m = self.minimal() if minimal is None else minimal
+        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not m.has_rigid_body_mode:
+            rigid = self.omegas == 0.0
+            a = math.fsum(self.residues[rigid].tolist())
+            bound = ROUNDING_MULTIPLE * math.fsum(self.residue_errors[rigid].tolist())
+            return (f"double precision cannot decide whether the rigid-body mode cancels: its residue {a:.3g} is "
+                    f"within rounding ({bound:.2g}) of zero, but the actuator and sensor weights are not "
+                    "orthogonal to it (neither sums to exactly 0 over the free masses), so a zero pair near "
+                    "S = 0 is open; make the weights sum to exactly 0 (binary fractions such as 0.5, -0.25) "
+                    "or clearly away from it")
         S = self.S_roots() if S_roots is None else S_roots
         return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
 
