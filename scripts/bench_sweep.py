@@ -106,17 +106,9 @@ def load() -> str:
 
 def tree_cpu() -> dict[int, float]:
     """CPU seconds (user + system) of this process and each live descendant, by pid."""
-    import psutil
+    from bench_validate import process_cpu
 
-    me = psutil.Process()
-    out = {}
-    for p in [me, *me.children(recursive=True)]:
-        try:
-            t = p.cpu_times()
-            out[p.pid] = t.user + t.system
-        except psutil.Error:
-            pass
-    return out
+    return process_cpu(me_too=True)
 
 
 def cpu_since(before: dict[int, float]) -> float:

@@ -225,12 +225,14 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def live_children_cpu() -> dict[int, float]:
-    """CPU seconds of each live child process (a kept pool's workers, not yet waited for), by pid."""
+def process_cpu(*, me_too: bool = False) -> dict[int, float]:
+    """CPU seconds (user + system) of each live descendant process (a kept pool's workers, not yet
+    waited for), and of this process with ``me_too``, by pid."""
     import psutil
 
+    me = psutil.Process()
     out = {}
-    for p in psutil.Process().children(recursive=True):
+    for p in [me, *me.children(recursive=True)] if me_too else me.children(recursive=True):
         try:
             t = p.cpu_times()
             out[p.pid] = t.user + t.system
@@ -242,9 +244,9 @@ def live_children_cpu() -> dict[int, float]:
 @contextlib.contextmanager
 def cpu_meter(out: list):
     """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block."""
-    c0, live0 = cpu_seconds(), live_children_cpu()
+    c0, live0 = cpu_seconds(), process_cpu()
     yield
-    live1 = live_children_cpu()
+    live1 = process_cpu()
     out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items()))
 
 

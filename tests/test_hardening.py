@@ -353,6 +353,17 @@ def _running(pid: int) -> bool:
     return stat[stat.rindex(")") + 2] not in "ZX"  # a zombie has exited (only its parent has not reaped it)
 
 
+def assert_workers_exited(workers: list[int], what: str) -> None:
+    """Wait for ``workers`` to notice their parent is gone; kill and fail on any still running."""
+    deadline = time.monotonic() + 10  # a worker checks its parent every 0.5 s
+    while any(_running(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    orphans = [w for w in workers if _running(w)]
+    for w in orphans:
+        os.kill(w, signal.SIGKILL)
+    assert not orphans, f"{what} {orphans} outlived their killed parent"
+
+
 def test_sigkill_of_a_sweep_leaves_no_orphaned_workers_and_resumes(tmp_path):
     study = write(tmp_path / "k.toml", 'name = "k"\nchunk_size = 2000\n' + BASE
                   + "[vary]\ncount = 400000\nseed = 3\nm2 = { uniform = [1.0, 2.0] }\nc1 = { uniform = [-1.0, 1.0] }\n")
@@ -368,13 +379,7 @@ def test_sigkill_of_a_sweep_leaves_no_orphaned_workers_and_resumes(tmp_path):
         time.sleep(0.005)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    deadline = time.monotonic() + 10  # a worker checks its parent every 0.5 s
-    while any(_running(w) for w in workers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    orphans = [w for w in workers if _running(w)]
-    for w in orphans:
-        os.kill(w, signal.SIGKILL)
-    assert not orphans, f"workers {orphans} outlived their killed parent"
+    assert_workers_exited(workers, "workers")
     res = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=120)
     assert res.returncode == 0, res.stderr  # the killed run's lock died with it
     assert verify_folder(out).healthy

@@ -331,7 +331,7 @@ def test_a_killed_parent_leaves_no_pool_workers(tmp_path):
     import sys
     import time
 
-    from test_hardening import _running
+    from test_hardening import _running, assert_workers_exited
 
     script = tmp_path / "hold.py"
     script.write_text(
@@ -355,13 +355,7 @@ def test_a_killed_parent_leaves_no_pool_workers(tmp_path):
     assert len(workers) == 2 and all(_running(w) for w in workers)  # alive between calls, held by the pool
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    deadline = time.monotonic() + 10  # a worker checks its parent every 0.5 s
-    while any(_running(w) for w in workers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    orphans = [w for w in workers if _running(w)]
-    for w in orphans:
-        os.kill(w, signal.SIGKILL)
-    assert not orphans, f"pool workers {orphans} outlived their killed parent"
+    assert_workers_exited(workers, "pool workers")
 
 
 def test_the_reduction_memo_equals_computing_it_afresh():
