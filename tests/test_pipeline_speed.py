@@ -373,3 +373,27 @@ def test_the_reduction_memo_equals_computing_it_afresh():
                                                                       if k not in set(fresh[5].tolist()) for i in g]]))
     back = pickle.loads(pickle.dumps(m))
     assert "_reduce_memo" not in back.__dict__ and "_reduce_memo" in m.__dict__
+
+
+def test_special_values_and_closed_form_of_one_row_equal_a_column_of_rows():
+    """paper_view takes one row's special values and structure, paper_views a column's: the same bits.
+
+    A numpy scalar's ``x ** 2`` is libm's pow, an array's is x * x; they differ by an ulp on
+    about 1 row in 500 (the bench's chain m2 = 5.52, k12 = 250 gave re-join 3.001409695663662
+    against ...6616), so the formulas take products. On these 20,000 random rows the old form's
+    re-join alone differed on 17.
+    """
+    from physzeros.algebra.paper import classify_closed_form, special_values, special_values_array
+
+    rng = np.random.default_rng(12)
+    n = 20_000
+    kappa = -(10.0 ** rng.uniform(-3, 3, n)) * np.where(rng.random(n) < 0.8, 1.0, -1.0)
+    eta = rng.uniform(0.01, 0.99, n)
+    alpha_v = rng.normal(size=n) * 10.0 ** rng.uniform(-2, 2, n)
+    col = special_values_array(kappa, eta)
+    codes = classify_closed_form(kappa, eta, alpha_v)
+    for i in range(n):
+        one = special_values(float(kappa[i]), float(eta[i]))
+        want = tuple(None if np.isnan(v[i]) else float(v[i]) for v in col)
+        assert one == want, (i, one, want)
+        assert int(classify_closed_form(float(kappa[i]), float(eta[i]), float(alpha_v[i]))) == int(codes[i]), i

@@ -227,8 +227,11 @@ def special_values_array(kappa, eta) -> tuple[np.ndarray, np.ndarray, np.ndarray
     e2 = eta * eta
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.sqrt(np.where(neg, -kappa, 0.0))
-        brk = np.where(neg, (1 - e2) / (eta + r) ** 2, np.nan)
-        rej = np.where(neg & (eta != r), (1 - e2) / (eta - r) ** 2, np.nan)
+        # products, not ``** 2``: a numpy scalar's power is libm's pow, which can differ from x * x by
+        # an ulp, while an array's is x * x; so one row and a column of rows give the same bits
+        p, q = eta + r, eta - r
+        brk = np.where(neg, (1 - e2) / (p * p), np.nan)
+        rej = np.where(neg & (eta != r), (1 - e2) / (q * q), np.nan)
         trans = np.where(kappa != -1.0, -1.0 / (1.0 + kappa), np.nan)
     return brk, rej, trans
 
@@ -270,7 +273,8 @@ def boundary_functions(kappa, eta, alpha_v) -> dict[str, np.ndarray]:
 def paper_coefficients(kappa, eta, alpha_v, omega_v=1.0):
     """``(a, b, c)`` of N(S) = a S^2 + b S + c in the paper's normalisation (alpha_R = 1), vectorised."""
     a = 1.0 + alpha_v * (1.0 + kappa)
-    b = omega_v**2 * (alpha_v * (kappa + eta**2) + (1.0 + eta**2))
+    e2 = eta * eta  # products, not ** 2: the same bits for scalars and arrays (special_values_array)
+    b = (omega_v * omega_v) * (alpha_v * (kappa + e2) + (1.0 + e2))
     c = eta**2 * omega_v**4 * np.ones_like(a)
     return a, b, c
 
@@ -279,7 +283,8 @@ def degree_zero(a, kappa, eta, alpha_v):
     """Whether a counts as zero, and the scale b is judged on, as :func:`physzeros.algebra.modal.numerator_coefficients` judges them."""
     alpha_u = kappa * alpha_v
     a_zero = np.abs(a) <= DEGREE_RTOL * (1.0 + np.abs(alpha_u) + np.abs(alpha_v))
-    b_scale = (1.0 + eta**2) + np.abs(alpha_u) + np.abs(alpha_v) * eta**2  # / omega_v^2
+    e2 = eta * eta  # a product, not ** 2 (special_values_array)
+    b_scale = (1.0 + e2) + np.abs(alpha_u) + np.abs(alpha_v) * e2  # / omega_v^2
     return a_zero, b_scale
 
 
