@@ -859,6 +859,47 @@ def spring_network(K: np.ndarray, *, rtol: float = NETWORK_RTOL):
     return edges, grounds
 
 
+def _finite_network(K: np.ndarray, rtol: float = NETWORK_RTOL):
+    """:func:`spring_network` of a K known to be finite, in Python floats: the same answer bit for bit.
+
+    Every test there is one IEEE operation on doubles (a sum, a product, a
+    correctly rounded square root, a comparison), which Python's floats do
+    exactly as numpy's scalars; ``allclose`` with ``rtol=0`` on finite entries
+    is ``|K - K^T| <= atol``. :meth:`ModalModel.from_matrices` builds a
+    3-mass chain's network with it once (numpy's calls on 3 x 3 arrays cost
+    more than the arithmetic); tests/test_modal_fast.py holds it to its twin.
+    """
+    rows = K.tolist()
+    n = len(rows)
+    d = [rows[i][i] for i in range(n)]
+    atol = rtol * max(max((abs(x) for x in d), default=0.0), 1e-300)
+    if any(x < 0 for x in d) or any(abs(rows[i][j] - rows[j][i]) > atol for i in range(n) for j in range(n)):
+        return None
+    edges, grounds, weak = [], [], []
+    for i in range(n):
+        for j in range(i + 1, n):
+            kij = 0.5 * (rows[i][j] + rows[j][i])
+            tol = rtol * math.sqrt(d[i] * d[j])
+            if kij > tol:
+                return None
+            if kij < -tol:
+                edges.append((i, j, -kij))
+            elif kij < 0.0:
+                weak.append((i, j, -kij))
+    if weak:  # as in spring_network
+        rest = [d[i] - sum(k for a, b, k in edges if i in (a, b)) for i in range(n)]
+        ulp = 8.0 * n * float(np.finfo(float).eps)
+        edges += [(i, j, k) for i, j, k in weak if rest[i] > ulp * d[i] and rest[j] > ulp * d[j]]
+        edges.sort()
+    for i in range(n):
+        g = d[i] - sum(k for a, b, k in edges if i in (a, b))
+        if g < -rtol * d[i]:
+            return None
+        if g > rtol * d[i]:
+            grounds.append((i, g))
+    return edges, grounds
+
+
 def _components(n: int, edges) -> list[list[int]]:
     parent = list(range(n))
 
@@ -959,11 +1000,18 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
     ModelError
         M not positive definite, K with a negative eigenvalue.
     """
+    return _modes_of(M, K, rigid_rtol, spring_network(K))
+
+
+def _modes_of(M: np.ndarray, K: np.ndarray, rigid_rtol: float, net, *,
+              finite: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`modes_of` with K's :func:`spring_network` ``net`` given (computed once by :meth:`ModalModel.from_matrices`);
+    ``finite``: M and K are known finite (eigh's own check is skipped; the same numbers)."""
     import scipy.linalg
 
     n = M.shape[0]
     try:
-        lam, phi = scipy.linalg.eigh(K, M)
+        lam, phi = scipy.linalg.eigh(K, M, check_finite=not finite)
     except np.linalg.LinAlgError:
         raise ModelError("the mass matrix is not positive definite: every DoF needs a positive mass") from None
     except ValueError as exc:  # pragma: no cover - inputs are checked finite by the caller
@@ -973,7 +1021,6 @@ def modes_of(M: np.ndarray, K: np.ndarray, *, rigid_rtol: float = RIGID_RTOL) ->
             "the eigen-solve overflows double precision: masses or springs too large or too small "
             "(e.g. 1e308); rescale the units"
         )
-    net = spring_network(K)
     if net is None:
         scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
         rigid = np.abs(lam) <= rigid_rtol * scale
@@ -1054,9 +1101,14 @@ def spring_tree(M: np.ndarray, K: np.ndarray) -> SpringTree | None:
     d = np.diag(M).copy()
     if np.any(M - np.diag(d)) or np.any(d <= 0):
         return None
-    net = spring_network(K)
+    return _tree_of(d, spring_network(K))
+
+
+def _tree_of(d: np.ndarray, net) -> SpringTree | None:
+    """The :class:`SpringTree` of masses ``d`` (kg, a diagonal M's) and a spring network ``net``, or None (no network, a loop)."""
     if net is None:
         return None
+    n = d.size
     edges, grounds = net
     if len(edges) != n - len(_components(n, edges)):
         return None  # a loop
@@ -1564,20 +1616,51 @@ def _rounding_of_residues(omegas: np.ndarray, scales: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(err), err, np.finfo(float).max)
 
 
-def rounding_of_modes(omegas, x, y, row_c, row_b) -> tuple[np.ndarray, np.ndarray]:
+def rounding_of_modes(omegas, x, y, row_c, row_b, *, small: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``(residue_scales, residue_errors)`` of modes with sensor and actuator factors ``x``, ``y``.
 
     The one home of the rule :meth:`ModalModel.from_modes` states:
     ``scale_i = max(X |y_i|, Y |x_i|)`` with ``X = row_c`` (the sum of
     ``|c_j|`` times the norm of row j of the mode shapes) and ``Y = row_b``,
     and the rounding bound of :func:`_rounding_of_residues`. Works along the
-    last axis, with ``row_c``, ``row_b`` of shape ``(...)`` or ``(..., 1)``.
+    last axis, with ``row_c``, ``row_b`` of shape ``(...)`` or ``(..., 1)``. ``small``: one model's
+    bounds in Python floats where it has few modes (:func:`_rounding_of_few`; the same bits).
     """
     X = np.asarray(row_c, dtype=float)
     Y = np.asarray(row_b, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         scales = np.maximum(X * np.abs(y), Y * np.abs(x))
+    if small:
+        few = _rounding_of_few(omegas, scales)
+        if few is not None:
+            return scales, few
     return scales, _rounding_of_residues(omegas, scales)
+
+
+def _rounding_of_few(omegas, scales) -> np.ndarray | None:
+    """:func:`_rounding_of_residues` of one model of 2 to 8 modes in Python floats, or None (another shape, or
+    frequencies whose squares overflow): the same IEEE operations one by one (x * x, |a - b| / (a + b), min, the
+    bound's products in numpy's order), so the same bits (tests/test_modal_fast.py); numpy's calls on 3-element
+    arrays cost more than the arithmetic."""
+    om, sc = np.asarray(omegas, dtype=float), np.asarray(scales, dtype=float)
+    n = om.shape[-1]
+    if om.ndim != 1 or sc.shape != om.shape or not 2 <= n <= 8:
+        return None
+    lam = [w * w for w in om.tolist()]
+    if not all(math.isfinite(v) for v in lam):
+        return None
+    k = 2.0 * n * float(np.finfo(float).eps)
+    big = float(np.finfo(float).max)
+    out = []
+    for i, s in enumerate(sc.tolist()):
+        gap = 1.0
+        for j in range(n):
+            if j != i:
+                tot = lam[i] + lam[j]
+                gap = min(gap, abs(lam[i] - lam[j]) / tot if tot > 0 else 1.0)
+        e = k * s / gap if gap != 0.0 else math.inf
+        out.append(e if math.isfinite(e) else big)
+    return np.array(out, dtype=float)
 
 
 #: A Markov parameter h_k is nonzero when it exceeds this multiple of its rounding
@@ -1607,8 +1690,11 @@ def _rounding_zeroed(v: np.ndarray) -> np.ndarray:
 @functools.lru_cache(maxsize=4)  # keys are K's bytes: a few models' worth
 def _free_groups(K_bytes: bytes, n: int) -> tuple[list[int], ...] | None:
     """The groups of DoFs without a spring to ground of the spring network K (given as its bytes), or None."""
-    K = np.frombuffer(K_bytes, dtype=float).reshape(n, n)
-    net = spring_network(K)
+    return _free_of(n, spring_network(np.frombuffer(K_bytes, dtype=float).reshape(n, n)))
+
+
+def _free_of(n: int, net) -> tuple[list[int], ...] | None:
+    """The groups of DoFs without a spring to ground of a spring network ``net`` on n DoFs, or None (no network)."""
     if net is None:
         return None
     edges, grounds = net
@@ -1644,12 +1730,17 @@ def rigid_residue_zero(M, K, b, c) -> bool | None:
         return None
     b = _rounding_zeroed(np.asarray(b, dtype=float).ravel())
     c = _rounding_zeroed(np.asarray(c, dtype=float).ravel())
-    zb = [math.fsum(b[g].tolist()) == 0.0 for g in free]
-    zc = [math.fsum(c[g].tolist()) == 0.0 for g in free]
+    return _rigid_zero(free, b.tolist(), c.tolist(), lambda: not np.any(M - np.diag(np.diag(M))))
+
+
+def _rigid_zero(free, b: list, c: list, diagonal) -> bool:
+    """:func:`rigid_residue_zero`'s test on its (nonempty) free groups, weights ``b``, ``c`` already
+    rounding-zeroed (lists of floats), ``diagonal()`` whether M is diagonal (asked only when needed)."""
+    zb = [math.fsum([b[i] for i in g]) == 0.0 for g in free]
+    zc = [math.fsum([c[i] for i in g]) == 0.0 for g in free]
     if all(zb) or all(zc):
         return True
-    diagonal = not np.any(M - np.diag(np.diag(M)))
-    return bool(diagonal and all(x or y for x, y in zip(zb, zc)))
+    return bool(diagonal() and all(x or y for x, y in zip(zb, zc)))
 
 
 def _markov_bound(k, n: int, size):
@@ -1713,13 +1804,22 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
     K = np.asarray(K, dtype=float)
     b = np.asarray(b, dtype=float).ravel()
     c = np.asarray(c, dtype=float).ravel()
+    with np.errstate(all="ignore"):
+        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
+        diagonal = bool(np.count_nonzero(M - np.diag(np.diag(M))) == 0 and np.all(np.diag(M) > 0))
+    return _relative_degree(M, K, b, c, diagonal)
+
+
+def _relative_degree(M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray,
+                     diagonal: bool) -> tuple[int | None, float | None, str | None]:
+    """:func:`structural_relative_degree` of weights ``b``, ``c`` already rounding-zeroed, ``diagonal``:
+    whether M is diagonal with positive masses (what :meth:`ModalModel.from_matrices` knows already)."""
     n = b.size
     eps = float(np.finfo(float).eps)
     with np.errstate(all="ignore"):
-        b, c = _rounding_zeroed(b), _rounding_zeroed(c)
         d = np.sqrt(np.abs(np.diag(K)))
         K = np.where((np.abs(K) <= eps * np.outer(d, d)) & ~np.eye(n, dtype=bool), 0.0, K)
-        if np.count_nonzero(M - np.diag(np.diag(M))) == 0 and np.all(np.diag(M) > 0):
+        if diagonal:
             Minv = np.diag(1.0 / np.diag(M))
         else:
             try:
@@ -1750,6 +1850,46 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
             v, w = (A @ v) / top, (absA @ w) / top
             top_all *= top
     return None, None, None
+
+
+def _checked_matrices(M, K, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(M, K, b, c)`` of :meth:`ModalModel.from_matrices` as float arrays, or its ModelError (shapes, non-finite entries)."""
+    M = np.asarray(M, dtype=float)
+    K = np.asarray(K, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    c = np.asarray(c, dtype=float).ravel()
+    n = M.shape[0] if M.ndim == 2 else -1
+    if M.shape != (n, n) or K.shape != (n, n) or b.shape != (n,) or c.shape != (n,):
+        raise ModelError(
+            f"matrices must be M (n,n), K (n,n), b (n,), c (n,); got {M.shape}, {K.shape}, {b.shape}, {c.shape}"
+        )
+    for name, arr in (("mass matrix M", M), ("stiffness matrix K", K), ("actuator weights b", b), ("sensor weights c", c)):
+        if not np.isfinite(arr).all():
+            raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
+    return M, K, b, c
+
+
+def _zeroed_weights(v: np.ndarray) -> np.ndarray:
+    """:func:`_rounding_zeroed` of one finite 1-D weight vector in Python floats (the same bits: one product, comparisons)."""
+    vl = v.tolist()
+    top = float(np.finfo(float).eps) * max([0.0, *map(abs, vl)])
+    return np.array([0.0 if abs(x) <= top else x for x in vl], dtype=float)
+
+
+def _residues_of_modes(omegas: np.ndarray, phi, b, c, *, small: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(residues, residue_scales, residue_errors)`` of :meth:`ModalModel.from_modes`, or its ModelError (overflow);
+    ``small``: the rounding bounds of a few modes in Python floats (:func:`_rounding_of_few`, the same bits)."""
+    phi = np.asarray(phi, dtype=float)
+    b = np.asarray(b, dtype=float).ravel()
+    c = np.asarray(c, dtype=float).ravel()
+    with np.errstate(over="ignore", invalid="ignore"):
+        x, y = c @ phi, b @ phi
+        residues = x * y
+        rows = np.sqrt(np.add.reduce(phi * phi, axis=1))  # sqrt(diag(M^-1)): np.linalg.norm(phi, axis=1)'s own steps
+        scales, errors = rounding_of_modes(omegas, x, y, float(np.abs(c) @ rows), float(np.abs(b) @ rows), small=small)
+    if not (np.isfinite(residues).all() and np.isfinite(scales).all()):
+        raise ModelError(_OVERFLOW.replace("N(S) overflows", "the residues overflow"))
+    return residues, scales, errors
 
 
 @dataclass(frozen=True)
@@ -1838,9 +1978,9 @@ class ModalModel:
             raise InputError(
                 f"omegas and residues must be 1-D of one length, got shapes {om.shape} and {al.shape}"
             )
-        if not (np.all(np.isfinite(om)) and np.all(np.isfinite(al))):
+        if not (np.isfinite(om).all() and np.isfinite(al).all()):
             raise InputError("omegas and residues must be finite: got NaN or infinity")
-        if np.any(om < 0):
+        if (om < 0).any():
             raise InputError(f"omegas must be >= 0 rad/s, got {om[om < 0][0]!r}")
         order = np.argsort(om, kind="stable")
         object.__setattr__(self, "omegas", _readonly(om[order]))
@@ -1850,7 +1990,7 @@ class ModalModel:
             if v is None:
                 continue
             v = np.atleast_1d(np.asarray(v, dtype=float))
-            if v.shape != om.shape or not np.all(np.isfinite(v)) or np.any(v < 0):
+            if v.shape != om.shape or not np.isfinite(v).all() or (v < 0).any():
                 raise InputError(f"{field} must be finite, >= 0 and one per mode ({om.size}), got {v!r}")
             object.__setattr__(self, field, _readonly(v[order]))
         if self.structural_roots is not None:
@@ -1893,18 +2033,29 @@ class ModalModel:
             M not positive definite, K not positive semi-definite, bad shapes,
             non-finite numbers, or residues that overflow double precision.
         """
-        M = np.asarray(M, dtype=float)
-        K = np.asarray(K, dtype=float)
-        b = np.asarray(b, dtype=float).ravel()
-        c = np.asarray(c, dtype=float).ravel()
-        n = M.shape[0] if M.ndim == 2 else -1
-        if M.shape != (n, n) or K.shape != (n, n) or b.shape != (n,) or c.shape != (n,):
-            raise ModelError(
-                f"matrices must be M (n,n), K (n,n), b (n,), c (n,); got {M.shape}, {K.shape}, {b.shape}, {c.shape}"
-            )
-        for name, arr in (("mass matrix M", M), ("stiffness matrix K", K), ("actuator weights b", b), ("sensor weights c", c)):
-            if not np.all(np.isfinite(arr)):
-                raise ModelError(f"the {name} has NaN or infinite entries: every mass, spring and weight must be finite")
+        M, K, b, c = _checked_matrices(M, K, b, c)
+        # K's spring network once (modes_of, the tree and the rigid-body groups each asked for it), the
+        # checks on 3 x 3 arrays in Python floats and one construction: the twin's bits (_from_matrices_twin)
+        net = _finite_network(K)
+        omegas, phi = _modes_of(M, K, rigid_rtol, net, finite=True)
+        rows = M.tolist()
+        n = len(rows)
+        off_zero = all(rows[i][j] == 0.0 for i in range(n) for j in range(n) if i != j)
+        diagonal = off_zero and all(rows[i][i] > 0 for i in range(n))
+        tree = _tree_of(np.diag(M).copy(), net) if diagonal else None
+        residues, scales, errors = _residues_of_modes(omegas, phi, b, c, small=True)
+        bz, cz = _zeroed_weights(b), _zeroed_weights(c)
+        r, h, why = _relative_degree(M, K, bz, cz, diagonal)
+        free = _free_of(n, net)
+        rigid = _rigid_zero(free, bz.tolist(), cz.tolist(), lambda: off_zero) if free else None
+        model = cls(omegas, residues, scales, errors, relative_degree=r, leading_markov=h, degree_undecided=why,
+                    rigid_residue_zero=rigid)
+        return model.with_tree_residues(tree, b, c).with_structure(tree, b, c)
+
+    @classmethod
+    def _from_matrices_twin(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> "ModalModel":
+        """:meth:`from_matrices` the slow way, each step from the public functions (its tested twin)."""
+        M, K, b, c = _checked_matrices(M, K, b, c)
         omegas, phi = modes_of(M, K, rigid_rtol=rigid_rtol)
         tree = spring_tree(M, K)
         model = cls.from_modes(omegas, phi, b, c).with_matrices(M, K, b, c).with_tree_residues(tree, b, c)
@@ -2060,17 +2211,7 @@ class ModalModel:
             Residues or scales that overflow double precision.
         """
         omegas = np.asarray(omegas, dtype=float)
-        phi = np.asarray(phi, dtype=float)
-        b = np.asarray(b, dtype=float).ravel()
-        c = np.asarray(c, dtype=float).ravel()
-        with np.errstate(over="ignore", invalid="ignore"):
-            x, y = c @ phi, b @ phi
-            residues = x * y
-            rows = np.linalg.norm(phi, axis=1)  # sqrt(diag(M^-1))
-            scales, errors = rounding_of_modes(omegas, x, y, float(np.abs(c) @ rows), float(np.abs(b) @ rows))
-        if not (np.all(np.isfinite(residues)) and np.all(np.isfinite(scales))):
-            raise ModelError(_OVERFLOW.replace("N(S) overflows", "the residues overflow"))
-        return cls(omegas, residues, scales, errors)
+        return cls(omegas, *_residues_of_modes(omegas, phi, b, c))
 
     # ------------------------------------------------------------- properties
     @property
