@@ -8,7 +8,9 @@ row is a slow row, built as analyze builds it) on a side x side grid, one worker
 (``LocalExecutor(workers=1)``), CPU time from ``time.process_time``; the two paths alternate, and their
 Parquet tables must be equal (the same bits). The load average is printed beside every figure.
 
-Measured (2-core machine, load 1.1-1.6, side 16, 3 rounds): see the README's validate-depth part.
+Measured (2-core machine, load 0.9, side 16): per call 0.40 ms (twin) against 0.17 ms (2.35x; the twin already
+shares the cheaper Markov-parameter and construction steps; the code before this pass, in its own process, 0.43-0.45
+ms), and 2.46 against 2.24 CPU ms per configuration of the validate depth (best of 3, the tables equal).
 """
 
 from __future__ import annotations
@@ -51,8 +53,8 @@ def per_call(side: int, rounds: int) -> None:
                                      b=(1.0, 0.0, 0.0), c=(0.0, -0.1, 1.0)))
             for m2 in np.linspace(4.0, 12.0, side) for k12 in np.linspace(250.0, 400.0, side)]
     times: dict[str, list[float]] = {"twin": [], "fast": []}
-    for _ in range(rounds):
-        for name, f in (("twin", ModalModel._from_matrices_twin), ("fast", ModalModel.from_matrices)):
+    for r in range(rounds):
+        for name, f in (("twin", ModalModel._from_matrices_twin), ("fast", ModalModel.from_matrices))[:: 1 if r % 2 == 0 else -1]:
             t0 = time.perf_counter()
             for m in mats:
                 f(*m)
@@ -69,8 +71,9 @@ def validate_cpu(side: int, rounds: int) -> None:
         study.write_text(bench_sweep_validate().format(n1=side, n2=side))
         cpu: dict[str, list[float]] = {"twin": [], "fast": []}
         tables = {}
+        run_study(load_study(study), Path(tmp) / "warm", executor=LocalExecutor(workers=1), overwrite=True)  # imports, caches
         for r in range(rounds):
-            for name, method in (("twin", TWIN), ("fast", FAST)):
+            for name, method in (("twin", TWIN), ("fast", FAST))[:: 1 if r % 2 == 0 else -1]:  # alternating order
                 ModalModel.from_matrices = method  # type: ignore[method-assign]
                 try:
                     out = Path(tmp) / f"{name}{r}"

@@ -180,3 +180,31 @@ def test_rounding_of_few_is_rounding_of_residues():
         assert _rounding_of_few(om, sc).tobytes() == want.tobytes()
     assert _rounding_of_few(np.array([1e200, 2e200]), np.ones(2)) is None  # squares overflow: numpy's way
     assert _rounding_of_few(np.ones((2, 3)), np.ones((2, 3))) is None  # many models: numpy's way
+
+
+def test_rounding_couplings_in_python_floats_are_numpys():
+    from physzeros.algebra.modal import _without_rounding_couplings
+
+    rng = np.random.default_rng(21)
+    eps = np.finfo(float).eps
+    for t in range(300):
+        n = int(rng.integers(1, 9))
+        K = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-12, 12, (n, n))
+        if n > 1:
+            d = np.sqrt(abs(K[0, 0] * K[1, 1]))
+            K[0, 1] = -eps * d * rng.choice([1.0, 0.5, 2.0])  # on, below and above the threshold
+            K[1, 0] = -0.0
+        if t % 10 == 0:
+            K[0, 0] = [np.inf, np.nan, 1e300, 0.0, -1e-300, -np.inf, 1.0, 2.0, 3.0, 4.0][(t // 10) % 10]
+        with np.errstate(all="ignore"):
+            fast = _without_rounding_couplings(K, small=True)
+            want = _without_rounding_couplings(K, small=False)
+        assert fast.tobytes() == want.tobytes()
+
+
+def test_row_norms_are_linalg_norms():
+    # _residues_of_modes takes np.linalg.norm(phi, axis=1)'s own steps without its checks
+    rng = np.random.default_rng(2)
+    for n in range(1, 12):
+        for phi in (rng.standard_normal((n, n)), np.asfortranarray(rng.standard_normal((n, n))) * 1e-150):
+            assert np.sqrt(np.add.reduce(phi * phi, axis=1)).tobytes() == np.linalg.norm(phi, axis=1).tobytes()

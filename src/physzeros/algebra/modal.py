@@ -1810,15 +1810,31 @@ def structural_relative_degree(M, K, b, c) -> tuple[int | None, float | None, st
     return _relative_degree(M, K, b, c, diagonal)
 
 
+def _without_rounding_couplings(K: np.ndarray, *, small: bool = False) -> np.ndarray:
+    """K with its off-diagonal entries of at most eps sqrt(|K_ii K_jj|) set to 0 (:func:`structural_relative_degree`).
+
+    ``small``: entry by entry in Python floats (the same IEEE operations, so the same bits: tested), which
+    costs less than numpy's calls on a 3 x 3 K.
+    """
+    eps = float(np.finfo(float).eps)
+    n = K.shape[0]
+    if small and K.shape == (n, n):
+        rows = K.tolist()
+        d = [math.sqrt(abs(rows[i][i])) for i in range(n)]
+        return np.array([[0.0 if i != j and abs(x) <= eps * (d[i] * d[j]) else x for j, x in enumerate(row)]
+                         for i, row in enumerate(rows)], dtype=float).reshape(K.shape)
+    with np.errstate(all="ignore"):
+        dd = np.sqrt(np.abs(np.diag(K)))
+        return np.where((np.abs(K) <= eps * np.outer(dd, dd)) & ~np.eye(n, dtype=bool), 0.0, K)
+
+
 def _relative_degree(M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray,
                      diagonal: bool) -> tuple[int | None, float | None, str | None]:
     """:func:`structural_relative_degree` of weights ``b``, ``c`` already rounding-zeroed, ``diagonal``:
     whether M is diagonal with positive masses (what :meth:`ModalModel.from_matrices` knows already)."""
     n = b.size
-    eps = float(np.finfo(float).eps)
     with np.errstate(all="ignore"):
-        d = np.sqrt(np.abs(np.diag(K)))
-        K = np.where((np.abs(K) <= eps * np.outer(d, d)) & ~np.eye(n, dtype=bool), 0.0, K)
+        K = _without_rounding_couplings(K, small=n <= 8)
         if diagonal:
             Minv = np.diag(1.0 / np.diag(M))
         else:
@@ -1829,8 +1845,9 @@ def _relative_degree(M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray,
         A, absA = Minv @ K, np.abs(Minv) @ np.abs(K)
         v, w = Minv @ b, np.abs(Minv) @ np.abs(b)
         top_all = 1.0  # the product of the rescalings: h_k = (c @ v) * top_all
+        abs_c = np.abs(c)
         for k in range(n):
-            h, size = float(c @ v), float(np.abs(c) @ w)
+            h, size = float(c @ v), float(abs_c @ w)
             if not (math.isfinite(h) and math.isfinite(size)):
                 return None, None, None
             if size == 0.0:
@@ -1844,12 +1861,18 @@ def _relative_degree(M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray,
                     "N(S) has a zero pair at large |S| is open; rescale the masses, springs or weights, "
                     "or use a point actuator and sensor"
                 )
-            top = float(np.max(w)) if w.size else 0.0
+            top = float(w.max()) if w.size else 0.0
             if top == 0.0 or not math.isfinite(top):
                 return None, None, None
             v, w = (A @ v) / top, (absA @ w) / top
             top_all *= top
     return None, None, None
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` (a fresh array of this module's own) made read-only in place."""
+    a.flags.writeable = False
+    return a
 
 
 def _checked_matrices(M, K, b, c) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -1983,8 +2006,8 @@ class ModalModel:
         if (om < 0).any():
             raise InputError(f"omegas must be >= 0 rad/s, got {om[om < 0][0]!r}")
         order = np.argsort(om, kind="stable")
-        object.__setattr__(self, "omegas", _readonly(om[order]))
-        object.__setattr__(self, "residues", _readonly(al[order]))
+        object.__setattr__(self, "omegas", _frozen(om[order]))  # fancy indexing copies: no second copy
+        object.__setattr__(self, "residues", _frozen(al[order]))
         for field in ("residue_scales", "residue_errors"):
             v = getattr(self, field)
             if v is None:
@@ -1992,7 +2015,7 @@ class ModalModel:
             v = np.atleast_1d(np.asarray(v, dtype=float))
             if v.shape != om.shape or not np.isfinite(v).all() or (v < 0).any():
                 raise InputError(f"{field} must be finite, >= 0 and one per mode ({om.size}), got {v!r}")
-            object.__setattr__(self, field, _readonly(v[order]))
+            object.__setattr__(self, field, _frozen(v[order]))
         if self.structural_roots is not None:
             r = np.atleast_1d(np.asarray(self.structural_roots, dtype=complex))
             if r.ndim != 1 or not np.all(np.isfinite(r)):
