@@ -85,7 +85,7 @@ c1 = {{ linspace = [-0.5, 0.5, {n2}] }}
 VALIDATE = """\
 name = "bench-validate"
 depth = "validate"
-chunk_size = 32
+chunk_size = {chunk}
 [base]
 masses = [1.0, 8.0, 1.0]
 k12 = 324.0
@@ -130,6 +130,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", type=int, default=2_000_000, help="analytic configurations (end to end)")
     ap.add_argument("--validate-configs", type=int, default=512)
+    ap.add_argument("--validate-chunk", type=int, default=32,
+                    help="chunk size of the validate study (32: enough chunks for 2 workers on 512 configurations; "
+                         "a study's default is 64)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved local/dask rounds of the validate study")
@@ -215,7 +218,7 @@ def main() -> None:
     # 4. validate: simulate (MuJoCo, a chunk at once), identify, compare
     v_file = tmp / "validate.toml"
     m = max(1, int(round(math.sqrt(args.validate_configs))))
-    v_file.write_text(VALIDATE.format(n1=m, n2=max(1, args.validate_configs // m)))
+    v_file.write_text(VALIDATE.format(n1=m, n2=max(1, args.validate_configs // m), chunk=args.validate_chunk))
 
     def validate_local(w: int, folder: Path, cpu: list | None = None):
         before = tree_cpu()
