@@ -241,3 +241,24 @@ def test_rigid_rule_holds_in_analyze_the_sweep_and_placement(tmp_path):
     M, K, b, c = _rigid_tree(C_NOT_ZERO)
     got = [p for p in scan_placements(M, K, b=b, c=c) if p.actuator_kind == "model" and p.sensor_kind == "model"]
     assert len(got) == 1 and got[0].structure == (UNDECIDED,) and "rigid-body mode cancels" in got[0].undecided
+
+
+def test_a_damped_chain_row_whose_undamped_zeros_are_undecided_has_no_zero_summary(tmp_path):
+    # Rayleigh damping moves each undamped zero pair (S = -w^2) to the roots of s^2 + (a + b w^2) s + w^2,
+    # so a row whose undamped zeros double precision cannot type has no damped NMP count either
+    # (-1, as an undecided MJCF row), while its exact-sum twin keeps one (an MMP pair damped: 0 NMP)
+    from physzeros.studies.analytic import evaluate_chunk
+    from physzeros.studies.schema import load_study
+
+    (m, k) = RIGID_TREE
+    f = tmp_path / "rigid_damped.toml"
+    f.write_text(f'depth = "analytic"\n[base]\nmasses = {list(m)}\nk12 = {k[0]!r}\nk23 = {k[1]!r}\n'
+                 f'b = [1.0, 0.0, 0.0]\nc = [1.0, 0.0, 0.0]\nzeta = 0.01\n[vary]\ncombine = "zip"\n'
+                 f"c1 = {{ values = [{C_NOT_ZERO[0]}, {C_ZERO[0]}] }}\nc2 = {{ values = [{C_NOT_ZERO[1]}, {C_ZERO[1]}] }}\n"
+                 f"c3 = {{ values = [{C_NOT_ZERO[2]}, {C_ZERO[2]}] }}\n")
+    t = evaluate_chunk(load_study(f), 0).table
+    assert t.column("structure").to_pylist() == [None, "MMP"]
+    nmp, low, side = (t.column(x).to_pylist() for x in ("nmp_count", "min_abs_re", "min_abs_re_side"))
+    assert nmp[0] == -1 and np.isnan(low[0]) and side[0] is None
+    assert nmp[1] == 0 and low[1] > 0 and side[1] == "left"
+    assert t.column("damping").to_pylist() == ["rayleigh", "rayleigh"]

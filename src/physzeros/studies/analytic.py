@@ -211,7 +211,8 @@ def evaluate_chunk(study: Study, index: int, *, nthread: int = 1) -> ChunkResult
         cols.update(vcols)
     if study.damped:
         if analyses is None:
-            cols.update(damped_columns(omegas, residues, arr["rayleigh_a"], arr["rayleigh_b"], arr["zeta"]))
+            cols.update(damped_columns(omegas, residues, arr["rayleigh_a"], arr["rayleigh_b"], arr["zeta"],
+                                       undecided=undecided))
         else:
             cols.update(_mjcf_damped_columns(analyses, undecided))
     table = pa.table(cols)
@@ -712,11 +713,15 @@ def zero_summary(zeros: np.ndarray) -> dict[str, np.ndarray]:
     return {"nmp_count": right.sum(axis=1).astype(np.int16), "min_abs_re": mn, "min_abs_re_side": side}
 
 
-def damped_columns(omegas: np.ndarray, residues: np.ndarray, rayleigh_a, rayleigh_b, zeta) -> dict[str, object]:
+def damped_columns(omegas: np.ndarray, residues: np.ndarray, rayleigh_a, rayleigh_b, zeta, *,
+                   undecided: Sequence[str | None] | None = None) -> dict[str, object]:
     """The damped columns of a chunk of chains (see :mod:`physzeros.studies.sweep`, "The columns").
 
     ``zeta`` (NaN where not given) sets a = 0, b = 2 zeta/omega_1 (:func:`rayleigh_of_zeta`);
-    elsewhere a = ``rayleigh_a``, b = ``rayleigh_b``.
+    elsewhere a = ``rayleigh_a``, b = ``rayleigh_b``. A row in ``undecided`` (a reason, else
+    None: its undamped structure is null) has no zero summary, as :func:`_mjcf_damped_columns`'
+    rows: Rayleigh damping moves each undamped zero pair to the roots of
+    s^2 + (a + b w^2) s + w^2, so zeros the undamped analysis cannot type are not typed damped.
     """
     omegas = np.asarray(omegas, dtype=float)
     n = omegas.shape[0]
@@ -730,7 +735,17 @@ def damped_columns(omegas: np.ndarray, residues: np.ndarray, rayleigh_a, rayleig
         zeta_1 = np.where(np.isfinite(w1), 0.5 * (a / w1 + b * w1), np.nan)
     kind = np.where((a > 0) | (b > 0), DAMPING_KINDS.index("rayleigh"), DAMPING_KINDS.index("none")).astype(np.int8)
     summ = zero_summary(chain_rayleigh_zeros(omegas, residues, a, b))
+    if undecided is not None:
+        _without_summary(summ, np.array([u is not None for u in undecided], dtype=bool))
     return _damped_columns(kind, a, b, zeta_1, summ)
+
+
+def _without_summary(summ: dict[str, np.ndarray], rows: np.ndarray) -> None:
+    """Clear the zero summary of ``rows`` (bool mask), whose zeros are not typed: ``nmp_count`` -1,
+    ``min_abs_re`` NaN, ``min_abs_re_side`` null."""
+    summ["nmp_count"][rows] = -1
+    summ["min_abs_re"][rows] = np.nan
+    summ["min_abs_re_side"][rows] = -1
 
 
 def _damped_columns(kind, a, b, zeta_1, summ) -> dict[str, object]:
@@ -762,6 +777,8 @@ def _mjcf_damped_columns(analyses, undecided: Sequence[str | None] | None = None
         if open_[i] or an.undecided is not None:
             open_[i] = True
             zs.append([])
+            if an.linearization.damped:  # damped, of a kind its damped analysis (not run) would say: null
+                kind[i] = -1
             continue
         if d is None:
             zs.append([z.s for z in an.modal.zeros()])
@@ -779,7 +796,5 @@ def _mjcf_damped_columns(analyses, undecided: Sequence[str | None] | None = None
     for i, z in enumerate(zs):
         arr[i, : len(z)] = z
     summ = zero_summary(arr)
-    summ["nmp_count"][open_] = -1
-    summ["min_abs_re"][open_] = np.nan
-    summ["min_abs_re_side"][open_] = -1
+    _without_summary(summ, open_)
     return _damped_columns(kind, a, b, zeta_1, summ)
