@@ -57,6 +57,21 @@ def test_a_validation_loads_neither_scipy_signal_nor_python_control():
     assert out.stdout.split() == [], out.stdout
 
 
+def test_analyzing_an_undamped_model_loads_no_scipy_optimize():
+    # scipy.optimize (0.1-0.2 s to import) serves the damped zero tracking and damped identification:
+    # `physzeros analyze` of an undamped model took 0.88 s with it, 0.68 s without (median of 5,
+    # 2-core machine)
+    model = MODELS / "case_a_top_two_mmp.xml"
+    probe = (
+        "import sys\nfrom physzeros.physics.analysis import analyze\n"
+        f"a = analyze({str(model)!r})\nassert a.modal.n_modes == 3\n"
+        "print('scipy.optimize' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert out.stdout.split() == ["False"], out.stdout
+
+
 def test_the_lazy_root_still_gives_every_export():
     # the names resolve on first access, to the objects of their homes
     out = subprocess.run(

@@ -73,7 +73,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import linear_sum_assignment
 
 from physzeros._checks import readonly as _readonly
 from physzeros.algebra.modal import DEGREE_RTOL, RESIDUE_RTOL, ModalModel
@@ -793,6 +792,8 @@ def _track(M, C, K, b, c, t: np.ndarray, max_refine: int) -> ZeroTrack:
     def chord(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return _chord(a, b, scale)
 
+    from scipy.optimize import linear_sum_assignment  # here, not at import: an undamped run never loads scipy.optimize
+
     def match(prev: np.ndarray, new: np.ndarray):
         if prev.size == 0 or new.size == 0:
             return np.zeros(0, int), np.zeros(0, int)
@@ -912,6 +913,8 @@ def _continue_zeros(M, C, K, b, c, scale: float, *, first: float = 1e-6,
     cur = np.array([z.s for z in und], dtype=complex)
     origin: list[int | None] = list(range(cur.size))  # index into und of each current zero
     prev: np.ndarray | None = None  # each current zero's position at t_prev (secant predictor)
+    from scipy.optimize import linear_sum_assignment  # here, not at import (see _track)
+
     t, t_prev, h = 0.0, 0.0, first
     refused = False
     nan = complex(np.nan, np.nan)
