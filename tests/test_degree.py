@@ -207,6 +207,16 @@ def test_rigid_residue_within_rounding_with_weights_not_orthogonal_is_undecided(
     assert msg is None, msg  # 1e-9: the clamped sub-networks' roots, well conditioned at these ratios
 
 
+def _rigid_study(f, base_extra: str = ""):
+    """A zip study of the rigid tree sensed with C_NOT_ZERO (row 0) and C_ZERO (row 1), written to ``f``."""
+    (m, k) = RIGID_TREE
+    f.write_text(f'depth = "analytic"\n[base]\nmasses = {list(m)}\nk12 = {k[0]!r}\nk23 = {k[1]!r}\n'
+                 f'b = [1.0, 0.0, 0.0]\nc = [1.0, 0.0, 0.0]\n{base_extra}[vary]\ncombine = "zip"\n'
+                 f"c1 = {{ values = [{C_NOT_ZERO[0]}, {C_ZERO[0]}] }}\nc2 = {{ values = [{C_NOT_ZERO[1]}, {C_ZERO[1]}] }}\n"
+                 f"c3 = {{ values = [{C_NOT_ZERO[2]}, {C_ZERO[2]}] }}\n")
+    return f
+
+
 def _exact_chain(m, k):
     from _exact_reference import chain_MK
 
@@ -228,12 +238,7 @@ def test_rigid_rule_holds_in_analyze_the_sweep_and_placement(tmp_path):
         analyze(tmp_path / "rigid.xml")
     assert "\n" not in str(err.value)
     # a chain study: the row is null with the reason (and the exact-sum twin next to it is typed)
-    f = tmp_path / "rigid.toml"
-    f.write_text(f'depth = "analytic"\n[base]\nmasses = {list(m)}\nk12 = {k[0]!r}\nk23 = {k[1]!r}\n'
-                 f'b = [1.0, 0.0, 0.0]\nc = [1.0, 0.0, 0.0]\n[vary]\ncombine = "zip"\n'
-                 f"c1 = {{ values = [{C_NOT_ZERO[0]}, {C_ZERO[0]}] }}\nc2 = {{ values = [{C_NOT_ZERO[1]}, {C_ZERO[1]}] }}\n"
-                 f"c3 = {{ values = [{C_NOT_ZERO[2]}, {C_ZERO[2]}] }}\n")
-    t = evaluate_chunk(load_study(f), 0).table
+    t = evaluate_chunk(load_study(_rigid_study(tmp_path / "rigid.toml")), 0).table
     st, why = t.column("structure").to_pylist(), t.column("paper_reason").to_pylist()
     assert st[0] is None and "rigid-body mode cancels" in why[0]
     assert st[1] == "MMP"
@@ -250,13 +255,7 @@ def test_a_damped_chain_row_whose_undamped_zeros_are_undecided_has_no_zero_summa
     from physzeros.studies.analytic import evaluate_chunk
     from physzeros.studies.schema import load_study
 
-    (m, k) = RIGID_TREE
-    f = tmp_path / "rigid_damped.toml"
-    f.write_text(f'depth = "analytic"\n[base]\nmasses = {list(m)}\nk12 = {k[0]!r}\nk23 = {k[1]!r}\n'
-                 f'b = [1.0, 0.0, 0.0]\nc = [1.0, 0.0, 0.0]\nzeta = 0.01\n[vary]\ncombine = "zip"\n'
-                 f"c1 = {{ values = [{C_NOT_ZERO[0]}, {C_ZERO[0]}] }}\nc2 = {{ values = [{C_NOT_ZERO[1]}, {C_ZERO[1]}] }}\n"
-                 f"c3 = {{ values = [{C_NOT_ZERO[2]}, {C_ZERO[2]}] }}\n")
-    t = evaluate_chunk(load_study(f), 0).table
+    t = evaluate_chunk(load_study(_rigid_study(tmp_path / "rigid_damped.toml", "zeta = 0.01\n")), 0).table
     assert t.column("structure").to_pylist() == [None, "MMP"]
     nmp, low, side = (t.column(x).to_pylist() for x in ("nmp_count", "min_abs_re", "min_abs_re_side"))
     assert nmp[0] == -1 and np.isnan(low[0]) and side[0] is None

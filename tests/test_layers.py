@@ -42,34 +42,33 @@ def test_pure_entry_points_load_no_heavy_module(code):
     assert _loaded(code) == []
 
 
-def test_a_validation_loads_neither_scipy_signal_nor_python_control():
-    # scipy.signal cost 0.7-0.9 s of `physzeros validate`'s start (scripts/bench_startup.py);
-    # the identifier's recursions are numpy's (physzeros.identify.recursion), and python-control
-    # (which imports scipy.signal) is for the algebra's optional cross-checks only
-    model = MODELS / "case_a_top_two_mmp.xml"
-    probe = (
-        "import sys\nfrom physzeros.validate import validate\n"
-        f"r = validate({str(model)!r})\nassert r.verdict, r\n"
-        "print(' '.join(m for m in ('scipy.signal', 'control') if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr[-500:]
-    assert out.stdout.split() == [], out.stdout
+@pytest.mark.parametrize(
+    "call, absent",
+    [
+        # scipy.signal cost 0.7-0.9 s of `physzeros validate`'s start (scripts/bench_startup.py); the
+        # identifier's recursions are numpy's (physzeros.identify.recursion), and python-control (which
+        # imports scipy.signal) is for the algebra's optional cross-checks only
+        ("from physzeros.validate import validate\nr = validate(MODEL)\nassert r.verdict, r",
+         ("scipy.signal", "control")),
+        # scipy.optimize (0.1-0.2 s to import) serves the damped zero tracking and damped identification:
+        # `physzeros analyze` of an undamped model took 0.88 s with it, 0.68 s without (median of 5,
+        # 2-core machine)
+        ("from physzeros.physics.analysis import analyze\na = analyze(MODEL)\nassert a.modal.n_modes == 3",
+         ("scipy.optimize",)),
+    ],
+    ids=["validate", "analyze"],
+)
+def test_an_undamped_model_loads_only_what_it_needs(call, absent):
+    probe = (f"import sys\nMODEL = {str(MODELS / 'case_a_top_two_mmp.xml')!r}\n{call}\n"
+             f"print(' '.join(m for m in {absent!r} if m in sys.modules))")
+    assert _probe(probe) == []
 
 
-def test_analyzing_an_undamped_model_loads_no_scipy_optimize():
-    # scipy.optimize (0.1-0.2 s to import) serves the damped zero tracking and damped identification:
-    # `physzeros analyze` of an undamped model took 0.88 s with it, 0.68 s without (median of 5,
-    # 2-core machine)
-    model = MODELS / "case_a_top_two_mmp.xml"
-    probe = (
-        "import sys\nfrom physzeros.physics.analysis import analyze\n"
-        f"a = analyze({str(model)!r})\nassert a.modal.n_modes == 3\n"
-        "print('scipy.optimize' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+def _probe(code: str) -> list[str]:
+    """The words ``code`` prints in a fresh interpreter (which must exit 0)."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-500:]
-    assert out.stdout.split() == ["False"], out.stdout
+    return out.stdout.split()
 
 
 def test_the_lazy_root_still_gives_every_export():
