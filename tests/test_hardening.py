@@ -250,6 +250,35 @@ def test_a_corrupted_or_copied_chunk_is_found_and_recomputed(tmp_path, capsys):
     assert all(chunk_path(out, i).read_bytes() == chunk_path(ref, i).read_bytes() for i in range(5))
 
 
+def test_a_folder_of_another_results_version_is_computed_again_never_mixed(tmp_path, capsys):
+    # a folder an older physzeros wrote (its manifest has no results_version, or another one) holds that
+    # release's answers: verify calls it stale, and a resume computes every chunk again rather than
+    # adding this release's rows to the old ones
+    study = write(tmp_path / "s.toml", GRID)
+    out = tmp_path / "out"
+    assert main(["sweep", str(study), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    man = json.loads((out / MANIFEST).read_text())
+    assert man["results_version"] == store.RESULTS_VERSION and verify_folder(out).healthy
+    written = {i: chunk_path(out, i).stat().st_mtime_ns for i in range(5)}
+    del man["results_version"]  # as the previous release wrote it
+    (out / MANIFEST).write_text(json.dumps(man))
+    check = verify_folder(out)
+    assert check.stale and not check.healthy and check.ok == 5
+    status, text, _ = run_cli(capsys, "verify", out)
+    assert status == 1 and "written under results version 1" in text and "compute every chunk again" in text
+    status, text, _ = run_cli(capsys, "sweep", study, "-o", out, "--workers", "1", "--quiet")
+    assert status == 0 and "ran 5 chunks" in text, text
+    assert all(chunk_path(out, i).stat().st_mtime_ns != written[i] for i in range(5))  # every one rewritten
+    assert verify_folder(out).healthy
+    # verify --repair does the same from the folder alone
+    man = json.loads((out / MANIFEST).read_text())
+    man["results_version"] = store.RESULTS_VERSION - 1
+    (out / MANIFEST).write_text(json.dumps(man))
+    status, text, _ = run_cli(capsys, "verify", out, "--repair", "--workers", "1")
+    assert status == 0 and "repaired: computed 5 chunks again" in text and text.rstrip().endswith("5 of 5 chunks as written")
+
+
 def test_verify_refuses_what_is_not_a_sweep_folder(tmp_path, capsys):
     status, _, err = run_cli(capsys, "verify", tmp_path)
     assert status == 2 and "is not a sweep folder: it has no _manifest.json" in one_error(err)

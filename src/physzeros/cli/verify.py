@@ -108,6 +108,7 @@ def run(args) -> int:
     else:
         _report(before, stream=sys.stdout)
         if after is not None:
-            print(f"repaired: computed {len(before.missing) + len(before.bad) + len(before.unrecorded)} chunks again", file=sys.stdout)
+            again = before.n_chunks if before.stale else len(before.missing) + len(before.bad) + len(before.unrecorded)
+            print(f"repaired: computed {again} chunks again", file=sys.stdout)
             _report(after, stream=sys.stdout)
     return 0 if final.healthy else 1

@@ -55,6 +55,7 @@ from physzeros.studies.schema import Study
 
 __all__ = [
     "MANIFEST",
+    "RESULTS_VERSION",
     "CSV",
     "LOCK",
     "JOURNAL",
@@ -84,6 +85,12 @@ CSV = "_results.csv"
 LOCK = "_lock.json"
 #: Name of the journal of chunks written by a run not yet complete.
 JOURNAL = "_chunks.jsonl"
+#: What a row means, as this physzeros computes it: raised when a release changes the answer some rows
+#: get (a new rule makes rows undecided, or corrects them). A folder written under another (one with
+#: none: 1) is resumed by computing every chunk again, never by mixing two versions' rows, and
+#: ``physzeros verify`` reports it stale. 2: the sweep's slow rows are analyze's own (relative degree,
+#: rigid-body rule, tree residues) and an undecided damped row has no zero summary.
+RESULTS_VERSION = 2
 _COMPRESSION = "snappy"
 
 
@@ -390,6 +397,7 @@ def manifest(study: Study, columns: list[str] | None, complete: bool, checksums:
     ``checksums``, the SHA-256 of every chunk file by index, once complete)."""
     return {
         "format": "physzeros-sweep",
+        "results_version": RESULTS_VERSION,
         "study_hash": study.hash,
         "study_name": study.name,
         "study_source": study.source,
@@ -405,6 +413,11 @@ def manifest(study: Study, columns: list[str] | None, complete: bool, checksums:
         "read_with": "pandas.read_parquet(folder) reads every chunk-*.parquet in configuration order",
         "verify_with": "physzeros verify FOLDER",
     }
+
+
+def _results_version(man: dict) -> object:
+    """The results version a manifest was written under (1: before manifests said)."""
+    return man.get("results_version", 1)
 
 
 def recorded_checksums(out: Path, man: dict | None = None) -> dict[int, str]:
@@ -492,7 +505,8 @@ def prepare_out(study: Study, out: Path, *, overwrite: bool) -> dict[int, str]:
         )
     for p in list(out.glob(".*.tmp-*")):  # left by a killed run
         p.unlink(missing_ok=True)
-    recorded = recorded_checksums(out, man) if man else {}
+    # a folder of another results version: its chunks are another release's answers, computed again
+    recorded = recorded_checksums(out, man) if man and _results_version(man) == RESULTS_VERSION else {}
     done: dict[int, str] = {}
     for p in out.glob("chunk-*.parquet"):
         try:
@@ -545,6 +559,9 @@ class FolderCheck:
         trusted, computed again on resume.
     extra : tuple of str
         Chunk files beyond the study's chunks.
+    stale : bool
+        Written under another :data:`RESULTS_VERSION` (an older physzeros): every chunk
+        is computed again on resume or ``--repair``.
     problems : tuple of str
         One line per problem, for people.
     """
@@ -560,12 +577,13 @@ class FolderCheck:
     duplicated: tuple[tuple[int, int], ...] = ()
     unrecorded: tuple[int, ...] = ()
     extra: tuple[str, ...] = ()
+    stale: bool = False
     problems: tuple[str, ...] = field(default=())
 
     @property
     def healthy(self) -> bool:
-        """Every chunk present and as written, and nothing else."""
-        return not (self.missing or self.bad or self.unrecorded or self.extra)
+        """Every chunk present and as written, by this results version, and nothing else."""
+        return not (self.missing or self.bad or self.unrecorded or self.extra or self.stale)
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -662,10 +680,16 @@ def verify_folder(out: str | os.PathLike) -> FolderCheck:
         problems.insert(0, f"{len(missing)} of {n} chunks missing ({first})" + ("" if man.get("complete") else
                         ": the run did not finish; run the same sweep command again to resume"))
     problems += [f"{name}: not a chunk of this study" for name in extra]
+    stale = _results_version(man) != RESULTS_VERSION
+    if stale:
+        problems.append(f"written under results version {_results_version(man)!r}; this physzeros computes version "
+                        f"{RESULTS_VERSION}, whose answers differ on some rows: run the same sweep command again (or "
+                        "verify --repair) to compute every chunk again")
     return FolderCheck(out=os.fspath(out), study_hash=str(man.get("study_hash")),
                        study_source=str(man.get("study_path") or man.get("study_source")),
                        n_chunks=n, complete=bool(man.get("complete")), ok=ok, missing=tuple(missing), bad=tuple(bad),
-                       duplicated=tuple(dup), unrecorded=tuple(unrecorded), extra=tuple(extra), problems=tuple(problems))
+                       duplicated=tuple(dup), unrecorded=tuple(unrecorded), extra=tuple(extra), stale=stale,
+                       problems=tuple(problems))
 
 
 def _plain(table: pa.Table) -> pa.Table:
