@@ -493,12 +493,43 @@ def test_validate_depth_agrees(tmp_path):
     assert r.mujoco_seconds > 0
     t = read_results(tmp_path / "v").to_pandas()
     assert t.agree.all(), t.reasons.tolist()
+    assert (t.verdict == "agree").all() and (t.reasons == "").all()
     assert (t.identified_structure == t.structure.astype(str)).all()
     assert (t.error_omega < 1e-6).all() and (t.error_residue < 1e-5).all()
     # the analytic columns are those of the analytic depth
     a = study_of(text.replace('depth = "validate"', 'depth = "analytic"'))
     ref = evaluate_chunk(a, 0).table
     assert_tables_identical(read_results(tmp_path / "v").select(ref.column_names), ref)
+
+
+def test_validate_depth_verdict_disagrees_only_where_the_record_contradicts(monkeypatch):
+    # the truths' third frequency moved by 2 % behind the simulation: the record contradicts them
+    # (disagree, with the analytic model's miss in the reasons), while a configuration that is not
+    # simulated stays unresolved (not agree is not a disagreement)
+    import physzeros.studies.validation as sv
+    from physzeros.algebra.modal import ModalModel
+    from physzeros.algebra.paper import paper_view
+
+    plain = sv._chain_truths
+
+    def moved(omegas, residues, n, *, batch=True):
+        out = []
+        for m, _ in plain(omegas, residues, n, batch=batch):
+            wrong = ModalModel(m.omegas * np.array([1.0, 1.0, 1.02]), m.residues)
+            out.append((wrong, paper_view(wrong)))  # its own paper view: the analysis consistent in itself
+        return out
+
+    base = BASE.replace("k12 = 10.0", "k12 = 100.0").replace("k23 = 10.0", "k23 = 100.0")
+    text = 'depth = "validate"\n' + base + "timestep = 0.005\n[vary]\nm2 = [0.5, 4.0]\n"
+    monkeypatch.setattr(sv, "_chain_truths", moved)
+    t = evaluate_chunk(study_of(text), 0).table.to_pandas()
+    assert (~t.agree).all() and (t.verdict == "disagree").all(), t.reasons.tolist()
+    assert all("the simulation contradicts the analysis" in r for r in t.reasons), t.reasons.tolist()
+    # a timestep beyond RK4's limit: nothing is simulated, nothing is called wrong
+    monkeypatch.setattr(sv, "_chain_truths", plain)
+    t = evaluate_chunk(study_of(text.replace("timestep = 0.005", "timestep = 0.5")), 0).table.to_pandas()
+    assert (~t.agree).all() and (t.verdict == "unresolved").all() and (t.n_steps == 0).all()
+    assert all("not simulated" in r for r in t.reasons), t.reasons.tolist()
 
 
 def test_validate_depth_mjcf_base(tmp_path):

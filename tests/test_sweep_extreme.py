@@ -334,7 +334,8 @@ def test_mjcf_validate_depth_leaves_an_undecided_configuration_unresolved(tmp_pa
     assert st[0] is None and why[0].startswith("double precision cannot decide")
     assert reasons[0].startswith("not simulated: the analysis is undecided: double precision cannot decide"), reasons[0]
     assert t.column("agree").to_pylist()[0] is False and t.column("n_steps").to_pylist()[0] == 0
+    # not agree, and not a disagreement either: the verdict column says which, undamped and damped alike
+    assert t.column("verdict").to_pylist()[0] == "unresolved"
     if damped:
-        assert t.column("verdict").to_pylist()[0] == "unresolved"
         assert t.column("nmp_count").to_pylist()[0] == -1  # no zero summary for untyped zeros
     assert st[1] == "MMP"

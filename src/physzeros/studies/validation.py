@@ -21,7 +21,12 @@ The columns: ``n_steps``, ``identified_modes``, ``identified_omega_1 ..``,
 ``identified_alpha_1 ..`` (NaN-padded), ``identified_structure``,
 ``identified_structure_code`` (-1 outside STRUCTURES), ``fit_residual``,
 ``error_omega``, ``error_residue``, ``error_zeros``, ``structure_agrees``,
-``near_boundary``, ``agree`` and ``reasons``.
+``near_boundary``, ``agree``, ``verdict`` and ``reasons``. ``verdict`` is
+:func:`~physzeros.validate.experiment.decide`'s, as ``physzeros validate``
+gives it: ``agree``; ``disagree`` only where the analytic model's own response
+misses the record beyond its floor; else ``unresolved`` (a configuration not
+simulated, an identification that failed, a record that cannot decide), with
+the reasons.
 
 References
 ----------
@@ -48,7 +53,7 @@ from physzeros.physics.build import integrator_name, to_spec
 from physzeros.physics.simulate import make_input
 from physzeros.studies.configurations import chain_arrays, mjcf_fields
 from physzeros.studies.schema import ChainBase, MjcfBase, Study
-from physzeros.validate.experiment import identify_and_compare_many, record_plan, simulate_grouped
+from physzeros.validate.experiment import decide, identify_and_compare_many, record_plan, simulate_grouped
 
 __all__ = ["validate_columns"]
 
@@ -158,6 +163,15 @@ def comparison_columns(n: int) -> dict[str, np.ndarray]:
         "agree": np.zeros(n, dtype=bool),
     }
 
+
+#: The values of the ``verdict`` column (dictionary-encoded in this order), undamped and damped rows alike.
+VERDICTS = ("agree", "disagree", "unresolved")
+
+
+def verdict_column(codes: np.ndarray) -> pa.DictionaryArray:
+    """The ``verdict`` column of codes into :data:`VERDICTS`."""
+    return pa.DictionaryArray.from_arrays(pa.array(codes, type=pa.int8()), pa.array(list(VERDICTS)))
+
 def validate_columns(study: Study, params, omegas, residues, start: int, truths, nthread: int, *,
                      one_model: bool = True, batch: bool = True, undecided: Sequence[str | None] | None = None):
     """The depth-"validate" columns of one chunk; (columns, seconds in MuJoCo, seconds identifying).
@@ -244,6 +258,7 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         "identified_structure_code": f(n, -1, dtype=np.int8),
         **comparison_columns(n),
     }
+    verdict = np.full(n, VERDICTS.index("unresolved"), dtype=np.int8)  # not simulated, or not identified
     t1 = time.perf_counter()
     outcomes = _identify_compare_batch(truths, responses, sims, base_model.nv, batch=batch)
     for i in sims:
@@ -269,8 +284,13 @@ def validate_columns(study: Study, params, omegas, residues, start: int, truths,
         cols["structure_agrees"][i] = v.structure_agrees
         cols["near_boundary"][i] = v.near_boundary
         cols["agree"][i] = v.agree
-        reasons[i].extend(v.reasons + v.undecided)  # what the identification's precision cannot decide, too
+        # the verdict as `physzeros validate` decides it: a comparison that does not agree is a
+        # disagreement only where the record contradicts the analysis (an agreeing one costs nothing here)
+        name, why, _ = decide(truths[i][0], v, responses[i], ident)
+        verdict[i] = VERDICTS.index(name)
+        reasons[i].extend(why if name != "agree" else v.reasons + v.undecided)
     t_id = time.perf_counter() - t1
     cols["identified_structure"] = pa.array(cols["identified_structure"], type=pa.string())
+    cols["verdict"] = verdict_column(verdict)
     cols["reasons"] = pa.array(["; ".join(r) for r in reasons], type=pa.string())
     return cols, t_sim, t_id

@@ -57,14 +57,12 @@ from physzeros.physics.analysis import Analysis, analyze_mjmodel
 from physzeros.physics.build import to_spec
 from physzeros.studies.configurations import chain_arrays, mjcf_model_for
 from physzeros.studies.schema import ChainBase, Study
-from physzeros.studies.validation import comparison_columns
+from physzeros.studies.validation import VERDICTS, comparison_columns, verdict_column
 from physzeros.validate.damped import validate_damped
 from physzeros.validate.experiment import design, identify_and_compare, run_designs, validation_of
 
 __all__ = ["VERDICTS", "damped_validate_columns", "chain_model"]
 
-#: The values of the ``verdict`` column (dictionary-encoded in this order).
-VERDICTS = ("agree", "disagree", "unresolved")
 _NMP = ("CNMP", "RNMP")
 
 
@@ -193,7 +191,7 @@ def damped_validate_columns(study: Study, params, start: int, n: int, nthread: i
                 reasons[i].append(f"half plane of the zero at {complex(z):.6g} undecided by its uncertainty")
         t_id = time.perf_counter() - t1
     cols["identified_structure"] = pa.array(cols["identified_structure"], type=pa.string())
-    cols["verdict"] = pa.DictionaryArray.from_arrays(pa.array(verdict, type=pa.int8()), pa.array(list(VERDICTS)))
+    cols["verdict"] = verdict_column(verdict)
     cols["reasons"] = pa.array(["; ".join(str(x) for x in r) for r in reasons], type=pa.string())
     return cols, t_sim, t_id
 
