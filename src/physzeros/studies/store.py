@@ -89,7 +89,8 @@ JOURNAL = "_chunks.jsonl"
 #: get (a new rule makes rows undecided, or corrects them). A folder written under another (one with
 #: none: 1) is resumed by computing every chunk again, never by mixing two versions' rows, and
 #: ``physzeros verify`` reports it stale. 2: the sweep's slow rows are analyze's own (relative degree,
-#: rigid-body rule, tree residues) and an undecided damped row has no zero summary.
+#: rigid-body rule, tree residues), an undecided damped row has no zero summary, and the undamped
+#: validate depth has a ``verdict`` column.
 RESULTS_VERSION = 2
 _COMPRESSION = "snappy"
 
