@@ -35,6 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+from _chain_studies import zip_chain_study  # noqa: E402
 from _exact_reference import exact_MK, exact_structures  # noqa: E402
 
 
@@ -110,24 +111,9 @@ def sweep_rows3(draws):
     from physzeros.studies.analytic import evaluate_chunk
     from physzeros.studies.schema import load_study
 
-    names = ["m1", "m2", "m3", "k12", "k23", "k13", "b1", "b2", "b3", "c1", "c2", "c3"]
-    cols = {k: [] for k in names}
-    for m, k, b, c in draws:
-        for j in range(3):
-            cols[f"m{j + 1}"].append(m[j])
-            cols[f"b{j + 1}"].append(b[j])
-            cols[f"c{j + 1}"].append(c[j])
-        for name, v in zip(("k12", "k23", "k13"), k):
-            cols[name].append(v)
-    lines = [
-        'name = "adversarial-sweep"', 'depth = "analytic"', f"chunk_size = {len(draws)}",
-        "[base]", "masses = [1.0, 1.0, 1.0]", "k12 = 1.0", "k23 = 1.0", "b = [1.0, 0.0, 0.0]", "c = [1.0, 0.0, 0.0]",
-        "[vary]", 'combine = "zip"',
-    ]
-    lines += [f"{k} = {{ values = [{', '.join(repr(float(x)) for x in v)}] }}" for k, v in cols.items()]
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "study.toml"
-        f.write_text("\n".join(lines) + "\n")
+        f.write_text(zip_chain_study(draws, name="adversarial-sweep"))
         study = load_study(f)
         table = evaluate_chunk(study, 0).table
     return table.column("structure").to_pylist(), table.column("paper_reason").to_pylist()

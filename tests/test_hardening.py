@@ -218,12 +218,18 @@ def _flip_a_bit(path: Path) -> None:
     path.write_bytes(bytes(data))
 
 
-def test_a_corrupted_or_copied_chunk_is_found_and_recomputed(tmp_path, capsys):
+def swept_twice(tmp_path: Path, capsys) -> tuple[Path, Path, Path]:
+    """``(study, out, ref)``: the GRID study swept into two folders, ``ref`` kept as the reference bytes."""
     study = write(tmp_path / "s.toml", GRID)
     out, ref = tmp_path / "out", tmp_path / "ref"
     for o in (out, ref):
         assert main(["sweep", str(study), "-o", str(o), "--workers", "1", "--quiet"]) == 0
     capsys.readouterr()
+    return study, out, ref
+
+
+def test_a_corrupted_or_copied_chunk_is_found_and_recomputed(tmp_path, capsys):
+    study, out, ref = swept_twice(tmp_path, capsys)
     man = json.loads((out / MANIFEST).read_text())
     assert len(man["chunk_sha256"]) == 5 and not (out / JOURNAL).exists()
     _flip_a_bit(chunk_path(out, 1))

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _chain_studies import zip_chain_study
+
 from physzeros.algebra.chain import ChainSpec, chain_matrices
 from physzeros.algebra.chain_modes import chain_modes
 from physzeros.algebra.modal import (
@@ -29,7 +31,6 @@ from physzeros.errors import ModelError
 from physzeros.studies.analytic import evaluate_chunk, paper_columns
 from physzeros.studies.schema import load_study
 
-NAMES = ["m1", "m2", "m3", "k12", "k23", "k13", "b1", "b2", "b3", "c1", "c2", "c3"]
 
 
 def _extreme_chains(seed: int, n: int):
@@ -59,21 +60,9 @@ def _extreme_chains(seed: int, n: int):
 
 def _sweep(tmp_path: Path, chains):
     """The structure and paper_reason columns of one zip study of ``chains``, through evaluate_chunk."""
-    cols = {k: [] for k in NAMES}
-    for m, k, b, c in chains:
-        for j in range(3):
-            cols[f"m{j + 1}"].append(m[j])
-            cols[f"b{j + 1}"].append(b[j])
-            cols[f"c{j + 1}"].append(c[j])
-        for name, v in zip(("k12", "k23", "k13"), k):
-            cols[name].append(v)
-    text = "\n".join(
-        ['depth = "analytic"', f"chunk_size = {len(chains)}", "[base]", "masses = [1.0, 1.0, 1.0]", "k12 = 1.0",
-         "k23 = 1.0", "b = [1.0, 0.0, 0.0]", "c = [1.0, 0.0, 0.0]", "[vary]", 'combine = "zip"']
-        + [f"{k} = {{ values = [{', '.join(repr(float(x)) for x in v)}] }}" for k, v in cols.items()]
-    )
+    text = zip_chain_study(chains)
     f = tmp_path / "extreme.toml"
-    f.write_text(text + "\n")
+    f.write_text(text)
     table = evaluate_chunk(load_study(f), 0).table
     return table.column("structure").to_pylist(), table.column("paper_reason").to_pylist()
 

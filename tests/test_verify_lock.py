@@ -6,22 +6,15 @@ import os
 import subprocess
 import sys
 
-from test_hardening import _HOLD, GRID, env, one_error, run_cli, write
+from test_hardening import _HOLD, _flip_a_bit, env, one_error, run_cli, swept_twice
 
-from physzeros.cli import main
 from physzeros.studies import sweep
 from physzeros.studies.store import LOCK, FolderLock, chunk_path, verify_folder
 
 
 def _folder_with_a_bad_chunk(tmp_path, capsys):
-    study = write(tmp_path / "s.toml", GRID)
-    out, ref = tmp_path / "out", tmp_path / "ref"
-    for o in (out, ref):
-        assert main(["sweep", str(study), "-o", str(o), "--workers", "1", "--quiet"]) == 0
-    capsys.readouterr()
-    data = bytearray(chunk_path(out, 1).read_bytes())
-    data[len(data) // 2] ^= 0x10
-    chunk_path(out, 1).write_bytes(bytes(data))
+    study, out, ref = swept_twice(tmp_path, capsys)
+    _flip_a_bit(chunk_path(out, 1))
     return study, out, ref
 
 
