@@ -1915,6 +1915,10 @@ def _residues_of_modes(omegas: np.ndarray, phi, b, c, *, small: bool = False) ->
     return residues, scales, errors
 
 
+#: The memos a :class:`ModalModel` keeps of its own pure functions (never pickled).
+_MEMOS = ("_minimal_memo", "_reduce_memo", "_S_roots_memo")
+
+
 @dataclass(frozen=True)
 class ModalModel:
     r"""Frequencies and residues of :math:`G(s) = \sum_i \alpha_i / (s^2 + \omega_i^2)`.
@@ -2304,8 +2308,8 @@ class ModalModel:
         )
 
     def __getstate__(self):
-        """Pickled without the memos of :meth:`minimal` and :meth:`_reduce` (recomputed on first use)."""
-        return {k: v for k, v in self.__dict__.items() if k not in ("_minimal_memo", "_reduce_memo")}
+        """Pickled without the memos of :meth:`minimal`, :meth:`_reduce` and :meth:`S_roots` (recomputed on first use)."""
+        return {k: v for k, v in self.__dict__.items() if k not in _MEMOS}
 
     def _groups(self, omega_rtol: float) -> list[list[int]]:
         """Indices of the modes whose frequencies merge (:meth:`minimal`), in order."""
@@ -2433,12 +2437,21 @@ class ModalModel:
         """
         if self.structural_roots is not None and degree_rtol is None and origin_rtol is None:
             return self.structural_roots.copy()
+        default = degree_rtol is None and origin_rtol is None
+        if default and "_S_roots_memo" in self.__dict__:  # the analysis, its undecided test and the comparison ask
+            return self.__dict__["_S_roots_memo"].copy()
+        S = self._S_roots(degree_rtol, origin_rtol)
+        if default:  # a pure function of the frozen fields, as the minimal form (kept read-only; callers get copies)
+            object.__setattr__(self, "_S_roots_memo", _readonly(S, dtype=None))
+        return S
+
+    def _S_roots(self, degree_rtol: float | None = None, origin_rtol: float | None = None) -> np.ndarray:
+        """:meth:`S_roots` from the modes and residues, computed afresh (the twin of its memo)."""
         m = self.minimal()
-        S = S_roots_of(
+        return S_roots_of(
             m.omegas, m.residues, degree_rtol=degree_rtol, origin_rtol=origin_rtol, residue_errors=m.residue_errors,
             degree=m._matrix_degree(degree_rtol, origin_rtol), leading=m._matrix_leading(degree_rtol, origin_rtol),
         )
-        return S
 
     def undecided(self, S_roots: np.ndarray | None = None, *, minimal: "ModalModel | None" = None) -> str | None:
         """Why double precision leaves a zero's type or existence open (:func:`undecided_roots`), or None.

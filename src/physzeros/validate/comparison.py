@@ -194,15 +194,252 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         st = _structure_moves(got, ident.omega_std, ident.residue_std, tolerances.sigmas)
         spans.append((len(rows), len(std), len(st)))
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
+    # each identified model's own N(S) in the batch too, where it is a plain minimal model (its S_roots is then
+    # the batch row's: _batched_roots' rows are ModalModel(omegas, residues).S_roots(degree_rtol=...)'s bits)
+    own = [len(rows) + k if _plain_minimal(ident.model) else None for k, ident in enumerate(identifications)]
+    rows += [(ident.model.omegas, ident.model.residues, ident.degree_rtol) for ident, k in zip(identifications, own)
+             if k is not None]
     solved = _batched_roots(rows)
     out: list = []
-    for truth, ident, paper, minimal, (at, n_std, n_st) in zip(truths, identifications, papers, minimals, spans):
+    for truth, ident, paper, minimal, (at, n_std, n_st), k in zip(truths, identifications, papers, minimals, spans, own):
         try:
-            out.append(_compare(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
-                                solved[at + n_std:at + n_std + n_st]))
+            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
+                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k]))
         except PhyszerosError as exc:
             out.append(exc)
     return out
+
+
+def _plain_minimal(model: ModalModel) -> bool:
+    """Whether ``model`` is ``ModalModel(omegas, residues)`` with no optional field, and its own minimal form."""
+    return (model.residue_scales is None and model.residue_errors is None and model.structural_roots is None
+            and model.structural_keep is None and model.relative_degree is None and model.leading_markov is None
+            and model.degree_undecided is None and model.rigid_residue_zero is None and model.minimal() is model)
+
+
+def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
+                  minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None) -> Comparison:
+    """:func:`_compare` (its twin, tested bit for bit) in Python floats: the modes and zeros paired by
+    :func:`_nearest_match` where it decides the pairing (else ``linear_sum_assignment``, as there), the zeros'
+    values without :class:`~physzeros.algebra.modal.Zero` objects where only their values are read, and
+    ``roots_i``: the identified model's roots of N(S) when the batch solved them."""
+    if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
+        return _compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)  # 0/0 and nan limits
+    true = truth.minimal() if minimal is None else minimal
+    got = ident.model
+    reasons: list[str] = []
+    roots_a = true.S_roots()
+    if roots_i is None:
+        roots_i = got.S_roots(degree_rtol=ident.degree_rtol)
+    a_struct = structure_of_roots(roots_a)
+    i_struct = structure_of_roots(roots_i)
+    e_w, e_r, t_w, t_r = _mode_errors_lean(true, ident, tol, reasons)
+    undecided: list[str] = []
+    za_z, zi_z = classify_roots(roots_a), classify_roots(roots_i)
+    if len(za_z) != len(zi_z) or not za_z:
+        e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided, zeros=(za_z, zi_z), solved=solved_std)
+    else:
+        e_z, t_z = _zero_errors_lean(true, ident, tol, reasons, undecided, za_z, zi_z, solved_std)
+    near = bool(
+        (paper is not None and paper.margin is not None and paper.margin <= _ON_SPECIAL_MARGIN)
+        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct,
+                                solved=solved_structure)
+    )
+    structure_agrees = a_struct == i_struct
+    origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
+    if not structure_agrees and not near and not origin_only:
+        reasons.append(f"structure {structure_name(i_struct)} identified, {structure_name(a_struct)} in the model")
+    closed = None
+    if paper is not None:
+        closed = tuple(paper.predicted) == a_struct
+        if not closed:
+            reasons.append(f"closed form predicts {structure_name(paper.predicted)}, roots give {structure_name(a_struct)}")
+    return Comparison(
+        errors=ValidationErrors(e_w, e_r, e_z),
+        thresholds=ValidationErrors(t_w, t_r, t_z),
+        analytic_structure=a_struct,
+        identified_structure=i_struct,
+        structure_agrees=structure_agrees,
+        closed_form_agrees=closed,
+        near_boundary=near,
+        agree=not reasons and not undecided,
+        reasons=tuple(reasons),
+        undecided=tuple(undecided),
+    )
+
+
+#: :func:`_nearest_match` decides a pairing only when each nearest distance is this fraction of the largest
+#: distance below the next nearest: far beyond the rounding of the distances (a few ulp), so the
+#: assignment's optimum is that pairing whichever way the distances round.
+_MATCH_MARGIN = 1e-9
+
+
+def _nearest_match(a: list, d: list) -> list[int] | None:
+    """The pairing ``linear_sum_assignment(|a_i - d_j|)`` finds, where each ``a_i``'s nearest ``d_j`` decides it.
+
+    When every ``a_i`` has a nearest ``d_j`` closer by :data:`_MATCH_MARGIN` of the largest distance than its
+    next nearest, and those ``j`` are distinct, that pairing is the assignment's unique optimum (any other
+    moves at least two rows off their nearest): ``j`` of each ``i``, in order (the assignment's column
+    indices; its rows are ``0..n-1``). None otherwise (ties, near ties, distances not finite): the caller
+    runs the assignment itself. ``a``, ``d``: lists of one length >= 1 of floats or complex.
+    """
+    n = len(a)
+    cost = [[abs(x - y) for y in d] for x in a]
+    top = max(max(r) for r in cost)
+    if not math.isfinite(top):
+        return None
+    if n == 1:
+        return [0]
+    gap = _MATCH_MARGIN * top
+    perm = []
+    for r in cost:
+        j, k = sorted(range(n), key=r.__getitem__)[:2]
+        if r[k] - r[j] <= gap:
+            return None
+        perm.append(j)
+    return perm if len(set(perm)) == n else None
+
+
+def _mode_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, reasons: list[str]):
+    """:func:`_mode_errors` in Python floats (the same operations in the same order; its twin)."""
+    got = ident.model
+    if got.n_modes != true.n_modes or not true.n_modes:
+        return _mode_errors(true, ident, tol, reasons)
+    tw, ta = true.omegas.tolist(), true.residues.tolist()
+    gw, ga = got.omegas.tolist(), got.residues.tolist()
+    perm = _nearest_match(gw, tw)
+    if perm is None:
+        return _mode_errors(true, ident, tol, reasons)
+    sw, sa = ident.omega_std.tolist(), ident.residue_std.tolist()
+    if not all(math.isfinite(x) for x in sw + sa + ga):
+        return _mode_errors(true, ident, tol, reasons)
+    w_max = max(tw)
+    r_max = max(abs(x) for x in ta)
+    err_w, err_r, lim_w, lim_r = [], [], [], []
+    for i, j in enumerate(perm):
+        scale = tw[j] if tw[j] > 0 else w_max
+        err_w.append(abs(gw[i] - tw[j]) / scale)
+        err_r.append(abs(ga[i] - ta[j]) / r_max)
+        lim_w.append(max(tol.omega, tol.sigmas * sw[i] / scale))
+        lim_r.append(max(tol.residue, tol.sigmas * sa[i] / r_max))
+    e_w, e_r = max(err_w), max(err_r)
+    t_w, t_r = lim_w[_argmax_ratio(err_w, lim_w)], lim_r[_argmax_ratio(err_r, lim_r)]
+    if any(e > lim for e, lim in zip(err_w, lim_w)):
+        reasons.append(f"omega error {e_w:.3g} > {t_w:.3g}")
+    if any(e > lim for e, lim in zip(err_r, lim_r)):
+        reasons.append(f"residue error {e_r:.3g} > {t_r:.3g}")
+    return e_w, e_r, t_w, t_r
+
+
+def _argmax_ratio(err: list, lim: list) -> int:
+    """``np.argmax(err / lim)`` of finite lists with positive limits: the first index of the largest ratio."""
+    ratios = [e / lim_ for e, lim_ in zip(err, lim)]
+    return ratios.index(max(ratios))
+
+
+def _zero_values(S_roots) -> list:
+    """``[z.s for z in classify_roots(S_roots)]`` without the :class:`~physzeros.algebra.modal.Zero` objects
+    (the same values, in the same order; the twin :func:`classify_roots`)."""
+    out = []
+    for S in np.asarray(S_roots).tolist():
+        S = complex(S)
+        if S == 0.0:
+            out += [0j, 0j]
+        elif S.imag == 0.0:
+            x = S.real
+            if x <= 0.0:
+                w = math.sqrt(-x)  # np.sqrt's bits (correctly rounded, both)
+                out += [complex(0.0, -w), complex(0.0, w)]
+            else:
+                r = math.sqrt(x)
+                out += [complex(-r, 0.0), complex(r, 0.0)]
+        else:
+            root = complex(np.sqrt(complex(S)))  # numpy's complex square root, as classify_roots takes it
+            a, b = abs(root.real), root.imag
+            out += [complex(-a, -b), complex(a, b)]
+    return sorted(out, key=lambda s: (abs(s), s.real, s.imag))
+
+
+def _zero_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, reasons: list[str],
+                      undecided: list[str], za_z: tuple, zi_z: tuple, solved: list):
+    """:func:`_zero_errors` of two equal, nonzero counts of zeros in Python floats (its twin, tested): the
+    pairings by :func:`_nearest_match` where it decides them, the distances through numpy's complex abs
+    (its bits), the rest the same operations in the same order; any other case is handed to the twin."""
+    got = ident.model
+    za = [z.s for z in za_z]
+    zi = [z.s for z in zi_z]
+    twin = lambda: _zero_errors(true, ident, tol, reasons, undecided, zeros=(za_z, zi_z), solved=solved)  # noqa: E731
+    zstd = _zero_std_lean(got, ident.omega_std, ident.residue_std, ident.degree_rtol, zi, solved)
+    perm = None if zstd is None else _nearest_match(zi, za)
+    if perm is None:
+        return twin()
+    tw = true.omegas.tolist()
+    w_scale = max(tw) if tw and max(tw) > 0 else 1.0
+    diffs = [zi[i] - za[j] for i, j in enumerate(perm)] + [za[j] for j in perm]
+    mags = np.abs(np.array(diffs, dtype=complex)).tolist()  # numpy's complex abs, as the twin's
+    n = len(perm)
+    dist, size = mags[:n], mags[n:]
+    scale = [s if s > 0 else w_scale for s in size]
+    err_z = [x / s for x, s in zip(dist, scale)]
+    lim_z = [max(tol.zeros, tol.sigmas * zstd[i] / s) for i, s in zip(range(n), scale)]
+    if not all(math.isfinite(x) for x in err_z) or any(math.isnan(x) for x in lim_z):
+        return twin()
+    flagged: set[str] = set()
+    for k, (i, j) in enumerate(enumerate(perm)):
+        ta, ti = za_z[j].type, zi_z[i].type
+        if (ta == ORIGIN) != (ti == ORIGIN):
+            if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
+                flagged.add("origin")
+                other, where = (ti, zi[i]) if ta == ORIGIN else (ta, za[j])
+                side = "the record gives" if ta == ORIGIN else "the model has"
+                undecided.append(
+                    f"a zero pair at the origin: {'the model' if ta == ORIGIN else 'the record'} has ORIGIN, {side} "
+                    f"{other} at {float(np.abs(where)):.3g} rad/s, within {tol.sigmas:g} standard errors of it: the "
+                    "record's precision cannot decide ORIGIN against " + other)  # numpy's abs, as the twin's
+                err_z[k] = 0.0  # judged by this flag, not by a relative distance
+        elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
+            flagged.add("wide")
+            undecided.append(
+                f"the zero at {zi[i].real:.3g}{zi[i].imag:+.3g}j rad/s has a standard error ({zstd[i]:.3g}) beyond "
+                f"1/{tol.sigmas:g} of its size ({scale[k]:.3g}): the record cannot place it")
+    e_z = max(err_z)
+    t_z = lim_z[_argmax_ratio(err_z, lim_z)]
+    if any(e > lim for e, lim in zip(err_z, lim_z)):
+        reasons.append(f"zero error {e_z:.3g} > {t_z:.3g}")
+    return e_z, t_z
+
+
+def _zero_std_lean(model: ModalModel, omega_std, residue_std, degree_rtol, base: list, solved: list) -> list | None:
+    """:func:`_zero_std` (its twin) in Python floats, for a model with zeros (``base``: their values, sorted as
+    :meth:`~physzeros.algebra.modal.ModalModel.zeros`): each move's zeros paired with them by
+    :func:`_nearest_match`, the distances through numpy's complex abs; None where a pairing is not decided
+    that way (the caller runs the twin)."""
+    moves, unbounded = _std_moves(model, omega_std, residue_std)
+    solve = _solver(moves, degree_rtol, None, solved)
+    n = len(base)
+    diffs: list = []
+    where: list = []
+    for k in range(len(moves)):
+        pert = _zero_values(solve(k))
+        if len(pert) != n:
+            return [math.inf] * n  # the degree itself is uncertain
+        perm = _nearest_match(pert, base)
+        if perm is None:
+            return None
+        diffs += [pert[i] - base[j] for i, j in enumerate(perm)]
+        where.append(perm)
+    if unbounded:
+        return [math.inf] * n
+    var = [0.0] * n
+    if diffs:
+        dz = np.abs(np.array(diffs, dtype=complex)).tolist()  # numpy's complex abs, as the twin's
+        for k, perm in enumerate(where):
+            row = dz[k * n:(k + 1) * n]
+            add = [0.0] * n
+            for i, j in enumerate(perm):
+                add[j] = row[i]
+            var = [v + a * a for v, a in zip(var, add)]
+    return [math.sqrt(v) for v in var]
 
 
 def _compare(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
@@ -405,13 +642,14 @@ def _batched_roots(rows: list) -> list:
 
 def _moved(model: ModalModel, changes: list) -> list:
     """The moved models ``[(omegas, residues)]`` of ``changes`` [(which, i, value)]: the model's
-    arrays with entry i of ``which`` (0: omegas, 1: residues) set to value, one row each."""
-    k = len(changes)
-    om = np.tile(model.omegas, (k, 1))
-    al = np.tile(model.residues, (k, 1))
-    for r, (which, i, value) in enumerate(changes):
-        (om if which == 0 else al)[r, i] = value
-    return list(zip(om, al))
+    values with entry i of ``which`` (0: omegas, 1: residues) set to value, one pair of lists of floats each."""
+    om, al = model.omegas.tolist(), model.residues.tolist()
+    out = []
+    for which, i, value in changes:
+        o, a = om[:], al[:]
+        (o if which == 0 else a)[i] = float(value)
+        out.append((o, a))
+    return out
 
 
 def _std_moves(model: ModalModel, omega_std, residue_std) -> tuple[list, bool]:

@@ -1,0 +1,208 @@
+"""The comparison's lean paths (issue 12) against their twins, bit for bit.
+
+``compare_many`` compares each record with ``_compare_lean`` (Python floats, the
+pairings decided by each zero's nearest partner, the zeros' values without Zero
+objects); ``compare`` keeps ``_compare``, the code it replaces. Every field of
+every Comparison must be equal (floats bit for bit, the same reasons and the
+same refusals), on noise-free and noisy records of the shipped models, the
+verdict tests' hand-written models and random chains, with error bars from
+noise-free to ones that flip types and degrees.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from physzeros.algebra.modal import ModalModel, classify_roots
+from physzeros.errors import PhyszerosError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bits(x) -> bytes:
+    x = np.asarray(x)
+    return x.dtype.str.encode() + str(x.shape).encode() + x.tobytes()
+
+
+def _comparison_bits(c):
+    """Every field of a Comparison with its floats' bits (a -0.0 differs from 0.0, nan equals nan), or what it raised."""
+    if isinstance(c, Exception):
+        return (type(c).__name__, str(c))
+    return tuple(_bits(v) if isinstance(v, float) else
+                 (tuple(_bits(getattr(v, f.name)) for f in dataclasses.fields(v)) if dataclasses.is_dataclass(v) else v)
+                 for v in (getattr(c, f.name) for f in dataclasses.fields(c)))
+
+
+def _twin(truth, ident, paper, tol, minimal):
+    from physzeros.validate.comparison import compare
+
+    try:
+        return _comparison_bits(compare(truth, ident, paper=paper, tolerances=tol, minimal=minimal))
+    except PhyszerosError as exc:
+        return (type(exc).__name__, str(exc))
+
+
+@pytest.fixture(scope="module")
+def records():
+    """(analysis, identification) of every shipped model, the verdict models, 24 random chains, and noisy records."""
+    from physzeros.physics.mjcf import load_model, load_model_string
+    from physzeros.validate.experiment import validate_many, validate_mjmodel
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    import _verdict_models as vm
+    from test_validate import random_chain
+
+    out = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mj = [(p.name, load_model(p)) for p in sorted((ROOT / "models").glob("*.xml"))]
+        mj += [(name, load_model_string(xml)) for name, xml in vm.MODELS.items()]
+        quick = {p.name for p in (ROOT / "models").glob("*.xml")} | {"origin", "tiny", "string", "free7", "weak"}
+        for name, m in mj:
+            if name.startswith("damped"):  # their own comparison (physzeros.validate.damped)
+                continue
+            for noise in (None, 60.0) if name in quick else (None,):  # noisy records: the quick ones (seconds)
+                try:
+                    v = validate_mjmodel(m, name=name, noise_snr_db=noise)
+                except PhyszerosError:
+                    continue
+                if v.analysis.damped is None:
+                    out.append((v.analysis, v.identification))
+        chains = [random_chain(np.random.default_rng(100 + s)) for s in range(24)]
+        for v in validate_many(chains, names=[f"chain{s}" for s in range(24)], periods=2.0):
+            out.append((v.analysis, v.identification))
+    return out
+
+
+def _scaled(ident, scale, unbounded: bool):
+    i = dataclasses.replace(ident, omega_std=ident.omega_std * scale, residue_std=ident.residue_std * scale)
+    if unbounded and i.residue_std.size:
+        sa = i.residue_std.copy()
+        sa[-1] = np.inf
+        i = dataclasses.replace(i, residue_std=sa)
+    return i
+
+
+def test_compare_many_lean_equals_compare_bit_for_bit(records):
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    assert len(records) > 70
+    truths = [a.modal for a, _ in records]
+    papers = [a.paper for a, _ in records]
+    minimals = [a.minimal for a, _ in records]
+    kinds = set()
+    for scale in (1.0, 1e3, 1e6, 1e9, 1e11, 1e12):
+        for unbounded in ((False, True) if scale in (1.0, 1e11) else (False,)):
+            idents = [_scaled(i, scale, unbounded) for _, i in records]
+            # the last two are handed to the twin whole (limits of 0 / 0, nan): once per kind of error bar
+            guards = (Tolerances(omega=0.0, residue=0.0, zeros=0.0), Tolerances(sigmas=0.0)) if scale in (1.0, 1e11) else ()
+            for tol in (Tolerances(), Tolerances(sigmas=1.0)) + guards:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)  # the twin's own, of inf * 0 (sigmas = 0)
+                    many = compare_many(truths, idents, papers=papers, tolerances=tol, minimals=minimals)
+                    twins = [_twin(t, i, p, tol, m) for t, i, p, m in zip(truths, idents, papers, minimals)]
+                for c, want in zip(many, twins):
+                    assert _comparison_bits(c) == want
+                    if not isinstance(c, Exception):
+                        kinds |= {("agree", c.agree), ("near", c.near_boundary), ("undecided", bool(c.undecided))}
+                    else:
+                        kinds.add(("raised", True))
+    # every outcome is reached: agreements and failures, near a boundary or not, undecided zeros, refusals
+    assert {("agree", True), ("agree", False), ("near", True), ("near", False), ("undecided", True),
+            ("raised", True)} <= kinds, kinds
+
+
+def test_the_lean_path_decides_the_noise_free_chains_itself(records, monkeypatch):
+    """On noise-free chains the lean pairings decide (the twin is not what gives the bits there)."""
+    import physzeros.validate.comparison as cmp
+
+    handed: list = []
+    for name in ("_zero_errors", "_mode_errors"):
+        real = getattr(cmp, name)
+
+        def counting(*a, _real=real, _name=name, **k):
+            handed.append(_name)
+            return _real(*a, **k)
+
+        monkeypatch.setattr(cmp, name, counting)
+    chains = [(a, i) for a, i in records if a.model_name.startswith("chain")]
+    cmp.compare_many([a.modal for a, _ in chains], [i for _, i in chains], papers=[a.paper for a, _ in chains],
+                     minimals=[a.minimal for a, _ in chains])
+    assert len(chains) == 24 and len(handed) <= 2, handed
+
+
+def test_nearest_match_is_the_assignment_wherever_it_decides():
+    from physzeros.validate.comparison import _nearest_match
+
+    rng = np.random.default_rng(5)
+    decided = undecided = 0
+    for _ in range(3000):
+        n = int(rng.integers(1, 6))
+        d = rng.normal(size=n) + 1j * rng.normal(size=n) * (rng.uniform() < 0.7)
+        kind = rng.uniform()
+        if kind < 0.5:  # a small move of d, shuffled: the nearest pairing decides
+            a = rng.permutation(d + 10.0 ** rng.uniform(-14, -1) * rng.normal(size=n))
+        elif kind < 0.75:  # another set: near ties and crossings
+            a = rng.normal(size=n) + 1j * rng.normal(size=n)
+        else:  # exact ties: repeated values on either side (a zero pair at the origin)
+            d[: n // 2 + 1] = d[0]
+            a = d + 1e-9 * rng.normal(size=n)
+        perm = _nearest_match(a.tolist(), d.tolist())
+        if perm is None:
+            undecided += 1
+            continue
+        decided += 1
+        ia, ib = linear_sum_assignment(np.abs(a[:, None] - d[None, :]))
+        assert ia.tolist() == list(range(n)) and ib.tolist() == perm
+    assert _nearest_match([0.0, np.inf], [0.0, 1.0]) is None  # not finite: the assignment decides (or refuses)
+    assert decided > 1500 and undecided > 300, (decided, undecided)
+
+
+def test_zero_values_equal_classify_roots():
+    from physzeros.validate.comparison import _zero_values
+
+    rng = np.random.default_rng(9)
+    for _ in range(500):
+        S = []
+        for _ in range(int(rng.integers(0, 4))):
+            k = rng.uniform()
+            if k < 0.2:
+                S.append(0j)
+            elif k < 0.6:
+                S.append(complex(rng.normal() * 10.0 ** rng.uniform(-8, 8), 0.0))
+            else:
+                x = complex(rng.normal(), abs(rng.normal())) * 10.0 ** rng.uniform(-8, 8)
+                S += [x, x.conjugate()]
+        roots = np.array(S, dtype=complex)
+        want = [z.s for z in classify_roots(roots)]
+        got = _zero_values(roots)
+        assert _bits(np.array(got, dtype=complex)) == _bits(np.array(want, dtype=complex))
+
+
+def test_s_roots_memo_equals_computing_them_afresh():
+    from test_pipeline_speed import _models
+
+    for m in _models():
+        try:
+            fresh = m._S_roots() if m.structural_roots is None else m.structural_roots
+        except PhyszerosError as exc:
+            with pytest.raises(type(exc)):
+                m.S_roots()
+            continue
+        first = m.S_roots()
+        assert _bits(first) == _bits(fresh)
+        first[...] = 7.0  # a caller's copy: the memo is untouched
+        assert _bits(m.S_roots()) == _bits(fresh)
+        assert _bits(m.S_roots(degree_rtol=1e-6)) == _bits(m._S_roots(1e-6))  # other tolerances: not memoised
+    m = ModalModel(np.array([0.0, 10.0, 20.0]), np.array([1.0, -0.4, 0.2]))
+    m.S_roots()
+    import pickle
+
+    assert "_S_roots_memo" in m.__dict__ and "_S_roots_memo" not in pickle.loads(pickle.dumps(m)).__dict__
