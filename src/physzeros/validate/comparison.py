@@ -371,7 +371,7 @@ def _zero_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, 
     twin = lambda: _zero_errors(true, ident, tol, reasons, undecided, zeros=(za_z, zi_z), solved=solved)  # noqa: E731
     zstd = _zero_std_lean(got, ident.omega_std, ident.residue_std, ident.degree_rtol, zi, solved)
     perm = None if zstd is None else _nearest_match(zi, za)
-    if perm is None:
+    if zstd is None or perm is None:
         return twin()
     tw = true.omegas.tolist()
     w_scale = max(tw) if tw and max(tw) > 0 else 1.0
