@@ -206,3 +206,22 @@ def test_s_roots_memo_equals_computing_them_afresh():
     import pickle
 
     assert "_S_roots_memo" in m.__dict__ and "_S_roots_memo" not in pickle.loads(pickle.dumps(m)).__dict__
+
+
+def test_y_fit_is_computed_on_first_read_with_the_identified_responses_bits(records):
+    """``Validation.y_fit`` is ``identification.response(response.u)`` (bit for bit), computed when read (an
+    agreement's validation does not pay for it, nor pickles it), or kept from the verdict that needed it."""
+    import pickle
+
+    from physzeros.validate.comparison import Tolerances
+    from physzeros.validate.experiment import validate_many
+
+    from test_validate import random_chain
+
+    chains = [random_chain(np.random.default_rng(300 + s)) for s in range(4)]
+    for tol in (Tolerances(), Tolerances(omega=1e-16, residue=1e-16, zeros=1e-16)):  # agree, then not
+        for v in validate_many(chains, names=[f"k{s}" for s in range(4)], periods=2.0, tolerances=tol):
+            assert ("y_fit" in v.__dict__) == (v.verdict != "agree"), v.verdict  # kept where the verdict read it
+            back = pickle.loads(pickle.dumps(v))
+            assert _bits(back.y_fit) == _bits(v.y_fit) == _bits(v.identification.response(v.response.u))
+            assert "y_fit" in v.__dict__

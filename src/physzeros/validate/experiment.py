@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -62,7 +63,10 @@ class Validation:
     identification : Identification
         What the identifier found from the record alone.
     y_fit : (n,) ndarray, m
-        The identified model's response to the same input.
+        The identified model's response to the same input
+        (``identification.response(response.u)``; computed on first read and
+        kept, unless the verdict needed it already: a batch whose records all
+        agree never pays for it, nor pickles it back from its workers).
     errors, thresholds, analytic_structure, identified_structure, structure_agrees, closed_form_agrees, near_boundary
         The comparison's fields, as documented in :class:`~physzeros.validate.comparison.Comparison`.
     agree : bool
@@ -93,7 +97,6 @@ class Validation:
     analysis: Analysis
     response: Response
     identification: Identification
-    y_fit: np.ndarray
     errors: ValidationErrors
     thresholds: ValidationErrors
     analytic_structure: tuple[str, ...]
@@ -107,6 +110,11 @@ class Validation:
     amplitude: float = 1.0
     superposition: float | None = None
     analytic_residual: float | None = None
+
+    @functools.cached_property
+    def y_fit(self) -> np.ndarray:
+        """The identified model's response to the record's input, (n,) ndarray, m (see the class docstring)."""
+        return self.identification.response(self.response.u)
 
     @property
     def model_name(self) -> str:
@@ -176,23 +184,31 @@ def validation_of(analysis: Analysis, response: Response, identification: Identi
     """
     c: Comparison = comparison if comparison is not None else compare(
         analysis.modal, identification, paper=analysis.paper, tolerances=tolerances, minimal=analysis.minimal)
-    y_fit = identification.response(response.u)
+    fit: list = []  # the identified model's response, where the verdict needs it (an agreement does not)
+
+    def y_fit() -> np.ndarray:
+        if not fit:
+            fit.append(identification.response(response.u))
+        return fit[0]
+
     verdict, reasons, r_a = decide(analysis.modal, c, response, identification, y_fit=y_fit,
                                    superposition=superposition, limits=limits, coordinates=coordinates)
     fields = {f.name: getattr(c, f.name) for f in dataclasses.fields(c)}
     fields.update(agree=verdict == "agree", reasons=reasons)
     fields.pop("undecided", None)
-    return Validation(
+    out = Validation(
         analysis=analysis,
         response=response,
         identification=identification,
-        y_fit=y_fit,
         verdict=verdict,
         amplitude=float(np.max(np.abs(response.u))) if amplitude is None else float(amplitude),
         superposition=superposition,
         analytic_residual=r_a,
         **fields,
     )
+    if fit:
+        out.__dict__["y_fit"] = fit[0]  # the cached property's value, computed for the verdict already
+    return out
 
 
 def record_floor(response: Response, *, coordinates: float = 0.0, superposition: float | None = None) -> float:
@@ -212,7 +228,7 @@ def record_floor(response: Response, *, coordinates: float = 0.0, superposition:
 
 
 def decide(truth: ModalModel, c: Comparison, response: Response, identification: Identification, *,
-           y_fit: np.ndarray | None = None, superposition: float | None = None, limits: tuple[str, ...] = (),
+           y_fit=None, superposition: float | None = None, limits: tuple[str, ...] = (),
            coordinates: float = 0.0) -> tuple[str, tuple[str, ...], float | None]:
     """The verdict of a comparison given the record: (verdict, reasons, analytic residual or None).
 
@@ -224,7 +240,8 @@ def decide(truth: ModalModel, c: Comparison, response: Response, identification:
     analysis and the verdict is ``unresolved``, with which mode or zero it
     cannot decide and why; else ``disagree``. A closed form that differs from
     the roots of N(S) is a disagreement of the analytic side itself, whatever
-    the record.
+    the record. ``y_fit``: the identified model's response to the record's input, (n,) array (m), or a
+    function of no arguments that gives it (called only where the verdict needs it); None: computed here.
     """
     undecided = tuple(getattr(c, "undecided", ()))
     if c.agree and not undecided:
@@ -237,6 +254,8 @@ def decide(truth: ModalModel, c: Comparison, response: Response, identification:
     y = np.asarray(response.y)
     if y_fit is None:
         y_fit = identification.response(response.u)
+    elif callable(y_fit):
+        y_fit = y_fit()
     r_i = float(np.linalg.norm(y - y_fit)) / max(float(np.linalg.norm(y)), np.finfo(float).tiny)
     floor = max(r_i, record_floor(response, coordinates=coordinates, superposition=superposition))
     if not reasons and undecided:
