@@ -323,6 +323,103 @@ def before_reuse_pass(on: bool):
          sv._chain_truths) = saved
 
 
+@contextlib.contextmanager
+def before_lean_compare(on: bool):
+    """The analytic and comparison side as it was before issue 12's lean comparison pass, when ``on``: the twins.
+
+    Each record compared by ``_compare`` (numpy reductions, ``linear_sum_assignment``
+    for every pairing, Zero objects for every move's zeros, the identified N(S)
+    solved on its own) instead of ``_compare_lean``; ``ModalModel.S_roots`` computed
+    afresh at each call (``_S_roots``, no memo); ``Validation.y_fit`` computed for
+    every record, as it was when it was a field. Set before a pool forks, so the
+    workers run it too; the same bits (tests/test_compare_lean.py).
+    """
+    import physzeros.validate.comparison as cmp
+    import physzeros.validate.experiment as ex
+    from physzeros.algebra.modal import ModalModel
+
+    if not on:
+        yield
+        return
+
+    def compare_twin(truth, ident, paper, tol, minimal, solved_std, solved_structure, roots_i=None):
+        return cmp._compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)
+
+    def s_roots(self, *, degree_rtol=None, origin_rtol=None):
+        if self.structural_roots is not None and degree_rtol is None and origin_rtol is None:
+            return self.structural_roots.copy()
+        return self._S_roots(degree_rtol, origin_rtol)
+
+    def eager(*args, **kwargs):
+        v = real(*args, **kwargs)
+        v.y_fit  # noqa: B018 (read: computed, as the field was)
+        return v
+
+    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of)
+    real = saved[2]
+    cmp._compare_lean, ModalModel.S_roots, ex.validation_of = compare_twin, s_roots, eager  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        cmp._compare_lean, ModalModel.S_roots, ex.validation_of = saved  # type: ignore[method-assign]
+
+
+def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
+    """(e) CPU ms per validation of the analytic and comparison stages, before and after the lean comparison
+    pass (:func:`before_lean_compare`), interleaved round by round in this process; medians of the rounds."""
+    from physzeros.algebra.modal import ModalModel
+    from physzeros.algebra.paper import paper_view
+    import physzeros.validate.experiment as ex  # ex.validation_of: the setting's (before_lean_compare patches it)
+    from physzeros.validate.comparison import compare_many
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    vs = validate_many(models, names=names, periods=periods, workers=1)
+    lins = [v.analysis.linearization for v in vs]
+    print(f"(e) the analytic and comparison stages of (c)'s {n} chains, CPU ms per validation, 'before' = "
+          "before_lean_compare (medians of the rounds, interleaved)")
+    stages = ("from_matrices + minimal + undecided", "paper_view", "compare_many", "validation_of",
+              "validate_many(workers=1), all")
+    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    outs: dict = {}
+    for rnd in range(repeat + 1):
+        for key in ("before", "now"):
+            with before_lean_compare(key == "before"):
+                got = []
+                c0 = time.process_time()
+                for lin in lins:
+                    modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+                    minimal = modal.minimal()
+                    modal.undecided(minimal=minimal)
+                    got.append((modal, minimal))
+                c1 = time.process_time()
+                papers = [paper_view(m, minimal=mi) for m, mi in got]
+                c2 = time.process_time()
+                cs = compare_many([m for m, _ in got], [v.identification for v in vs], papers=papers,
+                                  minimals=[mi for _, mi in got])
+                c3 = time.process_time()
+                out = [ex.validation_of(v.analysis, v.response, v.identification, comparison=c) for v, c in zip(vs, cs)]
+                c4 = time.process_time()
+                whole = validate_many(models, names=names, periods=periods, workers=1)
+                c5 = time.process_time()
+            outs[key] = (cs, out, whole)
+            if rnd:
+                for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4)):
+                    times[(key, s)].append(dt / n * 1e3)
+    same = (outs["before"][0] == outs["now"][0]
+            and all(a.verdict == b.verdict and a.errors == b.errors for a, b in zip(outs["before"][2], outs["now"][2])))
+    print(f"{'stage':38s} {'before':>8s} {'now':>8s}")
+    for s in stages:
+        b, w = (float(np.median(times[(k, s)])) for k in ("before", "now"))
+        print(f"{s:38s} {b:8.3f} {w:8.3f}")
+    four = [sum(float(np.median(times[(k, s)])) for s in stages[:4]) for k in ("before", "now")]
+    print(f"{'the four stages':38s} {four[0]:8.3f} {four[1]:8.3f}   results equal: {'yes' if same else 'NO'} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -469,12 +566,17 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
     ap.add_argument("--chains", type=int, default=200, help="random chains in the batch")
     ap.add_argument("--quick", action="store_true", help="skip (a) and (b); use x = 0.3, 2 periods")
+    ap.add_argument("--stages", action="store_true",
+                    help="with --quick: only (e), the analytic and comparison stages before and after their lean pass")
     args = ap.parse_args(argv)
     if args.quick:
         x, periods = 0.3, 2.0
     else:
         shipped_models(args.repeat)
         x, periods = steps_vs_accuracy(max(1, args.repeat // 2))
+    if args.stages:
+        analytic_stages(args.chains, x, periods, args.repeat)
+        return
     throughput(args.chains, x, periods, args.repeat)
     print()
     design_costs(min(args.chains, 100), x, periods, args.repeat)
