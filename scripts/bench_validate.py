@@ -331,12 +331,16 @@ def before_lean_compare(on: bool):
     for every pairing, Zero objects for every move's zeros, the identified N(S)
     solved on its own) instead of ``_compare_lean``; ``ModalModel.S_roots`` computed
     afresh at each call (``_S_roots``, no memo); ``Validation.y_fit`` computed for
-    every record, as it was when it was a field. Set before a pool forks, so the
+    every record, as it was when it was a field; ``paper_view`` computing the special values
+    of alpha_v twice (``special_values`` and ``predicted_structure``). Set before a pool forks, so the
     workers run it too; the same bits (tests/test_compare_lean.py).
     """
+    import physzeros.algebra.paper as pp
+    import physzeros.physics.analysis as an
     import physzeros.validate.comparison as cmp
     import physzeros.validate.experiment as ex
     from physzeros.algebra.modal import ModalModel
+    from physzeros.errors import NotPaperSystemError
 
     if not on:
         yield
@@ -355,21 +359,33 @@ def before_lean_compare(on: bool):
         v.y_fit  # noqa: B018 (read: computed, as the field was)
         return v
 
-    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of)
+    def view_twin(model, *, minimal=None):  # the special values computed twice, as before
+        reason = pp._why_not(model, minimal)
+        if reason is not None:
+            raise NotPaperSystemError(reason)
+        m = model.minimal() if minimal is None else minimal
+        aR, au, av = (float(x) for x in m.residues)
+        k, e = (au / aR) / (av / aR), float(m.omegas[1]) / float(m.omegas[2])
+        return pp._view(aR, au / aR, av / aR, float(m.omegas[1]), float(m.omegas[2]), k, e, *pp.special_values(k, e),
+                        pp.predicted_structure(k, e, av / aR))
+
+    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view)
     real = saved[2]
-    cmp._compare_lean, ModalModel.S_roots, ex.validation_of = compare_twin, s_roots, eager  # type: ignore[assignment]
+    (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[assignment]
+     an.paper_view) = compare_twin, s_roots, eager, view_twin, view_twin
     try:
         yield
     finally:
-        cmp._compare_lean, ModalModel.S_roots, ex.validation_of = saved  # type: ignore[method-assign]
+        (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[method-assign]
+         an.paper_view) = saved
 
 
 def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
     """(e) CPU ms per validation of the analytic and comparison stages, before and after the lean comparison
     pass (:func:`before_lean_compare`), interleaved round by round in this process; medians of the rounds."""
+    import physzeros.algebra.paper as pp  # pp.paper_view, ex.validation_of: the setting's (before_lean_compare's)
+    import physzeros.validate.experiment as ex
     from physzeros.algebra.modal import ModalModel
-    from physzeros.algebra.paper import paper_view
-    import physzeros.validate.experiment as ex  # ex.validation_of: the setting's (before_lean_compare patches it)
     from physzeros.validate.comparison import compare_many
 
     models = []
@@ -396,7 +412,7 @@ def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
                     modal.undecided(minimal=minimal)
                     got.append((modal, minimal))
                 c1 = time.process_time()
-                papers = [paper_view(m, minimal=mi) for m, mi in got]
+                papers = [pp.paper_view(m, minimal=mi) for m, mi in got]
                 c2 = time.process_time()
                 cs = compare_many([m for m, _ in got], [v.identification for v in vs], papers=papers,
                                   minimals=[mi for _, mi in got])

@@ -225,3 +225,27 @@ def test_y_fit_is_computed_on_first_read_with_the_identified_responses_bits(reco
             back = pickle.loads(pickle.dumps(v))
             assert _bits(back.y_fit) == _bits(v.y_fit) == _bits(v.identification.response(v.response.u))
             assert "y_fit" in v.__dict__
+
+
+def test_paper_view_with_its_special_values_once_equals_special_values_and_predicted_structure():
+    """paper_view computes the special values of alpha_v once for its view and its predicted structure: the
+    twin is the two public functions, each computing them (every field, bit for bit, on random paper systems)."""
+    from physzeros.algebra.paper import _view, paper_view, paper_views, predicted_structure, special_values
+
+    rng = np.random.default_rng(21)
+    models = []
+    for _ in range(3000):
+        w = np.sort(rng.uniform(0.5, 30.0, 2))
+        al = rng.normal(size=3)
+        if rng.uniform() < 0.2:  # on and near the special values: kappa = -eta^2, -1, alpha_v at break-away
+            eta = w[0] / w[1]
+            al[1] = -eta * eta * al[2] if rng.uniform() < 0.5 else -al[2]
+        models.append(ModalModel(np.concatenate([[0.0], w]), al))
+    views = paper_views(models)
+    for m, batched in zip(models, views):
+        v = paper_view(m)
+        aR, au, av = (float(x) for x in m.residues)
+        k, e = (au / aR) / (av / aR), float(m.omegas[1]) / float(m.omegas[2])
+        twin = _view(aR, au / aR, av / aR, float(m.omegas[1]), float(m.omegas[2]), k, e, *special_values(k, e),
+                     predicted_structure(k, e, av / aR))
+        assert repr(v) == repr(twin) == repr(batched)

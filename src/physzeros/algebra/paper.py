@@ -322,11 +322,17 @@ def classify_closed_form(kappa, eta, alpha_v) -> np.ndarray:
     kappa, eta, alpha_v = np.broadcast_arrays(
         np.asarray(kappa, float), np.asarray(eta, float), np.asarray(alpha_v, float)
     )
+    return _codes(kappa, eta, alpha_v, special_values_array(kappa, eta))
+
+
+def _codes(kappa: np.ndarray, eta: np.ndarray, alpha_v: np.ndarray, specials) -> np.ndarray:
+    """:func:`classify_closed_form` of broadcast float arrays, given their :func:`special_values_array`
+    (computed once by :func:`paper_view` and :func:`paper_views`, which report them too)."""
     a, b, _ = paper_coefficients(kappa, eta, alpha_v)
     a_zero, b_scale = degree_zero(a, kappa, eta, alpha_v)
     b_zero = np.abs(b) <= DEGREE_RTOL * b_scale
     neg = kappa < 0
-    brk, rej, _ = special_values_array(kappa, eta)
+    brk, rej, _ = specials
     rej = np.where(neg & np.isnan(rej), np.inf, rej)  # kappa = -eta^2: re-join at infinity
     with np.errstate(invalid="ignore"):
         quartet = neg & (alpha_v > brk) & (alpha_v < rej)
@@ -414,9 +420,12 @@ def paper_view(model: ModalModel, *, minimal: ModalModel | None = None) -> Paper
     omega_u, omega_v = float(m.omegas[1]), float(m.omegas[2])
     kappa = alpha_u / alpha_v
     eta = omega_u / omega_v
-    brk, rej, trans = special_values(kappa, eta)
+    # special_values and predicted_structure with the special values computed once (the same arrays: 0-d)
+    k_, e_, a_ = np.broadcast_arrays(np.asarray(kappa, float), np.asarray(eta, float), np.asarray(alpha_v, float))
+    specials = special_values_array(k_, e_)
+    brk, rej, trans = (None if np.isnan(v) else float(v) for v in specials)
     return _view(aR, alpha_u, alpha_v, omega_u, omega_v, kappa, eta, brk, rej, trans,
-                 predicted_structure(kappa, eta, alpha_v))
+                 STRUCTURES[int(_codes(k_, e_, a_, specials))])
 
 
 def paper_views(models, *, minimals=None) -> list:
@@ -464,8 +473,8 @@ def paper_views(models, *, minimals=None) -> list:
     kappa = np.array([r[6] for r in rows])
     eta = np.array([r[7] for r in rows])
     av_all = np.array([r[3] for r in rows])
-    brk_a, rej_a, trans_a = special_values_array(kappa, eta)
-    codes = classify_closed_form(kappa, eta, av_all)
+    brk_a, rej_a, trans_a = specials = special_values_array(kappa, eta)
+    codes = _codes(kappa, eta, av_all, specials)
     for j, (k, aR, alpha_u, alpha_v, omega_u, omega_v, kap, et) in enumerate(rows):
         brk, rej, trans = (None if np.isnan(v[j]) else float(v[j]) for v in (brk_a, rej_a, trans_a))
         out[k] = _view(aR, alpha_u, alpha_v, omega_u, omega_v, kap, et, brk, rej, trans, STRUCTURES[int(codes[j])])

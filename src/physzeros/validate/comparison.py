@@ -657,8 +657,9 @@ def _std_moves(model: ModalModel, omega_std, residue_std) -> tuple[list, bool]:
     (``(moves, True)`` then), each ``(omegas, residues)``."""
     changes: list[tuple[int, int, float]] = []
     for which, values, stds in ((0, model.omegas, omega_std), (1, model.residues, residue_std)):
-        for i, sd in enumerate(stds):
-            if not np.isfinite(sd):
+        values = values.tolist()  # Python floats: the same sums as numpy's scalars, without their per-call cost
+        for i, sd in enumerate(np.asarray(stds, dtype=float).tolist()):
+            if not math.isfinite(sd):
                 return _moved(model, changes), True
             if sd == 0.0:
                 continue
@@ -670,7 +671,8 @@ def _structure_moves(model: ModalModel, omega_std, residue_std, sigmas) -> list:
     """The moved models of :func:`_structure_uncertain`, in its order: each parameter by +-sigmas standard errors."""
     changes: list[tuple[int, int, float]] = []
     for which, values, stds in ((0, model.omegas, omega_std), (1, model.residues, residue_std)):
-        for i, sd in enumerate(stds):
+        values = values.tolist()  # Python floats, as in _std_moves
+        for i, sd in enumerate(np.asarray(stds, dtype=float).tolist()):
             for sign in (-1.0, 1.0):
                 v = values[i]
                 if which == 0:
