@@ -249,3 +249,12 @@ def test_paper_view_with_its_special_values_once_equals_special_values_and_predi
         twin = _view(aR, au / aR, av / aR, float(m.omegas[1]), float(m.omegas[2]), k, e, *special_values(k, e),
                      predicted_structure(k, e, av / aR))
         assert repr(v) == repr(twin) == repr(batched)
+
+
+def test_nearest_match_leaves_distances_that_are_not_finite_to_the_assignment():
+    from physzeros.validate.comparison import _nearest_match
+
+    nan = float("nan")
+    for a, d in (([0.0, np.inf], [0.0, 1.0]), ([1.0, nan], [1.0, 5.0]), ([nan, 1.0], [1.0, 5.0]),
+                 ([complex(1.0, nan), 2j], [1j, 2j]), ([1e308, -1e308], [-1e308, 1e308])):
+        assert _nearest_match(a, d) is None

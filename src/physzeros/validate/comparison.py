@@ -285,16 +285,17 @@ def _nearest_match(a: list, d: list) -> list[int] | None:
     """
     n = len(a)
     cost = [[abs(x - y) for y in d] for x in a]
-    top = max(max(r) for r in cost)
-    if not math.isfinite(top):
+    if not math.isfinite(sum(map(sum, cost))):  # a nan or inf distance (Python's max would skip a nan)
         return None
+    top = max(map(max, cost))
     if n == 1:
         return [0]
     gap = _MATCH_MARGIN * top
     perm = []
     for r in cost:
-        j, k = sorted(range(n), key=r.__getitem__)[:2]
-        if r[k] - r[j] <= gap:
+        best = min(r)
+        j = r.index(best)
+        if sum(1 for x in r if x - best <= gap) > 1:  # a near tie (j itself counts once)
             return None
         perm.append(j)
     return perm if len(set(perm)) == n else None
