@@ -258,3 +258,51 @@ def test_nearest_match_leaves_distances_that_are_not_finite_to_the_assignment():
     for a, d in (([0.0, np.inf], [0.0, 1.0]), ([1.0, nan], [1.0, 5.0]), ([nan, 1.0], [1.0, 5.0]),
                  ([complex(1.0, nan), 2j], [1j, 2j]), ([1e308, -1e308], [-1e308, 1e308])):
         assert _nearest_match(a, d) is None
+
+
+def test_trusted_construction_equals_the_checked_one():
+    """ModalModel._trusted (from_matrices' and minimal()'s constructor) against ModalModel(...): every field
+    the same bits, or the same refusal; inputs it does not take (unsorted, negative, not finite, not float64
+    arrays, structural fields) go through the checked constructor itself."""
+    from test_pipeline_speed import _same
+
+    rng = np.random.default_rng(31)
+    cases = []
+    for _ in range(400):
+        n = int(rng.integers(1, 6))
+        om = np.sort(rng.uniform(0, 30, n))
+        if rng.uniform() < 0.3:
+            om[0] = 0.0
+        al = rng.normal(size=n)
+        sc = np.abs(rng.normal(size=n)) if rng.uniform() < 0.7 else None
+        er = 1e-16 * np.abs(rng.normal(size=n)) if sc is not None else None
+        extra = {}
+        if rng.uniform() < 0.5:
+            extra = {"relative_degree": int(rng.integers(0, n + 1)), "leading_markov": float(rng.normal()),
+                     "degree_undecided": None, "rigid_residue_zero": bool(rng.uniform() < 0.5)}
+        cases.append((om, al, sc, er, extra))
+    bad = np.array([3.0, 1.0, 2.0])
+    cases += [(bad, np.ones(3), None, None, {}),  # unsorted: sorted by the checked constructor
+              (np.array([-1.0, 1.0]), np.ones(2), None, None, {}),  # negative
+              (np.array([0.0, np.nan]), np.ones(2), None, None, {}), (np.array([0.0, 1.0]), np.array([1.0, np.inf]),
+                                                                      None, None, {}),
+              (np.array([0, 1]), np.ones(2), None, None, {}),  # integers: converted
+              (np.array([0.0, 1.0]), np.ones(2), np.array([1.0, -1.0]), None, {}),  # a negative scale
+              (np.array([0.0, 1.0]), np.ones(2), None, None, {"leading_markov": np.inf}),
+              (np.array([0.0, 1.0]), np.ones(2), None, None, {"relative_degree": 5}),
+              (np.array([0.0, 1.0]), np.ones(2), None, None, {"structural_roots": np.array([-4.0 + 0j])}),
+              (np.array([1.0, 1.0]), np.array([2.0, -1.0]), None, None, {}),  # equal frequencies: identity order
+              (np.array([-0.0, 0.0]), np.array([1.0, -0.0]), None, None, {})]
+    for om, al, sc, er, extra in cases:
+        try:
+            want = ModalModel(om, al, sc, er, **extra)
+        except PhyszerosError as exc:
+            with pytest.raises(type(exc), match=None) as got:
+                ModalModel._trusted(om, al, sc, er, **extra)
+            assert str(got.value) == str(exc)
+            continue
+        got = ModalModel._trusted(om, al, sc, er, **extra)
+        assert _same(got, want) and got.rigid_residue_zero == want.rigid_residue_zero
+        for f in ("omegas", "residues", "residue_scales", "residue_errors"):
+            x, y = getattr(got, f), getattr(want, f)
+            assert x is None or (_bits(x) == _bits(y) and not x.flags.writeable and x is not om)

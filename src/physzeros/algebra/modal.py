@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Sequence
 
 import numpy as np
@@ -2035,6 +2035,40 @@ class ModalModel:
         if self.relative_degree is not None and not (0 <= int(self.relative_degree) < max(om.size, 1)):
             raise InputError(f"relative_degree must be in 0..{max(om.size - 1, 0)}, got {self.relative_degree!r}")
 
+    @classmethod
+    def _trusted(cls, omegas: np.ndarray, residues: np.ndarray, residue_scales: np.ndarray | None = None,
+                 residue_errors: np.ndarray | None = None, **extra) -> "ModalModel":
+        """``cls(omegas, residues, residue_scales, residue_errors, **extra)`` for the float arrays this module's
+        constructors compute: the same model (its fields the same bits), its checks in Python floats.
+
+        Where the arrays are 1-D float64 of one length, finite, the frequencies >= 0 and already ascending
+        (the stable sort is then the identity), the scales and errors >= 0, and neither structural field is
+        given, each array is stored as the read-only copy :meth:`__post_init__` stores; anything else (what
+        it would reorder, convert or refuse) goes through ``cls(...)`` itself, with its errors.
+        """
+        arrays = [a for a in (omegas, residues, residue_scales, residue_errors) if a is not None]
+        lm, rd = extra.get("leading_markov"), extra.get("relative_degree")
+        ok = (set(extra) <= set(_FIELDS[4:])
+              and all(type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 1 and a.shape == omegas.shape
+                      for a in arrays)
+              and extra.get("structural_roots") is None and extra.get("structural_keep") is None
+              and (lm is None or (type(lm) is float and math.isfinite(lm)))
+              and (rd is None or (type(rd) is int and 0 <= rd < max(omegas.size, 1))))
+        if ok:
+            om = omegas.tolist()
+            ok = (all(x >= 0.0 for x in om) and all(a <= b for a, b in zip(om, om[1:]))
+                  and all(math.isfinite(x) for a in arrays for x in a.tolist())
+                  and all(x >= 0.0 for a in arrays[2:] for x in a.tolist()))
+        if not ok:
+            return cls(omegas, residues, residue_scales, residue_errors, **extra)
+        model = object.__new__(cls)
+        values = {"omegas": omegas, "residues": residues, "residue_scales": residue_scales,
+                  "residue_errors": residue_errors, **extra}
+        for name in _FIELDS:
+            v = values.get(name)
+            object.__setattr__(model, name, _frozen(v.copy()) if isinstance(v, np.ndarray) else v)
+        return model
+
     # ------------------------------------------------------------ construction
     @classmethod
     def from_matrices(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> "ModalModel":
@@ -2075,8 +2109,8 @@ class ModalModel:
         r, h, why = _relative_degree(M, K, bz, cz, diagonal)
         free = _free_of(n, net)
         rigid = _rigid_zero(free, bz.tolist(), cz.tolist(), lambda: off_zero) if free else None
-        model = cls(omegas, residues, scales, errors, relative_degree=r, leading_markov=h, degree_undecided=why,
-                    rigid_residue_zero=rigid)
+        model = cls._trusted(omegas, residues, scales, errors, relative_degree=r, leading_markov=h,
+                             degree_undecided=why, rigid_residue_zero=rigid)
         return model.with_tree_residues(tree, b, c).with_structure(tree, b, c)
 
     @classmethod
@@ -2299,9 +2333,10 @@ class ModalModel:
         if (reuse and len(groups) == self.n_modes and keep.size == self.n_modes and self.structural_keep is None
                 and (self.relative_degree is None or fits)):
             return self
-        return ModalModel(
+        return ModalModel._trusted(
             om[keep], al[keep], None if sc is None else sc[keep], None if er is None else er[keep],
-            self.structural_roots, None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
+            structural_roots=self.structural_roots,
+            structural_keep=None if self.structural_keep is None else np.ones(keep.size, dtype=bool),
             relative_degree=self.relative_degree if fits else None,
             leading_markov=self.leading_markov if fits else None,
             degree_undecided=self.degree_undecided, rigid_residue_zero=self.rigid_residue_zero,
@@ -2531,3 +2566,7 @@ class ModalModel:
             "zeros": [z.to_dict() for z in self.zeros()],
             "structure": list(self.structure()),
         }
+
+
+#: :class:`ModalModel`'s fields in order (:meth:`ModalModel._trusted` sets each).
+_FIELDS = tuple(f.name for f in fields(ModalModel))
