@@ -332,7 +332,8 @@ def before_lean_compare(on: bool):
     solved on its own) instead of ``_compare_lean``; ``ModalModel.S_roots`` computed
     afresh at each call (``_S_roots``, no memo); ``Validation.y_fit`` computed for
     every record, as it was when it was a field; ``paper_view`` computing the special values
-    of alpha_v twice (``special_values`` and ``predicted_structure``). Set before a pool forks, so the
+    of alpha_v twice (``special_values`` and ``predicted_structure``); every ``ModalModel`` of
+    ``from_matrices`` and ``minimal()`` built by the checked constructor (not ``_trusted``). Set before a pool forks, so the
     workers run it too; the same bits (tests/test_compare_lean.py).
     """
     import physzeros.algebra.paper as pp
@@ -369,15 +370,19 @@ def before_lean_compare(on: bool):
         return pp._view(aR, au / aR, av / aR, float(m.omegas[1]), float(m.omegas[2]), k, e, *pp.special_values(k, e),
                         pp.predicted_structure(k, e, av / aR))
 
-    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view)
+    def checked(cls, omegas, residues, residue_scales=None, residue_errors=None, **extra):
+        return cls(omegas, residues, residue_scales, residue_errors, **extra)
+
+    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view,
+             ModalModel.__dict__["_trusted"])
     real = saved[2]
     (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[assignment]
-     an.paper_view) = compare_twin, s_roots, eager, view_twin, view_twin
+     an.paper_view, ModalModel._trusted) = compare_twin, s_roots, eager, view_twin, view_twin, classmethod(checked)
     try:
         yield
     finally:
         (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[method-assign]
-         an.paper_view) = saved
+         an.paper_view, ModalModel._trusted) = saved
 
 
 def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
