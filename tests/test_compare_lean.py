@@ -306,3 +306,26 @@ def test_trusted_construction_equals_the_checked_one():
         for f in ("omegas", "residues", "residue_scales", "residue_errors"):
             x, y = getattr(got, f), getattr(want, f)
             assert x is None or (_bits(x) == _bits(y) and not x.flags.writeable and x is not om)
+
+
+def test_compare_many_with_identified_models_that_are_not_their_own_minimal_form(records):
+    """Identified models whose minimal form drops a mode (a negligible residue) interleaved with plain ones:
+    the batch solves only the plain ones' own N(S), and every record still gets its own roots (the twin's)."""
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    mixed = []
+    for k, (a, i) in enumerate(records):
+        if k % 3 == 1 and i.model.n_modes:
+            m = i.model
+            extra = ModalModel(np.append(m.omegas, 2.0 * float(m.omegas.max()) + 1.0),
+                               np.append(m.residues, 1e-14 * float(np.abs(m.residues).max())))
+            i = dataclasses.replace(i, model=extra, omega_std=np.append(i.omega_std, 0.0),
+                                    residue_std=np.append(i.residue_std, 0.0))
+            assert extra.minimal() is not extra
+        mixed.append((a, i))
+    tol = Tolerances()
+    truths, idents = [a.modal for a, _ in mixed], [i for _, i in mixed]
+    papers, minimals = [a.paper for a, _ in mixed], [a.minimal for a, _ in mixed]
+    many = compare_many(truths, idents, papers=papers, tolerances=tol, minimals=minimals)
+    for t, i, p, m, c in zip(truths, idents, papers, minimals, many):
+        assert _comparison_bits(c) == _twin(t, i, p, tol, m)

@@ -196,9 +196,11 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
     # each identified model's own N(S) in the batch too, where it is a plain minimal model (its S_roots is then
     # the batch row's: _batched_roots' rows are ModalModel(omegas, residues).S_roots(degree_rtol=...)'s bits)
-    own = [len(rows) + k if _plain_minimal(ident.model) else None for k, ident in enumerate(identifications)]
-    rows += [(ident.model.omegas, ident.model.residues, ident.degree_rtol) for ident, k in zip(identifications, own)
-             if k is not None]
+    own: list = []
+    for ident in identifications:
+        own.append(len(rows) if _plain_minimal(ident.model) else None)
+        if own[-1] is not None:
+            rows.append((ident.model.omegas, ident.model.residues, ident.degree_rtol))
     solved = _batched_roots(rows)
     out: list = []
     for truth, ident, paper, minimal, (at, n_std, n_st), k in zip(truths, identifications, papers, minimals, spans, own):
