@@ -347,7 +347,7 @@ def before_lean_compare(on: bool):
         yield
         return
 
-    def compare_twin(truth, ident, paper, tol, minimal, solved_std, solved_structure, roots_i=None):
+    def compare_twin(truth, ident, paper, tol, minimal, solved_std, solved_structure, roots_i=None, zstd=None):
         return cmp._compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)
 
     def s_roots(self, *, degree_rtol=None, origin_rtol=None):
@@ -373,15 +373,19 @@ def before_lean_compare(on: bool):
     def checked(cls, omegas, residues, residue_scales=None, residue_errors=None, **extra):
         return cls(omegas, residues, residue_scales, residue_errors, **extra)
 
-    saved = (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view,
+    def no_stds(roots, moves):  # each record's twin computes its own
+        return [None] * len(roots)
+
+    saved = (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view,
              ModalModel.__dict__["_trusted"])
-    real = saved[2]
-    (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[assignment]
-     an.paper_view, ModalModel._trusted) = compare_twin, s_roots, eager, view_twin, view_twin, classmethod(checked)
+    real = saved[3]
+    (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore
+     an.paper_view, ModalModel._trusted) = (compare_twin, no_stds, s_roots, eager, view_twin, view_twin,
+                                            classmethod(checked))
     try:
         yield
     finally:
-        (cmp._compare_lean, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore[method-assign]
+        (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore
          an.paper_view, ModalModel._trusted) = saved
 
 

@@ -329,3 +329,49 @@ def test_compare_many_with_identified_models_that_are_not_their_own_minimal_form
     many = compare_many(truths, idents, papers=papers, tolerances=tol, minimals=minimals)
     for t, i, p, m, c in zip(truths, idents, papers, minimals, many):
         assert _comparison_bits(c) == _twin(t, i, p, tol, m)
+
+
+def test_zero_stds_batched_equal_the_twin_wherever_they_decide():
+    """_zero_stds (a chunk's zeros' standard errors at once) against _zero_std with models built for every
+    move (_model_roots), on random models with error bars from noise-free to ones that flip types."""
+    from physzeros.validate.comparison import (_batched_roots, _model_roots, _std_moves, _zero_std, _zero_stds,
+                                               _zero_values)
+
+    rng = np.random.default_rng(78)
+    cases = []
+    for _ in range(300):
+        n = int(rng.integers(2, 5))
+        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
+        m = ModalModel(om, rng.normal(size=n))
+        k = 10.0 ** rng.uniform(-12, 0)
+        sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
+        sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
+        cases.append((m, sw, sa, 1e-9))
+    rows, spans = [], []
+    for m, sw, sa, rtol in cases:
+        mv, _ = _std_moves(m, sw, sa)
+        spans.append((len(rows), len(mv)))
+        rows += [(o, a, rtol) for o, a in mv] + [(m.omegas, m.residues, rtol)]
+    solved = _batched_roots(rows)
+    got = _zero_stds([solved[at + k] for at, k in spans], [solved[at:at + k] for at, k in spans])
+    decided = 0
+    for (m, sw, sa, rtol), z in zip(cases, got):
+        if z is None:
+            continue
+        decided += 1
+        want = _zero_std(m, sw, sa, rtol, roots=_model_roots)
+        assert _bits(np.array(z)) == _bits(want)
+        assert len(z) == len(_zero_values(m.S_roots(degree_rtol=rtol)))
+    assert decided > 200, decided
+
+
+def test_the_batch_gives_the_noise_free_chains_zero_errors_itself(records, monkeypatch):
+    import physzeros.validate.comparison as cmp
+
+    calls: list = []
+    real = cmp._zero_std_lean
+    monkeypatch.setattr(cmp, "_zero_std_lean", lambda *a, **k: calls.append(1) or real(*a, **k))
+    chains = [(a, i) for a, i in records if a.model_name.startswith("chain")]
+    cmp.compare_many([a.modal for a, _ in chains], [i for _, i in chains], papers=[a.paper for a, _ in chains],
+                     minimals=[a.minimal for a, _ in chains])
+    assert len(calls) <= 2, len(calls)

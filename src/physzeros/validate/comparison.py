@@ -188,11 +188,13 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
     minimals = [None] * len(identifications) if minimals is None else list(minimals)
     rows: list = []
     spans = []
+    unbounded = []
     for ident in identifications:
         got = ident.model
-        std, _ = _std_moves(got, ident.omega_std, ident.residue_std)
+        std, unb = _std_moves(got, ident.omega_std, ident.residue_std)
         st = _structure_moves(got, ident.omega_std, ident.residue_std, tolerances.sigmas)
         spans.append((len(rows), len(std), len(st)))
+        unbounded.append(unb)
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
     # each identified model's own N(S) in the batch too, where it is a plain minimal model (its S_roots is then
     # the batch row's: _batched_roots' rows are ModalModel(omegas, residues).S_roots(degree_rtol=...)'s bits)
@@ -202,13 +204,84 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         if own[-1] is not None:
             rows.append((ident.model.omegas, ident.model.residues, ident.degree_rtol))
     solved = _batched_roots(rows)
+    # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
+    stds = _zero_stds([None if k is None or unb else solved[k] for k, unb in zip(own, unbounded)],
+                      [solved[at:at + n_std] for at, n_std, _ in spans])
     out: list = []
-    for truth, ident, paper, minimal, (at, n_std, n_st), k in zip(truths, identifications, papers, minimals, spans, own):
+    for truth, ident, paper, minimal, (at, n_std, n_st), k, zstd in zip(truths, identifications, papers, minimals,
+                                                                         spans, own, stds):
         try:
             out.append(_compare_lean(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
-                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k]))
+                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k], zstd))
         except PhyszerosError as exc:
             out.append(exc)
+    return out
+
+
+def _zero_values_rows(R: np.ndarray) -> np.ndarray:
+    """The zeros ``+-sqrt(S)`` of each row of roots ``R`` ((m, d) complex), as :func:`_zero_values` makes them
+    but not sorted ((m, 2 d) complex: each root's pair side by side); numpy's square roots, as there."""
+    re, im = R.real, R.imag
+    zero = R == 0
+    real = (im == 0) & ~zero
+    neg, pos, cplx = real & (re <= 0), real & (re > 0), ~(zero | real)
+    with np.errstate(invalid="ignore"):
+        w = np.sqrt(np.where(neg, -re, 0.0))
+        r = np.sqrt(np.where(pos, re, 0.0))
+        root = np.sqrt(np.where(cplx, R, 0j))
+    a, b = np.abs(root.real), root.imag
+    lo = np.zeros(R.shape, dtype=complex)  # complex(0.0, -w), complex(-r, 0.0), complex(-a, -b); 0j at the origin
+    hi = np.zeros(R.shape, dtype=complex)
+    lo.real = np.where(pos, -r, np.where(cplx, -a, 0.0))
+    lo.imag = np.where(neg, -w, np.where(cplx, -b, 0.0))
+    hi.real = np.where(pos, r, np.where(cplx, a, 0.0))
+    hi.imag = np.where(neg, w, np.where(cplx, b, 0.0))
+    return np.concatenate([lo, hi], axis=1)
+
+
+def _zero_stds(roots: list, moves: list) -> list:
+    """:func:`_zero_std_lean` of many records at once, or None for a record left to it.
+
+    ``roots[r]``: record r's own roots of N(S) (None: left), ``moves[r]``: its moves' roots (:func:`_std_moves`'
+    order, bounded). Each move's zeros are paired with the record's (sorted as :func:`classify_roots` sorts)
+    where each zero's nearest partner decides the assignment (as :func:`_nearest_match`, the pairing being
+    a set of pairs, whatever order the move's zeros come in); the distances are numpy's complex abs of the
+    same differences and their squares summed in the moves' order, so the same bits as the twin. A record
+    whose moves change the degree, or any pairing the margin does not decide, is left (None).
+    """
+    out: list = [None] * len(roots)
+    groups: dict[int, list[int]] = {}
+    for r, (S, mv) in enumerate(zip(roots, moves)):
+        if S is None or not len(S) or not mv or any(m is None or len(m) != len(S) for m in mv):
+            continue
+        groups.setdefault(len(S), []).append(r)
+    for d, recs in groups.items():
+        n = 2 * d
+        base = [_zero_values(roots[r]) for r in recs]
+        counts = [len(moves[r]) for r in recs]
+        Z = _zero_values_rows(np.array([m for r in recs for m in moves[r]], dtype=complex).reshape(-1, d))
+        B = np.repeat(np.array(base, dtype=complex), counts, axis=0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            cost = np.abs(Z[:, :, None] - B[:, None, :])  # numpy's complex abs, as the twin's
+            j = np.argmin(cost, axis=2)
+            best = np.take_along_axis(cost, j[:, :, None], axis=2)[:, :, 0]
+            top = np.max(cost.reshape(len(Z), -1), axis=1)
+            ok = np.all(np.isfinite(cost.reshape(len(Z), -1)), axis=1)
+            ok &= np.all(np.sort(j, axis=1) == np.arange(n), axis=1)
+            if n > 1:
+                second = np.partition(cost, 1, axis=2)[:, :, 1]
+                ok &= np.all(second - best > _MATCH_MARGIN * top[:, None], axis=1)
+        dz = np.zeros((len(Z), n))
+        dz[np.arange(len(Z))[:, None], j] = best
+        dz_rows, ok_rows = dz.tolist(), ok.tolist()
+        at = 0
+        for r, k in zip(recs, counts):
+            if all(ok_rows[at:at + k]):
+                var = [0.0] * n
+                for row in dz_rows[at:at + k]:
+                    var = [v + x * x for v, x in zip(var, row)]
+                out[r] = [math.sqrt(v) for v in var]
+            at += k
     return out
 
 
@@ -220,11 +293,13 @@ def _plain_minimal(model: ModalModel) -> bool:
 
 
 def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
-                  minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None) -> Comparison:
+                  minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None,
+                  zstd: list | None = None) -> Comparison:
     """:func:`_compare` (its twin, tested bit for bit) in Python floats: the modes and zeros paired by
     :func:`_nearest_match` where it decides the pairing (else ``linear_sum_assignment``, as there), the zeros'
     values without :class:`~physzeros.algebra.modal.Zero` objects where only their values are read, and
-    ``roots_i``: the identified model's roots of N(S) when the batch solved them."""
+    ``roots_i``: the identified model's roots of N(S) when the batch solved them, ``zstd``: its zeros'
+    standard errors when the batch computed them (:func:`_zero_stds`)."""
     if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
         return _compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)  # 0/0 and nan limits
     true = truth.minimal() if minimal is None else minimal
@@ -241,7 +316,7 @@ def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | N
     if len(za_z) != len(zi_z) or not za_z:
         e_z, t_z = _zero_errors(true, ident, tol, reasons, undecided, zeros=(za_z, zi_z), solved=solved_std)
     else:
-        e_z, t_z = _zero_errors_lean(true, ident, tol, reasons, undecided, za_z, zi_z, solved_std)
+        e_z, t_z = _zero_errors_lean(true, ident, tol, reasons, undecided, za_z, zi_z, solved_std, zstd)
     near = bool(
         (paper is not None and paper.margin is not None and paper.margin <= _ON_SPECIAL_MARGIN)
         or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct,
@@ -364,15 +439,17 @@ def _zero_values(S_roots) -> list:
 
 
 def _zero_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, reasons: list[str],
-                      undecided: list[str], za_z: tuple, zi_z: tuple, solved: list):
+                      undecided: list[str], za_z: tuple, zi_z: tuple, solved: list, zstd: list | None = None):
     """:func:`_zero_errors` of two equal, nonzero counts of zeros in Python floats (its twin, tested): the
     pairings by :func:`_nearest_match` where it decides them, the distances through numpy's complex abs
-    (its bits), the rest the same operations in the same order; any other case is handed to the twin."""
+    (its bits), the rest the same operations in the same order; any other case is handed to the twin.
+    ``zstd``: the zeros' standard errors when the caller has them (:func:`_zero_stds`)."""
     got = ident.model
     za = [z.s for z in za_z]
     zi = [z.s for z in zi_z]
     twin = lambda: _zero_errors(true, ident, tol, reasons, undecided, zeros=(za_z, zi_z), solved=solved)  # noqa: E731
-    zstd = _zero_std_lean(got, ident.omega_std, ident.residue_std, ident.degree_rtol, zi, solved)
+    if zstd is None:
+        zstd = _zero_std_lean(got, ident.omega_std, ident.residue_std, ident.degree_rtol, zi, solved)
     perm = None if zstd is None else _nearest_match(zi, za)
     if zstd is None or perm is None:
         return twin()
