@@ -347,7 +347,8 @@ def before_lean_compare(on: bool):
         yield
         return
 
-    def compare_twin(truth, ident, paper, tol, minimal, solved_std, solved_structure, roots_i=None, zstd=None):
+    def compare_twin(truth, ident, paper, tol, minimal, solved_std, solved_structure, roots_i=None, zstd=None,
+                     flip=None):
         return cmp._compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)
 
     def s_roots(self, *, degree_rtol=None, origin_rtol=None):
@@ -373,20 +374,20 @@ def before_lean_compare(on: bool):
     def checked(cls, omegas, residues, residue_scales=None, residue_errors=None, **extra):
         return cls(omegas, residues, residue_scales, residue_errors, **extra)
 
-    def no_stds(roots, moves):  # each record's twin computes its own
+    def no_stds(roots, moves):  # each record's twin computes its own (zero standard errors, structure check)
         return [None] * len(roots)
 
-    saved = (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view, an.paper_view,
-             ModalModel.__dict__["_trusted"])
-    real = saved[3]
-    (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore
-     an.paper_view, ModalModel._trusted) = (compare_twin, no_stds, s_roots, eager, view_twin, view_twin,
-                                            classmethod(checked))
+    saved = (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots, ex.validation_of,
+             pp.paper_view, an.paper_view, ModalModel.__dict__["_trusted"])
+    real = saved[4]
+    (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots, ex.validation_of,  # type: ignore
+     pp.paper_view, an.paper_view, ModalModel._trusted) = (compare_twin, no_stds, no_stds, s_roots, eager, view_twin,
+                                                           view_twin, classmethod(checked))
     try:
         yield
     finally:
-        (cmp._compare_lean, cmp._zero_stds, ModalModel.S_roots, ex.validation_of, pp.paper_view,  # type: ignore
-         an.paper_view, ModalModel._trusted) = saved
+        (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots,  # type: ignore
+         ex.validation_of, pp.paper_view, an.paper_view, ModalModel._trusted) = saved
 
 
 def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:

@@ -375,3 +375,38 @@ def test_the_batch_gives_the_noise_free_chains_zero_errors_itself(records, monke
     cmp.compare_many([a.modal for a, _ in chains], [i for _, i in chains], papers=[a.paper for a, _ in chains],
                      minimals=[a.minimal for a, _ in chains])
     assert len(calls) <= 2, len(calls)
+
+
+def test_structures_moved_batched_equal_the_per_move_check():
+    """_structures_moved (a chunk's structure checks at once, from the batch's roots) against
+    _structure_uncertain with a model per move (_model_roots), on models whose error bars flip types or not."""
+    from physzeros.algebra.modal import structure_of_roots
+    from physzeros.validate.comparison import (_batched_roots, _model_roots, _structure_moves, _structure_uncertain,
+                                               _structures_moved)
+
+    rng = np.random.default_rng(79)
+    cases = []
+    for _ in range(300):
+        n = int(rng.integers(2, 5))
+        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
+        m = ModalModel(om, rng.normal(size=n))
+        k = 10.0 ** rng.uniform(-9, 0)
+        sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
+        sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
+        cases.append((m, sw, sa, 1e-9 if rng.uniform() < 0.5 else 1e-6))
+    rows, spans = [], []
+    for m, sw, sa, rtol in cases:
+        mv = _structure_moves(m, sw, sa, 6.0)
+        spans.append((len(rows), len(mv)))
+        rows += [(o, a, rtol) for o, a in mv] + [(m.omegas, m.residues, rtol)]
+    solved = _batched_roots(rows)
+    got = _structures_moved([solved[at + k] for at, k in spans], [solved[at:at + k] for at, k in spans])
+    seen = set()
+    for (m, sw, sa, rtol), flip in zip(cases, got):
+        if flip is None:
+            continue
+        want = _structure_uncertain(m, sw, sa, rtol, 6.0, roots=_model_roots,
+                                    ref=structure_of_roots(m.S_roots(degree_rtol=rtol)))
+        assert flip == want
+        seen.add(flip)
+    assert seen == {True, False} and sum(f is not None for f in got) > 150  # 4 modes: cubic N(S), left

@@ -207,14 +207,58 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
     # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
     stds = _zero_stds([None if k is None or unb else solved[k] for k, unb in zip(own, unbounded)],
                       [solved[at:at + n_std] for at, n_std, _ in spans])
+    moved = _structures_moved([None if k is None else solved[k] for k in own],
+                              [solved[at + n_std:at + n_std + n_st] for at, n_std, n_st in spans])
     out: list = []
-    for truth, ident, paper, minimal, (at, n_std, n_st), k, zstd in zip(truths, identifications, papers, minimals,
-                                                                         spans, own, stds):
+    for truth, ident, paper, minimal, (at, n_std, n_st), k, zstd, flip in zip(
+            truths, identifications, papers, minimals, spans, own, stds, moved):
         try:
             out.append(_compare_lean(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
-                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k], zstd))
+                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k], zstd,
+                                     flip))
         except PhyszerosError as exc:
             out.append(exc)
+    return out
+
+
+def _kind_code(R: np.ndarray) -> np.ndarray:
+    """Each row of roots' structure as one integer (:func:`structure_of_roots`' counts of ORIGIN, MMP, RMP-RNMP
+    and CMP-CNMP, 4 bits each: two structures are equal exactly when their codes are), rows of (m, d) complex."""
+    zero = R == 0
+    real = (R.imag == 0) & ~zero
+    mmp = real & (R.real <= 0)
+    counts = [zero.sum(axis=1), mmp.sum(axis=1), (real & ~mmp).sum(axis=1), (~(zero | real)).sum(axis=1) // 2]
+    return counts[0] + 16 * counts[1] + 256 * counts[2] + 4096 * counts[3]
+
+
+def _structures_moved(roots: list, moves: list) -> list:
+    """:func:`_structure_uncertain` of many records at once, or None for a record left to it.
+
+    ``roots[r]``: record r's own roots of N(S) (None: left), ``moves[r]``: its structure moves' roots
+    (:func:`_structure_moves`' order; a record with one not solved is left: solving it may raise, in the
+    twin's order). True where a move's structure differs from the record's own (the twin's ``any``: with
+    every move solved nothing raises, so the order does not matter).
+    """
+    out: list = [None] * len(roots)
+    by_d: dict[int, list] = {}  # roots of degree d: [(record, move roots)]
+    for r, (S, mv) in enumerate(zip(roots, moves)):
+        if S is None or any(m is None for m in mv) or len(S) > 15:
+            continue
+        out[r] = False
+        for R, own in [(S, True)] + [(m, False) for m in mv]:
+            by_d.setdefault(len(R), []).append((r, R, own))
+    refs: dict[int, int] = {}
+    codes: list = []  # (record, code, whether the record's own roots)
+    for d, items in by_d.items():
+        code = (_kind_code(np.array([R for _, R, _ in items], dtype=complex).reshape(len(items), d)).tolist()
+                if d else [0] * len(items))
+        codes += [(r, c, own) for (r, _, own), c in zip(items, code)]
+    for r, c, own in codes:
+        if own:
+            refs[r] = c
+    for r, c, own in codes:
+        if not own and c != refs[r]:
+            out[r] = True
     return out
 
 
@@ -294,12 +338,13 @@ def _plain_minimal(model: ModalModel) -> bool:
 
 def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
                   minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None,
-                  zstd: list | None = None) -> Comparison:
+                  zstd: list | None = None, flip: bool | None = None) -> Comparison:
     """:func:`_compare` (its twin, tested bit for bit) in Python floats: the modes and zeros paired by
     :func:`_nearest_match` where it decides the pairing (else ``linear_sum_assignment``, as there), the zeros'
     values without :class:`~physzeros.algebra.modal.Zero` objects where only their values are read, and
     ``roots_i``: the identified model's roots of N(S) when the batch solved them, ``zstd``: its zeros'
-    standard errors when the batch computed them (:func:`_zero_stds`)."""
+    standard errors when the batch computed them (:func:`_zero_stds`), ``flip``: whether a move by the error bars
+    changes its structure, when the batch decided it (:func:`_structures_moved`)."""
     if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
         return _compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)  # 0/0 and nan limits
     true = truth.minimal() if minimal is None else minimal
@@ -319,8 +364,9 @@ def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | N
         e_z, t_z = _zero_errors_lean(true, ident, tol, reasons, undecided, za_z, zi_z, solved_std, zstd)
     near = bool(
         (paper is not None and paper.margin is not None and paper.margin <= _ON_SPECIAL_MARGIN)
-        or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct,
-                                solved=solved_structure)
+        or (flip if flip is not None else _structure_uncertain(got, ident.omega_std, ident.residue_std,
+                                                                ident.degree_rtol, tol.sigmas, ref=i_struct,
+                                                                solved=solved_structure))
     )
     structure_agrees = a_struct == i_struct
     origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
