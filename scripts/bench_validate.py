@@ -444,6 +444,33 @@ def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
     four = [sum(float(np.median(times[(k, s)])) for s in stages[:4]) for k in ("before", "now")]
     print(f"{'the four stages':38s} {four[0]:8.3f} {four[1]:8.3f}   results equal: {'yes' if same else 'NO'} "
           f"(load {os.getloadavg()[0]:.2f})")
+    # issue 12's goal 1 on 2 workers, each setting on a pool of its own kept across the calls (forked inside
+    # its setting, so its workers run it), interleaved round by round
+    from physzeros.validate import ValidationPool
+
+    t_step = stepping_time(list(zip(vs, models)), repeat)
+    walls: dict = {"before": [], "now": []}
+    cpus: dict = {"before": [], "now": []}
+    with ValidationPool(workers=2) as pool_before, ValidationPool(workers=2) as pool_now:
+        for rnd in range(repeat + 1):
+            for key, pool in (("before", pool_before), ("now", pool_now)):
+                with before_lean_compare(key == "before"):
+                    cpu: list[float] = []
+                    with cpu_meter(cpu):
+                        t0 = time.perf_counter()
+                        got2 = validate_many(models, names=names, periods=periods, workers=2, pool=pool)
+                        wall = time.perf_counter() - t0
+                if rnd:
+                    walls[key].append(wall)
+                    cpus[key].append(cpu[0])
+                same = same and all(a.verdict == b.verdict and a.errors == b.errors for a, b in zip(got2, vs))
+    print(f"MuJoCo stepping alone: {t_step / n * 1e3:.2f} ms per validation on one thread")
+    for key in ("before", "now"):
+        t, c = float(np.median(walls[key])), float(np.median(cpus[key]))
+        print(f"2 workers, kept pool, {key:6s}: {n / t:5.0f} validations/s, CPU {c / n * 1e3:.2f} ms per validation; "
+              f"goal 1: time / MuJoCo stepping on 2 cores = {t / (t_step / 2):.2f}, CPU / MuJoCo one-thread = "
+              f"{c / t_step:.2f} (target <= 2; load {os.getloadavg()[0]:.2f})")
+    print(f"results equal to the loop's: {'yes' if same else 'NO'}")
 
 
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:

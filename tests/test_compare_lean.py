@@ -410,3 +410,24 @@ def test_structures_moved_batched_equal_the_per_move_check():
         assert flip == want
         seen.add(flip)
     assert seen == {True, False} and sum(f is not None for f in got) > 150  # 4 modes: cubic N(S), left
+
+
+def test_pair_delta_in_python_floats_equals_numpys():
+    from physzeros.algebra.modal import _pair_delta, _pair_delta_of
+
+    rng = np.random.default_rng(41)
+    for _ in range(5000):
+        n = int(rng.integers(2, 12))
+        om = np.sort(rng.uniform(0, 30, n) * 10.0 ** rng.uniform(-150, 150)) if rng.uniform() < 0.1 else \
+            np.sort(rng.uniform(0, 30, n))
+        if rng.uniform() < 0.3:
+            om[0] = 0.0
+        if rng.uniform() < 0.2:
+            om[-1] = om[-2]  # equal frequencies: a term skipped
+        al = rng.normal(size=n) * 10.0 ** rng.uniform(-20, 20, n)
+        i = int(rng.integers(n))
+        others = [j for j in range(n) if j != i and rng.uniform() < 0.8]
+        a_i = float(al[i]) * rng.uniform(0.5, 2.0)
+        with np.errstate(all="ignore"):
+            want = _pair_delta(om, al, i, others, a_i)
+        assert _bits(np.float64(_pair_delta_of(om.tolist(), al.tolist(), i, others, a_i))) == _bits(np.float64(want))

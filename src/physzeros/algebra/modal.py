@@ -1542,6 +1542,27 @@ def _pair_delta(om: np.ndarray, al: np.ndarray, i: int, others: list[int], a_i: 
     return out if math.isfinite(out) else math.inf
 
 
+def _pair_delta_of(om: list, al: list, i: int, others: list[int], a_i: float) -> float:
+    """:func:`_pair_delta` (its twin, tested) of Python floats ``om``, ``al`` (lists): the same IEEE operations in
+    numpy's order (its sum of fewer than 8 terms runs left to right from 0; ``|x|`` drops the sign of a zero sum);
+    8 others or more go through the twin (numpy sums them pairwise)."""
+    if len(others) >= 8:
+        return _pair_delta(np.array(om), np.array(al), i, others, a_i)
+    lam_i = float(om[i]) ** 2
+    lam = [om[j] * om[j] for j in others]  # an array's ** 2 is x * x
+    pos = [x for x in lam if x > 0]
+    ref = lam_i if lam_i > 0 else (min(pos) if pos else 0.0)
+    g = 0.0
+    for j, x in zip(others, lam):
+        d = x - lam_i
+        g += al[j] / d if d != 0 else 0.0
+    den = ref * abs(g)
+    if not (den > 0.0 and math.isfinite(den)):
+        return math.inf
+    out = abs(a_i) / den
+    return out if math.isfinite(out) else math.inf
+
+
 def _resolvable(om: np.ndarray, al: np.ndarray, keep: list[int]) -> list[int]:
     """``keep`` without the modes whose zero coincides with their pole in double precision (:data:`PAIR_RTOL`).
 
@@ -1549,13 +1570,14 @@ def _resolvable(om: np.ndarray, al: np.ndarray, keep: list[int]) -> list[int]:
     on what is left until nothing more drops.
     """
     keep = list(keep)
+    omf, alf = om.tolist(), al.tolist()  # Python floats: _pair_delta_of
     while len(keep) > 1:
         # a rigid-body mode never: a zero near S = 0 is not "equal" to 0 in relative terms (the origin
         # test decides a zero at 0 exactly)
         drop = [
             i
             for i in keep
-            if om[i] > 0.0 and _pair_delta(om, al, i, [j for j in keep if j != i], float(al[i])) <= PAIR_RTOL
+            if omf[i] > 0.0 and _pair_delta_of(omf, alf, i, [j for j in keep if j != i], alf[i]) <= PAIR_RTOL
         ]
         if not drop:
             break
