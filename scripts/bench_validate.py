@@ -1,6 +1,6 @@
 """Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
 
-Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick]
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages]
 
 Prints four tables (timings are medians of R repeats, in this process, after import):
 
@@ -32,7 +32,13 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     linear only near qpos0, the ms of its record with the superposition check
     (three records in one batch, more tries when one fails) against one plain
     record, and the whole validation; and the longer records that resolve
-    close modes, lift a stiff mode or cover a long chain (steps, ms, verdict).
+    close modes, lift a stiff mode or cover a long chain (steps, ms, verdict);
+(e) with ``--stages`` instead of (c) and (d): the analytic and comparison stages of
+    (c)'s chains (``from_matrices`` with the minimal form and the undecided test,
+    ``paper_view``, ``compare_many``, ``validation_of``, and the whole
+    ``validate_many(workers=1)``), CPU ms per validation, :func:`before_lean_compare`
+    ("before") against the code as shipped, interleaved round by round; then goal 1 on
+    2 workers, each setting on a kept pool of its own.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -89,6 +95,55 @@ solves them in one ``S_roots_rows`` call per chunk (the numerator's sums and
 the quadratic formula on columns of rows, the same bits). A kept pool
 (``ValidationPool``) saves each call's fork and copy-on-write faults: 6.85 ->
 6.10 CPU ms per validation on 2 workers at load 3.1.
+
+Issue 12's lean pass on the analytic and comparison side (``--quick --stages --repeat 5``, (e):
+CPU ms per validation, 200 chains, :func:`before_lean_compare` against the new path in one
+process, interleaved, load 2.35, 2-core machine):
+
+====================================  ==============  ==============
+stage                                 before          now
+====================================  ==============  ==============
+from_matrices, minimal, undecided     0.30            0.33 (*)
+paper_view                            0.082           0.066
+compare_many                          0.343           0.165
+validation_of                         0.153           0.012
+the four                              0.88            0.58
+validate_many(workers=1), all         4.59            3.83
+====================================  ==============  ==============
+
+(*) within the noise: 15 interleaved rounds of that stage alone gave 300 -> 283 us (best),
+321 -> 307 (median) at load 2.1. Goal 1 in the same run, each setting on its own kept pool of
+2 workers: 417 -> 443 validations/s, CPU 4.55 -> 4.30 ms per validation, wall ratio to MuJoCo's
+stepping on 2 cores 5.27 -> 4.95, CPU ratio 5.00 -> 4.72 (target 2). The profile first
+(cProfile of ``validate_many(workers=1)``, 200 chains): the comparison's 0.30 s under the
+profiler was ``_zero_errors`` and ``_zero_std`` (1,200 ``match_zeros``, each a
+``linear_sum_assignment`` on a 4 x 4 distance matrix, and 5,600 ``Zero`` objects for the moves'
+zeros), the structure check's 2,400 ``structure_of_roots``, and numpy reductions on 3-element
+arrays; ``validation_of`` was the identified model's response (``y_fit``) for every record,
+read only when a comparison fails. What changed, each tested bit for bit against the code it
+replaces (tests/test_compare_lean.py):
+
+- ``compare_many`` compares each record in Python floats (``_compare_lean``; ``compare`` keeps
+  ``_compare``, the twin). A pairing is decided without ``linear_sum_assignment`` where each
+  element's nearest partner is nearer by 1e-9 of the largest distance than its next (the
+  assignment's unique optimum whatever the rounding; else the assignment runs). The chunk's
+  zeros' standard errors (``_zero_stds``: every move's zeros against the record's on one
+  array of numpy's complex abs, squares summed in the moves' order) and structure checks
+  (``_structures_moved``: counts of each root kind) are computed for the chunk at once, and
+  the identified models' own N(S) join the moves' ``S_roots_rows`` batch.
+- ``ModalModel.S_roots()`` is memoised per model (the analysis's undecided test and the
+  comparison both ask); ``Validation.y_fit`` is computed on first read (a cached property:
+  an agreement never pays for it, nor pickles it back from a worker); ``paper_view``
+  computes the special values of alpha_v once; ``ModalModel._trusted`` builds
+  ``from_matrices``' and ``minimal()``'s models with ``__post_init__``'s checks in Python
+  floats; the pair test of ``minimal()`` in Python floats.
+
+Per 200 validations: function calls 770k -> 668k, numpy ``reduce`` 30,398 -> 25,406,
+``np.array`` 14,674 -> 9,877, ``linear_sum_assignment`` 1,400 -> 0, dataclass constructions
+in the comparison 5,600 -> 1,600. What is left of these four stages (0.5 ms) is
+``from_matrices`` (eigh, the residues' rounding bounds, the Markov degree: 0.16 ms) and
+``minimal()`` with ``undecided()`` (the rounding bounds of the roots, ``_carried``: complex
+numpy arithmetic whose bits Python's complex division does not reproduce).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -228,7 +228,8 @@ def record_floor(response: Response, *, coordinates: float = 0.0, superposition:
 
 
 def decide(truth: ModalModel, c: Comparison, response: Response, identification: Identification, *,
-           y_fit=None, superposition: float | None = None, limits: tuple[str, ...] = (),
+           y_fit: np.ndarray | Callable[[], np.ndarray] | None = None, superposition: float | None = None,
+           limits: tuple[str, ...] = (),
            coordinates: float = 0.0) -> tuple[str, tuple[str, ...], float | None]:
     """The verdict of a comparison given the record: (verdict, reasons, analytic residual or None).
 
