@@ -1412,13 +1412,14 @@ def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
     # the modes' rounding, plus the solver's: QZ on the balanced pencil (and the companion matrix)
     # is backward stable, entries off by a few ulp of its norm, so each omega^2 by n eps max(omega^2)
     # and each sqrt|alpha| by n eps max sqrt|alpha|, carried to each root to first order as above
-    err = root_rounding_bounds(omegas, al, residue_errors, S)
+    err = root_rounding_bounds(omegas, al, residue_errors, S).tolist()  # Python floats: the same comparisons
+    R = S.tolist()
 
     def at(x: complex) -> str:
         return f"S = {x.real:.6g}" + (f"{x.imag:+.3g}j" if x.imag else "")
 
-    for k in range(S.size):
-        x = complex(S[k])
+    for k in range(len(R)):
+        x = R[k]
         if x == 0:
             continue
         if x.imag == 0 and err[k] >= abs(x.real):
@@ -1431,12 +1432,12 @@ def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
                     "reaches its imaginary part, so it may be a CMP-CNMP quartet or two real pairs; the "
                     "modes are too close or the ratios too extreme for this actuator/sensor pair: change "
                     "them or use a point actuator and sensor on a chain")
-    real = [k for k in range(S.size) if S[k].imag == 0 and S[k] != 0]
-    real.sort(key=lambda k: S[k].real)
+    real = [k for k in range(len(R)) if R[k].imag == 0 and R[k] != 0]
+    real.sort(key=lambda k: R[k].real)
     for a, b_ in zip(real, real[1:]):
-        if abs(S[b_].real - S[a].real) <= err[a] + err[b_]:
-            return (f"double precision cannot decide the zero pairs at {at(complex(S[a]))} and "
-                    f"{at(complex(S[b_]))}: their rounding bounds ({err[a]:.2g}, {err[b_]:.2g}) overlap, so "
+        if abs(R[b_].real - R[a].real) <= err[a] + err[b_]:
+            return (f"double precision cannot decide the zero pairs at {at(R[a])} and "
+                    f"{at(R[b_])}: their rounding bounds ({err[a]:.2g}, {err[b_]:.2g}) overlap, so "
                     "they may be two MMP or RMP-RNMP pairs or one CMP-CNMP quartet; the modes are too close "
                     "or the ratios too extreme for this actuator/sensor pair: change them or use a point "
                     "actuator and sensor on a chain")
