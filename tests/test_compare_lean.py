@@ -431,4 +431,3 @@ def test_pair_delta_in_python_floats_equals_numpys():
         with np.errstate(all="ignore"):
             want = _pair_delta(om, al, i, others, a_i)
         assert _bits(np.float64(_pair_delta_of(om.tolist(), al.tolist(), i, others, a_i))) == _bits(np.float64(want))
-
