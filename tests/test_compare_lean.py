@@ -431,3 +431,51 @@ def test_pair_delta_in_python_floats_equals_numpys():
         with np.errstate(all="ignore"):
             want = _pair_delta(om, al, i, others, a_i)
         assert _bits(np.float64(_pair_delta_of(om.tolist(), al.tolist(), i, others, a_i))) == _bits(np.float64(want))
+
+
+def test_rounding_bounds_of_one_model_in_python_floats_equal_the_arrays():
+    """root_rounding_bounds of one model sums its two perturbations in Python floats (_rounding_bounds_of); the
+    twin is the array path (_carried), which rows of many models still take: the same bits, zero and
+    coincident roots included."""
+    from physzeros.algebra.modal import (ROUNDING_MULTIPLE, _carried, _modes_perturbation, _roots_array,
+                                         _solver_perturbation, root_rounding_bounds, S_roots_of)
+
+    def twin(om, al, er, S):
+        lam = np.asarray(om, dtype=float) ** 2
+        S = _roots_array(S)
+        with np.errstate(all="ignore"):
+            modes, solver = _carried(lam, al, S, [_modes_perturbation(lam, er), _solver_perturbation(lam, al)])
+        return ROUNDING_MULTIPLE * (modes + solver)
+
+    rng = np.random.default_rng(43)
+    rows = []
+    kinds: set = set()
+    for _ in range(2000):
+        n = int(rng.integers(1, 9))
+        om = np.sort(rng.uniform(0, 30, n)) * 10.0 ** rng.uniform(-3, 3)
+        if rng.uniform() < 0.3:
+            om[0] = 0.0
+        al = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 6, n)
+        er = 1e-16 * np.abs(al) * rng.uniform(0.1, 10, n)
+        try:
+            S = S_roots_of(om, al, residue_errors=er)
+        except PhyszerosError:
+            continue
+        S = S.copy()
+        k = rng.uniform()
+        if k < 0.1 and S.size:
+            S[0] = 0.0  # a root at the origin
+        elif k < 0.2 and S.size:
+            S[0] = -(om[-1] * om[-1])  # a root on a pole (lambda = omega * omega, as the arrays square): distance 0
+        elif k < 0.25:
+            S = np.append(S, 1e300 + 0j)  # distances that overflow
+        got = root_rounding_bounds(om, al, er, S)
+        assert _bits(got) == _bits(twin(om, al, er, S))
+        kinds |= {"inf" if x == np.inf else "zero" if x == 0 else "finite" for x in got.tolist()}
+        if np.all(S.imag == 0):  # real roots given as floats: judged in real arithmetic, both ways
+            assert _bits(root_rounding_bounds(om, al, er, S.real.copy())) == _bits(twin(om, al, er, S.real.copy()))
+        if n == 3 and S.size == 2:
+            rows.append((om, al, er, S))
+    assert kinds == {"inf", "zero", "finite"}
+    om, al, er, S = (np.array([r[k] for r in rows]) for k in range(4))  # rows of many: the array path itself
+    assert len(om) > 50 and _bits(root_rounding_bounds(om, al, er, S)) == _bits(twin(om, al, er, S))

@@ -1383,8 +1383,52 @@ def root_rounding_bounds(omegas, residues, residue_errors, S_roots) -> np.ndarra
     al = np.asarray(residues, dtype=float)
     er = np.asarray(residue_errors, dtype=float)
     S = _roots_array(S_roots)
+    if S.ndim == 1 and lam.ndim == 1 and al.shape == lam.shape == er.shape and 0 < lam.size < 8:
+        return np.array(_rounding_bounds_of(lam, al, er, S), dtype=float)
     modes, solver = _carried(lam, al, S, [_modes_perturbation(lam, er), _solver_perturbation(lam, al)])
     return ROUNDING_MULTIPLE * (modes + solver)
+
+
+def _rounding_bounds_of(lam: np.ndarray, al: np.ndarray, er: np.ndarray, S: np.ndarray) -> list[float]:
+    """:func:`root_rounding_bounds` of one model of 1 to 7 modes (its twin: :func:`_carried`'s arrays), a list.
+
+    The complex part (the distances ``S + lambda``, their numpy abs, ``G'(S)``) stays in numpy, one call each;
+    the two perturbations' real sums run in Python floats, each operation numpy's in its order (a sum of
+    fewer than 8 terms left to right from 0; a zero distance or ``G'`` makes the bound inf, as numpy's inf
+    and nan do there), so the same bits (tests/test_compare_lean.py).
+    """
+    n = lam.size
+    eps = float(np.finfo(float).eps)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = S[:, None] + lam[None, :]
+        ad = np.abs(d).tolist()
+        den = np.abs(np.sum(al[None, :] / d**2, axis=-1)).tolist()
+    lam_l, al_l, er_l = lam.tolist(), al.tolist(), er.tolist()
+    aal = [abs(x) for x in al_l]
+    amax = max([0.0, *aal])
+    c_modes = 4.0 * n * eps  # _modes_perturbation's 4.0 * n * eps * lam, left to right
+    dlam_modes = [c_modes * x for x in lam_l]
+    c_solver = 2.0 * n * eps
+    e_solver = [c_solver * math.sqrt(x * amax) for x in aal]
+    dl_solver = n * eps * max([0.0, *lam_l])
+    out = []
+    for k, S_k in enumerate(S.tolist()):
+        if S_k == 0:
+            out.append(0.0)
+            continue
+        row, g = ad[k], den[k]
+        if g == 0.0 or any(x == 0.0 for x in row):
+            out.append(math.inf)  # numpy's x / 0 (inf, or nan for 0 / 0) in a sum or the ratio: not finite, so inf
+            continue
+        total = 0.0
+        for da, dlam in ((er_l, dlam_modes), (e_solver, [dl_solver] * n)):
+            num = 0.0
+            for i in range(n):
+                num += da[i] / row[i] + aal[i] * dlam[i] / (row[i] * row[i])
+            r = num / g
+            total += r if math.isfinite(r) else math.inf
+        out.append(ROUNDING_MULTIPLE * total)
+    return out
 
 
 def undecided_roots(omegas, residues, residue_errors, S_roots) -> str | None:
