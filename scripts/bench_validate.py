@@ -96,32 +96,33 @@ the quadratic formula on columns of rows, the same bits). A kept pool
 (``ValidationPool``) saves each call's fork and copy-on-write faults: 6.85 ->
 6.10 CPU ms per validation on 2 workers at load 3.1.
 
-Issue 12's lean pass on the analytic and comparison side (``--quick --stages --repeat 5``, (e):
-CPU ms per validation, 200 chains, :func:`before_lean_compare` against the new path in one
-process, interleaved, load 2.35, 2-core machine):
+Issue 12's lean pass on the analytic and comparison side (``--quick --stages --repeat 7``, (e):
+CPU ms per validation, 200 chains, :func:`before_lean_compare` (the code it replaces) against
+the new path in one process, interleaved, medians of 7 rounds, load 1.8, 2-core machine):
 
 ====================================  ==============  ==============
 stage                                 before          now
 ====================================  ==============  ==============
-from_matrices, minimal, undecided     0.30            0.33 (*)
-paper_view                            0.082           0.066
-compare_many                          0.343           0.165
-validation_of                         0.153           0.012
-the four                              0.88            0.58
-validate_many(workers=1), all         4.59            3.83
+from_matrices, minimal, undecided     0.315           0.278
+paper_view                            0.070           0.059
+compare_many                          0.336           0.136
+validation_of                         0.148           0.012
+the four                              0.87            0.48
+validate_many(workers=1), all         3.59            3.18
 ====================================  ==============  ==============
 
-(*) within the noise: 15 interleaved rounds of that stage alone gave 300 -> 283 us (best),
-321 -> 307 (median) at load 2.1. Goal 1 in the same run, each setting on its own kept pool of
-2 workers: 417 -> 443 validations/s, CPU 4.55 -> 4.30 ms per validation, wall ratio to MuJoCo's
-stepping on 2 cores 5.27 -> 4.95, CPU ratio 5.00 -> 4.72 (target 2). The profile first
-(cProfile of ``validate_many(workers=1)``, 200 chains): the comparison's 0.30 s under the
+The first stage alone, 15 interleaved rounds at load 1.7: 330 -> 256 us (best), 343 -> 284
+(median). Goal 1 in the same run, each setting on a kept pool of its own (2 workers): 426 ->
+480 validations/s, CPU 4.55 -> 4.00 ms per validation, wall ratio to MuJoCo's stepping on 2
+cores 5.65 -> 5.02, CPU ratio 5.48 -> 4.82 (target 2; MuJoCo 0.83 ms per record). The profile
+first (cProfile of ``validate_many(workers=1)``, 200 chains): the comparison's 0.30 s under the
 profiler was ``_zero_errors`` and ``_zero_std`` (1,200 ``match_zeros``, each a
 ``linear_sum_assignment`` on a 4 x 4 distance matrix, and 5,600 ``Zero`` objects for the moves'
 zeros), the structure check's 2,400 ``structure_of_roots``, and numpy reductions on 3-element
 arrays; ``validation_of`` was the identified model's response (``y_fit``) for every record,
-read only when a comparison fails. What changed, each tested bit for bit against the code it
-replaces (tests/test_compare_lean.py):
+read only when a comparison fails; ``undecided()`` was 20-odd numpy calls on 2 x 3 arrays for the
+roots' rounding bounds. What changed, each tested bit for bit against the code it replaces
+(tests/test_compare_lean.py):
 
 - ``compare_many`` compares each record in Python floats (``_compare_lean``; ``compare`` keeps
   ``_compare``, the twin). A pairing is decided without ``linear_sum_assignment`` where each
@@ -131,19 +132,21 @@ replaces (tests/test_compare_lean.py):
   array of numpy's complex abs, squares summed in the moves' order) and structure checks
   (``_structures_moved``: counts of each root kind) are computed for the chunk at once, and
   the identified models' own N(S) join the moves' ``S_roots_rows`` batch.
-- ``ModalModel.S_roots()`` is memoised per model (the analysis's undecided test and the
-  comparison both ask); ``Validation.y_fit`` is computed on first read (a cached property:
-  an agreement never pays for it, nor pickles it back from a worker); ``paper_view``
-  computes the special values of alpha_v once; ``ModalModel._trusted`` builds
-  ``from_matrices``' and ``minimal()``'s models with ``__post_init__``'s checks in Python
-  floats; the pair test of ``minimal()`` in Python floats.
+- ``Validation.y_fit`` is computed on first read (a cached property: an agreement never pays
+  for it, nor pickles it back from a worker); ``ModalModel.S_roots()`` is memoised per model
+  (the analysis's undecided test and the comparison both ask); ``paper_view`` computes the
+  special values of alpha_v once; ``ModalModel._trusted`` builds ``from_matrices``' and
+  ``minimal()``'s models with ``__post_init__``'s checks in Python floats; the roots' rounding
+  bounds of one model sum their real parts in Python floats (``_rounding_bounds_of``: 56 -> 16
+  us), and ``minimal()``'s pair test too (``_pair_delta_of``).
 
 Per 200 validations: function calls 770k -> 668k, numpy ``reduce`` 30,398 -> 25,406,
 ``np.array`` 14,674 -> 9,877, ``linear_sum_assignment`` 1,400 -> 0, dataclass constructions
-in the comparison 5,600 -> 1,600. What is left of these four stages (0.5 ms) is
-``from_matrices`` (eigh, the residues' rounding bounds, the Markov degree: 0.16 ms) and
-``minimal()`` with ``undecided()`` (the rounding bounds of the roots, ``_carried``: complex
-numpy arithmetic whose bits Python's complex division does not reproduce).
+in the comparison 5,600 -> 1,600 (before the rounding bounds' pass). What is left of these
+four stages (0.48 ms) is mostly ``from_matrices`` (eigh, the residues and their rounding
+bounds, the Markov degree: 0.16 ms, BLAS products whose bits Python's sums would not keep),
+``minimal()`` and ``undecided()`` (0.1 ms), ``compare_many``'s per-record assembly (0.14 ms)
+and ``paper_view``'s numpy on 0-d arrays (0.06 ms; ``paper_views`` does a chunk at once).
 """
 
 from __future__ import annotations
@@ -388,9 +391,12 @@ def before_lean_compare(on: bool):
     afresh at each call (``_S_roots``, no memo); ``Validation.y_fit`` computed for
     every record, as it was when it was a field; ``paper_view`` computing the special values
     of alpha_v twice (``special_values`` and ``predicted_structure``); every ``ModalModel`` of
-    ``from_matrices`` and ``minimal()`` built by the checked constructor (not ``_trusted``). Set before a pool forks, so the
+    ``from_matrices`` and ``minimal()`` built by the checked constructor (not ``_trusted``); the
+    roots' rounding bounds of one model on arrays (``_carried``) and the pair test of ``minimal()``
+    in numpy (``_pair_delta``). Set before a pool forks, so the
     workers run it too; the same bits (tests/test_compare_lean.py).
     """
+    import physzeros.algebra.modal as md
     import physzeros.algebra.paper as pp
     import physzeros.physics.analysis as an
     import physzeros.validate.comparison as cmp
@@ -432,17 +438,31 @@ def before_lean_compare(on: bool):
     def no_stds(roots, moves):  # each record's twin computes its own (zero standard errors, structure check)
         return [None] * len(roots)
 
+    def bounds_twin(omegas, residues, residue_errors, S_roots):  # the arrays' path for one model too
+        lam = np.asarray(omegas, dtype=float) ** 2
+        al = np.asarray(residues, dtype=float)
+        S = md._roots_array(S_roots)
+        modes, solver = md._carried(lam, al, S, [md._modes_perturbation(lam, np.asarray(residue_errors, dtype=float)),
+                                                 md._solver_perturbation(lam, al)])
+        return md.ROUNDING_MULTIPLE * (modes + solver)
+
+    def pair_twin(om, al, i, others, a_i):
+        return md._pair_delta(np.array(om), np.array(al), i, others, a_i)
+
     saved = (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots, ex.validation_of,
              pp.paper_view, an.paper_view, ModalModel.__dict__["_trusted"])
     real = saved[4]
     (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots, ex.validation_of,  # type: ignore
      pp.paper_view, an.paper_view, ModalModel._trusted) = (compare_twin, no_stds, no_stds, s_roots, eager, view_twin,
                                                            view_twin, classmethod(checked))
+    saved_md = (md.root_rounding_bounds, md._pair_delta_of)
+    md.root_rounding_bounds, md._pair_delta_of = bounds_twin, pair_twin  # type: ignore[assignment]
     try:
         yield
     finally:
         (cmp._compare_lean, cmp._zero_stds, cmp._structures_moved, ModalModel.S_roots,  # type: ignore
          ex.validation_of, pp.paper_view, an.paper_view, ModalModel._trusted) = saved
+        md.root_rounding_bounds, md._pair_delta_of = saved_md
 
 
 def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
