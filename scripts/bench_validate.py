@@ -140,9 +140,11 @@ roots' rounding bounds. What changed, each tested bit for bit against the code i
   bounds of one model sum their real parts in Python floats (``_rounding_bounds_of``: 56 -> 16
   us), and ``minimal()``'s pair test too (``_pair_delta_of``).
 
-Per 200 validations: function calls 770k -> 668k, numpy ``reduce`` 30,398 -> 25,406,
-``np.array`` 14,674 -> 9,877, ``linear_sum_assignment`` 1,400 -> 0, dataclass constructions
-in the comparison 5,600 -> 1,600 (before the rounding bounds' pass). What is left of these
+Per 200 validations (cProfile's counts, before_lean_compare against now): function calls 772k ->
+663k, numpy ``reduce`` 30,398 -> 24,422, ``np.array`` 15,474 -> 10,023,
+``linear_sum_assignment`` 1,400 -> 0, dataclass constructions in the comparison 5,600 -> 1,600.
+(cProfile's times overstate Python-float code, each generator a call: the table above is
+measured without it.) What is left of these
 four stages (0.48 ms) is mostly ``from_matrices`` (eigh, the residues and their rounding
 bounds, the Markov degree: 0.16 ms, BLAS products whose bits Python's sums would not keep),
 ``minimal()`` and ``undecided()`` (0.1 ms), ``compare_many``'s per-record assembly (0.14 ms)
