@@ -13,13 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPaperSystemError
-from physzeros.physics.linearize import Linearization, linearize
+from physzeros.physics.linearize import Linearization, _linearize_batched, linearize
 from physzeros.physics.mjcf import load_model
 from physzeros.algebra.damping import DampedAnalysis, damped_analysis
 from physzeros.algebra.modal import ModalModel
 from physzeros.algebra.paper import PaperView, paper_view
 
-__all__ = ["Analysis", "analyze", "analyze_mjmodel"]
+__all__ = ["Analysis", "analyze", "analyze_many", "analyze_mjmodel"]
 
 
 @dataclass(frozen=True)
@@ -114,6 +114,30 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
         # CLI prints it, library users read it there
         warnings.simplefilter("ignore", LinearizationWarning)
         lin = linearize(mjmodel, actuator=actuator, sensor=sensor)
+    return _analysis_of(lin, name=name, keep_undecided=keep_undecided)
+
+
+def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analysis]:
+    """``[analyze_mjmodel(m, name=n, keep_undecided=...) for m, n in zip(mjmodels, names)]`` (each model's one
+    actuator and one sensor), with the models of one layout linearised together
+    (:func:`~physzeros.physics.linearize.linearize_many`, the same bits).
+
+    The models are analysed in order, and the first that ``analyze_mjmodel``
+    refuses raises its error, as the loop would; a model the batched
+    linearisation leaves to the one-model path gets ``analyze_mjmodel`` itself
+    (its warnings issued where the loop issues them).
+    """
+    mjmodels, names = list(mjmodels), list(names)
+    if len(names) != len(mjmodels):
+        raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
+    lins = _linearize_batched(mjmodels, None, None)
+    return [analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
+            else _analysis_of(lin, name=n, keep_undecided=keep_undecided)
+            for m, n, lin in zip(mjmodels, names, lins)]
+
+
+def _analysis_of(lin: Linearization, *, name: str, keep_undecided: bool) -> Analysis:
+    """The analysis of one linearisation: modal model, minimal form, undecided zeros, paper's view, damping."""
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
     try:
         # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)

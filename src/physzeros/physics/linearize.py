@@ -60,7 +60,7 @@ from physzeros.errors import LinearizationWarning, ModelError, UnsupportedModelE
 from physzeros.physics.mjcf import select
 from physzeros.algebra.modal import ModalModel
 
-__all__ = ["FD_STEP", "LINEARITY_RTOL", "Linearization", "linearize", "analyze_model"]
+__all__ = ["FD_STEP", "LINEARITY_RTOL", "Linearization", "linearize", "linearize_many", "analyze_model"]
 
 #: Central-difference step, m for slide and rad for hinge joints. A power of two,
 #: so that exactly linear forces give exact differences.
@@ -405,6 +405,12 @@ def _possible_contacts(model: mujoco.MjModel) -> str | None:
 def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
+    return _checked_mass(M)
+
+
+def _checked_mass(M: np.ndarray) -> np.ndarray:
+    """The dense inertia ``M`` (n, n), or a stack of them (k, n, n), symmetrised; or the refusal of a non-finite
+    or indefinite one (of any in the stack)."""
     if not np.all(np.isfinite(M)):
         raise ModelError("the mass matrix at qpos0 is not finite: check body masses and inertias")
     try:
@@ -413,7 +419,7 @@ def _mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         raise ModelError(
             "the mass matrix at qpos0 is not positive definite: every DoF needs a positive mass (or inertia)"
         ) from None
-    return 0.5 * (M + M.T)
+    return 0.5 * (M + np.swapaxes(M, -1, -2))
 
 
 def _force(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> np.ndarray:
@@ -429,26 +435,42 @@ def _stiffness(model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray):
     n = model.nv
     h = FD_STEP
     f0 = _force(model, data, q0).copy()
-    K_h = np.zeros((n, n))
-    K_h2 = np.zeros((n, n))
-    second = np.zeros((n, n))
+    fd = np.zeros((4, n, n))  # [+h, -h, +h/2, -h/2][j]: the force with DoF j moved by that step
     for j in range(n):
         e = np.zeros(n)
         e[j] = 1.0
-        fp, fm = _force(model, data, q0 + h * e).copy(), _force(model, data, q0 - h * e).copy()
-        fp2, fm2 = _force(model, data, q0 + 0.5 * h * e).copy(), _force(model, data, q0 - 0.5 * h * e).copy()
-        K_h[:, j] = -(fp - fm) / (2.0 * h)
-        K_h2[:, j] = -(fp2 - fm2) / h
-        second[:, j] = fp + fm - 2.0 * f0
+        fd[0, j], fd[1, j] = _force(model, data, q0 + h * e), _force(model, data, q0 - h * e)
+        fd[2, j], fd[3, j] = _force(model, data, q0 + 0.5 * h * e), _force(model, data, q0 - 0.5 * h * e)
     _force(model, data, q0)  # leave data at qpos0
-    scale = float(np.max(np.abs(K_h))) if n else 0.0
-    scale = max(scale, np.finfo(float).tiny)
-    linear = bool(
-        np.max(np.abs(K_h - K_h2)) <= LINEARITY_RTOL * scale and np.max(np.abs(second)) <= LINEARITY_RTOL * scale * h
-    )
-    K = K_h if linear else (4.0 * K_h2 - K_h) / 3.0
-    asym = float(np.max(np.abs(K - K.T))) / scale
-    return 0.5 * (K + K.T), f0, linear, asym
+    K, linear, asym = _stiffness_of(f0[None], fd[None])
+    return K[0], f0, bool(linear[0]), float(asym[0])
+
+
+def _stiffness_of(f0: np.ndarray, fd: np.ndarray):
+    """The central differences of :func:`_stiffness` for a stack of models: (K, linear, asymmetry).
+
+    ``f0`` (k, n) is each model's force at qpos0, ``fd`` (k, 4, n, n) its
+    forces with DoF j moved by +h, -h, +h/2 and -h/2 (``fd[:, s, j]``). Every
+    step is elementwise or a max, so each model's answer has the bits of a
+    stack of one.
+    """
+    h = FD_STEP
+    k, n = f0.shape
+    fp, fm, fp2, fm2 = (np.swapaxes(fd[:, s], 1, 2) for s in range(4))  # column j: DoF j moved
+    K_h = -(fp - fm) / (2.0 * h)
+    K_h2 = -(fp2 - fm2) / h
+    second = fp + fm - 2.0 * f0[:, :, None]
+    if n:
+        scale = np.max(np.abs(K_h), axis=(1, 2))
+    else:
+        scale = np.zeros(k)
+    scale = np.maximum(scale, np.finfo(float).tiny)
+    linear = (np.max(np.abs(K_h - K_h2), axis=(1, 2), initial=0.0) <= LINEARITY_RTOL * scale) & (
+        np.max(np.abs(second), axis=(1, 2), initial=0.0) <= LINEARITY_RTOL * scale * h)
+    K = np.where(linear[:, None, None], K_h, (4.0 * K_h2 - K_h) / 3.0)
+    Kt = np.swapaxes(K, 1, 2)
+    asym = np.max(np.abs(K - Kt), axis=(1, 2), initial=0.0) / scale
+    return 0.5 * (K + Kt), linear, asym
 
 
 def _damping(model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> np.ndarray:
@@ -467,21 +489,39 @@ def _damping(model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> np.n
             f.append((data.qfrc_passive - data.qfrc_bias).copy())
         C[:, j] = -(f[0] - f[1]) / (2.0 * h)
     _force(model, data, q0)  # leave data at qpos0, zero velocity
-    expected = np.diag(np.asarray(model.dof_damping, dtype=float))
-    for t in range(model.ntendon):
-        if model.tendon_damping[t] != 0.0:
-            J = _tendon_row(model, data, t)
-            expected += float(model.tendon_damping[t]) * np.outer(J, J)
-    scale = max(float(np.max(np.abs(expected), initial=0.0)), np.finfo(float).tiny)
-    if np.max(np.abs(C - expected), initial=0.0) > LINEARITY_RTOL * scale:  # pragma: no cover - a MuJoCo change
-        raise UnsupportedModelError(
+    return _damping_of(model, data, C)
+
+
+def _damping_of(model: mujoco.MjModel, data, C: np.ndarray) -> np.ndarray:
+    """The damping matrix diag(d) + sum d J^T J, checked against the differences ``C`` (:func:`_dampings_of`)."""
+    return _dampings_of([model], [data], C[None])[0]
+
+
+def _dampings_of(models, datas, C: np.ndarray) -> np.ndarray:
+    """(k, n, n): each model's damping matrix diag(d) + sum d J^T J, checked against its differences ``C[i]``.
+
+    ``datas[i]``: anything with MuJoCo 4's ``ten_J`` at qpos0 (an ``MjData``, or one row of a batch's), read for
+    the damped tendons only. Raises the refusal when any model's differences are not that matrix.
+    """
+    k, n = C.shape[0], C.shape[1]
+    expected = np.zeros((k, n, n))
+    at = np.arange(n)
+    expected[:, at, at] = np.array([m.dof_damping for m in models], dtype=float)  # np.diag of each
+    for i, (model, data) in enumerate(zip(models, datas)):
+        for t in np.flatnonzero(model.tendon_damping != 0.0):
+            J = _tendon_row(model, data, int(t))
+            expected[i] += float(model.tendon_damping[t]) * np.outer(J, J)
+    scale = np.maximum(np.max(np.abs(expected), axis=(1, 2), initial=0.0), np.finfo(float).tiny)
+    if np.any(np.max(np.abs(C - expected), axis=(1, 2), initial=0.0) > LINEARITY_RTOL * scale):  # pragma: no cover
+        raise UnsupportedModelError(  # (a MuJoCo change)
             "the velocity-dependent forces at qpos0 are not the joint and tendon damping alone: "
             "remove other velocity-dependent terms"
         )
     return expected
 
 
-def _check_constant_force(model: mujoco.MjModel, data: mujoco.MjData, f0: np.ndarray, K: np.ndarray) -> None:
+def _check_constant_force(model: mujoco.MjModel, xaxis: np.ndarray, f0: np.ndarray, K: np.ndarray) -> None:
+    """qpos0 is an equilibrium: no gravity along a slide (``xaxis``: the joints' axes at qpos0), no constant force."""
     gravity_on = not (model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_GRAVITY)
     g = np.asarray(model.opt.gravity, dtype=float) if gravity_on else np.zeros(3)
     gnorm = float(np.linalg.norm(g))
@@ -489,7 +529,7 @@ def _check_constant_force(model: mujoco.MjModel, data: mujoco.MjData, f0: np.nda
         for j in range(model.njnt):
             if int(model.jnt_type[j]) != mujoco.mjtJoint.mjJNT_SLIDE:
                 continue
-            along = float(g @ data.xaxis[j])
+            along = float(g @ xaxis[j])
             if abs(along) > CONSTANT_FORCE_RTOL * gnorm:
                 raise UnsupportedModelError(
                     f"gravity {tuple(g.tolist())} has a component {along:.6g} m/s^2 along slide joint "
@@ -540,10 +580,29 @@ def _sensor_row(model: mujoco.MjModel, data: mujoco.MjData, s: int) -> np.ndarra
 _SCRATCH = threading.local()
 #: The size fields of ``MjModel`` (``nq``, ``nv``, ..., ``nbuffer``, ``narena``): equal sizes, equal data layout.
 _SIZE_FIELDS: tuple[str, ...] = ()
+#: Whether ``MjModel._sizes`` (every size at once, one array) holds all of :data:`_SIZE_FIELDS`.
+_SIZES_AT_ONCE: list[bool] = []
 
 
 def _layout(model: mujoco.MjModel) -> tuple:
-    """What fixes an ``MjData``'s layout: MuJoCo's compilation signature and every size of the model."""
+    """What fixes an ``MjData``'s layout: MuJoCo's compilation signature and every size of the model.
+
+    The sizes are read at once from ``MjModel._sizes`` (0.4 us) where the
+    bindings have it and it names every size field (checked once), else one
+    by one (16 us; :func:`_layout_by_field`, the twin: equal keys, tested).
+    """
+    if not _SIZES_AT_ONCE:
+        _layout_by_field(model)
+        names = getattr(model, "_size_fields", ())
+        _SIZES_AT_ONCE.append(isinstance(getattr(model, "_sizes", None), np.ndarray) and len(names) == len(model._sizes)
+                              and set(_SIZE_FIELDS) <= set(names))
+    if _SIZES_AT_ONCE[0]:
+        return (int(model.signature), model._sizes.tobytes())
+    return _layout_by_field(model)
+
+
+def _layout_by_field(model: mujoco.MjModel) -> tuple:
+    """:func:`_layout`'s key from each size field by name."""
     global _SIZE_FIELDS
     if not _SIZE_FIELDS:
         _SIZE_FIELDS = tuple(sorted(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int)))
@@ -603,7 +662,7 @@ def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None, 
             "contacts are not supported, separate the geoms or set contype/conaffinity to 0"
         )
     M = _mass_matrix(model, data)
-    _check_constant_force(model, data, f0, K)
+    _check_constant_force(model, data.xaxis, f0, K)
     C = _damping(model, data, q0)
     if not linear_fd:
         reasons.append("the passive forces are not linear in q")
@@ -635,6 +694,269 @@ def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None, 
         stiffness_asymmetry=asym,
         C=C,
     )
+
+
+# ------------------------------------------------------- many models at once
+#: The disable and enable bits the batched linearisation leaves to the one-model path: actuation and sensors
+#: off are refusals (their messages come from there); a batch keeps one data per thread, which sleeping islands
+#: and IPC forbid.
+_BATCH_ENABLE_BITS = int(mujoco.mjtEnableBit.mjENBL_SLEEP) | int(mujoco.mjtEnableBit.mjENBL_IPC)
+
+
+def linearize_many(models, *, actuator: str | None = None, sensor: str | None = None) -> list:
+    """:func:`_linearize` of each model (no warning issued): one :class:`Linearization` or the
+    :class:`~physzeros.errors.PhyszerosError` that model's linearisation raises, per model, in order.
+
+    Models of one layout (:func:`_layout`) are linearised together: the checks
+    read each field once for all of them, and the central differences of
+    every model are one ``mujoco.batch`` forward pass (each simulation its own
+    state on its own model: MuJoCo's ``mj_forward``, bit-identical to a loop).
+    A model whose checks are not all clear by those stacked tests (any
+    refusal, a damped tendon, a contact, an equilibrium that is not one...),
+    or a group the batch cannot run, goes through :func:`_linearize` itself, so
+    that every refusal is that function's, word for word. The same bits as
+    :func:`_linearize` one by one (the twin; tested).
+    """
+    from physzeros.errors import PhyszerosError
+
+    models = list(models)
+    out = _linearize_batched(models, actuator, sensor)
+    for i, lin in enumerate(out):
+        if lin is None:  # the one-model path: its refusal, or its answer where the batch left the model
+            try:
+                out[i] = _linearize(models[i], actuator, sensor)
+            except PhyszerosError as exc:
+                out[i] = exc
+    return out
+
+
+def _linearize_batched(models, actuator, sensor) -> list:
+    """The batched part of :func:`linearize_many`: a Linearization per model, or None where the one-model path
+    must answer (a refusal, or what the batch does not cover)."""
+    out: list = [None] * len(models)
+    groups: dict = {}
+    for i, m in enumerate(models):
+        if isinstance(m, mujoco.MjModel):
+            groups.setdefault(_layout(m), []).append(i)
+    for idx in groups.values():
+        for i, lin in zip(idx, _linearize_group([models[i] for i in idx], actuator, sensor)):
+            out[i] = lin
+    return out
+
+
+def _rows(ms, name: str) -> np.ndarray:
+    """Field ``name`` of each model, stacked (k, ...); the models share one layout."""
+    return np.array([getattr(m, name) for m in ms])
+
+
+def _any_row(a: np.ndarray) -> np.ndarray:
+    """(k,) bool: any entry of each model's row (of a stack :func:`_rows` made) is true."""
+    return np.asarray(a.reshape(len(a), -1).any(axis=1))
+
+
+def _clear(ms, sels) -> np.ndarray:
+    """(k,) bool: the models :func:`_check_structure`, :func:`_check_masses`, :func:`_check_actuators` and
+    :func:`_check_sensor` pass, by the same tests on stacked fields (False sends a model to the one-model path,
+    whose checks then say what is wrong)."""
+    k = len(ms)
+    bad = np.zeros(k, dtype=bool)
+    flags = np.array([m.opt.disableflags for m in ms])
+    enable = np.array([m.opt.enableflags for m in ms])
+    bad |= (flags & int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)) != 0
+    bad |= (flags & int(mujoco.mjtDisableBit.mjDSBL_SENSOR)) != 0
+    bad |= (enable & _BATCH_ENABLE_BITS) != 0
+    m0 = ms[0]
+    if m0.nv == 0 or m0.nq != m0.nv or m0.neq or m0.nflex or m0.nplugin:
+        # (inactive equalities could pass: the one-model path decides them)
+        return np.zeros(k, dtype=bool)
+    # _check_structure
+    jtype = _rows(ms, "jnt_type")
+    bad |= _any_row((jtype == mujoco.mjtJoint.mjJNT_FREE) | (jtype == mujoco.mjtJoint.mjJNT_BALL))
+    bad |= _any_row(_rows(ms, "jnt_limited") != 0)
+    bad |= _any_row(_rows(ms, "dof_damping") < 0.0) | _any_row(_rows(ms, "dof_dampingpoly") != 0.0)
+    bad |= _any_row(_rows(ms, "dof_frictionloss") != 0.0)
+    if m0.ntendon:
+        bad |= _any_row(_rows(ms, "tendon_damping") < 0.0) | _any_row(_rows(ms, "tendon_dampingpoly") != 0.0)
+        bad |= _any_row(_rows(ms, "tendon_frictionloss") != 0.0) | _any_row(_rows(ms, "tendon_limited") != 0)
+        bad |= _any_row(_rows(ms, "tendon_armature") != 0.0)
+    bad |= np.array([m.opt.viscosity != 0.0 or m.opt.density != 0.0 for m in ms])
+    # _check_masses
+    moving = _rows(ms, "body_weldid")[:, 1:] != 0
+    mass, inertia = _rows(ms, "body_mass")[:, 1:], _rows(ms, "body_inertia")[:, 1:]
+    joint = _rows(ms, "body_jntnum")[:, 1:] > 0
+    bad_body = ~np.isfinite(mass) | (mass < 0.0) | (joint & (mass <= 0.0))
+    bad_body |= ~np.all(np.isfinite(inertia), axis=-1) | np.any(inertia < 0.0, axis=-1)
+    bad |= _any_row(moving & bad_body)
+    # _check_actuators: every actuator, then the selected one
+    biastype = _rows(ms, "actuator_biastype")
+    bad |= _any_row((biastype != mujoco.mjtBias.mjBIAS_NONE) & np.any(_rows(ms, "actuator_biasprm") != 0.0, axis=-1))
+    bad |= _any_row(_rows(ms, "actuator_damping") != 0.0) | _any_row(_rows(ms, "actuator_dampingpoly") != 0.0)
+    bad |= _any_row(_rows(ms, "actuator_armature") != 0.0) | _any_row(_rows(ms, "actuator_delay") != 0.0)
+    bad |= _any_row(_rows(ms, "actuator_history")[:, :, 0] > 0)
+    r, a = np.arange(k), np.array([s.actuator_id for s in sels])
+    bad |= (_rows(ms, "actuator_ctrlnum")[r, a] != 1) | (_rows(ms, "actuator_outnum")[r, a] != 1)
+    bad |= _rows(ms, "actuator_dyntype")[r, a] != mujoco.mjtDyn.mjDYN_NONE
+    bad |= _rows(ms, "actuator_gaintype")[r, a] != mujoco.mjtGain.mjGAIN_FIXED
+    gain = _rows(ms, "actuator_gainprm")[r, a, 0]
+    bad |= (gain == 0.0) | ~np.isfinite(gain)
+    bad |= ~np.isin(_rows(ms, "actuator_trntype")[r, a], [int(t) for t in _OK_TRANSMISSIONS])
+    # _check_sensor, of the selected sensor
+    s = np.array([x.sensor_id for x in sels])
+    bad |= ~np.isin(_rows(ms, "sensor_type")[r, s], [int(t) for t in _OK_SENSORS])
+    bad |= _rows(ms, "sensor_noise")[r, s] != 0.0
+    bad |= (_rows(ms, "sensor_delay")[r, s] != 0.0) | (_rows(ms, "sensor_history")[r, s, 0] > 0)
+    bad |= _rows(ms, "sensor_interval")[r, s, 0] != 0.0
+    return ~bad
+
+
+def _nonlinear_springs(ms) -> np.ndarray:
+    """(k,) bool: the models :func:`_structural_nonlinearities` may name a spring of (False: it names none)."""
+    out = _any_row(_rows(ms, "jnt_stiffnesspoly") != 0.0) | _any_row(_rows(ms, "jnt_springyield") > 0.0)
+    if ms[0].ntendon:
+        out |= _any_row(_rows(ms, "tendon_stiffnesspoly") != 0.0) | _any_row(_rows(ms, "tendon_springyield") > 0.0)
+        spring = _rows(ms, "tendon_lengthspring")
+        out |= _any_row((_rows(ms, "tendon_stiffness") != 0.0) & (spring[:, :, 0] != spring[:, :, 1]))
+    return out
+
+
+class _Row:
+    """One simulation's outputs of a batch, read as :func:`_moment_row` and :func:`_tendon_row` read an MjData."""
+
+    __slots__ = ("actuator_moment", "moment_rowadr", "moment_rownnz", "moment_colind", "ten_J")
+
+    def __init__(self, out: dict, sim: int):
+        for name in self.__slots__:
+            setattr(self, name, out[name][sim])
+
+
+def _dense_inertia(model: mujoco.MjModel, values: np.ndarray) -> np.ndarray:
+    """``mj_fullM``: the dense inertia from MuJoCo 4's CSR ``M`` (its pattern in the model), both triangles."""
+    nv = model.nv
+    rownnz, rowadr = model.M_rownnz, model.M_rowadr
+    rows = np.repeat(np.arange(nv), rownnz)
+    at = np.concatenate([np.arange(a, a + n) for a, n in zip(rowadr.tolist(), rownnz.tolist())])
+    cols = model.M_colind[at]
+    M = np.zeros((nv, nv))
+    M[rows, cols] = values[at]
+    M[cols, rows] = values[at]
+    return M
+
+
+def _linearize_group(ms, actuator, sensor) -> list:
+    """:func:`linearize_many` of models of one layout: a Linearization per model, or None where the one-model
+    path must answer (a refusal, or what this path does not cover)."""
+    from mujoco import batch as mj_batch
+
+    from physzeros.errors import PhyszerosError
+
+    k = len(ms)
+    out: list = [None] * k
+    sels: list = []
+    for m in ms:
+        try:
+            sels.append(select(m, actuator=actuator, sensor=sensor))
+        except PhyszerosError:
+            return out  # the one-model path raises it, for this model and the others alike
+    clear = _clear(ms, sels)
+    idx = np.flatnonzero(clear)
+    if not idx.size:
+        return out
+    ms = [ms[i] for i in idx]
+    sels = [sels[i] for i in idx]
+    k, n = len(ms), ms[0].nv
+    h = FD_STEP
+    # the states: qpos0 at rest; qpos0 -+ h and -+ h/2 along each DoF; qvel = +-h along each DoF (as _stiffness
+    # and _damping write them: the same arithmetic on the same numbers)
+    P = 1 + 6 * n
+    Q0 = np.array([np.array(m.qpos0, dtype=float) for m in ms])
+    Q = np.repeat(Q0[:, None, :], P, axis=1)
+    V = np.zeros((k, P, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1.0
+        Q[:, 1 + 4 * j] = Q0 + h * e
+        Q[:, 2 + 4 * j] = Q0 - h * e
+        Q[:, 3 + 4 * j] = Q0 + 0.5 * h * e
+        Q[:, 4 + 4 * j] = Q0 - 0.5 * h * e
+        for s, sgn in enumerate((1.0, -1.0)):
+            V[:, 1 + 4 * n + 2 * j + s, j] = sgn * h
+    names = ("qfrc_passive", "qfrc_bias", "ncon", "M", "actuator_moment", "moment_rowadr", "moment_rownnz",
+             "moment_colind", "ten_J", "xaxis")
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            b = mj_batch.Batch(ms[0], k * P, 1)
+            b.set_models([m for m in ms for _ in range(P)])
+            outs = {name: b.bind(name) for name in names}
+            # each model's state as mj_resetData leaves it (ctrl, act, mocap ... of its own), then q and qdot
+            data = _scratch_data(ms[0])
+            states = np.empty((k, b.nstate))
+            for i, m in enumerate(ms):
+                mujoco.mj_resetData(m, data)
+                mujoco.mj_getState(m, data, states[i], spec)
+            b.state[:] = np.repeat(states, P, axis=0)
+            b.bind("qpos")[:] = Q.reshape(k * P, n)
+            b.bind("qvel")[:] = V.reshape(k * P, n)
+            b.forward()
+        except (ValueError, RuntimeError):  # a layout or a callback the batch refuses: the one-model path
+            return out
+    if caught or np.any(b.warning):  # MuJoCo warned: the one-model path, which warns as it always has
+        return out
+    F = (outs["qfrc_passive"] - outs["qfrc_bias"]).reshape(k, P, n)
+    f0 = F[:, 0]
+    fd = F[:, 1 : 1 + 4 * n].reshape(k, n, 4, n).swapaxes(1, 2)
+    K, linear_fd, asym = _stiffness_of(f0, fd)
+    Fv = F[:, 1 + 4 * n :].reshape(k, n, 2, n)
+    C = np.swapaxes(-(Fv[:, :, 0] - Fv[:, :, 1]) / (2.0 * h), 1, 2)
+    at0 = np.arange(k) * P  # each model's simulation at qpos0
+    keep = outs["ncon"][at0] == 0  # else the refusal of an active contact
+    # the inertia: each model's CSR M densified as mj_fullM does, the stack checked at once (one by one if not)
+    M = np.stack([_dense_inertia(m, outs["M"][sim]) for m, sim in zip(ms, at0)])
+    try:
+        M = _checked_mass(M)
+    except PhyszerosError:
+        for i in range(k):
+            try:
+                M[i] = _checked_mass(M[i])
+            except PhyszerosError:
+                keep[i] = False
+    # qpos0 an equilibrium: trivially where no gravity acts and no force at all (else the check itself)
+    gravity = np.array([m.opt.gravity for m in ms])
+    off = (np.array([m.opt.disableflags for m in ms]) & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)) != 0
+    still = (off | np.all(gravity == 0.0, axis=1)) & np.all(f0 == 0.0, axis=1)
+    rows = [_Row(outs, sim) for sim in at0]
+    for i in np.flatnonzero(keep & ~still).tolist():
+        try:
+            _check_constant_force(ms[i], outs["xaxis"][at0[i]], f0[i], K[i])
+        except PhyszerosError:
+            keep[i] = False
+    try:
+        Cm = _dampings_of(ms, rows, C)
+    except PhyszerosError:  # pragma: no cover - a MuJoCo change: the one-model path says so
+        return out
+    springs = _nonlinear_springs(ms)
+    for i in np.flatnonzero(keep).tolist():
+        m, sel, row = ms[i], sels[i], rows[i]
+        b_vec = _moment_row(m, row, sel.actuator_id) * float(m.actuator_gainprm[sel.actuator_id, 0])
+        c_vec = _sensor_row(m, row, sel.sensor_id)
+        if not np.any(c_vec) or not np.any(b_vec):
+            continue
+        reasons = _structural_nonlinearities(m) if springs[i] else []
+        if not linear_fd[i]:
+            reasons.append("the passive forces are not linear in q")
+        notes = []
+        if reasons:
+            notes.append("linearised about qpos0: " + "; ".join(reasons))
+        contact = _possible_contacts(m)
+        if contact is not None:
+            notes.append(f"valid only while no contact acts: {contact}")
+        out[int(idx[i])] = Linearization(
+            M=M[i], K=K[i], b=b_vec, c=c_vec, actuator=sel.actuator, sensor=sel.sensor, linear=not reasons,
+            note=". ".join(notes) if notes else None, qpos0=Q0[i],
+            dofs=tuple(_joint_name(m, int(m.dof_jntid[d])) for d in range(n)), stiffness_asymmetry=float(asym[i]),
+            C=Cm[i])
+    return out
 
 
 def linearize(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | None = None) -> Linearization:

@@ -32,7 +32,7 @@ from physzeros.cores import mp_context, one_blas_thread, watch_parent
 from physzeros.errors import IdentificationError, InputError, ModelError
 from physzeros.identify import Identification, identify
 from physzeros.algebra.modal import ModalModel
-from physzeros.physics.analysis import Analysis, analyze_mjmodel
+from physzeros.physics.analysis import Analysis, analyze_many, analyze_mjmodel
 from physzeros.physics.mjcf import load_model
 from physzeros.physics.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.physics.simulate import DEFAULT_INPUT, default_steps, make_input, simulate, simulate_many, simulate_models
@@ -1099,7 +1099,9 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
     """
     with warnings.catch_warnings(record=True) as caught, one_blas_thread:
         warnings.simplefilter("always")
-        analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
+        # the chunk's models of one layout linearised together (analyze_many: the bits of the loop, its twin)
+        analyses = (analyze_many(mjmodels, names=names) if batch
+                    else [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)])
         dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]
         designs = [design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
         runs = run_designs(mjmodels, designs, timestep=timestep, nthread=nthread, input_kind=input_kind)
