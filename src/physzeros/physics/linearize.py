@@ -57,7 +57,8 @@ import numpy as np
 
 from physzeros._checks import readonly as _readonly
 from physzeros.errors import LinearizationWarning, ModelError, UnsupportedModelError
-from physzeros.physics.mjcf import select
+from physzeros.physics.mjcf import _layout_by_field, select
+from physzeros.physics.mjcf import layout as _layout
 from physzeros.algebra.modal import ModalModel
 
 __all__ = ["FD_STEP", "LINEARITY_RTOL", "Linearization", "linearize", "linearize_many", "analyze_model"]
@@ -578,37 +579,6 @@ def _sensor_row(model: mujoco.MjModel, data: mujoco.MjData, s: int) -> np.ndarra
 
 #: One scratch ``MjData`` per thread, reused for the next model of the same layout.
 _SCRATCH = threading.local()
-#: The size fields of ``MjModel`` (``nq``, ``nv``, ..., ``nbuffer``, ``narena``): equal sizes, equal data layout.
-_SIZE_FIELDS: tuple[str, ...] = ()
-#: Whether ``MjModel._sizes`` (every size at once, one array) holds all of :data:`_SIZE_FIELDS`.
-_SIZES_AT_ONCE: list[bool] = []
-
-
-def _layout(model: mujoco.MjModel) -> tuple:
-    """What fixes an ``MjData``'s layout: MuJoCo's compilation signature and every size of the model.
-
-    The sizes are read at once from ``MjModel._sizes`` (0.4 us) where the
-    bindings have it and it names every size field (checked once), else one
-    by one (16 us; :func:`_layout_by_field`, the twin: equal keys, tested).
-    """
-    if not _SIZES_AT_ONCE:
-        _layout_by_field(model)
-        names = getattr(model, "_size_fields", ())
-        _SIZES_AT_ONCE.append(isinstance(getattr(model, "_sizes", None), np.ndarray) and len(names) == len(model._sizes)
-                              and set(_SIZE_FIELDS) <= set(names))
-    if _SIZES_AT_ONCE[0]:
-        return (int(model.signature), model._sizes.tobytes())
-    return _layout_by_field(model)
-
-
-def _layout_by_field(model: mujoco.MjModel) -> tuple:
-    """:func:`_layout`'s key from each size field by name."""
-    global _SIZE_FIELDS
-    if not _SIZE_FIELDS:
-        _SIZE_FIELDS = tuple(sorted(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int)))
-    return (int(model.signature),) + tuple(getattr(model, a) for a in _SIZE_FIELDS)
-
-
 def _scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
     """An ``MjData`` for ``model`` in the state ``mujoco.MjData(model)`` starts in, reused when it can be.
 

@@ -44,6 +44,7 @@ import copy
 import dataclasses
 import math
 import os
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -116,8 +117,14 @@ def _integrator_name(model: mujoco.MjModel) -> str:
     )
 
 
-def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None) -> mujoco.MjModel:
-    """A copy of the model to run, with the overrides (the caller's is never mutated)."""
+def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None, *,
+             into=None) -> mujoco.MjModel:
+    """A copy of the model to run, with the overrides (the caller's is never mutated).
+
+    ``into``: a function that writes the model into a scratch model of its
+    layout and returns that (:func:`simulate_models`' reuse), instead of
+    ``copy.copy``; everything else is the same.
+    """
     _check_model(model)
     if integrator is not None and integrator not in MJ_INTEGRATORS:
         raise InputError(f"integrator = {integrator!r} is not known: choose one of {', '.join(SIMULATED)}")
@@ -128,7 +135,7 @@ def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | No
             raise InputError(f"timestep must be a number of seconds, got {timestep!r}") from None
         if not (math.isfinite(h) and h > 0):
             raise InputError(f"timestep = {timestep!r} is out of range: it must be a finite number > 0 (s)")
-    m = copy.copy(model)
+    m = copy.copy(model) if into is None else into(model)
     if integrator is not None:
         m.opt.integrator = MJ_INTEGRATORS[integrator]
     if timestep is not None:
@@ -641,6 +648,7 @@ def simulate_models(
     timestep: float | None = None,
     nthread: int = 0,
     input_kind: str = "custom",
+    reuse: bool = True,
 ) -> tuple[Response, ...]:
     """Simulate one experiment on each of several models at once.
 
@@ -656,6 +664,10 @@ def simulate_models(
         One input per model.
     actuator, sensor, integrator, timestep, nthread, input_kind
         As in :func:`simulate_many`; names are looked up in every model.
+    reuse : bool
+        Prepare the models (the overrides, the skipped constraint stage) in
+        scratch models kept per thread (:func:`_copier`), the default; False
+        copies each model (``copy.copy``), the twin (the same bits, tested).
 
     Returns
     -------
@@ -663,7 +675,13 @@ def simulate_models(
     """
     if isinstance(models, mujoco.MjModel) or not isinstance(models, Sequence) or not models:
         raise InputError("models must be a non-empty sequence of mujoco.MjModel (use simulate_many for one model)")
-    ms = [_prepare(m, integrator, timestep) for m in models]
+    copier = _copier(models, nthread) if reuse else None
+    if copier is None:  # the twin: a copy.copy of each model
+        ms = [_prepare(m, integrator, timestep) for m in models]
+    else:
+        b, scratch = copier
+        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
+              for i, m in enumerate(models)]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
     u2 = _check_u(u, 2)
     if u2.shape[0] != len(ms):
@@ -680,10 +698,55 @@ def simulate_models(
             )
         _check_ctrlrange(m, s, u2[i])
     nthread = _check_nthread(nthread)
-    b = mj_batch.Batch(ms[0], len(ms), nthread)
+    if copier is None:
+        b = mj_batch.Batch(ms[0], len(ms), nthread)
     try:
         b.set_models(ms)
     except ValueError as exc:
         raise InputError(f"models do not share one data layout: {' '.join(str(exc).split())}") from None
     y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]))
+    b.set_models(None)  # the scratch models are free for the next call
     return tuple(_response(ms[i], sels[i], u2[i], y[i], input_kind) for i in range(len(ms)))
+
+
+#: One thread's scratch models: the layout key and the models of that layout (see :func:`_copier`).
+_SCRATCH = threading.local()
+#: Scratch models are kept between calls up to this many bytes of model buffers per thread.
+SCRATCH_BYTES = 64 << 20
+
+
+def _copier(models, nthread: int):
+    """``(batch, scratch)`` to prepare ``models`` without a ``copy.copy`` each, or None (then copy them).
+
+    ``copy.copy(MjModel)`` costs about 0.2 ms, mostly the Python wrapper's; a
+    batch running the caller's models writes model ``i`` into ``scratch[i]``,
+    an existing model of the same layout, in a few microseconds
+    (``Batch.get_model(i, scratch[i])``: every field, tested equal to the
+    copy's MJB bytes). The scratch models are kept per thread for the next
+    call of the same layout (at most :data:`SCRATCH_BYTES`); models with
+    meshes, textures, height fields, skins, flexes or plugins, and models of
+    several layouts, are copied as before.
+    """
+    from physzeros.physics.mjcf import layout
+
+    if isinstance(nthread, bool) or not isinstance(nthread, (int, np.integer)) or nthread < 0:
+        return None  # simulate_models refuses it, after the checks it makes first
+    if not all(isinstance(m, mujoco.MjModel) for m in models):
+        return None  # _prepare says which is not
+    key = layout(models[0])
+    m0 = models[0]
+    if m0.nmesh or m0.ntex or m0.nhfield or m0.nskin or m0.nflex or m0.nplugin:
+        return None
+    if any(layout(m) != key for m in models[1:]):
+        return None
+    held = getattr(_SCRATCH, "held", None)
+    scratch = held[1] if held is not None and held[0] == key else []
+    while len(scratch) < len(models):
+        scratch.append(copy.copy(m0))
+    _SCRATCH.held = (key, scratch) if len(scratch) * int(m0.nbuffer) <= SCRATCH_BYTES else None
+    b = mj_batch.Batch(m0, len(models), int(nthread))
+    try:
+        b.set_models(models)
+    except ValueError:  # not one data layout after all: copies, and the refusal below
+        return None
+    return b, scratch
