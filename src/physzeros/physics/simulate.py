@@ -76,6 +76,7 @@ __all__ = [
     "simulate_models",
     "rest_reading",
     "linear_by_construction",
+    "linear_by_construction_many",
     "length_scales",
     "coordinate_scale",
     "Geometry",
@@ -430,6 +431,123 @@ def length_scales(model: mujoco.MjModel) -> np.ndarray:
 def coordinate_scale(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | None = None) -> float:
     """:attr:`Geometry.coordinate_scale` of the model (m or rad)."""
     return geometry(model, actuator=actuator, sensor=sensor).coordinate_scale
+
+
+# --------------------------------------------------------------------------- many models of one layout
+
+
+def _stacked(models, name: str) -> np.ndarray:
+    """Field ``name`` of each model, stacked (k, ...): the models share one layout."""
+    return np.array([getattr(m, name) for m in models])
+
+
+def _shared(models, names) -> bool:
+    """Whether every model has model 0's values of these (structural) fields."""
+    for name in names:
+        a = _stacked(models, name)
+        if not np.array_equal(a, np.broadcast_to(a[:1], a.shape)):
+            return False
+    return True
+
+
+#: The fields that fix where :func:`_geometries` and :func:`linear_by_construction_many` look: equal across a
+#: group, else each model goes its own way.
+_GEOMETRY_STRUCTURE = ("body_parentid", "body_dofnum", "site_bodyid", "tendon_adr", "tendon_num", "wrap_type",
+                       "jnt_type", "jnt_dofadr")
+
+
+def _geometries(models, sensor_ids) -> list[Geometry]:
+    """``[_geometry(m, s) for m, s in zip(models, sensor_ids)]`` for models of one layout, the sums and maxima on
+    stacked arrays (each element the same arithmetic: the same bits, tested against :func:`_geometry`, the twin).
+
+    Models whose bodies are rotated at qpos0, or whose structure differs from
+    the first model's, are each computed by :func:`_geometry`.
+    """
+    k = len(models)
+    m0 = models[0]
+    if k == 1 or not _shared(models, _GEOMETRY_STRUCTURE):
+        return [_geometry(m, s) for m, s in zip(models, sensor_ids)]
+    quat = _stacked(models, "body_quat")
+    plain = np.all(quat == np.array([1.0, 0.0, 0.0, 0.0]), axis=(1, 2))  # frames only translate (_positions0)
+    out: list = [None] * k
+    for i in np.flatnonzero(~plain).tolist():
+        out[i] = _geometry(models[i], sensor_ids[i])
+    idx = np.flatnonzero(plain)
+    if not idx.size:
+        return out
+    ms = [models[i] for i in idx.tolist()]
+    body_pos, parent = _stacked(ms, "body_pos"), m0.body_parentid
+    xpos = np.zeros((len(ms), m0.nbody, 3))
+    for b in range(1, m0.nbody):
+        xpos[:, b] = xpos[:, parent[b]] + body_pos[:, b]
+    site_xpos = xpos[:, m0.site_bodyid] + _stacked(ms, "site_pos")
+    moving = np.flatnonzero(m0.body_dofnum[1:] > 0) + 1
+    P = np.concatenate([np.zeros((len(ms), 1, 3)), xpos[:, moving], site_xpos], axis=1)
+    d = np.sqrt(((P[:, :, None, :] - P[:, None, :, :]) ** 2).sum(axis=-1)).reshape(len(ms), -1)
+    length0 = _stacked(ms, "tendon_length0")
+    if m0.ntendon:
+        at = np.concatenate([np.arange(a, a + n) for a, n in zip(m0.tendon_adr, m0.tendon_num)])
+        tid = np.repeat(np.arange(m0.ntendon), m0.tendon_num)
+        spatial = np.unique(tid[m0.wrap_type[at] != mujoco.mjtWrap.mjWRAP_JOINT])
+        d = np.concatenate([d, np.abs(length0[:, spatial])], axis=1)
+    far = d > 1e-9
+    smallest = np.where(far.any(axis=1), np.min(np.where(far, d, np.inf), axis=1, initial=np.inf), 1.0)
+    hinge = m0.jnt_dofadr[m0.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+    qpos0 = _stacked(ms, "qpos0")
+    big_q = np.abs(qpos0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_x = np.abs(xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_s = np.abs(site_xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_t = np.abs(length0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    for j, (i, m) in enumerate(zip(idx.tolist(), ms)):
+        scales = np.full(m0.nv, float(smallest[j]))
+        scales[hinge] = 1.0
+        s = sensor_ids[i]
+        rest = 0.0 if s is None else _rest_of(m, s)
+        big = max(abs(rest), float(big_q[j]), float(big_x[j]), float(big_s[j]), float(big_t[j]))
+        out[i] = Geometry(length_scales=scales, coordinate_scale=big, rest=rest)
+    return out
+
+
+def linear_by_construction_many(models) -> np.ndarray:
+    """(k,) bool: :func:`linear_by_construction` of each model (models of one layout), on stacked fields.
+
+    The same answers as the loop (tested); models whose structure differs
+    from the first's are each asked :func:`linear_by_construction`.
+    """
+    models = list(models)
+    for m in models:
+        _check_model(m)
+    m0 = models[0]
+    if len(models) == 1 or not _shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)):
+        return np.array([linear_by_construction(m) for m in models], dtype=bool)
+    k = len(models)
+    if m0.njnt == 0 or (m0.jnt_type != mujoco.mjtJoint.mjJNT_SLIDE).any():
+        return np.zeros(k, dtype=bool)
+    if m0.nwrap and (m0.wrap_type != mujoco.mjtWrap.mjWRAP_JOINT).any():
+        return np.zeros(k, dtype=bool)
+    if not np.isin(m0.actuator_trntype, (mujoco.mjtTrn.mjTRN_JOINT, mujoco.mjtTrn.mjTRN_TENDON)).all():
+        return np.zeros(k, dtype=bool)
+
+    def rows_any(a):
+        return a.reshape(k, -1).any(axis=1)
+
+    bad = rows_any(_stacked(models, "jnt_stiffnesspoly") != 0) | rows_any(_stacked(models, "tendon_stiffnesspoly") != 0)
+    bad |= rows_any(_stacked(models, "jnt_springyield") > 0.0) | rows_any(_stacked(models, "tendon_springyield") > 0.0)
+    spring = _stacked(models, "tendon_lengthspring").reshape(k, -1, 2)
+    bad |= rows_any((_stacked(models, "tendon_stiffness") != 0.0) & (spring[:, :, 0] != spring[:, :, 1]))
+    # _constraint_free, with its conservative rules
+    if m0.neq or m0.nflex or m0.npair:
+        return np.zeros(k, dtype=bool)
+    bad |= rows_any(_stacked(models, "jnt_limited") != 0) | rows_any(_stacked(models, "tendon_limited") != 0)
+    bad |= rows_any(_stacked(models, "dof_frictionloss") != 0) | rows_any(_stacked(models, "tendon_frictionloss") != 0)
+    no_contact = (np.array([m.opt.disableflags for m in models]) & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) != 0
+    if m0.ngeom:
+        contype = np.bitwise_or.reduce(_stacked(models, "geom_contype"), axis=1)
+        conaffinity = np.bitwise_or.reduce(_stacked(models, "geom_conaffinity"), axis=1)
+        no_contact |= (contype & conaffinity) == 0
+    else:
+        no_contact[:] = True
+    return ~bad & no_contact
 
 
 # --------------------------------------------------------------------------- simulation

@@ -41,7 +41,7 @@ from physzeros.validate.comparison import Comparison, Tolerances, ValidationErro
 from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
-           "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
+           "design_many", "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
            "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many"]
 
 
@@ -545,6 +545,46 @@ def design(
     superposition in :func:`validate_mjmodel`). Never above the actuator's
     force or control range.
     """
+    return _design(mjmodel, analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noisy,
+                   steps=steps, amplitude=amplitude, max_steps=max_steps, integrator=integrator)
+
+
+def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, periods: float) -> list[Design]:
+    """``[design(m, a, dt, input_kind=..., periods=...) for m, a, dt in zip(...)]``, the models' geometry and
+    linearity read together for each layout (:func:`~physzeros.physics.simulate.linear_by_construction_many`,
+    ``_geometries``: the same answers as one by one, tested).
+
+    Designed in order; the first model ``design`` refuses raises its error, as
+    the loop would. A model whose pair the batch cannot read gets ``design`` itself.
+    """
+    from physzeros.errors import PhyszerosError
+    from physzeros.physics.mjcf import layout, select
+    from physzeros.physics.simulate import _geometries, _sensor_adr, linear_by_construction_many
+
+    mjmodels, analyses, dts = list(mjmodels), list(analyses), list(dts)
+    shapes: list = [None] * len(mjmodels)
+    groups: dict = {}
+    for i, (m, a) in enumerate(zip(mjmodels, analyses)):
+        try:
+            sel = select(m, actuator=a.actuator, sensor=a.sensor)
+            _sensor_adr(m, sel)  # a scalar sensor, as geometry() asks
+        except PhyszerosError:
+            continue  # design() raises it, in its turn
+        groups.setdefault(layout(m), []).append((i, sel.sensor_id))
+    for members in groups.values():
+        ms = [mjmodels[i] for i, _ in members]
+        for (i, _), lbc, geo in zip(members, linear_by_construction_many(ms),
+                                    _geometries(ms, [s for _, s in members])):
+            shapes[i] = (bool(lbc), geo)
+    return [_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
+            for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes)]
+
+
+def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT_INPUT, periods: float, seed: int = 0,
+            noisy: bool = False, steps: int | None = None, amplitude: float | None = None,
+            max_steps: int = MAX_STEPS, integrator: str | None = None, shape=None) -> Design:
+    """:func:`design`; ``shape``: the model's (linear by construction, Geometry) when the caller read them
+    already (:func:`design_many`), else read here."""
     from physzeros.physics.simulate import geometry, linear_by_construction
 
     modal = analysis.minimal
@@ -589,8 +629,11 @@ def design(
     flexible = omegas[omegas > 0]
     u1 = make_input(input_kind, n, dt, omegas=flexible, amplitude=1.0, rng=np.random.default_rng(seed))
     lin = analysis.linearization
-    by_construction = linear_by_construction(mjmodel)
-    geo = geometry(mjmodel, actuator=analysis.actuator, sensor=analysis.sensor)
+    if shape is None:
+        by_construction = linear_by_construction(mjmodel)
+        geo = geometry(mjmodel, actuator=analysis.actuator, sensor=analysis.sensor)
+    else:
+        by_construction, geo = shape
     p = _peak_per_unit(lin, geo.length_scales, u1, dt, input_kind, rigid=not by_construction)
     cap = _amplitude_cap(mjmodel, analysis, u1)
     if amplitude is not None:
@@ -1103,7 +1146,9 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
         analyses = (analyze_many(mjmodels, names=names) if batch
                     else [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)])
         dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]
-        designs = [design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+        designs = (design_many(mjmodels, analyses, dts, input_kind=input_kind, periods=periods) if batch
+                   else [design(m, a, dt, input_kind=input_kind, periods=periods)
+                         for m, a, dt in zip(mjmodels, analyses, dts)])
         runs = run_designs(mjmodels, designs, timestep=timestep, nthread=nthread, input_kind=input_kind)
         undamped = [i for i, a in enumerate(analyses) if a.damped is None]
         idents = dict(zip(undamped, identified_many(
