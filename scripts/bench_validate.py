@@ -323,6 +323,41 @@ def before_reuse_pass(on: bool):
          sv._chain_truths) = saved
 
 
+@contextlib.contextmanager
+def physics_twins(on: bool):
+    """The physics side of a validation as it was before issue 12's batched physics pass, when ``on``: the twins.
+
+    Each model linearised on its own (``analyze_mjmodel`` in a loop instead of
+    ``analyze_many``'s one ``mujoco.batch`` pass per layout), each design on its
+    own (``design`` in a loop: ``geometry`` and ``linear_by_construction`` per
+    model instead of per layout), and each simulated model a ``copy.copy``
+    (``simulate_models(reuse=False)``) instead of a scratch model. Set before a
+    pool forks, so the workers run it too; the same bits (tested).
+    """
+    import functools
+
+    import physzeros.physics.simulate as sm
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+
+    def analyze_loop(mjmodels, *, names, keep_undecided=False):
+        return [analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) for m, n in zip(mjmodels, names)]
+
+    def design_loop(mjmodels, analyses, dts, *, input_kind, periods):
+        return [ex.design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+
+    saved = (ex.analyze_many, ex.design_many, ex.simulate_models)
+    ex.analyze_many, ex.design_many = analyze_loop, design_loop
+    ex.simulate_models = functools.partial(sm.simulate_models, reuse=False)
+    try:
+        yield
+    finally:
+        ex.analyze_many, ex.design_many, ex.simulate_models = saved
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -343,13 +378,16 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
-          "compare one by one), 'now' = as shipped; 'kept pool' = workers kept across the calls (ValidationPool), "
-          "else a fresh pool per call; all with the chunk's records identified in one batch")
+          "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
+          "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped; "
+          "'kept pool' = workers kept across the calls (ValidationPool), else a fresh pool per call; all with the "
+          "chunk's records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
-    settings = ((1, "before"), (1, "now"), (2, "before"), (2, "now"), (2, "now, kept pool"))
+    settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"), (2, "now"),
+                (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -357,7 +395,7 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         for rnd in range(repeat + 1):
             for key in settings:
                 workers, setting = key
-                with before_reuse_pass(setting == "before"):
+                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
