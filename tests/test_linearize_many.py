@@ -123,6 +123,22 @@ def test_one_layout_whose_models_differ_where_it_matters():
         assert isinstance(twin[j], dict) and not _same(twin[j], unedited), name
 
 
+def test_one_layout_whose_pairs_differ():
+    # the same layout, other places: the pickup on another tendon, the drive on another (their b and c rows have
+    # other patterns): each model's b and c are read on its own pattern, not the first model's
+    base = [load_model_string(x) for x in _chains(6, 12)]
+    pickup = _edited(base[1], lambda m: m.sensor_objid.__setitem__(0, 1))  # tendonpos of spring23
+    drive = _edited(base[2], lambda m: m.actuator_trnid.__setitem__((0, 0), 0))  # the motor on spring12
+    ms = base[:1] + [pickup, drive] + base[3:]
+    assert len({lz._layout(m) for m in ms}) == 1
+    twin = [_outcome(m, reuse=False) for m in ms]
+    assert all(isinstance(t, dict) for t in twin)
+    assert not _same(twin[1], _outcome(base[1], reuse=False)) and not _same(twin[2], _outcome(base[2], reuse=False))
+    for order in (list(range(len(ms))), [3, 1, 0, 4, 2, 5]):
+        for i, g in zip(order, lz.linearize_many([ms[i] for i in order])):
+            assert _same(_answer(g), twin[i]), f"model {i} differs from its one-model linearisation"
+
+
 def test_layout_key_read_at_once_equals_the_key_by_field(corpus):
     fast = [lz._layout(m) for m in corpus]
     slow = [lz._layout_by_field(m) for m in corpus]

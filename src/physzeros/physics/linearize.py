@@ -549,28 +549,36 @@ def _check_constant_force(model: mujoco.MjModel, xaxis: np.ndarray, f0: np.ndarr
 
 
 def _moment_row(model: mujoco.MjModel, data: mujoco.MjData, a: int) -> np.ndarray:
-    """Dense moment arm (d length / d q, gear included) of actuator ``a`` from MuJoCo 4's CSR layout."""
+    """Dense moment arm (d length / d q, gear included) of actuator ``a`` from MuJoCo 4's CSR layout.
+
+    ``data``: an ``MjData``, or a batch's rows of models sharing its pattern (``actuator_moment`` (k, nJmom),
+    the pattern of one): then (k, nv), each row the answer for its model.
+    """
     o = int(model.actuator_outadr[a])
     start, nnz = int(data.moment_rowadr[o]), int(data.moment_rownnz[o])
-    row = np.zeros(model.nv)
-    row[data.moment_colind[start : start + nnz]] = data.actuator_moment[start : start + nnz]
+    values = data.actuator_moment
+    row = np.zeros(np.shape(values)[:-1] + (model.nv,))
+    row[..., data.moment_colind[start : start + nnz]] = values[..., start : start + nnz]
     return row
 
 
 def _tendon_row(model: mujoco.MjModel, data: mujoco.MjData, t: int) -> np.ndarray:
-    """Dense Jacobian of tendon ``t``'s length from MuJoCo 4's CSR ``ten_J`` (pattern in the model)."""
+    """Dense Jacobian of tendon ``t``'s length from MuJoCo 4's CSR ``ten_J`` (pattern in the model; stacked
+    ``ten_J`` (k, nJten) gives (k, nv), as in :func:`_moment_row`)."""
     start, nnz = int(model.ten_J_rowadr[t]), int(model.ten_J_rownnz[t])
-    row = np.zeros(model.nv)
-    row[model.ten_J_colind[start : start + nnz]] = data.ten_J[start : start + nnz]
+    values = data.ten_J
+    row = np.zeros(np.shape(values)[:-1] + (model.nv,))
+    row[..., model.ten_J_colind[start : start + nnz]] = values[..., start : start + nnz]
     return row
 
 
 def _sensor_row(model: mujoco.MjModel, data: mujoco.MjData, s: int) -> np.ndarray:
+    """The sensor's c (stacked as in :func:`_moment_row` when ``data`` is a batch's rows)."""
     stype = int(model.sensor_type[s])
     obj = int(model.sensor_objid[s])
     if stype == mujoco.mjtSensor.mjSENS_JOINTPOS:
-        row = np.zeros(model.nv)
-        row[int(model.jnt_dofadr[obj])] = 1.0
+        row = np.zeros(np.shape(data.ten_J)[:-1] + (model.nv,))
+        row[..., int(model.jnt_dofadr[obj])] = 1.0
         return row
     if stype == mujoco.mjtSensor.mjSENS_TENDONPOS:
         return _tendon_row(model, data, obj)
@@ -790,25 +798,40 @@ def _nonlinear_springs(ms) -> np.ndarray:
 
 
 class _Row:
-    """One simulation's outputs of a batch, read as :func:`_moment_row` and :func:`_tendon_row` read an MjData."""
+    """A batch's outputs read as :func:`_moment_row` and :func:`_tendon_row` read an MjData: one simulation's
+    (``sim`` an int), or the stacked values of several whose patterns are one (``sim`` an index array; the
+    pattern taken from the first)."""
 
     __slots__ = ("actuator_moment", "moment_rowadr", "moment_rownnz", "moment_colind", "ten_J")
 
-    def __init__(self, out: dict, sim: int):
-        for name in self.__slots__:
-            setattr(self, name, out[name][sim])
+    def __init__(self, out: dict, sim):
+        first = sim if np.ndim(sim) == 0 else sim[0]
+        for name in ("moment_rowadr", "moment_rownnz", "moment_colind"):
+            setattr(self, name, out[name][first])
+        self.actuator_moment, self.ten_J = out["actuator_moment"][sim], out["ten_J"][sim]
+
+
+def _one_pattern(arrays) -> bool:
+    """Whether each stacked array's rows are all its first row."""
+    return all(np.array_equal(a, np.broadcast_to(a[:1], a.shape)) for a in arrays)
+
+
+#: The model fields that place :func:`_moment_row`'s, :func:`_sensor_row`'s and :func:`_dense_inertia`'s entries.
+_PATTERN_FIELDS = ("actuator_outadr", "sensor_type", "sensor_objid", "jnt_dofadr", "ten_J_rowadr", "ten_J_rownnz",
+                   "ten_J_colind", "M_rowadr", "M_rownnz", "M_colind")
 
 
 def _dense_inertia(model: mujoco.MjModel, values: np.ndarray) -> np.ndarray:
-    """``mj_fullM``: the dense inertia from MuJoCo 4's CSR ``M`` (its pattern in the model), both triangles."""
+    """``mj_fullM``: the dense inertia from MuJoCo 4's CSR ``M`` (its pattern in the model), both triangles;
+    stacked ``values`` (k, nM) of models of this pattern give (k, nv, nv)."""
     nv = model.nv
     rownnz, rowadr = model.M_rownnz, model.M_rowadr
     rows = np.repeat(np.arange(nv), rownnz)
     at = np.concatenate([np.arange(a, a + n) for a, n in zip(rowadr.tolist(), rownnz.tolist())])
     cols = model.M_colind[at]
-    M = np.zeros((nv, nv))
-    M[rows, cols] = values[at]
-    M[cols, rows] = values[at]
+    M = np.zeros(np.shape(values)[:-1] + (nv, nv))
+    M[..., rows, cols] = values[..., at]
+    M[..., cols, rows] = values[..., at]
     return M
 
 
@@ -881,8 +904,15 @@ def _linearize_group(ms, actuator, sensor) -> list:
     C = np.swapaxes(-(Fv[:, :, 0] - Fv[:, :, 1]) / (2.0 * h), 1, 2)
     at0 = np.arange(k) * P  # each model's simulation at qpos0
     keep = outs["ncon"][at0] == 0  # else the refusal of an active contact
+    # one sparsity pattern for all (the common case): M, b and c read for the stack at once, else model by model
+    shared = _one_pattern([outs[name][at0] for name in ("moment_rowadr", "moment_rownnz", "moment_colind")]
+                          + [_rows(ms, name) for name in _PATTERN_FIELDS]) and len({(s.actuator_id, s.sensor_id)
+                                                                                    for s in sels}) == 1
     # the inertia: each model's CSR M densified as mj_fullM does, the stack checked at once (one by one if not)
-    M = np.stack([_dense_inertia(m, outs["M"][sim]) for m, sim in zip(ms, at0)])
+    if shared:
+        M = _dense_inertia(ms[0], outs["M"][at0])
+    else:
+        M = np.stack([_dense_inertia(m, outs["M"][sim]) for m, sim in zip(ms, at0)])
     try:
         M = _checked_mass(M)
     except PhyszerosError:
@@ -906,12 +936,19 @@ def _linearize_group(ms, actuator, sensor) -> list:
     except PhyszerosError:  # pragma: no cover - a MuJoCo change: the one-model path says so
         return out
     springs = _nonlinear_springs(ms)
+    if shared:
+        stack, a = _Row(outs, at0), sels[0].actuator_id
+        gains = np.array([float(m.actuator_gainprm[a, 0]) for m in ms])
+        B = _moment_row(ms[0], stack, a) * gains[:, None]
+        Cs = _sensor_row(ms[0], stack, sels[0].sensor_id)
+    else:
+        B = np.array([_moment_row(m, row, s.actuator_id) * float(m.actuator_gainprm[s.actuator_id, 0])
+                      for m, row, s in zip(ms, rows, sels)])
+        Cs = np.array([_sensor_row(m, row, s.sensor_id) for m, row, s in zip(ms, rows, sels)])
+    keep &= np.any(B != 0, axis=1) & np.any(Cs != 0, axis=1)  # else the refusal of a zero b or c
     for i in np.flatnonzero(keep).tolist():
-        m, sel, row = ms[i], sels[i], rows[i]
-        b_vec = _moment_row(m, row, sel.actuator_id) * float(m.actuator_gainprm[sel.actuator_id, 0])
-        c_vec = _sensor_row(m, row, sel.sensor_id)
-        if not np.any(c_vec) or not np.any(b_vec):
-            continue
+        m, sel = ms[i], sels[i]
+        b_vec, c_vec = B[i], Cs[i]
         reasons = _structural_nonlinearities(m) if springs[i] else []
         if not linear_fd[i]:
             reasons.append("the passive forces are not linear in q")
