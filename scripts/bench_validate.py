@@ -460,7 +460,7 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
     # what validation did before issue 9), alternated in this process so that both see the same load
     import physzeros.validate.experiment as ex
 
-    real = ex.design
+    real = ex.design_many
 
     def bare(mjmodel, analysis, dt, *, input_kind="pulse", periods, seed=0, noisy=False, steps=None,
              amplitude=None, max_steps=ex.MAX_STEPS, integrator=None):
@@ -469,17 +469,20 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
         u = ex.make_input(input_kind, k, dt, omegas=om[om > 0], amplitude=1.0, rng=np.random.default_rng(seed))
         return ex.Design(u=u, amplitude=1.0, rule="bare", peak_fraction=0.0, linear_by_construction=True)
 
+    def bare_many(mjmodels, analyses, dts, *, input_kind, periods):  # what validate_many's chunks call
+        return [bare(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+
     names = [f"c{i}" for i in range(n)]
     res: dict[str, list[float]] = {"bare": [], "designed": []}
     try:
         for _ in range(max(3, repeat)):
-            for key, f in (("bare", bare), ("designed", real)):
-                ex.design = f
+            for key, f in (("bare", bare_many), ("designed", real)):
+                ex.design_many = f
                 c0 = time.process_time()
                 validate_many(models, names=names, periods=periods, workers=1, nthread=1)
                 res[key].append((time.process_time() - c0) / n * 1e3)
     finally:
-        ex.design = real
+        ex.design_many = real
     for key, v in res.items():
         print(f"validate_many, {key:8s} design: CPU ms per validation min {min(v):.3f}, median {np.median(v):.3f} "
               f"(load {os.getloadavg()[0]:.2f})")

@@ -21,7 +21,7 @@ from physzeros.errors import PhyszerosError
 from physzeros.physics import simulate as sm
 from physzeros.physics.analysis import analyze_mjmodel
 from physzeros.physics.mjcf import layout, load_model_string, select
-from physzeros.validate.experiment import design, design_many
+from physzeros.validate.experiment import _modes_many, _modes_of, design, design_many
 from test_linearize import ERRORS
 from test_linearize_scratch import _chains, _xmls
 
@@ -158,3 +158,30 @@ def test_design_many_raises_the_first_refusal_as_the_loop_does():
     with pytest.raises(PhyszerosError) as many:
         design_many(ms, [a for _, a in pairs], dts, periods=2.0)
     assert (type(many.value), str(many.value)) == (type(loop.value), str(loop.value))
+
+
+def test_modes_of_a_stack_equal_each_models_modes(corpus):
+    # numpy's LAPACK and BLAS gufuncs (cholesky, inv, eigh, matmul) take each matrix of a stack as alone: the
+    # design's mass-normalised modes of many models at once are each model's, bit for bit
+    lins = [a.linearization for _, a in _analysed(corpus)]
+    rng = np.random.default_rng(20261215)
+    for n in (1, 2, 3, 5, 8):
+        for _ in range(40):
+            stack = []
+            for _ in range(int(rng.integers(2, 12))):
+                A, B = rng.normal(size=(n, n)), rng.normal(size=(n, n))
+                M = A @ A.T + n * np.eye(n) if rng.random() < 0.5 else np.diag(rng.uniform(0.1, 10.0, n))
+                K = (B @ B.T) * 10.0 ** rng.uniform(-2, 4)
+                if rng.random() < 0.3:
+                    K[0, :] = K[:, 0] = 0.0  # a rigid-body mode
+                stack.append(dataclasses.replace(lins[0], M=0.5 * (M + M.T), K=0.5 * (K + K.T),
+                                                 b=rng.normal(size=n), c=rng.normal(size=n), qpos0=np.zeros(n),
+                                                 C=np.zeros((n, n)), dofs=()))
+            lins.extend(stack)
+    by_size: dict = {}
+    for lin in lins:
+        by_size.setdefault(lin.n_dofs, []).append(lin)
+    assert sum(len(v) for v in by_size.values()) >= 1000
+    for group in by_size.values():
+        for lin, got in zip(group, _modes_many(group)):
+            assert all(np.array_equal(a, b) for a, b in zip(got, _modes_of(lin)))

@@ -475,7 +475,8 @@ class Design:
     limits: tuple[str, ...] = ()
 
 
-def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind: str, *, rigid: bool) -> float:
+def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind: str, *, rigid: bool,
+                   modes=None) -> float:
     """Bound on ``max_j |q_j(t)| / scale_j`` over the record for the input ``u`` (linear model, all DoFs).
 
     With the mass-normalised modes ``phi_i`` of ``(K, M)``, ``q = sum_i phi_i
@@ -483,12 +484,10 @@ def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind
     a step ``|u|max min(2/omega^2, T^2/2)``, any other input ``dt ||u||_1
     min(1/omega, T)``. ``rigid=False`` leaves the rigid-body modes out (a
     translation of a model linear by construction changes nothing).
+    ``modes``: :func:`_modes_of` the linearisation, when the caller has it
+    (:func:`_modes_many`).
     """
-    L = np.linalg.cholesky(lin.M)  # K phi = lam M phi as a standard symmetric problem
-    Li = np.linalg.inv(L)
-    lam, v = np.linalg.eigh(Li @ lin.K @ Li.T)
-    phi = Li.T @ v  # mass-normalised: phi^T M phi = I
-    lam = np.maximum(lam, 0.0)
+    lam, phi, phib = _modes_of(lin) if modes is None else modes
     w = np.sqrt(lam)
     T = u.size * dt
     is_rigid = lam <= 1e-10 * float(np.max(lam, initial=0.0))
@@ -502,8 +501,32 @@ def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind
         g = dt * float(np.sum(np.abs(u))) * np.minimum(inv_w, T)
     if not rigid:
         g = np.where(is_rigid, 0.0, g)
-    q = (np.abs(phi) * np.abs(phi.T @ lin.b) * g).sum(axis=1)
+    q = (np.abs(phi) * phib * g).sum(axis=1)
     return float(np.max(q / scales))
+
+
+def _modes_of(lin):
+    """(lam, phi, |phi^T b|): the eigenvalues (clipped at 0) and mass-normalised modes of (K, M), and each
+    mode's force weight, for :func:`_peak_per_unit`."""
+    L = np.linalg.cholesky(lin.M)  # K phi = lam M phi as a standard symmetric problem
+    Li = np.linalg.inv(L)
+    lam, v = np.linalg.eigh(Li @ lin.K @ Li.T)
+    phi = Li.T @ v  # mass-normalised: phi^T M phi = I
+    return np.maximum(lam, 0.0), phi, np.abs(phi.T @ lin.b)
+
+
+def _modes_many(lins) -> list:
+    """``[_modes_of(lin) for lin in lins]`` for linearisations of one size, the factorisations stacked: numpy's
+    LAPACK and BLAS gufuncs take each matrix of a stack as they take it alone (the same bits, tested)."""
+    M = np.stack([lin.M for lin in lins])
+    K = np.stack([lin.K for lin in lins])
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    LiT = np.swapaxes(Li, 1, 2)
+    lam, v = np.linalg.eigh(Li @ K @ LiT)
+    phi = LiT @ v
+    lam = np.maximum(lam, 0.0)
+    return [(lam[i], phi[i], np.abs(phi[i].T @ lin.b)) for i, lin in enumerate(lins)]
 
 
 def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray) -> float:
@@ -550,9 +573,9 @@ def design(
 
 
 def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, periods: float) -> list[Design]:
-    """``[design(m, a, dt, input_kind=..., periods=...) for m, a, dt in zip(...)]``, the models' geometry and
-    linearity read together for each layout (:func:`~physzeros.physics.simulate.linear_by_construction_many`,
-    ``_geometries``: the same answers as one by one, tested).
+    """``[design(m, a, dt, input_kind=..., periods=...) for m, a, dt in zip(...)]``, the models' geometry,
+    linearity and modes read together for each layout (:func:`~physzeros.physics.simulate.linear_by_construction_many`,
+    ``_geometries``, :func:`_modes_many`: the same answers as one by one, tested).
 
     Designed in order; the first model ``design`` refuses raises its error, as
     the loop would. A model whose pair the batch cannot read gets ``design`` itself.
@@ -573,9 +596,17 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
         groups.setdefault(layout(m), []).append((i, sel.sensor_id))
     for members in groups.values():
         ms = [mjmodels[i] for i, _ in members]
-        for (i, _), lbc, geo in zip(members, linear_by_construction_many(ms),
-                                    _geometries(ms, [s for _, s in members])):
-            shapes[i] = (bool(lbc), geo)
+        lins = [analyses[i].linearization for i, _ in members]
+        if len({lin.n_dofs for lin in lins}) == 1:
+            try:
+                modes = _modes_many(lins)
+            except np.linalg.LinAlgError:  # an M that is not positive definite: design() says so, in its turn
+                modes = [None] * len(lins)
+        else:
+            modes = [None] * len(lins)
+        for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms),
+                                          _geometries(ms, [s for _, s in members]), modes):
+            shapes[i] = (bool(lbc), geo, mode)
     return [_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
             for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes)]
 
@@ -583,8 +614,8 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
 def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT_INPUT, periods: float, seed: int = 0,
             noisy: bool = False, steps: int | None = None, amplitude: float | None = None,
             max_steps: int = MAX_STEPS, integrator: str | None = None, shape=None) -> Design:
-    """:func:`design`; ``shape``: the model's (linear by construction, Geometry) when the caller read them
-    already (:func:`design_many`), else read here."""
+    """:func:`design`; ``shape``: the model's (linear by construction, Geometry, :func:`_modes_of` or None) when
+    the caller read them already (:func:`design_many`), else read here."""
     from physzeros.physics.simulate import geometry, linear_by_construction
 
     modal = analysis.minimal
@@ -632,9 +663,10 @@ def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT
     if shape is None:
         by_construction = linear_by_construction(mjmodel)
         geo = geometry(mjmodel, actuator=analysis.actuator, sensor=analysis.sensor)
+        modes = None
     else:
-        by_construction, geo = shape
-    p = _peak_per_unit(lin, geo.length_scales, u1, dt, input_kind, rigid=not by_construction)
+        by_construction, geo, modes = shape
+    p = _peak_per_unit(lin, geo.length_scales, u1, dt, input_kind, rigid=not by_construction, modes=modes)
     cap = _amplitude_cap(mjmodel, analysis, u1)
     if amplitude is not None:
         a, rule = float(amplitude), "given"
