@@ -379,15 +379,17 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
           "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
-          "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped; "
-          "'kept pool' = workers kept across the calls (ValidationPool), else a fresh pool per call; all with the "
-          "chunk's records identified in one batch")
+          "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
+          "(on 2 workers: validate_many's default pool, kept across the calls while the code is unchanged); "
+          "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
+          "'kept pool' = one ValidationPool kept across the calls; all with the chunk's records identified in one "
+          "batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
-    settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"), (2, "now"),
-                (2, "now, kept pool"))
+    settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
+                (2, "now, fresh pool"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -399,8 +401,11 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
-                        outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
-                                                  pool=kept if "kept" in setting else None)
+                        with contextlib.ExitStack() as stack:
+                            pool = (kept if "kept" in setting else None if setting == "now"
+                                    else stack.enter_context(ValidationPool(workers=workers)))
+                            outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
+                                                      pool=pool if workers > 1 else None)
                         wall = time.perf_counter() - t0
                     if rnd:
                         walls[key].append(wall)

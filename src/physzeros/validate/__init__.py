@@ -27,6 +27,7 @@ _HOMES = {
     "validate_mjmodel": "physzeros.validate.experiment",
     "validate_many": "physzeros.validate.experiment",
     "ValidationPool": "physzeros.validate.experiment",
+    "close_default_pools": "physzeros.validate.experiment",
 }
 
 __all__ = list(_HOMES)
@@ -36,6 +37,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from physzeros.validate.experiment import (
         Validation,
         ValidationPool,
+        close_default_pools,
         record_steps,
         validate,
         validate_many,

@@ -42,7 +42,8 @@ from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
            "design_many", "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
-           "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many"]
+           "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many", "close_default_pools",
+           "DEFAULT_POOL_IDLE"]
 
 
 #: The three verdicts and the CLI's exit status of each (2 stays bad input).
@@ -1050,10 +1051,19 @@ def validate_many(
         (:func:`~physzeros.validate.comparison.compare_many`), the default;
         False identifies and compares them one by one, the twin (the same bits, tested).
     pool : ValidationPool, optional
-        Worker processes kept across calls (:class:`ValidationPool`): the
+        Worker processes of the caller's (:class:`ValidationPool`): the
         chunks go to its workers, whose number replaces ``workers``; the same
-        results as without it, bit for bit. Without it, ``workers > 1`` forks a
-        fresh pool for this call, which ends with it.
+        results as without it, bit for bit. Without it, ``workers > 1`` runs
+        on the default pool of that many workers, kept across calls: forked at
+        its first use, and forked again before any call for which this
+        process's code is not what the workers were forked with (a function,
+        class attribute or constant of a physzeros, numpy, scipy or mujoco
+        module rebound or patched, a module imported since, a module's array
+        written into, the environment changed: :func:`_code_state`), so that
+        the workers never run other code than this process would. Its
+        workers end after :data:`DEFAULT_POOL_IDLE` s without a call, at
+        :func:`close_default_pools` and with this process. A fresh pool for
+        one call: ``with ValidationPool(workers=n) as p: validate_many(..., pool=p)``.
 
     Returns
     -------
@@ -1085,8 +1095,8 @@ def validate_many(
     bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
     chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
     with contextlib.ExitStack() as stack:
-        if pool is None:  # a pool for this call alone
-            pool = stack.enter_context(ValidationPool(workers=workers))
+        if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
+            pool = stack.enter_context(_DEFAULT.lease(workers))
         executor = pool._executor()
         futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
@@ -1109,8 +1119,9 @@ class ValidationPool:
 
     The workers are forked from this process as it is at the pool's first use:
     a module changed after that (a test's monkeypatch) is not seen in them.
-    Patch before the first use, or use a fresh pool (or ``workers=1``) for code
-    that patches. Each worker exits as soon as this process dies, however it
+    Patch before the first use, or use a fresh pool (or ``workers=1``, or
+    ``validate_many``'s default pool, which forks again when the code
+    changed) for code that patches. Each worker exits as soon as this process dies, however it
     dies (:func:`physzeros.cores.watch_parent`); none is left behind. A call
     during which a worker dies fails (``BrokenProcessPool``); the next call
     forks new workers.
@@ -1152,7 +1163,8 @@ class ValidationPool:
 
     def _executor(self):
         """The process pool, forked at the first call, and again after a worker died (a broken pool)."""
-        if self._pool is not None and getattr(self._pool, "_broken", False):
+        if self._pool is not None and (getattr(self._pool, "_broken", False) or not all(
+                p.is_alive() for p in (self._pool._processes or {}).values())):
             self._pool.shutdown(wait=True, cancel_futures=True)  # a worker was killed: its pool takes no more work
             self._pool = None
         if self._pool is None:
@@ -1161,6 +1173,158 @@ class ValidationPool:
             one_blas_thread.prepare()  # built once here: the workers inherit it
             self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp_context(), initializer=watch_parent)
         return self._pool
+
+
+#: Modules whose namespaces (and classes) a default pool's workers must share with this process, besides
+#: every ``physzeros`` module (see :func:`_code_state`).
+_WATCHED_MODULES = ("numpy", "numpy.linalg", "scipy", "scipy.linalg", "mujoco", "mujoco.batch", "mujoco.rollout",
+                    "threadpoolctl")
+#: Seconds a default pool's workers wait idle for the next call before they end.
+DEFAULT_POOL_IDLE = 30.0
+
+
+def _code_state() -> tuple[tuple, list]:
+    """What a forked worker must share with this process to run its code: ``(values, objects)``.
+
+    ``values`` (compared by ``==``): the process id, the environment,
+    numpy's error state, the names of the watched modules (every
+    ``physzeros`` module, and :data:`_WATCHED_MODULES`), each module's
+    names, each of its classes' attribute names, and the bytes of its small
+    arrays. ``objects`` (compared by identity, and held, so that no id is
+    reused): every module, every value bound in it, every attribute of its
+    classes, each function's code and defaults, and the items of its dicts
+    and lists. Rebinding any of them (an assignment, ``monkeypatch``, a
+    reload), importing another watched module, or writing into a module's
+    small array changes the state; what it does not see is an object
+    mutated in place deeper than that (a frozen dataclass forced with
+    ``object.__setattr__``, a dict inside a dict).
+    """
+    import sys
+    import types
+
+    values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
+    objects: list = []
+    for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
+                            and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
+        items = sorted(vars(mod).items(), key=lambda kv: kv[0])
+        values.append((name, tuple(k for k, _ in items)))
+        objects.append(mod)
+        for _, v in items:
+            objects.append(v)
+            if isinstance(v, type) and getattr(v, "__module__", None) == name:
+                attrs = [(a, x) for a, x in vars(v).items() if a != "__slotnames__"]  # (pickle's cache)
+                values.append(tuple(a for a, _ in attrs))
+                objects.extend(x for _, x in attrs)
+            elif isinstance(v, types.FunctionType):
+                objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
+            elif isinstance(v, dict) and len(v) <= 1000:
+                values.append(tuple(map(repr, v.keys())))
+                objects.extend(v.values())
+            elif isinstance(v, list) and len(v) <= 1000:
+                values.append(len(v))
+                objects.extend(v)
+            elif isinstance(v, np.ndarray) and v.size <= 10_000:
+                values.append(v.tobytes())
+    return tuple(values), objects
+
+
+class _DefaultPools:
+    """The kept pool ``validate_many`` uses without ``pool=``: one per worker count, forked at its first use.
+
+    A call leases it (:meth:`lease`) only while :func:`_code_state` is what
+    it was when the pool forked: otherwise (and after a worker died:
+    :meth:`ValidationPool._executor`) a fresh one is forked, so that the
+    workers always run the code this process would run; the old one ends
+    when its last call does. The workers end after :data:`DEFAULT_POOL_IDLE`
+    seconds without a call, at :func:`close_default_pools`, and with this
+    process (:func:`physzeros.cores.watch_parent`).
+    """
+
+    def __init__(self):
+        import threading
+
+        self._lock = threading.Lock()
+        self._held: dict = {}  # workers -> (state values, state objects, ValidationPool)
+        self._leases: dict = {}  # id(pool) -> [pool, calls running on it]
+        self._timer: Any = None
+
+    @contextlib.contextmanager
+    def lease(self, workers: int):
+        values, objects = _code_state()
+        with self._lock:
+            held = self._held.get(workers)
+            if held is not None and not (held[0] == values and len(held[1]) == len(objects)
+                                         and all(a is b for a, b in zip(held[1], objects))):
+                self._retire(held[2])  # forked from other code: never serve it again
+                held = None
+            if held is None:
+                pool = ValidationPool(workers=workers)
+                pool._executor()  # what it prepares before its workers fork (at the first submit) is in the state
+                values, objects = _code_state()
+                held = (values, objects, pool)
+                self._held[workers] = held
+            pool = held[2]
+            self._leases.setdefault(id(pool), [pool, 0])[1] += 1
+            if self._timer is not None:
+                self._timer.cancel()
+                self._timer = None
+        try:
+            yield pool
+        finally:
+            with self._lock:
+                lease = self._leases[id(pool)]
+                lease[1] -= 1
+                if not lease[1]:
+                    del self._leases[id(pool)]
+                    if all(h[2] is not pool for h in self._held.values()):
+                        pool.close()  # retired while this call ran on it
+                if not self._leases and self._held:
+                    self._timer = _threading_timer(DEFAULT_POOL_IDLE, self._idle)
+
+    def _retire(self, pool: "ValidationPool") -> None:
+        """Drop ``pool`` from the held ones; close it now unless a call still runs on it."""
+        self._held = {w: h for w, h in self._held.items() if h[2] is not pool}
+        if id(pool) not in self._leases:
+            pool.close()
+
+    def _idle(self) -> None:
+        with self._lock:
+            if not self._leases:
+                self._close()
+
+    def _close(self) -> None:
+        for _, _, pool in list(self._held.values()):
+            self._retire(pool)
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+    def close(self) -> None:
+        with self._lock:
+            self._close()
+
+    @property
+    def pids(self) -> tuple[int, ...]:
+        with self._lock:
+            return tuple(sorted(pid for _, _, pool in self._held.values() for pid in pool.pids))
+
+
+def _threading_timer(seconds: float, fn):
+    """A started daemon ``threading.Timer`` (it never holds the interpreter's exit)."""
+    import threading
+
+    t = threading.Timer(seconds, fn)
+    t.daemon = True
+    t.start()
+    return t
+
+
+_DEFAULT = _DefaultPools()
+
+
+def close_default_pools() -> None:
+    """End the workers of ``validate_many``'s default pool now (a later call forks new ones)."""
+    _DEFAULT.close()
 
 
 #: Records whose lengths differ by at most this factor are simulated in one batch.

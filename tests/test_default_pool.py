@@ -1,0 +1,151 @@
+"""validate_many's default pool: kept across calls, never serving code other than this process's.
+
+Without ``pool=``, ``validate_many(workers=n)`` runs on a pool kept across
+calls, forked again whenever what its workers were forked with changed
+(``_code_state``: a rebound or patched function, class attribute or constant of
+any physzeros module or of numpy, scipy and mujoco, a module imported since,
+an array written into, the environment). The tests: a second call reuses the
+workers and gives the serial results bit for bit; a patch is run by the next
+call's workers (and its undoing too); the workers end when closed, when idle,
+and a dead worker is replaced before a call.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+import physzeros.validate.experiment as ex
+from physzeros.algebra.modal import ModalModel
+from physzeros.errors import ModelError
+from physzeros.validate import validate_many
+from test_pipeline_speed import _validations_equal
+from test_validate import random_chain
+
+
+@pytest.fixture()
+def chains():
+    ex.close_default_pools()
+    models = [random_chain(np.random.default_rng(s)) for s in range(6)]
+    yield models, [f"c{s}" for s in range(6)]
+    ex.close_default_pools()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_the_default_pool_is_kept_and_gives_the_serial_results(chains):
+    models, names = chains
+    serial = validate_many(models, names=names, periods=2.0)
+    first = validate_many(models, names=names, periods=2.0, workers=2)
+    pids = ex._DEFAULT.pids
+    second = validate_many(models[:4], names=names[:4], periods=2.0, workers=2)
+    assert len(pids) == 2 and ex._DEFAULT.pids == pids  # not forked again
+    assert _validations_equal(first, serial) and _validations_equal(second, serial[:4])
+    validate_many(models, names=names, periods=2.0, workers=3)  # another worker count: a pool of its own
+    assert len(ex._DEFAULT.pids) == 5 and set(pids) <= set(ex._DEFAULT.pids)
+    ex.close_default_pools()
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert ex._DEFAULT.pids == () and not any(_alive(p) for p in pids)
+
+
+def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
+    models, names = chains
+    validate_many(models, names=names, periods=2.0, workers=2)
+    pids = ex._DEFAULT.pids
+
+    def refuses(mjmodels, *, names, keep_undecided=False):
+        raise ModelError("patched after the fork")
+
+    monkeypatch.setattr(ex, "analyze_many", refuses)
+    with pytest.raises(ModelError, match="patched after the fork"):  # the workers run the patch
+        validate_many(models, names=names, periods=2.0, workers=2)
+    assert not set(ex._DEFAULT.pids) & set(pids)
+    monkeypatch.undo()
+    again = validate_many(models, names=names, periods=2.0, workers=2)  # and its undoing
+    assert _validations_equal(again, validate_many(models, names=names, periods=2.0))
+
+
+@pytest.mark.parametrize("patch", ["class attribute", "constant", "array written into", "environment",
+                                   "module imported"])
+def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch):
+    import physzeros.physics.linearize as lz
+
+    models, names = chains
+    monkeypatch.setattr(lz, "_PROBE", np.zeros(3), raising=False)
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    pids = ex._DEFAULT.pids
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    assert ex._DEFAULT.pids == pids  # nothing changed: kept
+    if patch == "class attribute":
+        real = ModalModel.minimal
+        monkeypatch.setattr(ModalModel, "minimal", lambda self, **kw: real(self, **kw))  # a wrapper: other code
+    elif patch == "constant":
+        monkeypatch.setattr(lz, "LINEARITY_RTOL", 2e-9)
+    elif patch == "array written into":
+        lz._PROBE[1] = 1.0
+    elif patch == "environment":
+        monkeypatch.setenv("PHYSZEROS_PROBE", "1")
+    else:
+        import sys
+        import types
+
+        monkeypatch.setitem(sys.modules, "physzeros._probe", types.ModuleType("physzeros._probe"))
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    assert ex._DEFAULT.pids and not set(ex._DEFAULT.pids) & set(pids)
+
+
+def test_idle_workers_end_and_a_dead_worker_is_replaced(chains, monkeypatch):
+    models, names = chains
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    pids = ex._DEFAULT.pids
+    os.kill(pids[0], signal.SIGKILL)
+    deadline = time.monotonic() + 10
+    while _alive(pids[0]) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    serial = validate_many(models, names=names, periods=2.0)
+    assert _validations_equal(validate_many(models, names=names, periods=2.0, workers=2), serial)
+    assert not set(ex._DEFAULT.pids) & set(pids)
+    monkeypatch.setattr(ex, "DEFAULT_POOL_IDLE", 0.2)
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    idle = ex._DEFAULT.pids
+    deadline = time.monotonic() + 10
+    while (ex._DEFAULT.pids or any(_alive(p) for p in idle)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert ex._DEFAULT.pids == () and not any(_alive(p) for p in idle)
+
+
+def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
+    # another thread's call forks the pool again (a patch in between): the call already on the old workers
+    # finishes there, with the serial results, and the old workers end after it
+    import concurrent.futures as cf
+
+    import physzeros.physics.linearize as lz
+
+    models, names = chains
+    many = models * 6
+    serial = validate_many(many, names=names * 6, periods=2.0)
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    old = ex._DEFAULT.pids
+    with cf.ThreadPoolExecutor(1) as t:
+        running = t.submit(validate_many, many, names=names * 6, periods=2.0, workers=2)
+        time.sleep(0.05)
+        monkeypatch.setattr(lz, "LINEARITY_RTOL", lz.LINEARITY_RTOL * 1.0)  # another float object: other code
+        other = validate_many(models, names=names, periods=2.0, workers=2)
+        assert _validations_equal(running.result(), serial)
+    assert _validations_equal(other, serial[:6])
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in old) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not any(_alive(p) for p in old) and not set(ex._DEFAULT.pids) & set(old)
