@@ -89,6 +89,53 @@ solves them in one ``S_roots_rows`` call per chunk (the numerator's sums and
 the quadratic formula on columns of rows, the same bits). A kept pool
 (``ValidationPool``) saves each call's fork and copy-on-write faults: 6.85 ->
 6.10 CPU ms per validation on 2 workers at load 3.1.
+
+Issue 12's batched physics pass (profile first: cProfile of
+``validate_many(workers=1, nthread=1)`` on the 200 chains, ms per validation,
+the twins (:func:`physics_twins`) against the new path, interleaved in one
+process at load 2.5, 2-core machine; the identifier and the comparison are
+other helpers' and unchanged here):
+
+==============================  ==============  ==============
+stage                           physics twins   now
+==============================  ==============  ==============
+linearisation (M, K, b, c)      0.76 (12.6 %)   0.19 (4.4 %)
+modal model, paper view         0.94 (15.6 %)   0.84 (19.8 %)
+experiment design               0.60 (10.0 %)   0.27 (6.4 %)
+simulation                      1.05 (17.4 %)   0.75 (17.7 %)
+  of which MuJoCo's rollout     0.59 (9.8 %)    0.56 (13.4 %)
+identification                  1.54 (25.5 %)   1.24 (29.4 %)
+comparison                      0.82 (13.6 %)   0.70 (16.6 %)
+verdict (validation_of)         0.26 (4.3 %)    0.23 (5.5 %)
+total                           6.04            4.22
+==============================  ==============  ==============
+
+Without the profiler (CPU ms per validation, medians of 4 interleaved rounds,
+load 2.4): linearisation 0.444 -> 0.152, design 0.358 -> 0.174, simulation
+outside MuJoCo's rollout 0.362 -> 0.110 (rollout 0.575); the three together
+1.16 -> 0.44. What made the difference: the chunk's models of one layout are
+linearised together (``linearize_many``: the checks read each field once for
+all of them, stacked; every model's 19 central-difference states are one
+``mujoco.batch`` forward pass, 37 us a model, MuJoCo's own cost; b, c and M
+read for the stack where they share one sparsity pattern); the design reads
+each layout's geometry, linearity and mass-normalised modes once
+(``design_many``); the simulation prepares its models in scratch models kept
+per thread (``Batch.get_model`` into an existing model of the layout, 3 us,
+instead of ``copy.copy``, 0.18 ms, the Python wrapper's). Every fast path
+falls back to its twin for what its stacked checks do not clear, so every
+refusal keeps its words; each is twin-tested bit for bit. A forked worker's
+first chunk costs about 0.2 s CPU more than later ones (copy-on-write faults
+at 18 us each here, 2,600 of them for a small chunk), so a fresh pool per call
+costs 1.0-1.3 ms per validation on 200 chains: ``validate_many`` without
+``pool=`` now runs on a default pool kept across calls and forked again
+whenever this process's code changed (``_code_state``). ``bench_validate.py
+--quick --repeat 3`` (2-core machine), CPU ms per validation, physics twins /
+now: 1 worker 3.60 / 2.90 (load 2.3) and 3.95 / 3.00 (load 3.1); 2 workers,
+fresh pool per call / default pool: 5.75 / 4.30 and 5.35 / 3.75 (now on a
+fresh pool: 5.05 and 5.05). Goal 1, wall-time ratio: 7.49 / 6.11 and 7.96 /
+5.97; the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99 and 4.02 /
+2.82 (MuJoCo's stepping measured 0.85 and 1.33 ms per record in those runs:
+the load moves it).
 """
 
 from __future__ import annotations
