@@ -80,7 +80,9 @@ EDITS = {
 }
 
 
-def test_geometries_of_a_layout_equal_each_models_geometry(corpus):
+@pytest.mark.parametrize("floats", [sm.GEOMETRY_FLOATS, 100])  # 100: blocks of one model
+def test_geometries_of_a_layout_equal_each_models_geometry(corpus, monkeypatch, floats):
+    monkeypatch.setattr(sm, "GEOMETRY_FLOATS", floats)
     base = [load_model_string(x) for x in _chains(4, 99)]
     edited = [_edited(base[i % 4], e) for i, e in enumerate(EDITS.values())]
     groups = _by_layout(corpus) + [base + edited]

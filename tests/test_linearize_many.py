@@ -45,7 +45,9 @@ def corpus():
     return ms
 
 
-def test_every_model_mixed_in_one_call_gets_the_one_model_answer(corpus):
+@pytest.mark.parametrize("floats", [lz.BATCH_FLOATS, 200])  # 200: blocks of one or a few models
+def test_every_model_mixed_in_one_call_gets_the_one_model_answer(corpus, monkeypatch, floats):
+    monkeypatch.setattr(lz, "BATCH_FLOATS", floats)
     twin = [_outcome(m, reuse=False) for m in corpus]
     assert sum(isinstance(t, dict) for t in twin) >= 90 and sum(isinstance(t, tuple) for t in twin) >= 25
     for order in (list(range(len(corpus))), list(reversed(range(len(corpus))))):
@@ -184,3 +186,22 @@ def test_analyze_many_raises_the_first_refusal_as_the_loop_does(corpus):
     with pytest.raises(PhyszerosError) as many:
         analyze_many(ms, names=["m"] * len(ms))
     assert (type(many.value), str(many.value)) == (type(loop.value), str(loop.value))
+
+
+def test_a_pair_one_model_lacks_is_its_refusal_alone():
+    # one layout (the names are of equal length), the actuator asked for by name: the model without it gets the
+    # one-model path's refusal, its neighbours their own linearisations from the batch
+    xmls = _chains(4, 13)
+    xmls[2] = xmls[2].replace('name="drive"', 'name="drivz"')
+    ms = [load_model_string(x) for x in xmls]
+    assert len({lz._layout(m) for m in ms}) == 1
+    twin = []
+    for m in ms:
+        try:
+            twin.append(_answer(lz._linearize(m, "drive", None)))
+        except PhyszerosError as exc:
+            twin.append((type(exc), str(exc)))
+    assert isinstance(twin[2], tuple) and twin[2][0].__name__ == "SelectionError"
+    got = lz.linearize_many(ms, actuator="drive")
+    assert all(_same(_answer(g), t) for g, t in zip(got, twin))
+    assert sum(x is not None for x in lz._linearize_batched(ms, "drive", None)) == 3

@@ -708,6 +708,10 @@ def linearize_many(models, *, actuator: str | None = None, sensor: str | None = 
     return out
 
 
+#: The most output numbers (float64) one batched linearisation binds (2^22: 32 MiB); larger groups go in blocks.
+BATCH_FLOATS = 1 << 22
+
+
 def _linearize_batched(models, actuator, sensor) -> list:
     """The batched part of :func:`linearize_many`: a Linearization per model, or None where the one-model path
     must answer (a refusal, or what the batch does not cover)."""
@@ -717,8 +721,14 @@ def _linearize_batched(models, actuator, sensor) -> list:
         if isinstance(m, mujoco.MjModel):
             groups.setdefault(_layout(m), []).append(i)
     for idx in groups.values():
-        for i, lin in zip(idx, _linearize_group([models[i] for i in idx], actuator, sensor)):
-            out[i] = lin
+        m0 = models[idx[0]]
+        P = 1 + 6 * m0.nv  # the states of one model's differences (_linearize_group)
+        per_state = 2 * m0.nv + m0.nM + 2 * m0.nJmom + 2 * m0.nu + m0.nJten + 3 * m0.njnt + 1  # its outputs
+        block = max(1, min(len(idx), BATCH_FLOATS // (P * per_state)))
+        for start in range(0, len(idx), block):  # at most BATCH_FLOATS outputs at once (a long chain's M is big)
+            part = idx[start : start + block]
+            for i, lin in zip(part, _linearize_group([models[i] for i in part], actuator, sensor)):
+                out[i] = lin
     return out
 
 
@@ -849,9 +859,12 @@ def _linearize_group(ms, actuator, sensor) -> list:
         try:
             sels.append(select(m, actuator=actuator, sensor=sensor))
         except PhyszerosError:
-            return out  # the one-model path raises it, for this model and the others alike
-    clear = _clear(ms, sels)
-    idx = np.flatnonzero(clear)
+            sels.append(None)  # the one-model path raises it
+    chosen = [i for i, sel in enumerate(sels) if sel is not None]
+    if not chosen:
+        return out
+    clear = _clear([ms[i] for i in chosen], [sels[i] for i in chosen])
+    idx = np.array(chosen, dtype=int)[clear]
     if not idx.size:
         return out
     ms = [ms[i] for i in idx]

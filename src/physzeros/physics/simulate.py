@@ -456,6 +456,10 @@ _GEOMETRY_STRUCTURE = ("body_parentid", "body_dofnum", "site_bodyid", "tendon_ad
                        "jnt_type", "jnt_dofadr")
 
 
+#: The most numbers (float64) of pairwise differences :func:`_geometries` holds at once (2^22: 32 MiB).
+GEOMETRY_FLOATS = 1 << 22
+
+
 def _geometries(models, sensor_ids) -> list[Geometry]:
     """``[_geometry(m, s) for m, s in zip(models, sensor_ids)]`` for models of one layout, the sums and maxima on
     stacked arrays (each element the same arithmetic: the same bits, tested against :func:`_geometry`, the twin).
@@ -467,6 +471,11 @@ def _geometries(models, sensor_ids) -> list[Geometry]:
     m0 = models[0]
     if k == 1 or not _shared(models, _GEOMETRY_STRUCTURE):
         return [_geometry(m, s) for m, s in zip(models, sensor_ids)]
+    points = 1 + m0.nbody + m0.nsite
+    block = max(1, GEOMETRY_FLOATS // (3 * points * points))  # the pairwise differences of a block at most
+    if k > block:
+        return [g for start in range(0, k, block)
+                for g in _geometries(models[start : start + block], sensor_ids[start : start + block])]
     quat = _stacked(models, "body_quat")
     plain = np.all(quat == np.array([1.0, 0.0, 0.0, 0.0]), axis=(1, 2))  # frames only translate (_positions0)
     out: list = [None] * k

@@ -1141,8 +1141,11 @@ class ValidationPool:
     def __init__(self, workers: int = 0):
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 0:
             raise InputError(f"workers = {workers!r} is out of range: it must be an integer >= 0 (0: every CPU)")
+        import threading
+
         self.workers = int(workers) or (os.cpu_count() or 1)
         self._pool: Any = None
+        self._lock = threading.Lock()  # one thread forks, checks or ends the workers at a time
 
     def __enter__(self) -> "ValidationPool":
         return self
@@ -1152,9 +1155,10 @@ class ValidationPool:
 
     def close(self) -> None:
         """End the workers (a later use forks new ones)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        with self._lock:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
 
     @property
     def pids(self) -> tuple[int, ...]:
@@ -1163,6 +1167,10 @@ class ValidationPool:
 
     def _executor(self):
         """The process pool, forked at the first call, and again after a worker died (a broken pool)."""
+        with self._lock:
+            return self._executor_locked()
+
+    def _executor_locked(self):
         if self._pool is not None and (getattr(self._pool, "_broken", False) or not all(
                 p.is_alive() for p in (self._pool._processes or {}).values())):
             self._pool.shutdown(wait=True, cancel_futures=True)  # a worker was killed: its pool takes no more work
@@ -1218,8 +1226,9 @@ def _code_state() -> tuple[tuple, list]:
             elif isinstance(v, types.FunctionType):
                 objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
             elif isinstance(v, dict) and len(v) <= 1000:
-                values.append(tuple(map(repr, v.keys())))
-                objects.extend(v.values())
+                entries = list(v.items())
+                values.append(len(entries))
+                objects.extend(x for entry in entries for x in entry)
             elif isinstance(v, list) and len(v) <= 1000:
                 values.append(len(v))
                 objects.extend(v)
