@@ -205,3 +205,65 @@ def test_a_pair_one_model_lacks_is_its_refusal_alone():
     got = lz.linearize_many(ms, actuator="drive")
     assert all(_same(_answer(g), t) for g, t in zip(got, twin))
     assert sum(x is not None for x in lz._linearize_batched(ms, "drive", None)) == 3
+
+
+def _undecided_chain():
+    """issue 13's row-964 tree as a chain model: its zeros are undecided in double precision."""
+    from physzeros.algebra.chain import ChainSpec
+    from physzeros.physics.build import to_xml
+    from test_degree import C_NOT_ZERO, RIGID_TREE
+
+    (m, k) = RIGID_TREE
+    return load_model_string(to_xml(ChainSpec(masses=tuple(m), k12=k[0], k23=k[1], b=(1.0, 0.0, 0.0),
+                                              c=tuple(C_NOT_ZERO), integrator="RK4")))
+
+
+def test_analyze_many_keeps_an_undecided_model_as_the_loop_does():
+    ms = [load_model_string(x) for x in _chains(3, 21)]
+    ms.insert(1, _undecided_chain())
+    with pytest.raises(PhyszerosError) as loop:
+        analyze_mjmodel(ms[1], name="m")
+    assert "cannot decide" in str(loop.value)
+    with pytest.raises(PhyszerosError) as many:
+        analyze_many(ms, names=["m"] * len(ms))
+    assert (type(many.value), str(many.value)) == (type(loop.value), str(loop.value))
+    want = [analyze_mjmodel(m, name="m", keep_undecided=True) for m in ms]
+    got = analyze_many(ms, names=["m"] * len(ms), keep_undecided=True)
+    assert want[1].undecided and got[1].undecided == want[1].undecided and got[1].paper is None
+    for a, b in zip(got, want):
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
+
+
+@pytest.mark.parametrize("views_warn", [False, True])
+def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch, views_warn):
+    import warnings
+
+    import physzeros.physics.analysis as an
+    from physzeros.algebra.modal import ModalModel
+
+    ms = [load_model_string(x) for x in _chains(4, 22)]
+    real = ModalModel.from_matrices.__func__
+    calls = []
+
+    def noisy(cls, *a, **kw):  # each model's analysis warns once, numbered in the order the loop reaches it
+        calls.append(None)
+        warnings.warn(f"model {len(calls)}", UserWarning)
+        return real(cls, *a, **kw)
+
+    def warned(models, *, minimals=None, _real=an.paper_views):  # a batch of views that warned
+        warnings.warn("the batch warned", UserWarning)
+        return _real(models, minimals=minimals)
+
+    monkeypatch.setattr(ModalModel, "from_matrices", classmethod(noisy))
+    if views_warn:
+        monkeypatch.setattr(an, "paper_views", warned)
+    with warnings.catch_warnings(record=True) as loop:
+        warnings.simplefilter("always")
+        want = [analyze_mjmodel(m, name="m") for m in ms]
+    calls.clear()
+    with warnings.catch_warnings(record=True) as many:
+        warnings.simplefilter("always")
+        got = analyze_many(ms, names=["m"] * len(ms))
+    assert [str(w.message) for w in many] == [str(w.message) for w in loop] == [f"model {i}" for i in (1, 2, 3, 4)]
+    for a, b in zip(got, want):
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)

@@ -12,12 +12,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPaperSystemError
+from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPaperSystemError, PhyszerosError
 from physzeros.physics.linearize import Linearization, _linearize_batched, linearize
 from physzeros.physics.mjcf import load_model
 from physzeros.algebra.damping import DampedAnalysis, damped_analysis
 from physzeros.algebra.modal import ModalModel
-from physzeros.algebra.paper import PaperView, paper_view
+from physzeros.algebra.paper import PaperView, paper_view, paper_views
 
 __all__ = ["Analysis", "analyze", "analyze_many", "analyze_mjmodel"]
 
@@ -120,24 +120,69 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
 def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analysis]:
     """``[analyze_mjmodel(m, name=n, keep_undecided=...) for m, n in zip(mjmodels, names)]`` (each model's one
     actuator and one sensor), with the models of one layout linearised together
-    (:func:`~physzeros.physics.linearize.linearize_many`, the same bits).
+    (:func:`~physzeros.physics.linearize.linearize_many`) and the paper's views
+    computed for all at once (:func:`~physzeros.algebra.paper.paper_views`): the same bits.
 
-    The models are analysed in order, and the first that ``analyze_mjmodel``
-    refuses raises its error, as the loop would; a model the batched
-    linearisation leaves to the one-model path gets ``analyze_mjmodel`` itself
-    (its warnings issued where the loop issues them).
+    The first model that ``analyze_mjmodel`` refuses raises its error, as the
+    loop would, and every warning is issued in the loop's order (each model's
+    are recorded and issued in its turn; a batch of views that warned is
+    computed again one view at a time). A model the batched linearisation
+    leaves to the one-model path gets ``analyze_mjmodel`` itself.
     """
     mjmodels, names = list(mjmodels), list(names)
     if len(names) != len(mjmodels):
         raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
     lins = _linearize_batched(mjmodels, None, None)
-    return [analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
-            else _analysis_of(lin, name=n, keep_undecided=keep_undecided)
-            for m, n, lin in zip(mjmodels, names, lins)]
+    first: list = []  # per model: (Analysis, exception or (modal, minimal) to view, its warnings)
+    for m, n, lin in zip(mjmodels, names, lins):
+        with warnings.catch_warnings(record=True) as ws:
+            warnings.simplefilter("always")
+            try:
+                got = (analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
+                       else _modal_of(lin, name=n, keep_undecided=keep_undecided))
+            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
+                got = exc
+        first.append((got, list(ws)))
+    todo = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple)]
+    views: dict = {}
+    with warnings.catch_warnings(record=True) as ws:
+        warnings.simplefilter("always")
+        batch = paper_views([first[i][0][0] for i in todo], minimals=[first[i][0][1] for i in todo])
+    if not ws:
+        views = {i: (v, []) for i, v in zip(todo, batch)}
+    else:  # which view warned is not known: each one again, its warnings its own
+        for i in todo:
+            with warnings.catch_warnings(record=True) as wi:
+                warnings.simplefilter("always")
+                v: Any
+                try:
+                    v = paper_view(first[i][0][0], minimal=first[i][0][1])
+                except PhyszerosError as exc:
+                    v = exc
+            views[i] = (v, list(wi))
+    out = []
+    for i, ((got, ws1), lin, n) in enumerate(zip(first, lins, names)):
+        _reissue(ws1)
+        if isinstance(got, BaseException):
+            raise got
+        if not isinstance(got, tuple):
+            out.append(got)
+            continue
+        view, ws2 = views[i]
+        _reissue(ws2)
+        out.append(_analysis_of(lin, name=n, keep_undecided=keep_undecided, first=got, view=view))
+    return out
 
 
-def _analysis_of(lin: Linearization, *, name: str, keep_undecided: bool) -> Analysis:
-    """The analysis of one linearisation: modal model, minimal form, undecided zeros, paper's view, damping."""
+def _reissue(caught) -> None:
+    """Issue recorded :class:`warnings.WarningMessage` objects again, in order."""
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=3)
+
+
+def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool):
+    """The first part of :func:`_analysis_of`: ``(modal, minimal)`` for the paper's view, or the undecided
+    model's Analysis (with ``keep_undecided``); raises what :func:`analyze_mjmodel` raises before its view."""
     modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
     try:
         # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
@@ -152,10 +197,32 @@ def _analysis_of(lin: Linearization, *, name: str, keep_undecided: bool) -> Anal
             raise ModelError(undecided)
         return Analysis(model_name=name, linearization=lin, modal=modal, paper=None, paper_reason=undecided,
                         undecided=undecided)
-    try:
-        view, reason = paper_view(modal, minimal=minimal), None
-    except NotPaperSystemError as exc:
-        view, reason = None, str(exc)
+    return modal, minimal
+
+
+def _analysis_of(lin: Linearization, *, name: str, keep_undecided: bool, first=None, view=None) -> Analysis:
+    """The analysis of one linearisation: modal model, minimal form, undecided zeros, paper's view, damping.
+
+    ``first``: :func:`_modal_of`'s ``(modal, minimal)`` and ``view``: the
+    paper's view of them (or the error ``paper_view`` raises), when the
+    caller computed them already (:func:`analyze_many`).
+    """
+    if first is None:
+        first = _modal_of(lin, name=name, keep_undecided=keep_undecided)
+        if isinstance(first, Analysis):
+            return first
+    modal, minimal = first
+    if view is None:
+        try:
+            view = paper_view(modal, minimal=minimal)
+        except NotPaperSystemError as exc:
+            view = exc
+    if isinstance(view, NotPaperSystemError):
+        view, reason = None, str(view)
+    elif isinstance(view, BaseException):
+        raise view
+    else:
+        reason = None
     damped = damped_analysis(lin.M, lin.C, lin.K, lin.b, lin.c) if lin.damped else None
     out = Analysis(model_name=name, linearization=lin, modal=modal, paper=view, paper_reason=reason, damped=damped)
     out.__dict__["minimal"] = minimal  # the cached property's value, computed once above
