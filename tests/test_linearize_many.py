@@ -93,6 +93,7 @@ EDITS = {
     "gravity across the slides": lambda m: setattr(m.opt, "gravity", np.array([0.0, 0.0, -9.81])),
     "pre-loaded spring": lambda m: m.tendon_lengthspring.__setitem__(0, [0.1, 0.1]),
     "dead-band spring": lambda m: m.tendon_lengthspring.__setitem__(0, [-0.1, 0.1]),
+    "cubic spring": lambda m: m.tendon_stiffnesspoly.__setitem__((1, 1), 5e4),  # not linear: Richardson's K
     "moved qpos0": lambda m: m.qpos0.__setitem__(1, 0.3),  # the springs then pull: not an equilibrium
     "heavier mass": lambda m: m.body_mass.__setitem__(3, 2.0 * m.body_mass[3]),  # (M follows after mj_setConst)
     "other sensor weight": lambda m: m.wrap_prm.__setitem__(-1, 2.0 * m.wrap_prm[-1]),
@@ -119,6 +120,8 @@ def test_one_layout_whose_models_differ_where_it_matters():
         what = "unedited" if i % 2 == 0 else list(EDITS)[i // 2]
         assert _same(_answer(g), t), f"model {i} ({what}) differs from its one-model linearisation"
     # the edits that keep a linear model change its matrices, so a neighbour's answer would have shown
+    cubic = twin[2 * list(EDITS).index("cubic spring") + 1]
+    assert isinstance(cubic, dict) and "the passive forces are not linear in q" in cubic["note"]
     for name in ("joint damping", "tendon damping", "other gain", "other sensor weight", "stiffer spring"):
         j = 2 * list(EDITS).index(name) + 1
         unedited = _outcome(base[(j // 2 + 1) % len(base)], reuse=False)

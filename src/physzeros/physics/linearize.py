@@ -468,7 +468,9 @@ def _stiffness_of(f0: np.ndarray, fd: np.ndarray):
     scale = np.maximum(scale, np.finfo(float).tiny)
     linear = (np.max(np.abs(K_h - K_h2), axis=(1, 2), initial=0.0) <= LINEARITY_RTOL * scale) & (
         np.max(np.abs(second), axis=(1, 2), initial=0.0) <= LINEARITY_RTOL * scale * h)
-    K = np.where(linear[:, None, None], K_h, (4.0 * K_h2 - K_h) / 3.0)
+    K = K_h.copy()
+    if not linear.all():  # Richardson's O(h^4) estimate, computed (as before) only where the forces are not linear
+        K[~linear] = (4.0 * K_h2[~linear] - K_h[~linear]) / 3.0
     Kt = np.swapaxes(K, 1, 2)
     asym = np.max(np.abs(K - Kt), axis=(1, 2), initial=0.0) / scale
     return 0.5 * (K + Kt), linear, asym
