@@ -394,7 +394,8 @@ def physics_twins(on: bool):
         return [analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) for m, n in zip(mjmodels, names)]
 
     def design_loop(mjmodels, analyses, dts, *, input_kind, periods):
-        return [ex.design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+        return [ex.design(m, a, dt, input_kind=input_kind, periods=periods)
+                for m, a, dt in zip(mjmodels, analyses, dts)]
 
     saved = (ex.analyze_many, ex.design_many, ex.simulate_models)
     ex.analyze_many, ex.design_many = analyze_loop, design_loop

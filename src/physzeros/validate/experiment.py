@@ -41,9 +41,9 @@ from physzeros.validate.comparison import Comparison, Tolerances, ValidationErro
 from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
-           "design_many", "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
-           "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many", "close_default_pools",
-           "DEFAULT_POOL_IDLE"]
+           "design_many", "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many",
+           "simulate_grouped", "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many",
+           "close_default_pools", "DEFAULT_POOL_IDLE"]
 
 
 #: The three verdicts and the CLI's exit status of each (2 stays bad input).
@@ -575,8 +575,9 @@ def design(
 
 def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, periods: float) -> list[Design]:
     """``[design(m, a, dt, input_kind=..., periods=...) for m, a, dt in zip(...)]``, the models' geometry,
-    linearity and modes read together for each layout (:func:`~physzeros.physics.simulate.linear_by_construction_many`,
-    ``_geometries``, :func:`_modes_many`: the same answers as one by one, tested).
+    linearity and modes read together for each layout
+    (:func:`~physzeros.physics.simulate.linear_by_construction_many`, ``_geometries``,
+    :func:`_modes_many`: the same answers as one by one, tested).
 
     Designed in order; the first model ``design`` refuses raises its error, as
     the loop would. A model whose pair the batch cannot read gets ``design`` itself.
