@@ -290,11 +290,16 @@ def process_cpu(*, me_too: bool = False) -> dict[int, float]:
 
 @contextlib.contextmanager
 def cpu_meter(out: list):
-    """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block."""
+    """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block.
+
+    A child alive at the start and waited for in the block (a kept pool closed in it) enters the waited-for
+    children's time with its whole life: what it had spent before the block is taken off.
+    """
     c0, live0 = cpu_seconds(), process_cpu()
     yield
     live1 = process_cpu()
-    out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items()))
+    out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items())
+               - sum(t for pid, t in live0.items() if pid not in live1))
 
 
 @contextlib.contextmanager

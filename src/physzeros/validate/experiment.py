@@ -1092,8 +1092,8 @@ def validate_many(
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    # two chunks per worker: a slow chunk (another process on the core) holds back less
-    bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
+    # chunks per worker: a slow chunk (another process on the core) holds back less
+    bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
     chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
     with contextlib.ExitStack() as stack:
         if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
@@ -1337,6 +1337,8 @@ def close_default_pools() -> None:
     _DEFAULT.close()
 
 
+#: Chunks ``validate_many`` gives each worker.
+_CHUNKS_PER_WORKER = 2
 #: Records whose lengths differ by at most this factor are simulated in one batch.
 _BATCH_LENGTH_RATIO = 1.25
 
