@@ -130,12 +130,13 @@ costs 1.0-1.3 ms per validation on 200 chains: ``validate_many`` without
 ``pool=`` now runs on a default pool kept across calls and forked again
 whenever this process's code changed (``_code_state``). ``bench_validate.py
 --quick --repeat 3`` (2-core machine), CPU ms per validation, physics twins /
-now: 1 worker 3.60 / 2.90 (load 2.3) and 3.95 / 3.00 (load 3.1); 2 workers,
-fresh pool per call / default pool: 5.75 / 4.30 and 5.35 / 3.75 (now on a
-fresh pool: 5.05 and 5.05). Goal 1, wall-time ratio: 7.49 / 6.11 and 7.96 /
-5.97; the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99 and 4.02 /
-2.82 (MuJoCo's stepping measured 0.85 and 1.33 ms per record in those runs:
-the load moves it).
+now: 1 worker 3.60 / 2.90 (load 2.3), 3.95 / 3.00 (load 3.1) and 3.75 / 2.80
+(load 1.3, the quietest run); 2 workers, fresh pool per call / default pool:
+5.75 / 4.30, 5.35 / 3.75 and 5.55 / 3.60 (now on a fresh pool: 5.05, 5.05,
+4.90). Goal 1, wall-time ratio: 7.49 / 6.11, 7.96 / 5.97 and 7.01 / 3.93 (549
+validations/s); the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99,
+4.02 / 2.82 and 5.98 / 3.88 (MuJoCo's stepping measured 0.85, 1.33 and 0.93
+ms per record in those runs: the load moves it).
 """
 
 from __future__ import annotations
