@@ -86,6 +86,8 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
     monkeypatch.setattr(lz, "_PROBE", np.zeros(3), raising=False)
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
+    # what a warning issued from the module leaves in it is not code
+    monkeypatch.setitem(vars(lz), "__warningregistry__", {"version": 0, ("a warning", UserWarning, 1): True})
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     assert ex._DEFAULT.pids == pids  # nothing changed: kept
     if patch == "class attribute":

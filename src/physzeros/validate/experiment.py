@@ -1204,7 +1204,8 @@ def _code_state() -> tuple[tuple, list]:
     classes, each function's code and defaults, and the items of its dicts
     and lists. Rebinding any of them (an assignment, ``monkeypatch``, a
     reload), importing another watched module, or writing into a module's
-    small array changes the state; what it does not see is an object
+    small array changes the state (a module's ``__warningregistry__``, which
+    warnings it issued, does not); what it does not see is an object
     mutated in place deeper than that (a frozen dataclass forced with
     ``object.__setattr__``, a dict inside a dict).
     """
@@ -1215,7 +1216,8 @@ def _code_state() -> tuple[tuple, list]:
     objects: list = []
     for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
                             and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
-        items = sorted(vars(mod).items(), key=lambda kv: kv[0])
+        # (a module's __warningregistry__ is which warnings it issued, not code)
+        items = sorted(((k, v) for k, v in vars(mod).items() if k != "__warningregistry__"), key=lambda kv: kv[0])
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
         for _, v in items:
