@@ -149,6 +149,54 @@ four stages (0.48 ms) is mostly ``from_matrices`` (eigh, the residues and their 
 bounds, the Markov degree: 0.16 ms, BLAS products whose bits Python's sums would not keep),
 ``minimal()`` and ``undecided()`` (0.1 ms), ``compare_many``'s per-record assembly (0.14 ms)
 and ``paper_view``'s numpy on 0-d arrays (0.06 ms; ``paper_views`` does a chunk at once).
+
+Issue 12's batched physics pass (profile first: cProfile of
+``validate_many(workers=1, nthread=1)`` on the 200 chains, ms per validation,
+the twins (:func:`physics_twins`) against the new path, interleaved in one
+process at load 2.5, 2-core machine; the identifier and the comparison are
+other helpers' and unchanged here):
+
+==============================  ==============  ==============
+stage                           physics twins   now
+==============================  ==============  ==============
+linearisation (M, K, b, c)      0.76 (12.6 %)   0.19 (4.4 %)
+modal model, paper view         0.94 (15.6 %)   0.84 (19.8 %)
+experiment design               0.60 (10.0 %)   0.27 (6.4 %)
+simulation                      1.05 (17.4 %)   0.75 (17.7 %)
+  of which MuJoCo's rollout     0.59 (9.8 %)    0.56 (13.4 %)
+identification                  1.54 (25.5 %)   1.24 (29.4 %)
+comparison                      0.82 (13.6 %)   0.70 (16.6 %)
+verdict (validation_of)         0.26 (4.3 %)    0.23 (5.5 %)
+total                           6.04            4.22
+==============================  ==============  ==============
+
+Without the profiler (CPU ms per validation, medians of 4 interleaved rounds,
+load 2.4): linearisation 0.444 -> 0.152, design 0.358 -> 0.174, simulation
+outside MuJoCo's rollout 0.362 -> 0.110 (rollout 0.575); the three together
+1.16 -> 0.44. What made the difference: the chunk's models of one layout are
+linearised together (``linearize_many``: the checks read each field once for
+all of them, stacked; every model's 19 central-difference states are one
+``mujoco.batch`` forward pass, 37 us a model, MuJoCo's own cost; b, c and M
+read for the stack where they share one sparsity pattern); the design reads
+each layout's geometry, linearity and mass-normalised modes once
+(``design_many``); the simulation prepares its models in scratch models kept
+per thread (``Batch.get_model`` into an existing model of the layout, 3 us,
+instead of ``copy.copy``, 0.18 ms, the Python wrapper's). Every fast path
+falls back to its twin for what its stacked checks do not clear, so every
+refusal keeps its words; each is twin-tested bit for bit. A forked worker's
+first chunk costs about 0.2 s CPU more than later ones (copy-on-write faults
+at 18 us each here, 2,600 of them for a small chunk), so a fresh pool per call
+costs 1.0-1.3 ms per validation on 200 chains: ``validate_many`` without
+``pool=`` now runs on a default pool kept across calls and forked again
+whenever this process's code changed (``_code_state``). ``bench_validate.py
+--quick --repeat 3`` (2-core machine), CPU ms per validation, physics twins /
+now: 1 worker 3.60 / 2.90 (load 2.3), 3.95 / 3.00 (load 3.1) and 3.75 / 2.80
+(load 1.3, the quietest run); 2 workers, fresh pool per call / default pool:
+5.75 / 4.30, 5.35 / 3.75 and 5.55 / 3.60 (now on a fresh pool: 5.05, 5.05,
+4.90). Goal 1, wall-time ratio: 7.49 / 6.11, 7.96 / 5.97 and 7.01 / 3.93 (549
+validations/s); the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99,
+4.02 / 2.82 and 5.98 / 3.88 (MuJoCo's stepping measured 0.85, 1.33 and 0.93
+ms per record in those runs: the load moves it).
 """
 
 from __future__ import annotations
@@ -303,11 +351,16 @@ def process_cpu(*, me_too: bool = False) -> dict[int, float]:
 
 @contextlib.contextmanager
 def cpu_meter(out: list):
-    """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block."""
+    """Appends the CPU seconds of this process and all its children (waited for or alive) spent in the block.
+
+    A child alive at the start and waited for in the block (a kept pool closed in it) enters the waited-for
+    children's time with its whole life: what it had spent before the block is taken off.
+    """
     c0, live0 = cpu_seconds(), process_cpu()
     yield
     live1 = process_cpu()
-    out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items()))
+    out.append(cpu_seconds() - c0 + sum(t - live0.get(pid, 0.0) for pid, t in live1.items())
+               - sum(t for pid, t in live0.items() if pid not in live1))
 
 
 @contextlib.contextmanager
@@ -550,6 +603,42 @@ def analytic_stages(n: int, x: float, periods: float, repeat: int) -> None:
     print(f"results equal to the loop's: {'yes' if same else 'NO'}")
 
 
+@contextlib.contextmanager
+def physics_twins(on: bool):
+    """The physics side of a validation as it was before issue 12's batched physics pass, when ``on``: the twins.
+
+    Each model linearised on its own (``analyze_mjmodel`` in a loop instead of
+    ``analyze_many``'s one ``mujoco.batch`` pass per layout), each design on its
+    own (``design`` in a loop: ``geometry`` and ``linear_by_construction`` per
+    model instead of per layout), and each simulated model a ``copy.copy``
+    (``simulate_models(reuse=False)``) instead of a scratch model. Set before a
+    pool forks, so the workers run it too; the same bits (tested).
+    """
+    import functools
+
+    import physzeros.physics.simulate as sm
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+
+    def analyze_loop(mjmodels, *, names, keep_undecided=False):
+        return [analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) for m, n in zip(mjmodels, names)]
+
+    def design_loop(mjmodels, analyses, dts, *, input_kind, periods):
+        return [ex.design(m, a, dt, input_kind=input_kind, periods=periods)
+                for m, a, dt in zip(mjmodels, analyses, dts)]
+
+    saved = (ex.analyze_many, ex.design_many, ex.simulate_models)
+    ex.analyze_many, ex.design_many = analyze_loop, design_loop
+    ex.simulate_models = functools.partial(sm.simulate_models, reuse=False)
+    try:
+        yield
+    finally:
+        ex.analyze_many, ex.design_many, ex.simulate_models = saved
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -570,13 +659,18 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
-          "compare one by one), 'now' = as shipped; 'kept pool' = workers kept across the calls (ValidationPool), "
-          "else a fresh pool per call; all with the chunk's records identified in one batch")
+          "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
+          "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
+          "(on 2 workers: validate_many's default pool, kept across the calls while the code is unchanged); "
+          "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
+          "'kept pool' = one ValidationPool kept across the calls; all with the chunk's records identified in one "
+          "batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
-    settings = ((1, "before"), (1, "now"), (2, "before"), (2, "now"), (2, "now, kept pool"))
+    settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
+                (2, "now, fresh pool"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -584,12 +678,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         for rnd in range(repeat + 1):
             for key in settings:
                 workers, setting = key
-                with before_reuse_pass(setting == "before"):
+                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
-                        outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
-                                                  pool=kept if "kept" in setting else None)
+                        with contextlib.ExitStack() as stack:
+                            pool = (kept if "kept" in setting else None if setting == "now"
+                                    else stack.enter_context(ValidationPool(workers=workers)))
+                            outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
+                                                      pool=pool if workers > 1 else None)
                         wall = time.perf_counter() - t0
                     if rnd:
                         walls[key].append(wall)
@@ -649,7 +746,7 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
     # what validation did before issue 9), alternated in this process so that both see the same load
     import physzeros.validate.experiment as ex
 
-    real = ex.design
+    real = ex.design_many
 
     def bare(mjmodel, analysis, dt, *, input_kind="pulse", periods, seed=0, noisy=False, steps=None,
              amplitude=None, max_steps=ex.MAX_STEPS, integrator=None):
@@ -658,17 +755,20 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
         u = ex.make_input(input_kind, k, dt, omegas=om[om > 0], amplitude=1.0, rng=np.random.default_rng(seed))
         return ex.Design(u=u, amplitude=1.0, rule="bare", peak_fraction=0.0, linear_by_construction=True)
 
+    def bare_many(mjmodels, analyses, dts, *, input_kind, periods):  # what validate_many's chunks call
+        return [bare(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+
     names = [f"c{i}" for i in range(n)]
     res: dict[str, list[float]] = {"bare": [], "designed": []}
     try:
         for _ in range(max(3, repeat)):
-            for key, f in (("bare", bare), ("designed", real)):
-                ex.design = f
+            for key, f in (("bare", bare_many), ("designed", real)):
+                ex.design_many = f
                 c0 = time.process_time()
                 validate_many(models, names=names, periods=periods, workers=1, nthread=1)
                 res[key].append((time.process_time() - c0) / n * 1e3)
     finally:
-        ex.design = real
+        ex.design_many = real
     for key, v in res.items():
         print(f"validate_many, {key:8s} design: CPU ms per validation min {min(v):.3f}, median {np.median(v):.3f} "
               f"(load {os.getloadavg()[0]:.2f})")

@@ -44,6 +44,7 @@ import copy
 import dataclasses
 import math
 import os
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -75,6 +76,7 @@ __all__ = [
     "simulate_models",
     "rest_reading",
     "linear_by_construction",
+    "linear_by_construction_many",
     "length_scales",
     "coordinate_scale",
     "Geometry",
@@ -116,8 +118,14 @@ def _integrator_name(model: mujoco.MjModel) -> str:
     )
 
 
-def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None) -> mujoco.MjModel:
-    """A copy of the model to run, with the overrides (the caller's is never mutated)."""
+def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None, *,
+             into=None) -> mujoco.MjModel:
+    """A copy of the model to run, with the overrides (the caller's is never mutated).
+
+    ``into``: a function that writes the model into a scratch model of its
+    layout and returns that (:func:`simulate_models`' reuse), instead of
+    ``copy.copy``; everything else is the same.
+    """
     _check_model(model)
     if integrator is not None and integrator not in MJ_INTEGRATORS:
         raise InputError(f"integrator = {integrator!r} is not known: choose one of {', '.join(SIMULATED)}")
@@ -128,7 +136,7 @@ def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | No
             raise InputError(f"timestep must be a number of seconds, got {timestep!r}") from None
         if not (math.isfinite(h) and h > 0):
             raise InputError(f"timestep = {timestep!r} is out of range: it must be a finite number > 0 (s)")
-    m = copy.copy(model)
+    m = copy.copy(model) if into is None else into(model)
     if integrator is not None:
         m.opt.integrator = MJ_INTEGRATORS[integrator]
     if timestep is not None:
@@ -425,6 +433,132 @@ def coordinate_scale(model: mujoco.MjModel, *, actuator: str | None = None, sens
     return geometry(model, actuator=actuator, sensor=sensor).coordinate_scale
 
 
+# --------------------------------------------------------------------------- many models of one layout
+
+
+def _stacked(models, name: str) -> np.ndarray:
+    """Field ``name`` of each model, stacked (k, ...): the models share one layout."""
+    return np.array([getattr(m, name) for m in models])
+
+
+def _shared(models, names) -> bool:
+    """Whether every model has model 0's values of these (structural) fields."""
+    for name in names:
+        a = _stacked(models, name)
+        if not np.array_equal(a, np.broadcast_to(a[:1], a.shape)):
+            return False
+    return True
+
+
+#: The fields that fix where :func:`_geometries` and :func:`linear_by_construction_many` look: equal across a
+#: group, else each model goes its own way.
+_GEOMETRY_STRUCTURE = ("body_parentid", "body_dofnum", "site_bodyid", "tendon_adr", "tendon_num", "wrap_type",
+                       "jnt_type", "jnt_dofadr")
+
+
+#: The most numbers (float64) of pairwise differences :func:`_geometries` holds at once (2^22: 32 MiB).
+GEOMETRY_FLOATS = 1 << 22
+
+
+def _geometries(models, sensor_ids) -> list[Geometry]:
+    """``[_geometry(m, s) for m, s in zip(models, sensor_ids)]`` for models of one layout, the sums and maxima on
+    stacked arrays (each element the same arithmetic: the same bits, tested against :func:`_geometry`, the twin).
+
+    Models whose bodies are rotated at qpos0, or whose structure differs from
+    the first model's, are each computed by :func:`_geometry`.
+    """
+    k = len(models)
+    m0 = models[0]
+    if k == 1 or not _shared(models, _GEOMETRY_STRUCTURE):
+        return [_geometry(m, s) for m, s in zip(models, sensor_ids)]
+    points = 1 + m0.nbody + m0.nsite
+    block = max(1, GEOMETRY_FLOATS // (3 * points * points))  # the pairwise differences of a block at most
+    if k > block:
+        return [g for start in range(0, k, block)
+                for g in _geometries(models[start : start + block], sensor_ids[start : start + block])]
+    quat = _stacked(models, "body_quat")
+    plain = np.all(quat == np.array([1.0, 0.0, 0.0, 0.0]), axis=(1, 2))  # frames only translate (_positions0)
+    out: list = [None] * k
+    for i in np.flatnonzero(~plain).tolist():
+        out[i] = _geometry(models[i], sensor_ids[i])
+    idx = np.flatnonzero(plain)
+    if not idx.size:
+        return out
+    ms = [models[i] for i in idx.tolist()]
+    body_pos, parent = _stacked(ms, "body_pos"), m0.body_parentid
+    xpos = np.zeros((len(ms), m0.nbody, 3))
+    for b in range(1, m0.nbody):
+        xpos[:, b] = xpos[:, parent[b]] + body_pos[:, b]
+    site_xpos = xpos[:, m0.site_bodyid] + _stacked(ms, "site_pos")
+    moving = np.flatnonzero(m0.body_dofnum[1:] > 0) + 1
+    P = np.concatenate([np.zeros((len(ms), 1, 3)), xpos[:, moving], site_xpos], axis=1)
+    d = np.sqrt(((P[:, :, None, :] - P[:, None, :, :]) ** 2).sum(axis=-1)).reshape(len(ms), -1)
+    length0 = _stacked(ms, "tendon_length0")
+    if m0.ntendon:
+        at = np.concatenate([np.arange(a, a + n) for a, n in zip(m0.tendon_adr, m0.tendon_num)])
+        tid = np.repeat(np.arange(m0.ntendon), m0.tendon_num)
+        spatial = np.unique(tid[m0.wrap_type[at] != mujoco.mjtWrap.mjWRAP_JOINT])
+        d = np.concatenate([d, np.abs(length0[:, spatial])], axis=1)
+    far = d > 1e-9
+    smallest = np.where(far.any(axis=1), np.min(np.where(far, d, np.inf), axis=1, initial=np.inf), 1.0)
+    hinge = m0.jnt_dofadr[m0.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+    qpos0 = _stacked(ms, "qpos0")
+    big_q = np.abs(qpos0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_x = np.abs(xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_s = np.abs(site_xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    big_t = np.abs(length0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    for j, (i, m) in enumerate(zip(idx.tolist(), ms)):
+        scales = np.full(m0.nv, float(smallest[j]))
+        scales[hinge] = 1.0
+        s = sensor_ids[i]
+        rest = 0.0 if s is None else _rest_of(m, s)
+        big = max(abs(rest), float(big_q[j]), float(big_x[j]), float(big_s[j]), float(big_t[j]))
+        out[i] = Geometry(length_scales=scales, coordinate_scale=big, rest=rest)
+    return out
+
+
+def linear_by_construction_many(models) -> np.ndarray:
+    """(k,) bool: :func:`linear_by_construction` of each model (models of one layout), on stacked fields.
+
+    The same answers as the loop (tested); models whose structure differs
+    from the first's are each asked :func:`linear_by_construction`.
+    """
+    models = list(models)
+    for m in models:
+        _check_model(m)
+    m0 = models[0]
+    if len(models) == 1 or not _shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)):
+        return np.array([linear_by_construction(m) for m in models], dtype=bool)
+    k = len(models)
+    if m0.njnt == 0 or (m0.jnt_type != mujoco.mjtJoint.mjJNT_SLIDE).any():
+        return np.zeros(k, dtype=bool)
+    if m0.nwrap and (m0.wrap_type != mujoco.mjtWrap.mjWRAP_JOINT).any():
+        return np.zeros(k, dtype=bool)
+    if not np.isin(m0.actuator_trntype, (mujoco.mjtTrn.mjTRN_JOINT, mujoco.mjtTrn.mjTRN_TENDON)).all():
+        return np.zeros(k, dtype=bool)
+
+    def rows_any(a):
+        return a.reshape(k, -1).any(axis=1)
+
+    bad = rows_any(_stacked(models, "jnt_stiffnesspoly") != 0) | rows_any(_stacked(models, "tendon_stiffnesspoly") != 0)
+    bad |= rows_any(_stacked(models, "jnt_springyield") > 0.0) | rows_any(_stacked(models, "tendon_springyield") > 0.0)
+    spring = _stacked(models, "tendon_lengthspring").reshape(k, -1, 2)
+    bad |= rows_any((_stacked(models, "tendon_stiffness") != 0.0) & (spring[:, :, 0] != spring[:, :, 1]))
+    # _constraint_free, with its conservative rules
+    if m0.neq or m0.nflex or m0.npair:
+        return np.zeros(k, dtype=bool)
+    bad |= rows_any(_stacked(models, "jnt_limited") != 0) | rows_any(_stacked(models, "tendon_limited") != 0)
+    bad |= rows_any(_stacked(models, "dof_frictionloss") != 0) | rows_any(_stacked(models, "tendon_frictionloss") != 0)
+    no_contact = (np.array([m.opt.disableflags for m in models]) & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) != 0
+    if m0.ngeom:
+        contype = np.bitwise_or.reduce(_stacked(models, "geom_contype"), axis=1)
+        conaffinity = np.bitwise_or.reduce(_stacked(models, "geom_conaffinity"), axis=1)
+        no_contact |= (contype & conaffinity) == 0
+    else:
+        no_contact[:] = True
+    return ~bad & no_contact
+
+
 # --------------------------------------------------------------------------- simulation
 
 
@@ -641,6 +775,7 @@ def simulate_models(
     timestep: float | None = None,
     nthread: int = 0,
     input_kind: str = "custom",
+    reuse: bool = True,
 ) -> tuple[Response, ...]:
     """Simulate one experiment on each of several models at once.
 
@@ -656,6 +791,10 @@ def simulate_models(
         One input per model.
     actuator, sensor, integrator, timestep, nthread, input_kind
         As in :func:`simulate_many`; names are looked up in every model.
+    reuse : bool
+        Prepare the models (the overrides, the skipped constraint stage) in
+        scratch models kept per thread (:func:`_copier`), the default; False
+        copies each model (``copy.copy``), the twin (the same bits, tested).
 
     Returns
     -------
@@ -663,7 +802,13 @@ def simulate_models(
     """
     if isinstance(models, mujoco.MjModel) or not isinstance(models, Sequence) or not models:
         raise InputError("models must be a non-empty sequence of mujoco.MjModel (use simulate_many for one model)")
-    ms = [_prepare(m, integrator, timestep) for m in models]
+    copier = _copier(models, nthread) if reuse else None
+    if copier is None:  # the twin: a copy.copy of each model
+        ms = [_prepare(m, integrator, timestep) for m in models]
+    else:
+        b, scratch = copier
+        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
+              for i, m in enumerate(models)]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
     u2 = _check_u(u, 2)
     if u2.shape[0] != len(ms):
@@ -680,10 +825,55 @@ def simulate_models(
             )
         _check_ctrlrange(m, s, u2[i])
     nthread = _check_nthread(nthread)
-    b = mj_batch.Batch(ms[0], len(ms), nthread)
+    if copier is None:
+        b = mj_batch.Batch(ms[0], len(ms), nthread)
     try:
         b.set_models(ms)
     except ValueError as exc:
         raise InputError(f"models do not share one data layout: {' '.join(str(exc).split())}") from None
     y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]))
+    b.set_models(None)  # the scratch models are free for the next call
     return tuple(_response(ms[i], sels[i], u2[i], y[i], input_kind) for i in range(len(ms)))
+
+
+#: One thread's scratch models: the layout key and the models of that layout (see :func:`_copier`).
+_SCRATCH = threading.local()
+#: Scratch models are kept between calls up to this many bytes of model buffers per thread.
+SCRATCH_BYTES = 64 << 20
+
+
+def _copier(models, nthread: int):
+    """``(batch, scratch)`` to prepare ``models`` without a ``copy.copy`` each, or None (then copy them).
+
+    ``copy.copy(MjModel)`` costs about 0.2 ms, mostly the Python wrapper's; a
+    batch running the caller's models writes model ``i`` into ``scratch[i]``,
+    an existing model of the same layout, in a few microseconds
+    (``Batch.get_model(i, scratch[i])``: every field, tested equal to the
+    copy's MJB bytes). The scratch models are kept per thread for the next
+    call of the same layout (at most :data:`SCRATCH_BYTES`); models with
+    meshes, textures, height fields, skins, flexes or plugins, and models of
+    several layouts, are copied as before.
+    """
+    from physzeros.physics.mjcf import layout
+
+    if isinstance(nthread, bool) or not isinstance(nthread, (int, np.integer)) or nthread < 0:
+        return None  # simulate_models refuses it, after the checks it makes first
+    if not all(isinstance(m, mujoco.MjModel) for m in models):
+        return None  # _prepare says which is not
+    key = layout(models[0])
+    m0 = models[0]
+    if m0.nmesh or m0.ntex or m0.nhfield or m0.nskin or m0.nflex or m0.nplugin:
+        return None
+    if any(layout(m) != key for m in models[1:]):
+        return None
+    held = getattr(_SCRATCH, "held", None)
+    scratch = held[1] if held is not None and held[0] == key else []
+    while len(scratch) < len(models):
+        scratch.append(copy.copy(m0))
+    _SCRATCH.held = (key, scratch) if len(scratch) * int(m0.nbuffer) <= SCRATCH_BYTES else None
+    b = mj_batch.Batch(m0, len(models), int(nthread))
+    try:
+        b.set_models(models)
+    except ValueError:  # not one data layout after all: copies, and the refusal below
+        return None
+    return b, scratch

@@ -33,7 +33,7 @@ from physzeros.cores import mp_context, one_blas_thread, watch_parent
 from physzeros.errors import IdentificationError, InputError, ModelError
 from physzeros.identify import Identification, identify
 from physzeros.algebra.modal import ModalModel
-from physzeros.physics.analysis import Analysis, analyze_mjmodel
+from physzeros.physics.analysis import Analysis, analyze_many, analyze_mjmodel
 from physzeros.physics.mjcf import load_model
 from physzeros.physics.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.physics.simulate import DEFAULT_INPUT, default_steps, make_input, simulate, simulate_many, simulate_models
@@ -42,8 +42,9 @@ from physzeros.validate.comparison import Comparison, Tolerances, ValidationErro
 from physzeros.validate.noise import with_noise
 
 __all__ = ["VERDICTS", "Validation", "Design", "validation_of", "decide", "record_floor", "record_steps", "design",
-           "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many", "simulate_grouped",
-           "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many"]
+           "design_many", "linear_record", "record_plan", "identify_and_compare", "identify_and_compare_many",
+           "simulate_grouped", "STABLE_FRACTION", "validate", "validate_mjmodel", "validate_many",
+           "close_default_pools", "DEFAULT_POOL_IDLE"]
 
 
 #: The three verdicts and the CLI's exit status of each (2 stays bad input).
@@ -495,7 +496,8 @@ class Design:
     limits: tuple[str, ...] = ()
 
 
-def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind: str, *, rigid: bool) -> float:
+def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind: str, *, rigid: bool,
+                   modes=None) -> float:
     """Bound on ``max_j |q_j(t)| / scale_j`` over the record for the input ``u`` (linear model, all DoFs).
 
     With the mass-normalised modes ``phi_i`` of ``(K, M)``, ``q = sum_i phi_i
@@ -503,12 +505,10 @@ def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind
     a step ``|u|max min(2/omega^2, T^2/2)``, any other input ``dt ||u||_1
     min(1/omega, T)``. ``rigid=False`` leaves the rigid-body modes out (a
     translation of a model linear by construction changes nothing).
+    ``modes``: :func:`_modes_of` the linearisation, when the caller has it
+    (:func:`_modes_many`).
     """
-    L = np.linalg.cholesky(lin.M)  # K phi = lam M phi as a standard symmetric problem
-    Li = np.linalg.inv(L)
-    lam, v = np.linalg.eigh(Li @ lin.K @ Li.T)
-    phi = Li.T @ v  # mass-normalised: phi^T M phi = I
-    lam = np.maximum(lam, 0.0)
+    lam, phi, phib = _modes_of(lin) if modes is None else modes
     w = np.sqrt(lam)
     T = u.size * dt
     is_rigid = lam <= 1e-10 * float(np.max(lam, initial=0.0))
@@ -522,8 +522,32 @@ def _peak_per_unit(lin, scales: np.ndarray, u: np.ndarray, dt: float, input_kind
         g = dt * float(np.sum(np.abs(u))) * np.minimum(inv_w, T)
     if not rigid:
         g = np.where(is_rigid, 0.0, g)
-    q = (np.abs(phi) * np.abs(phi.T @ lin.b) * g).sum(axis=1)
+    q = (np.abs(phi) * phib * g).sum(axis=1)
     return float(np.max(q / scales))
+
+
+def _modes_of(lin):
+    """(lam, phi, |phi^T b|): the eigenvalues (clipped at 0) and mass-normalised modes of (K, M), and each
+    mode's force weight, for :func:`_peak_per_unit`."""
+    L = np.linalg.cholesky(lin.M)  # K phi = lam M phi as a standard symmetric problem
+    Li = np.linalg.inv(L)
+    lam, v = np.linalg.eigh(Li @ lin.K @ Li.T)
+    phi = Li.T @ v  # mass-normalised: phi^T M phi = I
+    return np.maximum(lam, 0.0), phi, np.abs(phi.T @ lin.b)
+
+
+def _modes_many(lins) -> list:
+    """``[_modes_of(lin) for lin in lins]`` for linearisations of one size, the factorisations stacked: numpy's
+    LAPACK and BLAS gufuncs take each matrix of a stack as they take it alone (the same bits, tested)."""
+    M = np.stack([lin.M for lin in lins])
+    K = np.stack([lin.K for lin in lins])
+    L = np.linalg.cholesky(M)
+    Li = np.linalg.inv(L)
+    LiT = np.swapaxes(Li, 1, 2)
+    lam, v = np.linalg.eigh(Li @ K @ LiT)
+    phi = LiT @ v
+    lam = np.maximum(lam, 0.0)
+    return [(lam[i], phi[i], np.abs(phi[i].T @ lin.b)) for i, lin in enumerate(lins)]
 
 
 def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray) -> float:
@@ -565,6 +589,55 @@ def design(
     superposition in :func:`validate_mjmodel`). Never above the actuator's
     force or control range.
     """
+    return _design(mjmodel, analysis, dt, input_kind=input_kind, periods=periods, seed=seed, noisy=noisy,
+                   steps=steps, amplitude=amplitude, max_steps=max_steps, integrator=integrator)
+
+
+def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, periods: float) -> list[Design]:
+    """``[design(m, a, dt, input_kind=..., periods=...) for m, a, dt in zip(...)]``, the models' geometry,
+    linearity and modes read together for each layout
+    (:func:`~physzeros.physics.simulate.linear_by_construction_many`, ``_geometries``,
+    :func:`_modes_many`: the same answers as one by one, tested).
+
+    Designed in order; the first model ``design`` refuses raises its error, as
+    the loop would. A model whose pair the batch cannot read gets ``design`` itself.
+    """
+    from physzeros.errors import PhyszerosError
+    from physzeros.physics.mjcf import layout, select
+    from physzeros.physics.simulate import _geometries, _sensor_adr, linear_by_construction_many
+
+    mjmodels, analyses, dts = list(mjmodels), list(analyses), list(dts)
+    shapes: list = [None] * len(mjmodels)
+    groups: dict = {}
+    for i, (m, a) in enumerate(zip(mjmodels, analyses)):
+        try:
+            sel = select(m, actuator=a.actuator, sensor=a.sensor)
+            _sensor_adr(m, sel)  # a scalar sensor, as geometry() asks
+        except PhyszerosError:
+            continue  # design() raises it, in its turn
+        groups.setdefault(layout(m), []).append((i, sel.sensor_id))
+    for members in groups.values():
+        ms = [mjmodels[i] for i, _ in members]
+        lins = [analyses[i].linearization for i, _ in members]
+        if len({lin.n_dofs for lin in lins}) == 1:
+            try:
+                modes = _modes_many(lins)
+            except np.linalg.LinAlgError:  # an M that is not positive definite: design() says so, in its turn
+                modes = [None] * len(lins)
+        else:
+            modes = [None] * len(lins)
+        for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms),
+                                          _geometries(ms, [s for _, s in members]), modes):
+            shapes[i] = (bool(lbc), geo, mode)
+    return [_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
+            for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes)]
+
+
+def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT_INPUT, periods: float, seed: int = 0,
+            noisy: bool = False, steps: int | None = None, amplitude: float | None = None,
+            max_steps: int = MAX_STEPS, integrator: str | None = None, shape=None) -> Design:
+    """:func:`design`; ``shape``: the model's (linear by construction, Geometry, :func:`_modes_of` or None) when
+    the caller read them already (:func:`design_many`), else read here."""
     from physzeros.physics.simulate import geometry, linear_by_construction
 
     modal = analysis.minimal
@@ -609,9 +682,13 @@ def design(
     flexible = omegas[omegas > 0]
     u1 = make_input(input_kind, n, dt, omegas=flexible, amplitude=1.0, rng=np.random.default_rng(seed))
     lin = analysis.linearization
-    by_construction = linear_by_construction(mjmodel)
-    geo = geometry(mjmodel, actuator=analysis.actuator, sensor=analysis.sensor)
-    p = _peak_per_unit(lin, geo.length_scales, u1, dt, input_kind, rigid=not by_construction)
+    if shape is None:
+        by_construction = linear_by_construction(mjmodel)
+        geo = geometry(mjmodel, actuator=analysis.actuator, sensor=analysis.sensor)
+        modes = None
+    else:
+        by_construction, geo, modes = shape
+    p = _peak_per_unit(lin, geo.length_scales, u1, dt, input_kind, rigid=not by_construction, modes=modes)
     cap = _amplitude_cap(mjmodel, analysis, u1)
     if amplitude is not None:
         a, rule = float(amplitude), "given"
@@ -995,10 +1072,19 @@ def validate_many(
         (:func:`~physzeros.validate.comparison.compare_many`), the default;
         False identifies and compares them one by one, the twin (the same bits, tested).
     pool : ValidationPool, optional
-        Worker processes kept across calls (:class:`ValidationPool`): the
+        Worker processes of the caller's (:class:`ValidationPool`): the
         chunks go to its workers, whose number replaces ``workers``; the same
-        results as without it, bit for bit. Without it, ``workers > 1`` forks a
-        fresh pool for this call, which ends with it.
+        results as without it, bit for bit. Without it, ``workers > 1`` runs
+        on the default pool of that many workers, kept across calls: forked at
+        its first use, and forked again before any call for which this
+        process's code is not what the workers were forked with (a function,
+        class attribute or constant of a physzeros, numpy, scipy or mujoco
+        module rebound or patched, a module imported since, a module's array
+        written into, the environment changed: :func:`_code_state`), so that
+        the workers never run other code than this process would. Its
+        workers end after :data:`DEFAULT_POOL_IDLE` s without a call, at
+        :func:`close_default_pools` and with this process. A fresh pool for
+        one call: ``with ValidationPool(workers=n) as p: validate_many(..., pool=p)``.
 
     Returns
     -------
@@ -1026,12 +1112,12 @@ def validate_many(
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    # two chunks per worker: a slow chunk (another process on the core) holds back less
-    bounds = np.linspace(0, len(mjmodels), min(2 * workers, len(mjmodels)) + 1).round().astype(int)
+    # chunks per worker: a slow chunk (another process on the core) holds back less
+    bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
     chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
     with contextlib.ExitStack() as stack:
-        if pool is None:  # a pool for this call alone
-            pool = stack.enter_context(ValidationPool(workers=workers))
+        if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
+            pool = stack.enter_context(_DEFAULT.lease(workers))
         executor = pool._executor()
         futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
@@ -1054,8 +1140,9 @@ class ValidationPool:
 
     The workers are forked from this process as it is at the pool's first use:
     a module changed after that (a test's monkeypatch) is not seen in them.
-    Patch before the first use, or use a fresh pool (or ``workers=1``) for code
-    that patches. Each worker exits as soon as this process dies, however it
+    Patch before the first use, or use a fresh pool (or ``workers=1``, or
+    ``validate_many``'s default pool, which forks again when the code
+    changed) for code that patches. Each worker exits as soon as this process dies, however it
     dies (:func:`physzeros.cores.watch_parent`); none is left behind. A call
     during which a worker dies fails (``BrokenProcessPool``); the next call
     forks new workers.
@@ -1075,8 +1162,11 @@ class ValidationPool:
     def __init__(self, workers: int = 0):
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 0:
             raise InputError(f"workers = {workers!r} is out of range: it must be an integer >= 0 (0: every CPU)")
+        import threading
+
         self.workers = int(workers) or (os.cpu_count() or 1)
         self._pool: Any = None
+        self._lock = threading.Lock()  # one thread forks, checks or ends the workers at a time
 
     def __enter__(self) -> "ValidationPool":
         return self
@@ -1086,9 +1176,10 @@ class ValidationPool:
 
     def close(self) -> None:
         """End the workers (a later use forks new ones)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        with self._lock:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
 
     @property
     def pids(self) -> tuple[int, ...]:
@@ -1097,7 +1188,12 @@ class ValidationPool:
 
     def _executor(self):
         """The process pool, forked at the first call, and again after a worker died (a broken pool)."""
-        if self._pool is not None and getattr(self._pool, "_broken", False):
+        with self._lock:
+            return self._executor_locked()
+
+    def _executor_locked(self):
+        if self._pool is not None and (getattr(self._pool, "_broken", False) or not all(
+                p.is_alive() for p in (self._pool._processes or {}).values())):
             self._pool.shutdown(wait=True, cancel_futures=True)  # a worker was killed: its pool takes no more work
             self._pool = None
         if self._pool is None:
@@ -1108,6 +1204,163 @@ class ValidationPool:
         return self._pool
 
 
+#: Modules whose namespaces (and classes) a default pool's workers must share with this process, besides
+#: every ``physzeros`` module (see :func:`_code_state`).
+_WATCHED_MODULES = ("numpy", "numpy.linalg", "scipy", "scipy.linalg", "mujoco", "mujoco.batch", "mujoco.rollout",
+                    "threadpoolctl")
+#: Seconds a default pool's workers wait idle for the next call before they end.
+DEFAULT_POOL_IDLE = 30.0
+
+
+def _code_state() -> tuple[tuple, list]:
+    """What a forked worker must share with this process to run its code: ``(values, objects)``.
+
+    ``values`` (compared by ``==``): the process id, the environment,
+    numpy's error state, the names of the watched modules (every
+    ``physzeros`` module, and :data:`_WATCHED_MODULES`), each module's
+    names, each of its classes' attribute names, and the bytes of its small
+    arrays. ``objects`` (compared by identity, and held, so that no id is
+    reused): every module, every value bound in it, every attribute of its
+    classes, each function's code and defaults, and the items of its dicts
+    and lists. Rebinding any of them (an assignment, ``monkeypatch``, a
+    reload), importing another watched module, or writing into a module's
+    small array changes the state (a module's ``__warningregistry__``, which
+    warnings it issued, does not); what it does not see is an object
+    mutated in place deeper than that (a frozen dataclass forced with
+    ``object.__setattr__``, a dict inside a dict).
+    """
+    import sys
+    import types
+
+    values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
+    objects: list = []
+    for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
+                            and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
+        # (a module's __warningregistry__ is which warnings it issued, not code)
+        items = sorted(((k, v) for k, v in vars(mod).items() if k != "__warningregistry__"), key=lambda kv: kv[0])
+        values.append((name, tuple(k for k, _ in items)))
+        objects.append(mod)
+        for _, v in items:
+            objects.append(v)
+            if isinstance(v, type) and getattr(v, "__module__", None) == name:
+                attrs = [(a, x) for a, x in vars(v).items() if a != "__slotnames__"]  # (pickle's cache)
+                values.append(tuple(a for a, _ in attrs))
+                objects.extend(x for _, x in attrs)
+            elif isinstance(v, types.FunctionType):
+                objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
+            elif isinstance(v, dict) and len(v) <= 1000:
+                entries = list(v.items())
+                values.append(len(entries))
+                objects.extend(x for entry in entries for x in entry)
+            elif isinstance(v, list) and len(v) <= 1000:
+                values.append(len(v))
+                objects.extend(v)
+            elif isinstance(v, np.ndarray) and v.size <= 10_000:
+                values.append(v.tobytes())
+    return tuple(values), objects
+
+
+class _DefaultPools:
+    """The kept pool ``validate_many`` uses without ``pool=``: one per worker count, forked at its first use.
+
+    A call leases it (:meth:`lease`) only while :func:`_code_state` is what
+    it was when the pool forked: otherwise (and after a worker died:
+    :meth:`ValidationPool._executor`) a fresh one is forked, so that the
+    workers always run the code this process would run; the old one ends
+    when its last call does. The workers end after :data:`DEFAULT_POOL_IDLE`
+    seconds without a call, at :func:`close_default_pools`, and with this
+    process (:func:`physzeros.cores.watch_parent`).
+    """
+
+    def __init__(self):
+        import threading
+
+        self._lock = threading.Lock()
+        self._held: dict = {}  # workers -> (state values, state objects, ValidationPool)
+        self._leases: dict = {}  # id(pool) -> [pool, calls running on it]
+        self._timer: Any = None
+
+    @contextlib.contextmanager
+    def lease(self, workers: int):
+        values, objects = _code_state()
+        with self._lock:
+            held = self._held.get(workers)
+            if held is not None and not (held[0] == values and len(held[1]) == len(objects)
+                                         and all(a is b for a, b in zip(held[1], objects))):
+                self._retire(held[2])  # forked from other code: never serve it again
+                held = None
+            if held is None:
+                pool = ValidationPool(workers=workers)
+                pool._executor()  # what it prepares before its workers fork (at the first submit) is in the state
+                values, objects = _code_state()
+                held = (values, objects, pool)
+                self._held[workers] = held
+            pool = held[2]
+            self._leases.setdefault(id(pool), [pool, 0])[1] += 1
+            if self._timer is not None:
+                self._timer.cancel()
+                self._timer = None
+        try:
+            yield pool
+        finally:
+            with self._lock:
+                lease = self._leases[id(pool)]
+                lease[1] -= 1
+                if not lease[1]:
+                    del self._leases[id(pool)]
+                    if all(h[2] is not pool for h in self._held.values()):
+                        pool.close()  # retired while this call ran on it
+                if not self._leases and self._held:
+                    self._timer = _threading_timer(DEFAULT_POOL_IDLE, self._idle)
+
+    def _retire(self, pool: "ValidationPool") -> None:
+        """Drop ``pool`` from the held ones; close it now unless a call still runs on it."""
+        self._held = {w: h for w, h in self._held.items() if h[2] is not pool}
+        if id(pool) not in self._leases:
+            pool.close()
+
+    def _idle(self) -> None:
+        with self._lock:
+            if not self._leases:
+                self._close()
+
+    def _close(self) -> None:
+        for _, _, pool in list(self._held.values()):
+            self._retire(pool)
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+
+    def close(self) -> None:
+        with self._lock:
+            self._close()
+
+    @property
+    def pids(self) -> tuple[int, ...]:
+        with self._lock:
+            return tuple(sorted(pid for _, _, pool in self._held.values() for pid in pool.pids))
+
+
+def _threading_timer(seconds: float, fn):
+    """A started daemon ``threading.Timer`` (it never holds the interpreter's exit)."""
+    import threading
+
+    t = threading.Timer(seconds, fn)
+    t.daemon = True
+    t.start()
+    return t
+
+
+_DEFAULT = _DefaultPools()
+
+
+def close_default_pools() -> None:
+    """End the workers of ``validate_many``'s default pool now (a later call forks new ones)."""
+    _DEFAULT.close()
+
+
+#: Chunks ``validate_many`` gives each worker.
+_CHUNKS_PER_WORKER = 2
 #: Records whose lengths differ by at most this factor are simulated in one batch.
 _BATCH_LENGTH_RATIO = 1.25
 
@@ -1119,9 +1372,13 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
     """
     with warnings.catch_warnings(record=True) as caught, one_blas_thread:
         warnings.simplefilter("always")
-        analyses = [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)]
+        # the chunk's models of one layout linearised together (analyze_many: the bits of the loop, its twin)
+        analyses = (analyze_many(mjmodels, names=names) if batch
+                    else [analyze_mjmodel(m, name=n) for m, n in zip(mjmodels, names)])
         dts = [float(timestep) if timestep is not None else float(m.opt.timestep) for m in mjmodels]
-        designs = [design(m, a, dt, input_kind=input_kind, periods=periods) for m, a, dt in zip(mjmodels, analyses, dts)]
+        designs = (design_many(mjmodels, analyses, dts, input_kind=input_kind, periods=periods) if batch
+                   else [design(m, a, dt, input_kind=input_kind, periods=periods)
+                         for m, a, dt in zip(mjmodels, analyses, dts)])
         runs = run_designs(mjmodels, designs, timestep=timestep, nthread=nthread, input_kind=input_kind)
         undamped = [i for i, a in enumerate(analyses) if a.damped is None]
         idents = dict(zip(undamped, identified_many(
