@@ -166,6 +166,56 @@ def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integ
     np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-10)
 
 
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+@pytest.mark.parametrize("kind", ["pulse", "random"])
+def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind):
+    # from a start at the precision floor (the lean free-response start is at ~1e-14 .. 2e-12 of the
+    # frequencies) the Gauss-Newton step is below 1e-13 of them: take_small moves the frequencies and
+    # the residues by it without evaluating the mode responses there; the twin (lean_stop=False)
+    # evaluates it and re-solves the residues. The step is so small that its linearisation is exact
+    # to ~1e-26: the same frequencies and residues to rounding, the predicted residual the evaluated
+    # one to rounding too, and one evaluation of the mode responses instead of two or more
+    if kind == "pulse":
+        omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])
+        dt = 0.03 / omegas.max()
+        n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    else:
+        omegas, u, y, dt = _persistent_record(integrator, kind=kind)
+    y = y * (1 + 1e-15 * np.random.default_rng(1).standard_normal(y.size))  # rounding of a simulator
+    rec = fit._scale(u, y, dt, integrator, None)
+    calls = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(1)
+            return super().columns(w, rigid, **kw)
+
+    crec = Counting(**rec.__dict__)
+    w0 = omegas[1:] * (1 + np.array([4e-14, -3e-14]))
+    got = {}
+    for take in (False, True):
+        calls.clear()
+        got[take] = (crec.fit(w0, True, lean_stop=take, take_small=take), len(calls))
+    (slow, n_slow), (fast, n_fast) = got[False], got[True]
+    assert fast.converged and slow.converged
+    # one evaluation (the start's) where the first step is already at rounding, one more where the
+    # record's rounding moves the minimum beyond 1e-13 (the random input's longer record)
+    assert n_fast <= 2 and n_fast < n_slow, (n_fast, n_slow)
+    assert n_fast == 1 or kind == "random"  # a pulse's first step is at rounding: taken unevaluated
+    assert not np.array_equal(fast.omegas, w0)  # the step was taken, not dropped
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=1e-13)
+    np.testing.assert_allclose(fast.alpha, slow.alpha, rtol=0, atol=1e-12 * np.abs(slow.alpha).max())
+    # the residual as predicted against the residual evaluated at the taken frequencies
+    Phi = rec.columns(fast.omegas, True, derivatives=False)[0]
+    r = rec.ys - Phi @ fit._solve(Phi, rec.ys)[0]
+    assert np.sqrt(fast.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    np.testing.assert_allclose(np.sqrt(fast.rss), np.sqrt(r @ r), rtol=0.1, atol=1e-13 * rec.ynorm)
+    np.testing.assert_allclose(fast.J, slow.J, rtol=0, atol=1e-11 * np.abs(slow.J).max())
+
+
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
 def test_pick_keeps_the_columns_of_its_choice_bit_for_bit(integrator):
     # a pulse record whose rank-6 poles give one candidate more than the order: the columns the pick

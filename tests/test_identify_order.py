@@ -115,11 +115,12 @@ def test_hankel_rank_shortcut_is_the_search_from_one_mode_bit_for_bit(name, kind
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
 def test_small_first_subspace_is_the_full_one_to_rounding(integrator):
     # a persistent input's shortcut tries a subspace of 8 block rows over 8 samples per row first
-    # (the LQ factor's work drops ~10x) and keeps its fit only at the precision floor: the same
-    # minimum of the same functional, so the same model to rounding. Where it finds no rank or no
-    # fit at the floor (a weak direction below the gap in the short window; the five-mode record,
-    # whose rank is beyond 8 rows), and for a pulse (free response), the full one runs: the same bits
-    taken = 0
+    # (the LQ factor's work drops ~10x), a free response (pulse) one of 8 block rows at its exact
+    # rank (no candidate to pick); each keeps its fit only at the precision floor: the same minimum
+    # of the same functional, so the same model to rounding. Where it finds no rank or no fit at the
+    # floor (a weak direction below the gap in the short window; the five-mode record, whose rank is
+    # beyond 8 rows), the full one runs: the same bits
+    taken = {"persistent": 0, "pulse": 0}
     for name in sorted(RECORDS):
         omegas, residues, dt = RECORDS[name]
         for kind in ("pulse", "random", "chirp", "multisine"):
@@ -128,26 +129,34 @@ def test_small_first_subspace_is_the_full_one_to_rounding(integrator):
                 fast = fit._identify(u, y, dt, integrator, None, None, None, None)
                 full = fit._identify(u, y, dt, integrator, None, None, None, None, small=False)
                 rec = fit._scale(u, y, dt, integrator, None)
-                small = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
-                jumped = small.sub.path == "MOESP" and fit._small_jump(rec, True, 100) is not None
+                if kind == "pulse":
+                    jumped = fit._lean_free(rec, True, 100) is not None
+                else:
+                    small = fit._Starts(rec, 0, n_rows=fit._ROWS_SMALL, grow=False, window=fit._WINDOW_SMALL)
+                    jumped = small.sub.path == "MOESP" and fit._small_jump(rec, True, 100) is not None
             assert fast.model.n_modes == full.model.n_modes == omegas.size
             assert fast.structure() == full.structure()
-            if kind == "pulse" or name == "five":
-                assert not jumped or kind == "pulse"
-            if not jumped or kind == "pulse":
+            if name == "five":
+                assert not jumped  # rank 8: beyond the small subspaces' rows
+            if not jumped:
                 np.testing.assert_array_equal(fast.model.omegas, full.model.omegas)
                 np.testing.assert_array_equal(fast.covariance, full.covariance)
                 assert fast.message == full.message
                 continue
-            taken += 1
+            taken["pulse" if kind == "pulse" else "persistent"] += 1
             # both at the precision floor of a noise-free record (fit residual <= 1e-10): rounding
             # of 2 periods, ~1e-13; the truth to 1e-10 as the identifier's own tests ask
             np.testing.assert_allclose(fast.model.omegas, full.model.omegas, rtol=1e-12)
             np.testing.assert_allclose(fast.model.residues, full.model.residues, rtol=0,
                                        atol=1e-11 * np.abs(residues).max())
             np.testing.assert_allclose(fast.model.omegas, omegas, rtol=1e-10)
+            # the standard errors: the same Jacobian to ~1e-13 of itself, and s^2 = rss / dof + the
+            # rounding floor (10 sqrt(N) eps)^2, which dominates at the precision floor; the two rss
+            # are rounding of their own, so the errors agree to the rss's share of s^2, here < 10 %
+            np.testing.assert_allclose(fast.omega_std, full.omega_std, rtol=0.1)
             assert fast.fit_residual <= fit.PRECISION_FLOOR
-    assert taken >= 7, taken  # 8 of the 9 persistent records of the three 3-mode chains (zoh and RK4)
+    # 8 of the 9 persistent records of the three 3-mode chains (zoh and RK4), and all three pulses
+    assert taken["persistent"] >= 7 and taken["pulse"] == 3, taken
 
 
 def test_small_first_subspace_takes_a_persistent_record_the_full_one_is_too_short_for():

@@ -16,16 +16,17 @@ itself.
 
 What runs batched, per group of records with equal factor sizes:
 
-1. the SVD of each record's Hankel factor (the singular values give the rank
-   the order search jumps to);
-2. the poles at the rank the search's start asks for first (two TLS SVDs,
-   two solves, one eigen-decomposition per record, stacked);
+1. the SVD of each record's lean Hankel factor (``fit._ROWS_LEAN`` block
+   rows; the singular values give the rank the lean start takes,
+   :func:`physzeros.identify.fit._lean_free`);
+2. the poles at that rank (two TLS SVDs, two solves, one eigen-decomposition
+   per record, stacked);
 3. the RK4 inversion of the flexible pole angles to frequencies.
 
 Whatever leaves that common path goes the single-record way with nothing
 precomputed, inside the same call: a persistent input (its small subspace
-comes first), a given order, a record without a rank gap (noise) or whose
-subspace must grow, a singular solve. The results equal a loop of
+comes first), a given order, a record without a rank gap (noise) or whose lean start
+misses the precision floor (the full-size subspace then), a singular solve. The results equal a loop of
 :func:`identify` bit for bit (tested), warnings included, in record order.
 
 This module imports nothing that knows MJCF, M, K or MuJoCo.
@@ -124,7 +125,7 @@ def identify_many(
                     warnings.simplefilter("always")
                 try:
                     out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
-                                           first=first)
+                                           lean=first)
                 except IdentificationError as exc:
                     if errors == "raise":
                         raise
@@ -139,8 +140,9 @@ def identify_many(
 
 
 def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
-    """The full-size first ``_Starts`` of each record that takes one first (a free response or a
-    constant force's tail, automatic order), built in stacks; None for the others."""
+    """The lean first ``_Starts`` of each record that takes one first (a free response or a constant
+    force's tail, automatic order: :func:`physzeros.identify.fit._lean_free`), built in stacks; None for
+    the others."""
     firsts: list = [None] * len(recs)
     if n_modes is not None:
         return firsts  # a given order makes no jump: the loop's way
@@ -148,13 +150,15 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
     parts: dict[tuple, list] = {}
     for j, rec in enumerate(recs):
         _, _, n0 = fit._orders(rec, n_modes, max_modes)
-        n_rows = fit._rows(rec, fit._Starts.rows_for(n0))
-        if subspace.tail_plan(rec.us, n_rows=n_rows)[0] == "MOESP":
+        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)))[0] == "MOESP":
             continue  # a persistent input tries its small subspace first
         try:
-            path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, lq=True, window=24)
+            path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=fit._rows(rec, fit._ROWS_LEAN), offset=rec.offset,
+                                             lq=True, window=24)
         except (np.linalg.LinAlgError, IdentificationError):
             continue  # the loop's way raises what it raises
+        if path == "MOESP":
+            continue  # the lean start takes no persistent input (the loop's way returns at once)
         parts.setdefault(R.shape, []).append((j, path, m, r, R))
     subs: dict[int, subspace.Subspace] = {}
     for group in parts.values():
@@ -165,30 +169,19 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
         for (j, path, m, r, _), U, s in zip(group, Us, ss):
             subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s)
     for j, sub in subs.items():
-        firsts[j] = fit._Starts(recs[j], 0, sub=sub)
-    _prefill_poles(recs, firsts, rigid)
+        firsts[j] = fit._Starts(recs[j], 0, grow=False, sub=sub)
+    _prefill_poles(recs, firsts)
     return firsts
 
 
-def _jump_rank(rec, sub: subspace.Subspace, rigid: bool) -> int | None:
-    """The rank whose poles :func:`physzeros.identify.fit._jump` asks for first (its start's first rank);
-    None when the jump would not reach a start from this subspace as it is (no gap, or rows to grow)."""
-    sv = sub.sv
-    q = int(np.count_nonzero(sv > fit._RANK_GAP * sv[0]))
-    if q == sv.size or q == 0 or q > sub.r:
-        return None
-    n = q // 2 + int(rigid)  # a free response: each flexible mode is a pair
-    q0 = 2 * n
-    return q0 if n >= 1 and q0 <= sub.r else None
-
-
-def _prefill_poles(recs: list, firsts: list, rigid: bool) -> None:
-    """Poles and flexible starts at each record's first rank, stacked by (rows, rank), into its ``_Starts``."""
+def _prefill_poles(recs: list, firsts: list) -> None:
+    """Poles and flexible starts at each record's lean rank (:func:`physzeros.identify.fit._lean_rank`),
+    stacked by (rows, rank), into its ``_Starts``."""
     groups: dict[tuple[int, int], list[int]] = {}
     for j, st in enumerate(firsts):
         if st is None:
             continue
-        q = _jump_rank(recs[j], st.sub, rigid)
+        q = fit._lean_rank(st.sub)
         if q is not None:
             groups.setdefault((st.sub.U.shape[0], q), []).append(j)
     flex_todo: list[tuple[int, int, np.ndarray]] = []

@@ -24,7 +24,10 @@ with :math:`H_\omega` the integrator's exact map of one unit mode
    :math:`\omega` only (Kaufman's Jacobian), residues re-solved at every step.
 3. *Order.* A noise-free record goes straight to the order its Hankel
    singular values show (they drop below 1e-9 of the largest after the rank)
-   and stops there when that fit reaches the precision floor. Otherwise orders
+   and stops there when that fit reaches the precision floor; a small Hankel
+   matrix is tried first (8 block rows: a free response's flexible modes at
+   their exact rank, a persistent input's over a short window), the full one
+   when that finds no gap or no fit at the floor. Otherwise orders
    grow from one while an F-test says the residual drops by more than noise
    could, with no fixed cap: the search stops at the precision floor, at a
    given noise floor, after two orders that do not beat the best (one at the
@@ -373,7 +376,7 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
 
 def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
-            lean_stop=False):
+            lean_stop=False, take_small=False):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -412,6 +415,15 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
             if rel_step <= _STEP_ROUNDING:
                 converged = True
+                if take_small:
+                    # the step rounding cannot resolve, taken unevaluated: at 1e-13 of the frequencies
+                    # the linearisation is exact to ~1e-26, so the linear parameters move by the
+                    # step's own increments and the residual by J step; Phi and dPhi stay (they
+                    # move by 1e-13 of themselves: nothing that the covariance would see)
+                    w = w + dw
+                    a = a + step[k:]
+                    r = r - J @ step
+                    rss = float(r @ r)
                 break
         for trial in range(8):
             if lean_stop and trial == 1 and rel_step <= _STEP_FLAT:
@@ -657,19 +669,19 @@ def identify(
 
 
 def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True,
-              small=True, *, rec: _Record | None = None, first: _Starts | None = None) -> Identification:
+              small=True, *, rec: _Record | None = None, lean: _Starts | None = None) -> Identification:
     """The stages in turn: scale, subspace start, order search, choice, pruning, checks, uncertainty, diagnosis.
 
     ``jump=False`` is the slow twin of the Hankel-rank shortcut (:func:`_jump`):
     the order search from one mode up, as the identifier did before it.
-    ``small=False`` is the twin of the small first subspace (``_ROWS_SMALL``
-    block rows): the shortcut from the full-size subspace only (the same
-    model to rounding, tested).
+    ``small=False`` is the twin of the small first subspaces (a persistent
+    input's ``_ROWS_SMALL`` block rows, :func:`_small_jump`; a free response's
+    ``_ROWS_LEAN``, :func:`_lean_free`): the shortcut from the full-size
+    subspace only (the same model to rounding, tested).
 
-    ``rec`` (:func:`_scale` of the record) and ``first`` (the full-size
-    ``_Starts(rec, n_modes0)`` this function would build first) come already
-    made from the batched identifier (:mod:`physzeros.identify.batch`);
-    ``first`` is used only where this function would build that same start.
+    ``rec`` (:func:`_scale` of the record) and ``lean`` (the free response's
+    lean ``_Starts`` that :func:`_lean_free` would build) come already made
+    from the batched identifier (:mod:`physzeros.identify.batch`).
     """
     rec = _scale(u, y, dt, integrator, noise_floor) if rec is None else rec
     given = n_modes is not None
@@ -678,16 +690,24 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     # fitted and kept only when its residue is significant (the pruning)
     rigid = True if rigid_body is None else bool(rigid_body)
     search = None
-    if jump and not given and small and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
-        # a persistent input's noise-free record of a small system jumps from a subspace of few
-        # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
-        # no fit at the precision floor, all runs as before (a free response gains nothing here)
-        try:
-            search = _small_jump(rec, rigid, hi)
-        except IdentificationError:  # too short for this start: the full one decides, as before
-            search = None
+    if jump and not given and small:
+        if tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+            # a persistent input's noise-free record of a small system jumps from a subspace of few
+            # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
+            # no fit at the precision floor, all runs as before
+            try:
+                search = _small_jump(rec, rigid, hi)
+            except IdentificationError:  # too short for this start: the full one decides, as before
+                search = None
+        else:
+            # a free response (or a constant force's tail): the lean start, a Hankel matrix of few rows
+            # at its exact rank; when that finds no rank or no fit at the precision floor, all runs as before
+            try:
+                search = _lean_free(rec, rigid, hi, lean)
+            except IdentificationError:
+                search = None
     if search is None:
-        starts = _Starts(rec, n_modes0) if first is None else first
+        starts = _Starts(rec, n_modes0)
         if jump and not given:
             search = _jump(rec, starts, rigid, hi)
         if search is None:
@@ -799,12 +819,13 @@ class _Record:
         """Record length, s."""
         return self.N * self.dt
 
-    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False) -> _Fit:
+    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
+            take_small: bool = False) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
         (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
-            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop,
+            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop, take_small=take_small,
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
@@ -999,6 +1020,50 @@ _WINDOW_SMALL = 8
 #: (none) and Gauss-Newton evaluations (2.0 random, 2.8 chirp, 2.4 multisine) on the benchmark's chains.
 _COLUMNS_SMALL = 120
 
+
+#: Block rows of the lean start of a free response (:func:`_lean_free`): ranks up to 6 (three flexible
+#: modes), enough for the chains of the paper; a larger rank, or no gap, uses the full rows.
+_ROWS_LEAN = 8
+
+
+def _lean_rank(sub: Subspace) -> int | None:
+    """The rank :func:`_lean_free` takes its start at: the flexible modes' pairs below ``_RANK_GAP``, when
+    there is such a gap inside the rows (None where there is none, or the rank is odd: no free response)."""
+    q = int(np.count_nonzero(sub.sv > _RANK_GAP * sub.sv[0]))
+    return None if (q == 0 or q % 2 or q >= sub.r) else q
+
+
+def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None) -> _Search | None:
+    """The shortcut for a free response's noise-free record: a Hankel matrix of ``_ROWS_LEAN`` block rows,
+    its poles at the rank of its singular values' gap (``_RANK_GAP``), refined with ``lean_stop``; None
+    where there is no gap below the rows, the rank's poles are not its flexible modes, or the fit misses
+    the precision floor (then the full subspace decides, as before).
+
+    The free-response subspace holds the flexible modes alone (the rigid-body polynomial is projected
+    out): rank ``2 k`` for ``k`` flexible modes, so their starts come at that rank with no candidate to
+    pick. ``starts``: that subspace already built (the batched identifier's). The twin is the full-size
+    start (``small=False`` in :func:`_identify`): the same minimum of the same functional, so the same
+    model to rounding (tested).
+    """
+    if starts is None:
+        starts = _Starts(rec, 0, n_rows=_ROWS_LEAN, grow=False)
+    sub = starts.sub
+    if sub.path == "MOESP":
+        return None
+    q = _lean_rank(sub)
+    if q is None:
+        return None  # no gap inside the rows (noise, or more modes than they hold)
+    w0 = starts.flexible(q)
+    n = w0.size + int(rigid)
+    if w0.size != q // 2 or not 1 <= n <= hi or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
+        return None
+    fit = rec.fit(w0, rigid, lean_stop=True, take_small=True)
+    rel = np.sqrt(fit.rss) / rec.ynorm
+    if not rel <= PRECISION_FLOOR:
+        return None
+    nr = int(rigid)
+    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
+    return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
 
 def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
