@@ -168,13 +168,15 @@ def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integ
 
 @pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
 @pytest.mark.parametrize("kind", ["pulse", "random"])
-def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind):
-    # from a start at the precision floor (the lean free-response start is at ~1e-14 .. 2e-12 of the
-    # frequencies) the Gauss-Newton step is below 1e-13 of them: take_small moves the frequencies and
-    # the residues by it without evaluating the mode responses there; the twin (lean_stop=False)
-    # evaluates it and re-solves the residues. The step is so small that its linearisation is exact
-    # to ~1e-26: the same frequencies and residues to rounding, the predicted residual the evaluated
-    # one to rounding too, and one evaluation of the mode responses instead of two or more
+@pytest.mark.parametrize("off", [4e-14, 3e-10])
+def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
+    # from a start near the minimum (the lean free-response start is at ~1e-15 .. 2e-12 of the
+    # frequencies, a persistent input's small start mostly at 1e-12 .. 1e-9) the Gauss-Newton step is
+    # below _STEP_TAKE (1e-9) of them: take_small moves the frequencies and the residues by it without
+    # evaluating the mode responses there; the twin (lean_stop=False) evaluates it, re-solves the
+    # residues and goes on until its own stop. The step's second-order term is ~(omega T)^2 off^2, at
+    # most ~1e-15 here: the same frequencies and residues to rounding, the predicted residual the
+    # evaluated one to rounding too, and one evaluation of the mode responses instead of two or more
     if kind == "pulse":
         omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])
         dt = 0.03 / omegas.max()
@@ -194,26 +196,39 @@ def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind):
             return super().columns(w, rigid, **kw)
 
     crec = Counting(**rec.__dict__)
-    w0 = omegas[1:] * (1 + np.array([4e-14, -3e-14]))
+    w0 = omegas[1:] * (1 + off * np.array([1.0, -0.75]))
     got = {}
     for take in (False, True):
         calls.clear()
         got[take] = (crec.fit(w0, True, lean_stop=take, take_small=take), len(calls))
     (slow, n_slow), (fast, n_fast) = got[False], got[True]
     assert fast.converged and slow.converged
-    # one evaluation (the start's) where the first step is already at rounding, one more where the
-    # record's rounding moves the minimum beyond 1e-13 (the random input's longer record)
-    assert n_fast <= 2 and n_fast < n_slow, (n_fast, n_slow)
-    assert n_fast == 1 or kind == "random"  # a pulse's first step is at rounding: taken unevaluated
-    assert not np.array_equal(fast.omegas, w0)  # the step was taken, not dropped
-    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=1e-13)
+    assert n_fast == 1 < n_slow, (n_fast, n_slow)  # the start's evaluation only: the step was taken unevaluated
+    assert not np.array_equal(fast.omegas, w0)  # taken, not dropped
+    # the twin's own stop leaves ~1e-14 of the frequencies (its last evaluated step)
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=3e-14)
     np.testing.assert_allclose(fast.alpha, slow.alpha, rtol=0, atol=1e-12 * np.abs(slow.alpha).max())
     # the residual as predicted against the residual evaluated at the taken frequencies
     Phi = rec.columns(fast.omegas, True, derivatives=False)[0]
     r = rec.ys - Phi @ fit._solve(Phi, rec.ys)[0]
     assert np.sqrt(fast.rss) / rec.ynorm <= fit.PRECISION_FLOOR
     np.testing.assert_allclose(np.sqrt(fast.rss), np.sqrt(r @ r), rtol=0.1, atol=1e-13 * rec.ynorm)
-    np.testing.assert_allclose(fast.J, slow.J, rtol=0, atol=1e-11 * np.abs(slow.J).max())
+    # the Jacobian of the start: the step moves each column by ~(omega T) off of its size (the derivative
+    # columns ~t h change fastest; omega T ~ 25 here), plus the twin's own steps at rounding (~1e-13 of
+    # the frequencies, times omega T)
+    size = np.abs(slow.J).max(axis=0)
+    assert np.all(np.abs(fast.J - slow.J) <= (100 * off + 1e-11) * size)
+
+
+def test_take_small_leaves_a_larger_step_to_the_evaluated_iteration():
+    # a start 1e-7 off: its step is beyond _STEP_TAKE, so it is evaluated as the twin evaluates it
+    # (the line search), and only the next, at rounding, is taken unevaluated
+    omegas, u, y, dt = _persistent_record("RK4", kind="random")
+    rec = fit._scale(u, y, dt, "RK4", None)
+    w0 = omegas[1:] * (1 + 1e-7 * np.array([1.0, -0.75]))
+    fast, slow = rec.fit(w0, True, lean_stop=True, take_small=True), rec.fit(w0, True)
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=3e-14)
+    np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-12)
 
 
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
@@ -327,3 +342,37 @@ def test_free_response_hankel_rows_are_the_stacked_slices():
             P = subspace._polynomial_basis(ncol)
             assert path == "free response"
             assert R.tobytes() == subspace.r_factor((H - (H @ P) @ P.T).T).tobytes()
+
+
+def test_covariance_r_factor_is_numpys_qr_bit_for_bit():
+    # the covariance's R from numpy's gufunc and numpy.triu's mask, without numpy.linalg.qr's wrapper:
+    # the same bits for C- and Fortran-ordered, tall and square arrays (the fit's J is Fortran-ordered)
+    rng = np.random.default_rng(12)
+    for shape in ((88, 5), (489, 5), (2694, 7), (6, 6), (40, 3)):
+        A = rng.standard_normal(shape)
+        for a in (A, np.asfortranarray(A)):
+            ref = np.linalg.qr(a, mode="r")
+            got = fit._r_of(a.copy(order="K"))
+            assert _same(got, ref) and got.dtype == ref.dtype
+    assert _same(fit._eye(5), np.eye(5)) and not fit._eye(5).flags.writeable
+
+
+@pytest.mark.parametrize("descending", [False, True])
+def test_fit_returns_the_sorted_jacobian_of_its_frequencies(descending):
+    # the fit sorts its frequencies (and the residues and Jacobian columns with them) only when they
+    # are out of order; either way J is the columns at the returned frequencies times the returned
+    # residues, bit for bit and in the same memory order, as the sort of an ordered fit gave
+    omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+    y = y * (1 + 1e-6 * np.random.default_rng(2).standard_normal(n))  # off the floor: steps evaluated
+    rec = fit._scale(u, y, dt, "RK4", None)
+    w0 = omegas[1:] * (1 + np.array([2e-4, -3e-4]))
+    got = rec.fit(w0[::-1] if descending else w0, True)
+    assert np.all(np.diff(got.omegas) > 0)
+    Phi, dPhi = rec.columns(got.omegas, True)
+    J = np.column_stack([dPhi * got.alpha[1:3], Phi])
+    assert _same(got.J, J)

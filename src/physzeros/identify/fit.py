@@ -390,6 +390,12 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     halving a rejected full step below ``_STEP_FLAT`` of the frequencies (the
     functional is flat there to rounding). Without it (the twin) such steps
     are evaluated and halved, which moves the frequencies by rounding only.
+    ``take_small`` (with ``lean_stop``): a step of at most ``_STEP_TAKE`` of
+    every frequency is taken, not dropped, without evaluating it: the
+    frequencies and the linear parameters move by the step, the residual by
+    its linearisation, and the fit stops there (the next step would be at
+    rounding). The twin (``lean_stop=False``) evaluates it and re-solves the
+    linear parameters: the same fit to rounding (tested).
     """
     if columns is None:
         def columns(wv):
@@ -413,13 +419,14 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         accepted = False
         if lean_stop:
             rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
-            if rel_step <= _STEP_ROUNDING:
+            if rel_step <= (_STEP_TAKE if take_small else _STEP_ROUNDING):
                 converged = True
                 if take_small:
-                    # the step rounding cannot resolve, taken unevaluated: at 1e-13 of the frequencies
-                    # the linearisation is exact to ~1e-26, so the linear parameters move by the
-                    # step's own increments and the residual by J step; Phi and dPhi stay (they
-                    # move by 1e-13 of themselves: nothing that the covariance would see)
+                    # a step this small taken unevaluated: its linearisation is exact to second order
+                    # (~(omega T)^2 rel_step^2, below 1e-14 of the record at _STEP_TAKE), so the
+                    # linear parameters move by the step's own increments and the residual by J
+                    # step; Phi and dPhi stay (they move by rel_step of themselves, nothing that
+                    # the covariance would see)
                     w = w + dw
                     a = a + step[k:]
                     r = r - J @ step
@@ -455,15 +462,23 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             break
     J = np.column_stack([dPhi * a[nr : nr + k], Phi])
     order = np.argsort(w)
-    w = w[order]
-    a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
-    J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
+    if k > 1 and not (order[1:] > order[:-1]).all():  # not in order yet: sort (else the same arrays, unsorted)
+        w = w[order]
+        a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
+        J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
 
 
 #: A Gauss-Newton step below this fraction of every frequency is not evaluated with ``lean_stop``
 #: (the precision of the minimum itself; the twin's test for a step too small to go on).
 _STEP_ROUNDING = 1e-13
+#: With ``take_small`` too, a Gauss-Newton step below this fraction of every frequency is taken without
+#: evaluating it: its second-order term, ~(omega T)^2 times its square (omega T <= ~60 over two periods of
+#: the slowest of modes up to 5x apart), is ~1e-15 of the record, rounding. The lean starts are within it
+#: (a free response's at 1e-15 .. 2e-12, a persistent input's small subspace mostly at 1e-12 .. 1e-9):
+#: Gauss-Newton evaluations per record on scripts/bench_identify.py's chains, pulse 1.11 -> 1.00, random
+#: 2.02 -> 1.32, chirp 2.77 -> 2.23, multisine 2.41 -> 1.91 (against _STEP_ROUNDING's).
+_STEP_TAKE = 1e-9
 #: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
 _STEP_FLAT = 1e-11
 
@@ -476,11 +491,10 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
-    sc = np.linalg.norm(J, axis=0)
-    sc[sc == 0] = 1.0
-    R = cast(np.ndarray, np.linalg.qr(J / sc, mode="r"))  # the reduced mode's R (the same geqrf and triu), no Q
+    sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
+    R = _r_of(J / sc)
     try:
-        Ri = _linalg_solve(R, np.eye(p))
+        Ri = _linalg_solve(R, _eye(p))
     except np.linalg.LinAlgError:
         Ri = np.linalg.pinv(R)
     cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
@@ -489,6 +503,45 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
         # correlated over the whole record, so it counts as ~1 sample, not N
         cov = cov * n
     return cov, s2
+
+
+def _r_of(A: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.qr(A, mode="r")`` of a float (m, n) array that may be overwritten (a temporary): numpy's
+    own gufunc (geqrf on A's values) and upper triangle, without its wrapper's checks and copy; the same
+    bits (tested). Without the gufunc, numpy itself."""
+    if not _QR_GUFUNC or A.dtype != np.float64 or A.ndim != 2:
+        return cast(np.ndarray, np.linalg.qr(A, mode="r"))
+    m, n = A.shape
+    mn = min(m, n)
+    with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+        try:
+            _gufuncs.qr_r_raw(A, signature="d->d")
+        except FloatingPointError:
+            raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization") from None
+    mask = _TRIU.get((mn, n))
+    if mask is None:
+        mask = _TRIU[(mn, n)] = np.tri(mn, n, k=-1, dtype=bool)  # numpy.triu's mask: where it puts zeros
+        mask.flags.writeable = False
+    return np.where(mask, np.zeros(1, A.dtype), A[:mn, :])
+
+
+def _eye(p: int) -> np.ndarray:
+    """``numpy.eye(p)``, read-only, made once per size (the covariance's right-hand side)."""
+    e = _EYES.get(p)
+    if e is None:
+        e = _EYES[p] = np.eye(p)
+        e.flags.writeable = False
+    return e
+
+
+try:  # numpy's LAPACK gufuncs, which numpy.linalg.qr calls
+    from numpy.linalg import _umath_linalg as _gufuncs
+
+    _QR_GUFUNC = hasattr(_gufuncs, "qr_r_raw")
+except ImportError:  # pragma: no cover - depends on the numpy build
+    _QR_GUFUNC = False
+_TRIU: dict[tuple[int, int], np.ndarray] = {}
+_EYES: dict[int, np.ndarray] = {}
 
 
 # ------------------------------------------------------------- validation
@@ -1035,7 +1088,7 @@ def _lean_rank(sub: Subspace) -> int | None:
 
 def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None) -> _Search | None:
     """The shortcut for a free response's noise-free record: a Hankel matrix of ``_ROWS_LEAN`` block rows,
-    its poles at the rank of its singular values' gap (``_RANK_GAP``), refined with ``lean_stop``; None
+    its poles at the rank of its singular values' gap (``_RANK_GAP``), refined with ``lean_stop`` and ``take_small``; None
     where there is no gap below the rows, the rank's poles are not its flexible modes, or the fit misses
     the precision floor (then the full subspace decides, as before).
 
@@ -1068,13 +1121,14 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
-    then ``_RANK_GAP``, refined with ``lean_stop``; None where no fit reaches the precision floor."""
+    then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
+    precision floor."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL)
-    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None))
+    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
-          gaps: tuple = (None,)) -> _Search | None:
+          gaps: tuple = (None,), take_small: bool = False) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1097,13 +1151,14 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small)
         if search is not None:
             return search
     return None
 
 
-def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool) -> _Search | None:
+def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
+             take_small: bool = False) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1121,7 +1176,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     w0 = _start(rec, starts, n, rigid)
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
