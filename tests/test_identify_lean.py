@@ -376,3 +376,35 @@ def test_fit_returns_the_sorted_jacobian_of_its_frequencies(descending):
     Phi, dPhi = rec.columns(got.omegas, True)
     J = np.column_stack([dPhi * got.alpha[1:3], Phi])
     assert _same(got.J, J)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_lean_start_least_squares_poles_are_the_total_least_squares_ones_to_rounding(integrator):
+    # the lean free-response start solves its shift-invariance equations by least squares (normal
+    # equations of the observability rows, condition ~1e2 squared) instead of TLS: on a noise-free
+    # record at its exact rank both are exact but for rounding, so the poles agree to ~1e-13 of
+    # their angles (the start the Gauss-Newton step then refines)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(21)
+    for _ in range(12):
+        w = np.sort(rng.uniform(0.5, 5.0, 2))
+        omegas, residues = np.array([0.0, *w]), np.array([1.0, *rng.uniform(0.2, 1.0, 2) * rng.choice([-1, 1], 2)])
+        dt = rng.uniform(0.01, 0.3) / w[-1]
+        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+        rec = fit._scale(u, y, dt, integrator, None)
+        lean = fit._Starts(rec, 0, n_rows=fit._ROWS_LEAN, grow=False, ls=True)
+        q = fit._lean_rank(lean.sub)
+        assert q == 4
+        twin = subspace.Subspace.from_svd(rec.N, lean.sub.path, lean.sub.m, lean.sub.r, lean.sub.U, lean.sub.sv)
+        (th_ls, mag_ls), (th_tls, mag_tls) = lean.sub.poles(q), twin.poles(q)
+        order_ls, order_tls = np.argsort(th_ls), np.argsort(th_tls)
+        np.testing.assert_allclose(th_ls[order_ls], th_tls[order_tls], rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(mag_ls[order_ls], mag_tls[order_tls], rtol=0, atol=1e-11)
+    # a singular normal matrix (a zero column) takes the TLS instead
+    A = np.column_stack([np.ones(6), np.zeros(6)])
+    B = np.column_stack([2 * np.ones(6), np.zeros(6)])
+    assert _same(subspace.ls_shift(A, B), subspace.tls(A, B))

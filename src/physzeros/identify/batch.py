@@ -167,7 +167,7 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
         except np.linalg.LinAlgError:  # pragma: no cover - SVD failure on finite data is rare
             continue
         for (j, path, m, r, _), U, s in zip(group, Us, ss):
-            subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s)
+            subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s, ls=True)
     for j, sub in subs.items():
         firsts[j] = fit._Starts(recs[j], 0, grow=False, sub=sub)
     _prefill_poles(recs, firsts)
@@ -198,26 +198,23 @@ def _prefill_poles(recs: list, firsts: list) -> None:
         firsts[j].flex[q] = w
 
 
-def _tls_many(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
-    """:func:`physzeros.identify.subspace.tls` of a stack of problems (None when a solve is singular)."""
-    q = A.shape[2]
-    _, _, Vh = np.linalg.svd(np.concatenate([A, B], axis=2))
-    V = np.swapaxes(Vh, 1, 2)
-    V12, V22 = V[:, :q, q:], V[:, q:, q:]
+def _ls_many(As: list, Bs: list) -> np.ndarray | None:
+    """:func:`physzeros.identify.subspace.ls_shift` of many problems: each product as the single-record
+    way forms it (2-D matmuls, one per matrix), the normal equations solved in one stack (None when one is
+    singular: then each record computes its own, with the fallback)."""
     try:
-        return -np.swapaxes(np.linalg.solve(np.swapaxes(V22, 1, 2), np.swapaxes(V12, 1, 2)), 1, 2)
+        return np.linalg.solve(np.stack([A.T @ A for A in As]), np.stack([A.T @ B for A, B in zip(As, Bs)]))
     except np.linalg.LinAlgError:
         return None
 
 
 def _poles_many(subs: list, q: int) -> list:
-    """``sub.poles(q)`` of subspaces with one row count, stacked; an entry is None where one solve of
-    that stack is singular (then the record computes its own, with the fallbacks)."""
+    """``sub.poles(q)`` of least-squares subspaces with one row count, stacked; an entry is None where one solve
+    of that stack is singular (then the record computes its own, with the fallbacks)."""
     r = subs[0].r
-    G = np.stack([s.U[:, :q] for s in subs])
-    Ge, Go = G[:, : r + 1], G[:, r + 1 :]
-    Pm = _tls_many(Ge[:, :-1], Ge[:, 1:])
-    P1 = _tls_many(Ge, Go)
+    Gs = [s.U[:, :q] for s in subs]
+    Pm = _ls_many([G[:r] for G in Gs], [G[1 : r + 1] for G in Gs])
+    P1 = _ls_many([G[: r + 1] for G in Gs], [G[r + 1 :] for G in Gs])
     if Pm is None or P1 is None:
         return [None] * len(subs)
     mus, Vs = np.linalg.eig(np.swapaxes(Pm, 1, 2))  # the stack's gufunc: complex results for every matrix
@@ -225,16 +222,7 @@ def _poles_many(subs: list, q: int) -> list:
     for s, mu, V, p1 in zip(subs, mus, Vs, P1):
         if np.all(mu.imag == 0.0):
             mu, V = mu.real, V.real  # as numpy.linalg.eig returns a matrix with real eigenvalues alone
-        try:
-            rough = np.diag(np.linalg.solve(V, p1.T @ V))
-        except np.linalg.LinAlgError:
-            rough = np.linalg.eigvals(p1.T)
-        m = s.m
-        ang_m = np.angle(mu)
-        ang_1 = np.angle(rough)
-        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
-        theta = (ang_m + 2 * np.pi * lbranch) / m
-        out.append((theta, np.abs(mu) ** (1.0 / m)))
+        out.append(subspace._angles(mu, V, p1, s.m))
     return out
 
 

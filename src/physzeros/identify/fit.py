@@ -600,7 +600,9 @@ def _noise_hint(y: np.ndarray) -> float:
     noise it has variance :math:`\binom{8}{4}\sigma^2 = 70\sigma^2`. An upper bound
     for noise-free data; used only to steer the order search, never for error bars.
     """
-    d4 = np.diff(y, 4)
+    d4 = y
+    for _ in range(4):  # numpy.diff(y, 4): four first differences, the same subtractions
+        d4 = d4[1:] - d4[:-1]
     return float(1.4826 * _median(np.abs(d4 - _median(d4))) / np.sqrt(70.0))
 
 
@@ -924,8 +926,8 @@ class _Record:
 
 def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not)."""
-    uscale = float(np.max(np.abs(u)))
-    yscale = float(np.sqrt(np.mean(y * y)))
+    uscale = float(np.abs(u).max())
+    yscale = float(np.sqrt(np.add.reduce(y * y) / y.size))  # numpy.mean's sum and division
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
     kind = canonical_integrator(integrator)
@@ -938,7 +940,7 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         integrator=integrator,
         uscale=uscale,
         yscale=yscale,
-        ynorm=float(np.linalg.norm(ys)),
+        ynorm=float(np.sqrt(ys.dot(ys))),  # numpy.linalg.norm's arithmetic for a vector
         sigma_known=sigma_known,
         sigma_hint=sigma_hint,
         rigid_col=rigid_col,
@@ -954,18 +956,19 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     ``noise`` is the noise seen in the data (units of y); the threshold is 5
     of it, 5 of the given noise floor, or 1e-6 of max|y|, whichever is largest.
     """
-    return not abs(y[0]) > max(5 * noise, 1e-6 * np.max(np.abs(y)), 5 * (noise_floor or 0.0))
+    return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
 class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, columns: int | None = None, sub: Subspace | None = None):
-        """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's)."""
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False):
+        """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's);
+        ``ls``: its poles by least squares (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
@@ -1018,11 +1021,11 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1099,7 +1102,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     model to rounding (tested).
     """
     if starts is None:
-        starts = _Starts(rec, 0, n_rows=_ROWS_LEAN, grow=False)
+        starts = _Starts(rec, 0, n_rows=_ROWS_LEAN, grow=False, ls=True)
     sub = starts.sub
     if sub.path == "MOESP":
         return None
@@ -1117,6 +1120,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     nr = int(rigid)
     trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
+
 
 def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over

@@ -25,7 +25,7 @@ from scipy.linalg import lapack
 
 from physzeros.errors import IdentificationError
 
-__all__ = ["Subspace", "r_factor", "tail_plan", "tls"]
+__all__ = ["Subspace", "ls_shift", "r_factor", "tail_plan", "tls"]
 
 try:  # numpy's own LAPACK gufuncs, which numpy.linalg's svd, solve and eig call
     from numpy.linalg import _umath_linalg as _gufuncs
@@ -86,7 +86,7 @@ class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
     def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
-                 window: int = 24, columns: int | None = None):
+                 window: int = 24, columns: int | None = None, ls: bool = False):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
 
         With a persistent input the output rows span at most ``window`` samples
@@ -106,13 +106,19 @@ class Subspace:
         holds column by column, so a noise-free record's subspace is the same
         from any columns whose states and inputs keep full rank; the work
         falls with the columns.
+
+        ``ls``: the shift-invariance equations of the poles solved by least squares
+        (:func:`ls_shift`, the normal equations) instead of total least squares
+        (:func:`tls`): the same poles to rounding on a noise-free record at its exact
+        rank, at a third of the work (the lean start's; the TLS is the twin).
         """
         path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns)
         Us, s, _ = _svd(R.T)
-        self._set(y.size, path, m, r, Us, s)
+        self._set(y.size, path, m, r, Us, s, ls)
 
-    def _set(self, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> None:
+    def _set(self, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray, ls: bool = False) -> None:
         self.N = N
+        self.ls = ls
         self.path = path
         self.m = m
         self.r = r
@@ -121,11 +127,11 @@ class Subspace:
         self._poles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     @classmethod
-    def from_svd(cls, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray) -> "Subspace":
+    def from_svd(cls, N: int, path: str, m: int, r: int, Us: np.ndarray, s: np.ndarray, ls: bool = False) -> "Subspace":
         """The subspace of a record of ``N`` samples from its factor's SVD: :func:`_factor`'s ``(path, m, r)``
         and ``numpy.linalg.svd(R.T)``'s ``(U, s)`` (the batched identifier stacks those SVDs)."""
         self = cls.__new__(cls)
-        self._set(N, path, m, r, Us, s)
+        self._set(N, path, m, r, Us, s, ls)
         return self
 
     def poles(self, q: int) -> tuple[np.ndarray, np.ndarray]:
@@ -138,19 +144,25 @@ class Subspace:
         r, m = self.r, self.m
         G = self.U[:, :q]
         Ge, Go = G[: r + 1], G[r + 1 :]
-        Pm = tls(Ge[:-1], Ge[1:])
-        P1 = tls(Ge, Go)
+        shift = ls_shift if self.ls else tls
+        Pm = shift(Ge[:-1], Ge[1:])
+        P1 = shift(Ge, Go)
         mu, V = _eig(Pm.T)  # Ge[1:] = Ge[:-1] Pm: right-multiplication, transpose
-        # rough unaliased poles in the same eigenbasis
-        try:
-            rough = np.diag(_solve(V, P1.T @ V))
-        except np.linalg.LinAlgError:
-            rough = np.linalg.eigvals(P1.T)
-        ang_m = np.angle(mu)
-        ang_1 = np.angle(rough)
-        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
-        theta = (ang_m + 2 * np.pi * lbranch) / m
-        return theta, np.abs(mu) ** (1.0 / m)
+        return _angles(mu, V, P1, m)
+
+
+def _angles(mu: np.ndarray, V: np.ndarray, P1: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unaliased pole angles per sample and |pole| from the m-step poles ``mu`` (eigenvectors ``V``) and the
+    one-step shift ``P1``: its rough poles in the same eigenbasis choose each angle's branch."""
+    try:
+        rough = np.diag(_solve(V, P1.T @ V))
+    except np.linalg.LinAlgError:
+        rough = np.linalg.eigvals(P1.T)
+    ang_m = np.angle(mu)
+    ang_1 = np.angle(rough)
+    lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
+    theta = (ang_m + 2 * np.pi * lbranch) / m
+    return theta, np.abs(mu) ** (1.0 / m)
 
 
 
@@ -168,9 +180,11 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         # rows z[i m :][:ncol] (i = 0 .. r), then the same one sample later: one C-ordered copy
         # of two strided views (the values and memory order of stacking the slices)
         H = np.empty((2 * (r + 1), ncol))
-        step = z.strides[0]
-        H[: r + 1] = np.lib.stride_tricks.as_strided(z, (r + 1, ncol), (m * step, step), writeable=False)
-        H[r + 1 :] = np.lib.stride_tricks.as_strided(z[1:], (r + 1, ncol), (m * step, step), writeable=False)
+        z = np.ascontiguousarray(z)
+        step = z.itemsize
+        # strided views on z's own memory (numpy.lib.stride_tricks.as_strided's view, without its wrapper)
+        H[: r + 1] = np.ndarray((r + 1, ncol), z.dtype, z, 0, (m * step, step))
+        H[r + 1 :] = np.ndarray((r + 1, ncol), z.dtype, z, step, (m * step, step))
         # remove 1, j, j^2 along the columns: the fixed forced response of a constant
         # force and the rigid-body mode's polynomial, which would otherwise dominate
         # the subspace; the flexible modes' states keep full rank
@@ -267,7 +281,29 @@ def r_factor(A: np.ndarray) -> np.ndarray:
     if info != 0:  # pragma: no cover - only for invalid arguments
         raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
     p = A.shape[1]
-    return np.triu(qr[:p, :p])
+    return _triu(qr[:p, :p])
+
+
+def _triu(a: np.ndarray) -> np.ndarray:
+    """``numpy.triu(a)`` of a float 2-D array: numpy's own ``where`` with its mask, the mask made once per shape."""
+    mask = _TRIU.get(a.shape)
+    if mask is None:
+        mask = _TRIU[a.shape] = np.tri(a.shape[0], a.shape[1], k=-1, dtype=bool)
+        mask.flags.writeable = False
+    return np.where(mask, np.zeros(1, a.dtype), a)
+
+
+_TRIU: dict[tuple[int, ...], np.ndarray] = {}
+
+
+def ls_shift(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Least-squares X of A X = B from the normal equations ``(A^T A) X = A^T B`` (A of orthonormal-like
+    columns: the observability subspace's rows, condition ~1-10, so squared ~1e2: no precision lost at
+    the 1e-9 rank gap); :func:`tls` where they are singular."""
+    try:
+        return _solve(A.T @ A, A.T @ B)
+    except np.linalg.LinAlgError:
+        return tls(A, B)
 
 
 def tls(A: np.ndarray, B: np.ndarray) -> np.ndarray:
