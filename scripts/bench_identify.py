@@ -364,15 +364,123 @@ def speed_against_era(recs, repeats: int) -> None:
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
+#: The stages of the per-stage table: (module attribute path, label), timed exclusive of the stages inside them.
+STAGES = (
+    ("identify.fit._validate", "validation of the arguments"),
+    ("identify.fit._scale", "scale, noise hint"),
+    ("identify.fit._subspace", "Hankel subspace (factor, SVD)"),
+    ("identify.subspace.Subspace.poles", "poles (shift equations, eig)"),
+    ("identify.fit.omegas_from_angles", "RK4 angle inversion"),
+    ("identify.fit._pick", "candidate pick"),
+    ("identify.fit._varpro", "Gauss-Newton fit"),
+    ("identify.fit._prune", "pruning + covariance"),
+    ("identify.fit._uncertainty", "uncertainty"),
+    ("identify.fit.identify", "the rest (order choice, checks, result)"),
+)
+
+
+def stage_table(package: str, recs, kinds, repeats: int) -> dict:
+    """Mean wall ms per record of each stage of ``package``'s identify (``physzeros`` or a baseline copy),
+    the fastest of ``repeats`` runs per record, each stage exclusive of the stages it calls."""
+    import importlib
+
+    totals: dict = {}
+    stack: list = []
+    patched = []
+
+    def timed(owner, name, label):
+        f = getattr(owner, name)
+
+        def g(*a, **k):
+            t0 = time.perf_counter()
+            stack.append(0.0)
+            try:
+                return f(*a, **k)
+            finally:
+                dt = time.perf_counter() - t0
+                inner = stack.pop()
+                run[label] = run.get(label, 0.0) + dt - inner
+                if stack:
+                    stack[-1] += dt
+
+        patched.append((owner, name, f))
+        setattr(owner, name, g)
+
+    for path, label in STAGES:
+        *mod, cls_or_fn = path.split(".")
+        owner = importlib.import_module(".".join([package, *mod[:2]]))
+        if len(mod) > 2:  # a class attribute
+            owner = getattr(owner, mod[2])
+        if hasattr(owner, cls_or_fn):
+            timed(owner, cls_or_fn, label)
+    ident = importlib.import_module(f"{package}.identify.fit").identify
+    out: dict = {}
+    try:
+        for kind in kinds:
+            sums: dict = {}
+            for true, u, y, dt, integ, n2, other in recs:
+                uk, yk = other[kind]
+                best: dict | None = None
+                for _ in range(repeats):
+                    run: dict = {}
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        ident(uk, yk, dt, integrator=integ)
+                    if best is None or sum(run.values()) < sum(best.values()):
+                        best = run
+                for k, v in (best or {}).items():
+                    sums[k] = sums.get(k, 0.0) + v
+            out[kind] = {k: 1e3 * v / len(recs) for k, v in sums.items()}
+    finally:
+        for owner, name, f in reversed(patched):
+            setattr(owner, name, f)
+    return out
+
+
+def print_stages(recs, repeats: int, baseline: str | None) -> None:
+    """The per-stage table: this tree's identify against ``baseline``'s (a git revision), pulses and the
+    persistent inputs (random, chirp, multisine together), the two trees one after the other in this process."""
+    import tempfile
+    from pathlib import Path
+
+    from bench_identify_many import baseline_package
+
+    groups = {"pulses": ("pulse",), "persistent inputs": INPUTS[1:]}
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"this tree": "physzeros"}
+        if baseline and baseline_package(baseline, Path(tmp)) is not None:
+            trees = {f"{baseline}": "pz_baseline", **trees}
+        tabs = {name: stage_table(pkg, recs, INPUTS, repeats) for name, pkg in trees.items()}
+    print(f"\nPer stage, mean wall ms per record (fastest of {repeats} per record); load average {os.getloadavg()[0]:.2f}")
+    head = "".join(f" {g + ': ' + t:>30s}" for g in groups for t in trees)
+    print(f"{'stage':40s}{head}")
+    labels = [label for _, label in STAGES]
+    for label in labels + ["total"]:
+        cells = []
+        for g, kinds in groups.items():
+            for t in trees:
+                if label == "total":
+                    v = np.mean([sum(tabs[t][k].values()) for k in kinds])
+                else:
+                    v = np.mean([tabs[t][k].get(label, 0.0) for k in kinds])
+                cells.append(f" {v:30.3f}")
+        print(f"{label:40s}{''.join(cells)}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=44, help="number of chains")
     ap.add_argument("--repeats", type=int, default=5, help="timings per record in the speed table (best taken)")
     ap.add_argument("--speed-only", action="store_true", help="only the speed table against ERA")
+    ap.add_argument("--stages", nargs="?", const="3862afa", default=None, metavar="REV",
+                    help="only the per-stage table, against git revision REV (default 3862afa; '' for none)")
     args = ap.parse_args(argv)
     _quiet()
     recs, source = make_records(args.n)
     print(f"{len(recs)} records from {source}; peers: 20 periods, order given; ours: 2 periods, order found")
+    if args.stages is not None:
+        print_stages(recs, args.repeats, args.stages)
+        return
     speed_against_era(recs, args.repeats)
     if args.speed_only:
         return

@@ -111,27 +111,30 @@ def identify_many(
             continue
         todo.append((i, u, y, dt, integrator, nf))
     first_bad = next((i for i, e in enumerate(out) if e is not None), len(records))  # refused before any stage
-    with one_blas_thread:
+    per: dict[int, list] = {}
+    # without ``caught`` no catch_warnings at all: entering one resets the registry that shows a
+    # repeated warning once, and the loop shows it once; with it, one for the whole batch, each
+    # record's share of the log cut out after it (what a catch per record would hold)
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(one_blas_thread)
         recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
-        per: dict[int, list] = {}
+        log = stack.enter_context(warnings.catch_warnings(record=True)) if caught is not None else None
+        if caught is not None:
+            warnings.simplefilter("always")
         for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
             if errors == "raise" and i > first_bad:
                 raise out[first_bad]
-            # without ``caught`` no catch_warnings at all: entering one resets the registry that
-            # shows a repeated warning once, and the loop shows it once
-            with (warnings.catch_warnings(record=True) if caught is not None else contextlib.nullcontext()) as got:
-                if caught is not None:
-                    warnings.simplefilter("always")
-                try:
-                    out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
-                                           lean=first)
-                except IdentificationError as exc:
-                    if errors == "raise":
-                        raise
-                    out[i] = exc
-            if got:
-                per[i] = list(got)
+            start = len(log) if log is not None else 0
+            try:
+                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
+                                       lean=first)
+            except IdentificationError as exc:
+                if errors == "raise":
+                    raise
+                out[i] = exc
+            if log is not None and len(log) > start:
+                per[i] = log[start:]
     if errors == "raise" and first_bad < len(records):
         raise out[first_bad]
     if caught is not None:

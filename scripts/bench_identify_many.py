@@ -1,0 +1,141 @@
+"""Benchmark identify_many on validate_many's short pulse records (issue 12, goal 1's identification share).
+
+Records: N seeded random 3-mass chains built as ``scripts/bench_validate.py``'s
+``random_chains`` (default 200), each at dt = 0.3 / its omega_max (the
+fewest-steps setting), 2 periods of the slowest mode (about 88 steps); each
+chain's design and MuJoCo simulation run once, as ``validate_many`` runs
+them. Then ``physzeros.identify.identify_many`` identifies all the records in
+one batch, as ``validate.experiment.identified_many`` calls it, timed in CPU
+seconds of this process (``time.process_time``), best and median of
+``--repeat`` rounds.
+
+Baseline: the same call on a git revision of the package (``--baseline``,
+default ``3862afa``, the tree before issue 12's fourth identification pass),
+copied out of git under another package name and imported beside this tree,
+interleaved with it round by round in this one process, so the load falls on
+both alike. The accuracy columns compare each identified model with the
+chain's analysis (MuJoCo's linearisation): the largest relative frequency
+error and the largest residue error over the records, and the structures that
+agree.
+
+Run: ``python scripts/bench_identify_many.py [--n 200] [--repeat 9] [--baseline REV]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import io  # noqa: E402
+import re  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tarfile  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+def validation_records(n: int):
+    """(records as identify_many takes them, the analyses' modal models) of n chains at the fewest-steps setting."""
+    from bench_validate import random_chains
+
+    from physzeros.physics.analysis import analyze_mjmodel
+    from physzeros.validate.experiment import design, run_designs
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = 0.3 / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    analyses = [analyze_mjmodel(m, name=f"chain{i}") for i, m in enumerate(models)]
+    designs = [design(m, a, float(m.opt.timestep), periods=2.0) for m, a in zip(models, analyses)]
+    runs = run_designs(models, designs, timestep=None, nthread=1, input_kind="pulse")
+    recs = [(r[0].u, r[0].y, r[0].dt, r[0].integrator) for r in runs]
+    return recs, [a.modal for a in analyses], [a.linearization.n_dofs for a in analyses]
+
+
+def baseline_package(rev: str, where: Path):
+    """``physzeros.identify.batch`` of git revision ``rev``, imported as a copy named ``pz_baseline``
+    (None, with the reason printed, when git cannot give it)."""
+    try:
+        blob = subprocess.run(["git", "archive", rev, "src/physzeros"], cwd=ROOT, capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        print(f"no baseline: git archive {rev} failed ({exc})")
+        return None
+    with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
+        tar.extractall(where, filter="data")
+    src = where / "src" / "physzeros"
+    pkg = where / "pz_baseline"
+    src.rename(pkg)
+    pattern = re.compile(r"\bphyszeros\b")
+    for f in pkg.rglob("*.py"):
+        f.write_text(pattern.sub("pz_baseline", f.read_text()))
+    sys.path.insert(0, str(where))
+    return importlib.import_module("pz_baseline.identify.batch")
+
+
+def accuracy(truths, out) -> str:
+    e_om, e_al, same = 0.0, 0.0, 0
+    for t, g in zip(truths, out):
+        if isinstance(g, Exception) or g.model.n_modes != t.n_modes:
+            e_om = e_al = np.inf
+            continue
+        flex = t.omegas > 0
+        e_om = max(e_om, float(np.max(np.abs(g.model.omegas[flex] - t.omegas[flex]) / t.omegas[flex])))
+        e_al = max(e_al, float(np.max(np.abs(g.model.residues - t.residues)) / np.max(np.abs(t.residues))))
+        same += g.structure() == t.structure()
+    return f"omega max {e_om:.2e}, residue max {e_al:.2e}, structures {same}/{len(truths)}"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=200, help="number of chains")
+    ap.add_argument("--repeat", type=int, default=9, help="timed rounds (each: baseline, then this tree)")
+    ap.add_argument("--baseline", default="3862afa", help="git revision timed beside this tree ('' for none)")
+    args = ap.parse_args(argv)
+    from physzeros.identify.batch import identify_many
+    from physzeros.validate.experiment import _search
+
+    recs, truths, n_dofs = validation_records(args.n)
+    opts = _search(None, n_dofs[0])  # identified_many's options for these chains
+    steps = np.array([r[0].size for r in recs])
+    print(f"{len(recs)} pulse records of 3-mass chains, dt = 0.3 / omega_max, 2 periods: {np.median(steps):.0f} median "
+          f"steps ({steps.min()}..{steps.max()}); identify_many{'(' + str(opts) + ')' if opts else ''}, CPU time of "
+          f"this process; load average {os.getloadavg()[0]:.2f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        old = baseline_package(args.baseline, Path(tmp)) if args.baseline else None
+        calls = {"this tree": identify_many}
+        if old is not None:
+            calls = {f"baseline {args.baseline}": old.identify_many, **calls}
+        cpu: dict = {k: [] for k in calls}
+        outs: dict = {}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for rnd in range(args.repeat + 1):  # the first round warms up, not counted
+                for name, fn in calls.items():
+                    c0 = time.process_time()
+                    outs[name] = fn(recs, errors="return", caught=[], **opts)
+                    if rnd:
+                        cpu[name].append(time.process_time() - c0)
+    print(f"{'code':>22s} {'best ms/rec':>11s} {'median':>7s}  accuracy against the analyses")
+    for name in calls:
+        t = np.array(cpu[name]) / len(recs) * 1e3
+        print(f"{name:>22s} {t.min():11.3f} {np.median(t):7.3f}  {accuracy(truths, outs[name])}")
+    if old is not None:
+        names = list(calls)
+        ratio = np.median(cpu[names[1]]) / np.median(cpu[names[0]])
+        print(f"this tree / baseline (medians): {ratio:.2f}; load average after {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
