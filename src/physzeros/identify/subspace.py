@@ -201,11 +201,18 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
             )
         # every s-th column when they are more than asked for (the column count stays >= columns)
         s = max(1, ncol // columns) if columns else 1
-        He = np.stack([y[i * m : i * m + ncol : s] for i in range(r + 1)])
-        Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol : s] for i in range(r + 1)])
-        H = np.vstack([He, Ho])
-        U = np.stack([u[l : l + ncol : s] for l in range(span)])
-        ncol = H.shape[1]
+        # rows y[i m :: s][:ncol'] (i = 0 .. r), the same one sample later, and u[l :: s][:ncol']
+        # (l = 0 .. span - 1): strided views on the records' own memory, copied in C order (the
+        # values and memory order of stacking the slices, tested)
+        y = np.ascontiguousarray(y, dtype=float)
+        u = np.ascontiguousarray(u, dtype=float)
+        n_s = len(range(0, ncol, s))
+        step = y.itemsize
+        H = np.empty((2 * (r + 1), n_s))
+        H[: r + 1] = np.ndarray((r + 1, n_s), y.dtype, y, 0, (m * step, s * step))
+        H[r + 1 :] = np.ndarray((r + 1, n_s), y.dtype, y, step, (m * step, s * step))
+        U = np.array(np.ndarray((span, n_s), u.dtype, u, 0, (step, s * step)))
+        ncol = n_s
         if offset:
             U = np.vstack([U, np.ones(ncol)])
     if path == "MOESP" and lq and ncol >= U.shape[0] + H.shape[0]:
