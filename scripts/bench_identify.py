@@ -135,6 +135,65 @@ fixed bits the pulses' remaining cost is their LAPACK calls and the numpy calls 
 pulses too measured 1.53-1.62 of ERA (against 1.76-1.86 in the runs around it) but moves their
 results by rounding (8e-14 omega, 1e-12 residue), and so the golden files' last digits; left
 off for the lead to decide.
+
+Fourth pass (issue 12 goal 2 and goal 1's identification share; 2-core machine shared with two
+other jobs, load average 2.5-2.8; ``--stages``: mean wall ms per record of each stage, the fastest
+of 5 runs per record, 44 pulse records and 132 persistent-input records; "before" = 3862afa, the
+tree before the pass, copied out of git and run in the same process):
+
+    stage                          pulses               persistent inputs
+                                   before     after     before     after
+    validation of the arguments    0.030      0.029     0.032      0.029
+    scale, noise hint              0.092      0.072     0.092      0.069
+    Hankel subspace (factor, SVD)  0.317      0.143     0.301      0.222
+    poles (shift equations, eig)   0.176      0.090     0.162      0.151
+    RK4 angle inversion            0.051      0.050     0.050      0.048
+    candidate pick                 0.138      0         0          0
+    Gauss-Newton fit               0.391      0.264     0.625      0.457
+    pruning + covariance           0.128      0.090     0.133      0.091
+    uncertainty                    0.054      0.053     0.053      0.052
+    the rest (order, checks, ...)  0.162      0.143     0.162      0.148
+    total                          1.54       0.93      1.61       1.27
+
+What made the difference:
+
+- pulses (rounding-level changes, each tested against its twin; tests/golden re-recorded in
+  their own commits, every number that moved listed there): a free response's noise-free record
+  starts from a Hankel matrix of 8 block rows (``fit._ROWS_LEAN``) at its exact rank, ``2 k`` for
+  ``k`` flexible modes (the rigid-body polynomial is projected out), so its poles are the modes
+  with no candidate to pick; the subspace's shift equations by least squares (normal equations,
+  ``subspace.ls_shift``) instead of TLS at that rank; the Gauss-Newton step from that start
+  (at 1e-15 .. 2e-12 of the frequencies) taken without evaluating it when below 1e-9 of every
+  frequency (``take_small``: its second-order term is ~1e-15 of the record), so one evaluation of
+  the mode responses per record instead of 2.2; the full-size start stays as the fallback (no gap
+  inside the 8 rows, a rank beyond them, a fit off the precision floor) and as the twin
+  (``small=False``);
+- persistent inputs: their small start takes its small steps unevaluated too (evaluations per
+  record random 2.02 -> 1.32, chirp 2.77 -> 2.23, multisine 2.41 -> 1.91); the Hankel and input-lag
+  rows as strided views (the same bits);
+- both (the same bits, tested): the covariance's R from numpy's qr gufunc and numpy.triu's mask
+  without their wrappers, the column norms and record norms with numpy's own arithmetic, no
+  re-sort of a fit already in order, one ``catch_warnings`` per ``identify_many`` batch.
+
+A try that did not stay: the Gauss-Newton step in one solve for (residues, residues x step) on
+[dPhi, Phi] instead of the correction form (residues first, then the step on the residual) lost
+precision: it solves for an O(1) right-hand side where the correction form solves for the
+residual at rounding, and a mode whose residue is 1e-4 of the largest took the error of its
+c / alpha (validation records' worst omega error 8.8e-14 -> 3.5e-13). Fewer columns or a shorter
+window for the persistent start: less work in its factor, but more evaluations (no gain).
+
+Ratios to ERA in one ``--speed-only`` run, load average 2.5 (ERA 0.88 ms): pulse 0.98, random
+1.34, chirp 1.62, multisine 1.53 (the tree before, in four runs today: 1.59-1.70, 1.60-1.73,
+1.72-1.84, 1.62-1.84). Accuracy
+maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zeros 4.33e-12
+(4.32e-12); random 1.18e-11 / 7.25e-11 / 1.76e-11 (the same); chirp 5.19e-11 / 2.79e-10 /
+7.04e-11 (the same); multisine 5.92e-12 / 4.40e-11 / 9.62e-12 (5.93e-12 / 4.41e-11 / 9.61e-12);
+44/44 structures each. The two maxima that rose (pulse zeros 4.324 -> 4.333e-12, multisine zeros
+9.605 -> 9.619e-12) are one record each, moved by rounding: over the 44 pulse records the new
+path is better on 19-24 and worse on 17-24 of each error. ``scripts/bench_identify_many.py``
+(identify_many on validate_many's 200 88-step pulse records, CPU time, the baseline interleaved):
+0.85 -> 0.51 ms per record (0.59x), accuracy against the analyses omega 8.8e-14 -> 8.7e-14,
+residue 2.7e-14 -> 1.1e-14, 200/200 structures.
 """
 
 from __future__ import annotations
