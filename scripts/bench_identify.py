@@ -163,13 +163,14 @@ What made the difference:
   ``k`` flexible modes (the rigid-body polynomial is projected out), so its poles are the modes
   with no candidate to pick; the subspace's shift equations by least squares (normal equations,
   ``subspace.ls_shift``) instead of TLS at that rank; the Gauss-Newton step from that start
-  (at 1e-15 .. 2e-12 of the frequencies) taken without evaluating it when below 1e-9 of every
-  frequency (``take_small``: its second-order term is ~1e-15 of the record), so one evaluation of
+  (at 1e-15 .. 2e-12 of the frequencies) taken without evaluating it when below 1e-8 of every
+  frequency (``take_small``: its second-order term is at most ~4e-13 of the record, ~1e-21 from a
+  pulse's start), so one evaluation of
   the mode responses per record instead of 2.2; the full-size start stays as the fallback (no gap
   inside the 8 rows, a rank beyond them, a fit off the precision floor) and as the twin
   (``small=False``);
 - persistent inputs: their small start takes its small steps unevaluated too (evaluations per
-  record random 2.02 -> 1.32, chirp 2.77 -> 2.23, multisine 2.41 -> 1.91); the Hankel and input-lag
+  record random 2.02 -> 1.14, chirp 2.77 -> 2.00, multisine 2.41 -> 1.70); the Hankel and input-lag
   rows as strided views (the same bits);
 - both (the same bits, tested): the covariance's R from numpy's qr gufunc and numpy.triu's mask
   without their wrappers, the column norms and record norms with numpy's own arithmetic, no

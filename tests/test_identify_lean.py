@@ -168,14 +168,14 @@ def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integ
 
 @pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
 @pytest.mark.parametrize("kind", ["pulse", "random"])
-@pytest.mark.parametrize("off", [4e-14, 3e-10])
+@pytest.mark.parametrize("off", [4e-14, 3e-10, 3e-9])
 def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
     # from a start near the minimum (the lean free-response start is at ~1e-15 .. 2e-12 of the
-    # frequencies, a persistent input's small start mostly at 1e-12 .. 1e-9) the Gauss-Newton step is
-    # below _STEP_TAKE (1e-9) of them: take_small moves the frequencies and the residues by it without
+    # frequencies, a persistent input's small start mostly at 1e-12 .. 1e-8) the Gauss-Newton step is
+    # below _STEP_TAKE (1e-8) of them: take_small moves the frequencies and the residues by it without
     # evaluating the mode responses there; the twin (lean_stop=False) evaluates it, re-solves the
     # residues and goes on until its own stop. The step's second-order term is ~(omega T)^2 off^2, at
-    # most ~1e-15 here: the same frequencies and residues to rounding, the predicted residual the
+    # most ~1e-14 here: the same frequencies and residues to rounding, the predicted residual the
     # evaluated one to rounding too, and one evaluation of the mode responses instead of two or more
     if kind == "pulse":
         omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])

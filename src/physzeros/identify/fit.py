@@ -423,7 +423,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
                 converged = True
                 if take_small:
                     # a step this small taken unevaluated: its linearisation is exact to second order
-                    # (~(omega T)^2 rel_step^2, below 1e-14 of the record at _STEP_TAKE), so the
+                    # (~(omega T)^2 rel_step^2, below ~4e-13 of the record at _STEP_TAKE), so the
                     # linear parameters move by the step's own increments and the residual by J
                     # step; Phi and dPhi stay (they move by rel_step of themselves, nothing that
                     # the covariance would see)
@@ -473,12 +473,15 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
 #: (the precision of the minimum itself; the twin's test for a step too small to go on).
 _STEP_ROUNDING = 1e-13
 #: With ``take_small`` too, a Gauss-Newton step below this fraction of every frequency is taken without
-#: evaluating it: its second-order term, ~(omega T)^2 times its square (omega T <= ~60 over two periods of
-#: the slowest of modes up to 5x apart), is ~1e-15 of the record, rounding. The lean starts are within it
-#: (a free response's at 1e-15 .. 2e-12, a persistent input's small subspace mostly at 1e-12 .. 1e-9):
-#: Gauss-Newton evaluations per record on scripts/bench_identify.py's chains, pulse 1.11 -> 1.00, random
-#: 2.02 -> 1.32, chirp 2.77 -> 2.23, multisine 2.41 -> 1.91 (against _STEP_ROUNDING's).
-_STEP_TAKE = 1e-9
+#: evaluating it. Its second-order terms: in the residual, ~(omega T)^2 times its square (omega T <= ~60
+#: over two periods of the slowest of modes up to 5x apart), at most ~4e-13 of the record, 250x below
+#: the precision floor that decides whether the fit is kept; in the frequencies, ~omega T times its
+#: square, ~1e-14 of them, below the rounding of a simulated record's two periods (1e-13 .. 1e-12).
+#: The lean starts are within it (a free response's at 1e-15 .. 2e-12, a persistent input's small
+#: subspace mostly at 1e-12 .. 1e-8). Gauss-Newton evaluations per record on scripts/bench_identify.py's
+#: chains against _STEP_ROUNDING's: pulse 1.11 -> 1.00, random 2.02 -> 1.14, chirp 2.77 -> 2.00,
+#: multisine 2.41 -> 1.70 (at 1e-9: 1.00, 1.32, 2.23, 1.91, the same accuracy maxima to 4 digits).
+_STEP_TAKE = 1e-8
 #: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
 _STEP_FLAT = 1e-11
 
