@@ -137,23 +137,23 @@ results by rounding (8e-14 omega, 1e-12 residue), and so the golden files' last 
 off for the lead to decide.
 
 Fourth pass (issue 12 goal 2 and goal 1's identification share; 2-core machine shared with two
-other jobs, load average 2.5-2.8; ``--stages``: mean wall ms per record of each stage, the fastest
+other jobs, load average 2.4-2.6; ``--stages``: mean wall ms per record of each stage, the fastest
 of 5 runs per record, 44 pulse records and 132 persistent-input records; "before" = 3862afa, the
 tree before the pass, copied out of git and run in the same process):
 
     stage                          pulses               persistent inputs
                                    before     after     before     after
-    validation of the arguments    0.030      0.029     0.032      0.029
-    scale, noise hint              0.092      0.072     0.092      0.069
-    Hankel subspace (factor, SVD)  0.317      0.143     0.301      0.222
-    poles (shift equations, eig)   0.176      0.090     0.162      0.151
-    RK4 angle inversion            0.051      0.050     0.050      0.048
-    candidate pick                 0.138      0         0          0
-    Gauss-Newton fit               0.391      0.264     0.625      0.457
-    pruning + covariance           0.128      0.090     0.133      0.091
-    uncertainty                    0.054      0.053     0.053      0.052
-    the rest (order, checks, ...)  0.162      0.143     0.162      0.148
-    total                          1.54       0.93      1.61       1.27
+    validation of the arguments    0.031      0.027     0.030      0.030
+    scale, noise hint              0.090      0.064     0.095      0.072
+    Hankel subspace (factor, SVD)  0.310      0.137     0.308      0.237
+    poles (shift equations, eig)   0.180      0.085     0.173      0.167
+    RK4 angle inversion            0.053      0.047     0.054      0.053
+    candidate pick                 0.135      0         0          0
+    Gauss-Newton fit               0.396      0.249     0.650      0.439
+    pruning + covariance           0.131      0.085     0.132      0.098
+    uncertainty                    0.054      0.050     0.056      0.056
+    the rest (order, checks, ...)  0.172      0.136     0.169      0.162
+    total                          1.55       0.88      1.67       1.32
 
 What made the difference:
 
@@ -183,9 +183,9 @@ residual at rounding, and a mode whose residue is 1e-4 of the largest took the e
 c / alpha (validation records' worst omega error 8.8e-14 -> 3.5e-13). Fewer columns or a shorter
 window for the persistent start: less work in its factor, but more evaluations (no gain).
 
-Ratios to ERA in one ``--speed-only`` run, load average 2.5 (ERA 0.88 ms): pulse 0.98, random
-1.34, chirp 1.62, multisine 1.53 (the tree before, in four runs today: 1.59-1.70, 1.60-1.73,
-1.72-1.84, 1.62-1.84). Accuracy
+Ratios to ERA in two ``--speed-only`` runs and one interleaved with the tree before, load average
+2.3-2.5 (ERA 0.84-0.87 ms): pulse 0.93-0.99, random 1.26-1.32, chirp 1.50-1.51, multisine 1.45-1.50
+(the tree before, in five runs today: 1.59-1.70, 1.60-1.73, 1.72-1.89, 1.62-1.90). Accuracy
 maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zeros 4.33e-12
 (4.32e-12); random 1.18e-11 / 7.25e-11 / 1.76e-11 (the same); chirp 5.19e-11 / 2.79e-10 /
 7.04e-11 (the same); multisine 5.92e-12 / 4.40e-11 / 9.62e-12 (5.93e-12 / 4.41e-11 / 9.61e-12);
@@ -193,8 +193,8 @@ maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zer
 9.605 -> 9.619e-12) are one record each, moved by rounding: over the 44 pulse records the new
 path is better on 19-24 and worse on 17-24 of each error. ``scripts/bench_identify_many.py``
 (identify_many on validate_many's 200 88-step pulse records, CPU time, the baseline interleaved):
-0.85 -> 0.51 ms per record (0.59x), accuracy against the analyses omega 8.8e-14 -> 8.7e-14,
-residue 2.7e-14 -> 1.1e-14, 200/200 structures.
+0.79-0.85 -> 0.48-0.51 ms per record (0.59-0.61x, two runs, load average 2.8-3.1), accuracy against
+the analyses omega 8.8e-14 -> 8.7e-14, residue 2.7e-14 -> 1.1e-14, 200/200 structures.
 """
 
 from __future__ import annotations
