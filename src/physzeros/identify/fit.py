@@ -117,6 +117,7 @@ _ROUNDING = 10.0
 _ROUNDING_REGIME = 1e-9
 #: Fewest samples per fitted parameter.
 _SAMPLES_PER_PARAM = 4
+_EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -285,7 +286,7 @@ class Identification:
 def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
     """(rigid-body pair present, flexible angles) from pole angles per sample."""
     near0 = np.abs(theta) * N < _RIGID_TURN
-    rigid = bool(np.any(near0))
+    rigid = bool(near0.any())
     flex = np.sort(theta[(~near0) & (theta > 0) & (theta < np.pi)])
     return rigid, flex
 
@@ -569,15 +570,15 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
             raise InputError(f"noise_floor must be a finite RMS noise level >= 0 (units of y), got {noise_floor!r}")
     if max_modes is not None and (isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1):
         raise InputError(f"max_modes must be a positive integer or None, got {max_modes!r}")
-    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        bad = "u" if not np.all(np.isfinite(u)) else "y"
+    if not (np.isfinite(u).all() and np.isfinite(y).all()):
+        bad = "u" if not np.isfinite(u).all() else "y"
         raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     N = y.size
     if N < 16:
         raise IdentificationError(f"record of {N} samples is too short: need at least 16")
-    if not np.any(u):
+    if not u.any():
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
-    if not np.any(y):
+    if not y.any():
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
     for name, v in (("maximum", y.max()), ("minimum", y.min())):
         if v == 0.0:
@@ -1427,12 +1428,13 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
     C = np.zeros((2 * n, 2 * n))
     scale = np.concatenate([np.ones(k), np.full(n, ratio)])
     C[nr:, nr:] = cov * np.outer(scale, scale)  # flexible omegas, then residues: all but the rigid omega
-    omega_std = np.sqrt(np.maximum(np.diag(C)[:n], 0.0))
-    residue_std = np.sqrt(np.maximum(np.diag(C)[n:], 0.0))
+    d = C.diagonal()
+    omega_std = np.sqrt(np.maximum(d[:n], 0.0))
+    residue_std = np.sqrt(np.maximum(d[n:], 0.0))
     Ca = C[n:, n:]
-    sum_std = float(np.sqrt(max(np.sum(Ca), 0.0)))
-    denom = float(np.sum(np.abs(residues))) or 1.0
-    degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * np.finfo(float).eps)
+    sum_std = float(np.sqrt(max(Ca.sum(), 0.0)))
+    denom = float(np.abs(residues).sum()) or 1.0
+    degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * _EPS)
     return _Uncertainty(
         ModalModel(omegas, residues), C, omega_std, residue_std, float(degree_rtol), float(s2), offset, offset_std
     )
