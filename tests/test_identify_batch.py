@@ -120,6 +120,16 @@ def test_identify_many_takes_the_batched_start_where_it_can(mixture):
     assert all(f is None for f, p in zip(firsts, persistent) if p)  # persistent inputs fall back
     filled = sum(1 for f in firsts if f is not None and f.flex)
     assert filled >= 48, filled  # the 48 clean RK4 pulses at least (noisy ones may or may not)
+    # and the columns at their starts, from the stacked modal forms: what the fit would compute, bit for bit
+    prefilled = 0
+    for rec, f in zip(recs, firsts):
+        for (rigid, key), (Phi, dPhi) in (f.first.items() if f is not None else ()):
+            w = np.frombuffer(key)
+            P0, dP0 = rec.columns(w, rigid)
+            assert Phi.tobytes() == P0.tobytes() and dPhi.tobytes() == dP0.tobytes()
+            assert Phi.flags["F_CONTIGUOUS"] == P0.flags["F_CONTIGUOUS"]
+            prefilled += 1
+    assert prefilled >= 48, prefilled
 
 
 def test_identify_many_options_and_errors(mixture):
@@ -228,3 +238,21 @@ def test_sweep_validate_depth_batch_is_the_loop(monkeypatch):
         else:
             assert fast[c].equals(slow[c]), c  # None and NaN equal to themselves
     assert fast.agree.all(), fast.reasons.tolist()
+
+
+@pytest.mark.parametrize("kind", ["rk4", "zoh", "euler"])
+def test_stacked_modal_forms_are_each_records_bit_for_bit(kind):
+    # identify_many computes the lean starts' modal forms (pole, residue and their derivatives) of all
+    # records of one integrator in one call, with one time step per mode: every operation is
+    # elementwise, so each record's numbers must be those it gets alone (SIMD loops included)
+    rng = np.random.default_rng(31)
+    for _ in range(60):
+        sizes = rng.integers(1, 5, rng.integers(1, 40))
+        dts = rng.uniform(1e-4, 0.05, sizes.size)
+        ws = [rng.uniform(0.05, 1.5, s) / dt for s, dt in zip(sizes, dts)]
+        big = discrete._modal_form(np.concatenate(ws), np.repeat(dts, sizes), kind, kind)
+        at = 0
+        for w, dt in zip(ws, dts):
+            one = discrete._modal_form(w, float(dt), kind, kind)
+            assert all(a.tobytes() == b[at : at + w.size].tobytes() for a, b in zip(one, big))
+            at += w.size

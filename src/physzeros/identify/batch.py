@@ -174,7 +174,34 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
     for j, sub in subs.items():
         firsts[j] = fit._Starts(recs[j], 0, grow=False, sub=sub)
     _prefill_poles(recs, firsts)
+    _prefill_columns(recs, firsts, rigid)
     return firsts
+
+
+def _prefill_columns(recs: list, firsts: list, rigid: bool) -> None:
+    """The columns ``(Phi, dPhi)`` at each record's lean start (the fit's first evaluation), into its
+    ``_Starts.first``: the modes' :func:`~physzeros.identify.discrete._modal_form` of all records of one
+    integrator in one elementwise call (the same bits as record by record), the responses record by record."""
+    todo: dict[str, list] = {}
+    for j, st in enumerate(firsts):
+        if st is None or len(st.flex) != 1:
+            continue
+        ((q, w),) = st.flex.items()
+        rec = recs[j]
+        if w.size != q // 2 or w.size == 0 or not discrete.complex_form(w, rec.dt, rec.kind):
+            continue  # _lean_free does not fit from it, or the general way computes its columns
+        todo.setdefault(rec.kind, []).append((j, w))
+    for kind, items in todo.items():
+        W = np.concatenate([w for _, w in items])
+        DT = np.concatenate([np.full(w.size, recs[j].dt) for j, w in items])
+        p, dp, r, dr = discrete._modal_form(W, DT, kind, kind)
+        at = 0
+        for j, w in items:
+            sl = slice(at, at + w.size)
+            at += w.size
+            rec = recs[j]
+            h_dh = discrete.responses_of_modal_form((p[sl], dp[sl], r[sl], dr[sl]), rec.us, rec.head, True)
+            firsts[j].first[(rigid, w.tobytes())] = rec.stacked(h_dh, rigid)
 
 
 def _prefill_poles(recs: list, firsts: list) -> None:

@@ -335,7 +335,7 @@ def _inputs(u) -> np.ndarray:
 _X_COMPLEX = 1e-6
 
 
-def _pole(x, dt: float, kind: str):
+def _pole(x, dt: "float | np.ndarray", kind: str):
     """Upper discrete eigenvalue p(x) and dp/domega, computed without cancellation."""
     if kind == "zoh":
         p = np.exp(1j * x)
@@ -349,7 +349,7 @@ def _pole(x, dt: float, kind: str):
     return p, dt * ((-x + x2 * x / 6.0) + 1j * (1.0 - x2 / 2.0))
 
 
-def _b_coefficients(w: np.ndarray, dt: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
+def _b_coefficients(w: np.ndarray, dt: "float | np.ndarray", kind: str) -> tuple[np.ndarray, np.ndarray]:
     """``(b1, b2)`` of :func:`mode_coefficients` in closed form, with the same operations.
 
     The lean twin of ``mode_coefficients(w, dt)[0][:, 1:]`` (no 2x2 matrices
@@ -369,8 +369,12 @@ def _b_coefficients(w: np.ndarray, dt: float, kind: str) -> tuple[np.ndarray, np
     return b1, (dt * s) * (dt * s) - c * b1
 
 
-def _modal_form(w: np.ndarray, dt: float, kind: str, integrator: str):
-    r"""Pole p, residue r of :math:`H = r/(z-p) + \bar r/(z-\bar p)`, and their omega-derivatives."""
+def _modal_form(w: np.ndarray, dt: "float | np.ndarray", kind: str, integrator: str):
+    r"""Pole p, residue r of :math:`H = r/(z-p) + \bar r/(z-\bar p)`, and their omega-derivatives.
+
+    ``dt`` (s): one step, or one per mode (many records' modes at once: every operation is
+    elementwise, so each mode's numbers are those of its record alone, tested).
+    """
     x = w * dt
     p, dp = _pole(x, dt, kind)
     eps = _CSTEP * np.maximum(np.abs(w), 1.0)
@@ -533,10 +537,22 @@ def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: 
     A mode below the complex form's ``_X_COMPLEX`` goes the general way.
     Raises InputError for an omega dt beyond the map's oscillating range, as they do.
     """
-    x = w * dt
-    if (np.abs(x) > _X_LIMIT[kind]).any() or not (x > _X_COMPLEX).all():
+    if not complex_form(w, dt, kind):
         return _responses(w, u, dt, kind, derivatives=derivatives)
-    p, dp, r, dr = _modal_form(w, dt, kind, kind)
+    return responses_of_modal_form(_modal_form(w, dt, kind, kind), u, head, derivatives)
+
+
+def complex_form(w: np.ndarray, dt, kind: str) -> bool:
+    """Whether every mode of ``w`` (rad/s) runs the complex first-order form in :func:`responses_planned`
+    (omega dt above ``_X_COMPLEX`` and inside the map's oscillating range; ``dt`` s, a float or one per mode)."""
+    x = w * dt
+    return not ((np.abs(x) > _X_LIMIT[kind]).any() or not (x > _X_COMPLEX).all())
+
+
+def responses_of_modal_form(modal: tuple, u: np.ndarray, head: int, derivatives: bool):
+    """:func:`responses_planned` from the modes' :func:`_modal_form` ``(p, dp, r, dr)``, already computed
+    (the batched identifier computes many records' at once: elementwise, the same bits)."""
+    p, dp, r, dr = modal
     if head <= _HEAD_MAX and u.size > head:
         g, g2 = _free_tail(p, u, head, derivatives)
     else:

@@ -895,7 +895,12 @@ class _Record:
         as :func:`_columns` stacks it, so the same values in the same memory
         order (tested).
         """
-        h, dh = discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives)
+        return self.stacked(discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives),
+                            rigid)
+
+    def stacked(self, h_dh: tuple, rigid: bool) -> tuple:
+        """``(Phi, dPhi)`` of :meth:`columns` from the mode responses ``(h, dh)`` (``dh`` may be None)."""
+        h, dh = h_dh
         return _stack(h, self.rigid_col if rigid else None, self.offset), (dh.T if dh is not None else None)
 
     def n_params(self, n_flex: int, rigid: bool) -> int:
@@ -1101,7 +1106,8 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 
     The free-response subspace holds the flexible modes alone (the rigid-body polynomial is projected
     out): rank ``2 k`` for ``k`` flexible modes, so their starts come at that rank with no candidate to
-    pick. ``starts``: that subspace already built (the batched identifier's). The twin is the full-size
+    pick. ``starts``: that subspace already built (the batched identifier's, with the columns at the start
+    in its ``first`` when it computed them). The twin is the full-size
     start (``small=False`` in :func:`_identify`): the same minimum of the same functional, so the same
     model to rounding (tested).
     """
@@ -1117,7 +1123,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     n = w0.size + int(rigid)
     if w0.size != q // 2 or not 1 <= n <= hi or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid, lean_stop=True, take_small=True)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=True, take_small=True)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
