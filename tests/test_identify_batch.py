@@ -130,6 +130,14 @@ def test_identify_many_takes_the_batched_start_where_it_can(mixture):
             assert Phi.flags["F_CONTIGUOUS"] == P0.flags["F_CONTIGUOUS"]
             prefilled += 1
     assert prefilled >= 48, prefilled
+    # the stacked poles: what the record's own subspace gives at that rank, angles and magnitudes
+    for f in firsts:
+        if f is None:
+            continue
+        for q, (theta, mag) in f.sub._poles.items():
+            alone = subspace.Subspace.from_svd(f.sub.N, f.sub.path, f.sub.m, f.sub.r, f.sub.U, f.sub.sv, ls=f.sub.ls)
+            t1, m1 = alone.poles(q)
+            assert t1.tobytes() == theta.tobytes() and m1.tobytes() == mag.tobytes()
 
 
 def test_identify_many_options_and_errors(mixture):
@@ -256,3 +264,21 @@ def test_stacked_modal_forms_are_each_records_bit_for_bit(kind):
             one = discrete._modal_form(w, float(dt), kind, kind)
             assert all(a.tobytes() == b[at : at + w.size].tobytes() for a, b in zip(one, big))
             at += w.size
+
+
+def test_stacked_branches_are_each_records_bit_for_bit():
+    # identify_many picks the poles' branches (angles and their rounding) for all records of one rank in
+    # one elementwise call with one stride m per row: each row's angles must be those the record gets
+    # alone with its integer m (the m-th roots of |mu| are taken record by record: numpy's power with a
+    # broadcast exponent differs in the last bit on some of these)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(32)
+    for _ in range(200):
+        k, q = int(rng.integers(1, 30)), int(rng.integers(1, 7))
+        mu = rng.uniform(0.9, 1.0, (k, q)) * np.exp(1j * rng.uniform(-np.pi, np.pi, (k, q)))
+        rough = mu ** rng.uniform(0.05, 0.5, (k, 1))
+        ms = rng.integers(1, 40, k)
+        theta = subspace._branches(mu, rough, ms.astype(float)[:, None])
+        for i in range(k):
+            assert subspace._branches(mu[i], rough[i], int(ms[i])).tobytes() == theta[i].tobytes()

@@ -248,11 +248,24 @@ def _poles_many(subs: list, q: int) -> list:
     if Pm is None or P1 is None:
         return [None] * len(subs)
     mus, Vs = np.linalg.eig(np.swapaxes(Pm, 1, 2))  # the stack's gufunc: complex results for every matrix
-    out: list = []
-    for s, mu, V, p1 in zip(subs, mus, Vs, P1):
-        if np.all(mu.imag == 0.0):
-            mu, V = mu.real, V.real  # as numpy.linalg.eig returns a matrix with real eigenvalues alone
-        out.append(subspace._angles(mu, V, p1, s.m))
+    out: list = [None] * len(subs)
+    real = (mus.imag == 0.0).all(axis=1)
+    for i in np.flatnonzero(real):  # numpy.linalg.eig returns real arrays for a matrix with real eigenvalues alone
+        out[i] = subspace._angles(mus[i].real, Vs[i].real, P1[i], subs[i].m)
+    idx = np.flatnonzero(~real)
+    if idx.size:
+        try:  # the rough poles' solves in one stack, their products one by one (2-D matmuls, as alone)
+            X = np.linalg.solve(Vs[idx], np.stack([P1[i].T @ Vs[i] for i in idx]))
+        except np.linalg.LinAlgError:
+            X = None
+        if X is None:
+            for i in idx:
+                out[i] = subspace._angles(mus[i], Vs[i], P1[i], subs[i].m)
+        else:
+            m = np.array([float(subs[i].m) for i in idx])[:, None]
+            theta = subspace._branches(mus[idx], X.diagonal(axis1=1, axis2=2), m)
+            for k, i in enumerate(idx):
+                out[i] = (theta[k], np.abs(mus[i]) ** (1.0 / subs[i].m))  # the root as alone
     return out
 
 

@@ -158,11 +158,17 @@ def _angles(mu: np.ndarray, V: np.ndarray, P1: np.ndarray, m: int) -> tuple[np.n
         rough = np.diag(_solve(V, P1.T @ V))
     except np.linalg.LinAlgError:
         rough = np.linalg.eigvals(P1.T)
+    return _branches(mu, rough, m), np.abs(mu) ** (1.0 / m)
+
+
+def _branches(mu: np.ndarray, rough: np.ndarray, m) -> np.ndarray:
+    """The angles per sample of the m-step poles ``mu`` on the branch each rough one-step pole ``rough`` picks
+    (``m`` an int, or one per row of stacked ``mu``: elementwise arithmetic, the same numbers row by row,
+    tested; the poles' m-th roots are not, numpy's power with a broadcast exponent can differ in the last bit)."""
     ang_m = np.angle(mu)
     ang_1 = np.angle(rough)
     lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
-    theta = (ang_m + 2 * np.pi * lbranch) / m
-    return theta, np.abs(mu) ** (1.0 / m)
+    return (ang_m + 2 * np.pi * lbranch) / m
 
 
 
