@@ -501,7 +501,7 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
         Ri = _linalg_solve(R, _eye(p))
     except np.linalg.LinAlgError:
         Ri = np.linalg.pinv(R)
-    cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
+    cov = (Ri @ Ri.T) / (sc[:, None] * sc[None, :]) * s2  # numpy.outer's product
     if fit.rss <= (_ROUNDING_REGIME**2) * float(fit.scale2):
         # a residual at rounding level is no white noise: it is one accumulated error,
         # correlated over the whole record, so it counts as ~1 sample, not N
@@ -750,7 +750,8 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     rigid = True if rigid_body is None else bool(rigid_body)
     search = None
     if jump and not given and small:
-        if tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+        # (a lean start given by the batch is a free response's: the batch decided as this line does)
+        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
             # a persistent input's noise-free record of a small system jumps from a subspace of few
             # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
             # no fit at the precision floor, all runs as before
@@ -1433,7 +1434,7 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
         cov = cov[: k + n, : k + n]
     C = np.zeros((2 * n, 2 * n))
     scale = np.concatenate([np.ones(k), np.full(n, ratio)])
-    C[nr:, nr:] = cov * np.outer(scale, scale)  # flexible omegas, then residues: all but the rigid omega
+    C[nr:, nr:] = cov * (scale[:, None] * scale[None, :])  # flexible omegas, then residues: all but the rigid omega
     d = C.diagonal()
     omega_std = np.sqrt(np.maximum(d[:n], 0.0))
     residue_std = np.sqrt(np.maximum(d[n:], 0.0))
