@@ -193,8 +193,11 @@ maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zer
 9.605 -> 9.619e-12) are one record each, moved by rounding: over the 44 pulse records the new
 path is better on 19-24 and worse on 17-24 of each error. ``scripts/bench_identify_many.py``
 (identify_many on validate_many's 200 88-step pulse records, CPU time, the baseline interleaved):
-0.79-0.85 -> 0.48-0.51 ms per record (0.59-0.61x, two runs, load average 2.8-3.1), accuracy against
-the analyses omega 8.8e-14 -> 8.7e-14, residue 2.7e-14 -> 1.1e-14, 200/200 structures.
+0.83-0.89 -> 0.41-0.43 ms per record (0.48-0.51x, three runs, load average 1.8-2.2), accuracy against
+the analyses omega 8.8e-14 -> 8.7e-14, residue 2.7e-14 -> 1.1e-14, 200/200 structures; there the
+batch also computes all records' modal forms at their starts in one elementwise call, and their
+poles' branches in another (the same bits as record by record, tested). In a cProfile of
+validate_many(workers=1) on those 200 chains the identification is 14 % of the time (29 % before).
 """
 
 from __future__ import annotations
