@@ -439,3 +439,17 @@ def test_persistent_hankel_rows_are_the_stacked_slices():
             else:  # too few columns for it: the explicit projection
                 ref = subspace.r_factor(subspace._project_out(H, U).T)
             assert R.tobytes() == ref.tobytes()
+
+
+def test_recursion_calls_the_compiled_filter_as_lfilter_would(monkeypatch):
+    # the persistent input's mode responses call scipy's compiled filter directly (lfilter's own call,
+    # without its wrapper's conversions); with it untrusted they go through lfilter: the same bits
+    from physzeros.identify import recursion
+
+    rng = np.random.default_rng(40)
+    u = rng.standard_normal(700)
+    p = np.exp(1j * rng.uniform(0.01, 0.3, 3)) * (1 - 1e-9)
+    fast = discrete._recursion(p, u, True)
+    monkeypatch.setattr(recursion, "_compiled", lambda: None)
+    slow = discrete._recursion(p, u, True)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(fast, slow))

@@ -70,6 +70,7 @@ import numpy as np
 
 from physzeros.algebra.integrators import canonical_integrator
 from physzeros.errors import InputError
+from physzeros.identify import recursion as _recursion_module
 from physzeros.identify.recursion import lfilter
 
 __all__ = [
@@ -569,12 +570,16 @@ def _recursion(p: np.ndarray, u: np.ndarray, derivatives: bool):
     r""":math:`g = G u` and :math:`g_2 = G g`, :math:`G = z^{-1}/(1 - p z^{-1})`, one lfilter per pole."""
     g = np.empty((p.size, u.size), dtype=complex)
     g2 = np.empty_like(g) if derivatives else None
+    f = _recursion_module._compiled()
+    # the compiled filter itself where lfilter would call it (1-D arrays, a first-order denominator):
+    # the same call without the wrapper's conversions
+    run = lfilter if f is None or u.ndim != 1 else (lambda b, a, x: f(b, a, x, -1))
     for j in range(p.size):
         den = np.array([1.0, -p[j]])
-        g[j] = lfilter(_ONE_DELAY, den, u)
+        g[j] = run(_ONE_DELAY, den, u)
         if derivatives:
             assert g2 is not None
-            g2[j] = lfilter(_ONE_DELAY, den, g[j])
+            g2[j] = run(_ONE_DELAY, den, g[j])
     return g, g2
 
 
