@@ -183,9 +183,9 @@ residual at rounding, and a mode whose residue is 1e-4 of the largest took the e
 c / alpha (validation records' worst omega error 8.8e-14 -> 3.5e-13). Fewer columns or a shorter
 window for the persistent start: less work in its factor, but more evaluations (no gain).
 
-Ratios to ERA in two ``--speed-only`` runs and one interleaved with the tree before, load average
-2.3-2.5 (ERA 0.84-0.87 ms): pulse 0.93-0.99, random 1.26-1.32, chirp 1.50-1.51, multisine 1.45-1.50
-(the tree before, in five runs today: 1.59-1.70, 1.60-1.73, 1.72-1.89, 1.62-1.90). Accuracy
+Ratios to ERA in three ``--speed-only`` runs and two interleaved with the tree before, load average
+2.3-2.5 (ERA 0.84-0.89 ms): pulse 0.90-0.99, random 1.22-1.32, chirp 1.45-1.51, multisine 1.44-1.50
+(the tree before, in six runs today: 1.59-1.70, 1.60-1.73, 1.72-1.89, 1.62-1.90). Accuracy
 maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zeros 4.33e-12
 (4.32e-12); random 1.18e-11 / 7.25e-11 / 1.76e-11 (the same); chirp 5.19e-11 / 2.79e-10 /
 7.04e-11 (the same); multisine 5.92e-12 / 4.40e-11 / 9.62e-12 (5.93e-12 / 4.41e-11 / 9.61e-12);
