@@ -211,3 +211,26 @@ def test_moesp_lq_projection_matches_its_gram_matrix_twin(kind, monkeypatch):
     np.testing.assert_allclose(fast.model.omegas, slow.model.omegas, rtol=1e-12)
     np.testing.assert_allclose(fast.model.residues, slow.model.residues, rtol=0, atol=1e-11 * np.abs(residues).max())
     np.testing.assert_allclose(fast.model.omegas, omegas, rtol=1e-10)
+
+
+def test_lean_start_resolves_close_modes_of_a_short_record():
+    # 31 samples, 1.1 periods of the slowest mode, two modes 5 % apart (below the record's Rayleigh
+    # resolution): the full-size subspace's rows are cut by the short record and its search stops at
+    # two modes with a warning that the order may be higher; the lean start (8 block rows, here the
+    # 6 the record allows) holds the rank, 4, and its fit reaches the precision floor, so it returns the
+    # three modes, the truth to rounding (the record is noise-free: its standard errors ~1e-9)
+    omegas, residues = np.array([0.0, 1.05079317, 1.10317732]), np.array([-0.34732339, -0.53430035, -0.24954477])
+    dt, n = 0.21668477653694426, 31
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="Euler")
+    with one_blas_thread, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        lean = fit._identify(u, y, dt, "Euler", None, None, None, None)
+        full = fit._identify(u, y, dt, "Euler", None, None, None, None, small=False)
+    assert full.model.n_modes < 3  # the full-size start alone merges the two close modes
+    assert lean.model.n_modes == 3 and lean.fit_residual <= fit.PRECISION_FLOOR
+    # 1e-9: the conditioning of two modes 5 % apart over 1.1 periods (standard errors 6e-10 .. 1.4e-9)
+    np.testing.assert_allclose(lean.model.omegas, omegas, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(lean.model.residues, residues, rtol=0, atol=1e-8)
+    assert np.all(np.abs(lean.model.omegas[1:] - omegas[1:]) <= 5 * lean.omega_std[1:])
