@@ -226,12 +226,15 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         # projected orthogonal to U's row space (and to whatever directions Householder
         # picks where U is rank-deficient, which leaves H's column space as it is)
         p = U.shape[0]
-        R = r_factor(np.hstack([U.T, H.T]))[p:, p:]
+        A = np.empty((ncol, p + H.shape[0]), order="F")  # [U^T H^T] made in LAPACK's order: no more copies
+        A[:, :p] = U.T
+        A[:, p:] = H.T
+        R = r_factor(A, overwrite=True)[p:, p:]
     else:
         if path == "MOESP":
             H = _project_out(H, U)
         # H = R^T Q^T: the left singular vectors of H are those of R^T (a small SVD)
-        R = r_factor(H.T)
+        R = r_factor(H.T, overwrite=True)  # H is this function's own
     return path, m, r, R
 
 
@@ -283,14 +286,15 @@ def _project_out(H: np.ndarray, U: np.ndarray) -> np.ndarray:
     return H - (H @ base) @ base.T
 
 
-def r_factor(A: np.ndarray) -> np.ndarray:
+def r_factor(A: np.ndarray, *, overwrite: bool = False) -> np.ndarray:
     """R of ``A = QR`` for a tall ``A`` (LAPACK's dgeqrf on A's own Fortran-ordered memory, no Q).
 
     The lean twin of ``numpy.linalg.qr(A, mode="r")`` (equal up to rounding, tested):
     it skips numpy's copy into Fortran order, which costs as much as the
-    factorisation at these sizes.
+    factorisation at these sizes. ``overwrite``: ``A`` is the caller's temporary and a
+    Fortran-ordered one is factorised in place (no copy at all; the same numbers).
     """
-    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A))
+    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A), overwrite_a=int(overwrite))
     if info != 0:  # pragma: no cover - only for invalid arguments
         raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
     p = A.shape[1]
