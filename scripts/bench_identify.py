@@ -135,6 +135,69 @@ fixed bits the pulses' remaining cost is their LAPACK calls and the numpy calls 
 pulses too measured 1.53-1.62 of ERA (against 1.76-1.86 in the runs around it) but moves their
 results by rounding (8e-14 omega, 1e-12 residue), and so the golden files' last digits; left
 off for the lead to decide.
+
+Fourth pass (issue 12 goal 2 and goal 1's identification share; 2-core machine shared with two
+other jobs, load average 2.4-2.6; ``--stages``: mean wall ms per record of each stage, the fastest
+of 5 runs per record, 44 pulse records and 132 persistent-input records; "before" = 3862afa, the
+tree before the pass, copied out of git and run in the same process):
+
+    stage                          pulses               persistent inputs
+                                   before     after     before     after
+    validation of the arguments    0.031      0.027     0.030      0.030
+    scale, noise hint              0.090      0.064     0.095      0.072
+    Hankel subspace (factor, SVD)  0.310      0.137     0.308      0.237
+    poles (shift equations, eig)   0.180      0.085     0.173      0.167
+    RK4 angle inversion            0.053      0.047     0.054      0.053
+    candidate pick                 0.135      0         0          0
+    Gauss-Newton fit               0.396      0.249     0.650      0.439
+    pruning + covariance           0.131      0.085     0.132      0.098
+    uncertainty                    0.054      0.050     0.056      0.056
+    the rest (order, checks, ...)  0.172      0.136     0.169      0.162
+    total                          1.55       0.88      1.67       1.32
+
+What made the difference:
+
+- pulses (rounding-level changes, each tested against its twin; tests/golden re-recorded in
+  their own commits, every number that moved listed there): a free response's noise-free record
+  starts from a Hankel matrix of 8 block rows (``fit._ROWS_LEAN``) at its exact rank, ``2 k`` for
+  ``k`` flexible modes (the rigid-body polynomial is projected out), so its poles are the modes
+  with no candidate to pick; the subspace's shift equations by least squares (normal equations,
+  ``subspace.ls_shift``) instead of TLS at that rank; the Gauss-Newton step from that start
+  (at 1e-15 .. 2e-12 of the frequencies) taken without evaluating it when below 1e-8 of every
+  frequency (``take_small``: its second-order term is at most ~4e-13 of the record, ~1e-21 from a
+  pulse's start), so one evaluation of
+  the mode responses per record instead of 2.2; the full-size start stays as the fallback (no gap
+  inside the 8 rows, a rank beyond them, a fit off the precision floor) and as the twin
+  (``small=False``);
+- persistent inputs: their small start takes its small steps unevaluated too (evaluations per
+  record random 2.02 -> 1.14, chirp 2.77 -> 2.00, multisine 2.41 -> 1.70); the Hankel and input-lag
+  rows as strided views (the same bits);
+- both (the same bits, tested): the covariance's R from numpy's qr gufunc and numpy.triu's mask
+  without their wrappers, the column norms and record norms with numpy's own arithmetic, no
+  re-sort of a fit already in order, one ``catch_warnings`` per ``identify_many`` batch.
+
+A try that did not stay: the Gauss-Newton step in one solve for (residues, residues x step) on
+[dPhi, Phi] instead of the correction form (residues first, then the step on the residual) lost
+precision: it solves for an O(1) right-hand side where the correction form solves for the
+residual at rounding, and a mode whose residue is 1e-4 of the largest took the error of its
+c / alpha (validation records' worst omega error 8.8e-14 -> 3.5e-13). Fewer columns or a shorter
+window for the persistent start: less work in its factor, but more evaluations (no gain).
+
+Ratios to ERA in three ``--speed-only`` runs and two interleaved with the tree before, load average
+2.3-2.5 (ERA 0.84-0.89 ms): pulse 0.90-0.99, random 1.22-1.32, chirp 1.45-1.51, multisine 1.44-1.50
+(the tree before, in six runs today: 1.59-1.70, 1.60-1.73, 1.72-1.89, 1.62-1.90). Accuracy
+maxima: pulse omega 2.38e-12 (before 2.38e-12), residue 6.94e-12 (7.02e-12), zeros 4.33e-12
+(4.32e-12); random 1.18e-11 / 7.25e-11 / 1.76e-11 (the same); chirp 5.19e-11 / 2.79e-10 /
+7.04e-11 (the same); multisine 5.92e-12 / 4.40e-11 / 9.62e-12 (5.93e-12 / 4.41e-11 / 9.61e-12);
+44/44 structures each. The two maxima that rose (pulse zeros 4.324 -> 4.333e-12, multisine zeros
+9.605 -> 9.619e-12) are one record each, moved by rounding: over the 44 pulse records the new
+path is better on 19-24 and worse on 17-24 of each error. ``scripts/bench_identify_many.py``
+(identify_many on validate_many's 200 88-step pulse records, CPU time, the baseline interleaved):
+0.83-0.89 -> 0.41-0.43 ms per record (0.48-0.51x, three runs, load average 1.8-2.2), accuracy against
+the analyses omega 8.8e-14 -> 8.7e-14, residue 2.7e-14 -> 1.1e-14, 200/200 structures; there the
+batch also computes all records' modal forms at their starts in one elementwise call, and their
+poles' branches in another (the same bits as record by record, tested). In a cProfile of
+validate_many(workers=1) on those 200 chains the identification is 14 % of the time (29 % before).
 """
 
 from __future__ import annotations
@@ -364,15 +427,123 @@ def speed_against_era(recs, repeats: int) -> None:
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
+#: The stages of the per-stage table: (module attribute path, label), timed exclusive of the stages inside them.
+STAGES = (
+    ("identify.fit._validate", "validation of the arguments"),
+    ("identify.fit._scale", "scale, noise hint"),
+    ("identify.fit._subspace", "Hankel subspace (factor, SVD)"),
+    ("identify.subspace.Subspace.poles", "poles (shift equations, eig)"),
+    ("identify.fit.omegas_from_angles", "RK4 angle inversion"),
+    ("identify.fit._pick", "candidate pick"),
+    ("identify.fit._varpro", "Gauss-Newton fit"),
+    ("identify.fit._prune", "pruning + covariance"),
+    ("identify.fit._uncertainty", "uncertainty"),
+    ("identify.fit.identify", "the rest (order choice, checks, result)"),
+)
+
+
+def stage_table(package: str, recs, kinds, repeats: int) -> dict:
+    """Mean wall ms per record of each stage of ``package``'s identify (``physzeros`` or a baseline copy),
+    the fastest of ``repeats`` runs per record, each stage exclusive of the stages it calls."""
+    import importlib
+
+    totals: dict = {}
+    stack: list = []
+    patched = []
+
+    def timed(owner, name, label):
+        f = getattr(owner, name)
+
+        def g(*a, **k):
+            t0 = time.perf_counter()
+            stack.append(0.0)
+            try:
+                return f(*a, **k)
+            finally:
+                dt = time.perf_counter() - t0
+                inner = stack.pop()
+                run[label] = run.get(label, 0.0) + dt - inner
+                if stack:
+                    stack[-1] += dt
+
+        patched.append((owner, name, f))
+        setattr(owner, name, g)
+
+    for path, label in STAGES:
+        *mod, cls_or_fn = path.split(".")
+        owner = importlib.import_module(".".join([package, *mod[:2]]))
+        if len(mod) > 2:  # a class attribute
+            owner = getattr(owner, mod[2])
+        if hasattr(owner, cls_or_fn):
+            timed(owner, cls_or_fn, label)
+    ident = importlib.import_module(f"{package}.identify.fit").identify
+    out: dict = {}
+    try:
+        for kind in kinds:
+            sums: dict = {}
+            for true, u, y, dt, integ, n2, other in recs:
+                uk, yk = other[kind]
+                best: dict | None = None
+                for _ in range(repeats):
+                    run: dict = {}
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        ident(uk, yk, dt, integrator=integ)
+                    if best is None or sum(run.values()) < sum(best.values()):
+                        best = run
+                for k, v in (best or {}).items():
+                    sums[k] = sums.get(k, 0.0) + v
+            out[kind] = {k: 1e3 * v / len(recs) for k, v in sums.items()}
+    finally:
+        for owner, name, f in reversed(patched):
+            setattr(owner, name, f)
+    return out
+
+
+def print_stages(recs, repeats: int, baseline: str | None) -> None:
+    """The per-stage table: this tree's identify against ``baseline``'s (a git revision), pulses and the
+    persistent inputs (random, chirp, multisine together), the two trees one after the other in this process."""
+    import tempfile
+    from pathlib import Path
+
+    from bench_identify_many import baseline_package
+
+    groups = {"pulses": ("pulse",), "persistent inputs": INPUTS[1:]}
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"this tree": "physzeros"}
+        if baseline and baseline_package(baseline, Path(tmp)) is not None:
+            trees = {f"{baseline}": "pz_baseline", **trees}
+        tabs = {name: stage_table(pkg, recs, INPUTS, repeats) for name, pkg in trees.items()}
+    print(f"\nPer stage, mean wall ms per record (fastest of {repeats} per record); load average {os.getloadavg()[0]:.2f}")
+    head = "".join(f" {g + ': ' + t:>30s}" for g in groups for t in trees)
+    print(f"{'stage':40s}{head}")
+    labels = [label for _, label in STAGES]
+    for label in labels + ["total"]:
+        cells = []
+        for g, kinds in groups.items():
+            for t in trees:
+                if label == "total":
+                    v = np.mean([sum(tabs[t][k].values()) for k in kinds])
+                else:
+                    v = np.mean([tabs[t][k].get(label, 0.0) for k in kinds])
+                cells.append(f" {v:30.3f}")
+        print(f"{label:40s}{''.join(cells)}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=44, help="number of chains")
     ap.add_argument("--repeats", type=int, default=5, help="timings per record in the speed table (best taken)")
     ap.add_argument("--speed-only", action="store_true", help="only the speed table against ERA")
+    ap.add_argument("--stages", nargs="?", const="3862afa", default=None, metavar="REV",
+                    help="only the per-stage table, against git revision REV (default 3862afa; '' for none)")
     args = ap.parse_args(argv)
     _quiet()
     recs, source = make_records(args.n)
     print(f"{len(recs)} records from {source}; peers: 20 periods, order given; ours: 2 periods, order found")
+    if args.stages is not None:
+        print_stages(recs, args.repeats, args.stages)
+        return
     speed_against_era(recs, args.repeats)
     if args.speed_only:
         return

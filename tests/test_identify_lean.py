@@ -166,6 +166,71 @@ def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integ
     np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-10)
 
 
+@pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
+@pytest.mark.parametrize("kind", ["pulse", "random"])
+@pytest.mark.parametrize("off", [4e-14, 3e-10, 3e-9])
+def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
+    # from a start near the minimum (the lean free-response start is at ~1e-15 .. 2e-12 of the
+    # frequencies, a persistent input's small start mostly at 1e-12 .. 1e-8) the Gauss-Newton step is
+    # below _STEP_TAKE (1e-8) of them: take_small moves the frequencies and the residues by it without
+    # evaluating the mode responses there; the twin (lean_stop=False) evaluates it, re-solves the
+    # residues and goes on until its own stop. The step's second-order term is ~(omega T)^2 off^2, at
+    # most ~1e-14 here: the same frequencies and residues to rounding, the predicted residual the
+    # evaluated one to rounding too, and one evaluation of the mode responses instead of two or more
+    if kind == "pulse":
+        omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])
+        dt = 0.03 / omegas.max()
+        n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    else:
+        omegas, u, y, dt = _persistent_record(integrator, kind=kind)
+    y = y * (1 + 1e-15 * np.random.default_rng(1).standard_normal(y.size))  # rounding of a simulator
+    rec = fit._scale(u, y, dt, integrator, None)
+    calls = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(1)
+            return super().columns(w, rigid, **kw)
+
+    crec = Counting(**rec.__dict__)
+    w0 = omegas[1:] * (1 + off * np.array([1.0, -0.75]))
+    got = {}
+    for take in (False, True):
+        calls.clear()
+        got[take] = (crec.fit(w0, True, lean_stop=take, take_small=take), len(calls))
+    (slow, n_slow), (fast, n_fast) = got[False], got[True]
+    assert fast.converged and slow.converged
+    assert n_fast == 1 < n_slow, (n_fast, n_slow)  # the start's evaluation only: the step was taken unevaluated
+    assert not np.array_equal(fast.omegas, w0)  # taken, not dropped
+    # the twin's own stop leaves ~1e-14 of the frequencies (its last evaluated step)
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=3e-14)
+    np.testing.assert_allclose(fast.alpha, slow.alpha, rtol=0, atol=1e-12 * np.abs(slow.alpha).max())
+    # the residual as predicted against the residual evaluated at the taken frequencies
+    Phi = rec.columns(fast.omegas, True, derivatives=False)[0]
+    r = rec.ys - Phi @ fit._solve(Phi, rec.ys)[0]
+    assert np.sqrt(fast.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    np.testing.assert_allclose(np.sqrt(fast.rss), np.sqrt(r @ r), rtol=0.1, atol=1e-13 * rec.ynorm)
+    # the Jacobian of the start: the step moves each column by ~(omega T) off of its size (the derivative
+    # columns ~t h change fastest; omega T ~ 25 here), plus the twin's own steps at rounding (~1e-13 of
+    # the frequencies, times omega T)
+    size = np.abs(slow.J).max(axis=0)
+    assert np.all(np.abs(fast.J - slow.J) <= (100 * off + 1e-11) * size)
+
+
+def test_take_small_leaves_a_larger_step_to_the_evaluated_iteration():
+    # a start 1e-7 off: its step is beyond _STEP_TAKE, so it is evaluated as the twin evaluates it
+    # (the line search), and only the next, at rounding, is taken unevaluated
+    omegas, u, y, dt = _persistent_record("RK4", kind="random")
+    rec = fit._scale(u, y, dt, "RK4", None)
+    w0 = omegas[1:] * (1 + 1e-7 * np.array([1.0, -0.75]))
+    fast, slow = rec.fit(w0, True, lean_stop=True, take_small=True), rec.fit(w0, True)
+    np.testing.assert_allclose(fast.omegas, slow.omegas, rtol=3e-14)
+    np.testing.assert_allclose(fast.omegas, omegas[1:], rtol=1e-12)
+
+
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
 def test_pick_keeps_the_columns_of_its_choice_bit_for_bit(integrator):
     # a pulse record whose rank-6 poles give one candidate more than the order: the columns the pick
@@ -277,3 +342,114 @@ def test_free_response_hankel_rows_are_the_stacked_slices():
             P = subspace._polynomial_basis(ncol)
             assert path == "free response"
             assert R.tobytes() == subspace.r_factor((H - (H @ P) @ P.T).T).tobytes()
+
+
+def test_covariance_r_factor_is_numpys_qr_bit_for_bit():
+    # the covariance's R from numpy's gufunc and numpy.triu's mask, without numpy.linalg.qr's wrapper:
+    # the same bits for C- and Fortran-ordered, tall and square arrays (the fit's J is Fortran-ordered)
+    rng = np.random.default_rng(12)
+    for shape in ((88, 5), (489, 5), (2694, 7), (6, 6), (40, 3)):
+        A = rng.standard_normal(shape)
+        for a in (A, np.asfortranarray(A)):
+            ref = np.linalg.qr(a, mode="r")
+            got = fit._r_of(a.copy(order="K"))
+            assert _same(got, ref) and got.dtype == ref.dtype
+    assert _same(fit._eye(5), np.eye(5)) and not fit._eye(5).flags.writeable
+
+
+@pytest.mark.parametrize("descending", [False, True])
+def test_fit_returns_the_sorted_jacobian_of_its_frequencies(descending):
+    # the fit sorts its frequencies (and the residues and Jacobian columns with them) only when they
+    # are out of order; either way J is the columns at the returned frequencies times the returned
+    # residues, bit for bit and in the same memory order, as the sort of an ordered fit gave
+    omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
+    dt = 0.02 / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+    y = y * (1 + 1e-6 * np.random.default_rng(2).standard_normal(n))  # off the floor: steps evaluated
+    rec = fit._scale(u, y, dt, "RK4", None)
+    w0 = omegas[1:] * (1 + np.array([2e-4, -3e-4]))
+    got = rec.fit(w0[::-1] if descending else w0, True)
+    assert np.all(np.diff(got.omegas) > 0)
+    Phi, dPhi = rec.columns(got.omegas, True)
+    J = np.column_stack([dPhi * got.alpha[1:3], Phi])
+    assert _same(got.J, J)
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_lean_start_least_squares_poles_are_the_total_least_squares_ones_to_rounding(integrator):
+    # the lean free-response start solves its shift-invariance equations by least squares (normal
+    # equations of the observability rows, condition ~1e2 squared) instead of TLS: on a noise-free
+    # record at its exact rank both are exact but for rounding, so the poles agree to ~1e-13 of
+    # their angles (the start the Gauss-Newton step then refines)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(21)
+    for _ in range(12):
+        w = np.sort(rng.uniform(0.5, 5.0, 2))
+        omegas, residues = np.array([0.0, *w]), np.array([1.0, *rng.uniform(0.2, 1.0, 2) * rng.choice([-1, 1], 2)])
+        dt = rng.uniform(0.01, 0.3) / w[-1]
+        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
+        u = np.zeros(n)
+        u[0] = 1.0
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+        rec = fit._scale(u, y, dt, integrator, None)
+        lean = fit._Starts(rec, 0, n_rows=fit._ROWS_LEAN, grow=False, ls=True)
+        q = fit._lean_rank(lean.sub)
+        assert q == 4
+        twin = subspace.Subspace.from_svd(rec.N, lean.sub.path, lean.sub.m, lean.sub.r, lean.sub.U, lean.sub.sv)
+        (th_ls, mag_ls), (th_tls, mag_tls) = lean.sub.poles(q), twin.poles(q)
+        order_ls, order_tls = np.argsort(th_ls), np.argsort(th_tls)
+        np.testing.assert_allclose(th_ls[order_ls], th_tls[order_tls], rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(mag_ls[order_ls], mag_tls[order_tls], rtol=0, atol=1e-11)
+    # a singular normal matrix (a zero column) takes the TLS instead
+    A = np.column_stack([np.ones(6), np.zeros(6)])
+    B = np.column_stack([2 * np.ones(6), np.zeros(6)])
+    assert _same(subspace.ls_shift(A, B), subspace.tls(A, B))
+
+
+def test_persistent_hankel_rows_are_the_stacked_slices():
+    # the strided copies of a persistent input's Hankel and input-lag rows against stacking the
+    # slices as the factor did: the same factor, bit for bit (every column or every s-th, with and
+    # without the offset's row of ones)
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(8)
+    for n, columns, offset in ((300, None, False), (871, 120, False), (1301, 120, True), (2000, 200, False)):
+        u = rng.standard_normal(n)
+        y = np.cumsum(rng.standard_normal(n))
+        for n_rows, window in ((8, 8), (16, 24)):
+            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=offset, lq=True, window=window, columns=columns)
+            assert path == "MOESP"
+            W = min(n // 4, window * r)
+            span = r * m + 2
+            ncol = n - span
+            s = max(1, ncol // columns) if columns else 1
+            He = np.stack([y[i * m : i * m + ncol : s] for i in range(r + 1)])
+            Ho = np.stack([y[i * m + 1 : i * m + 1 + ncol : s] for i in range(r + 1)])
+            H = np.vstack([He, Ho])
+            U = np.stack([u[lag : lag + ncol : s] for lag in range(span)])
+            if offset:
+                U = np.vstack([U, np.ones(H.shape[1])])
+            assert m == max(1, (W - 2) // r)
+            if H.shape[1] >= U.shape[0] + H.shape[0]:  # the LQ factor
+                ref = subspace.r_factor(np.hstack([U.T, H.T]))[U.shape[0]:, U.shape[0]:]
+            else:  # too few columns for it: the explicit projection
+                ref = subspace.r_factor(subspace._project_out(H, U).T)
+            assert R.tobytes() == ref.tobytes()
+
+
+def test_recursion_calls_the_compiled_filter_as_lfilter_would(monkeypatch):
+    # the persistent input's mode responses call scipy's compiled filter directly (lfilter's own call,
+    # without its wrapper's conversions); with it untrusted they go through lfilter: the same bits
+    from physzeros.identify import recursion
+
+    rng = np.random.default_rng(40)
+    u = rng.standard_normal(700)
+    p = np.exp(1j * rng.uniform(0.01, 0.3, 3)) * (1 - 1e-9)
+    fast = discrete._recursion(p, u, True)
+    monkeypatch.setattr(recursion, "_compiled", lambda: None)
+    slow = discrete._recursion(p, u, True)
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(fast, slow))

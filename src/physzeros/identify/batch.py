@@ -16,16 +16,17 @@ itself.
 
 What runs batched, per group of records with equal factor sizes:
 
-1. the SVD of each record's Hankel factor (the singular values give the rank
-   the order search jumps to);
-2. the poles at the rank the search's start asks for first (two TLS SVDs,
-   two solves, one eigen-decomposition per record, stacked);
+1. the SVD of each record's lean Hankel factor (``fit._ROWS_LEAN`` block
+   rows; the singular values give the rank the lean start takes,
+   :func:`physzeros.identify.fit._lean_free`);
+2. the poles at that rank (two TLS SVDs, two solves, one eigen-decomposition
+   per record, stacked);
 3. the RK4 inversion of the flexible pole angles to frequencies.
 
 Whatever leaves that common path goes the single-record way with nothing
 precomputed, inside the same call: a persistent input (its small subspace
-comes first), a given order, a record without a rank gap (noise) or whose
-subspace must grow, a singular solve. The results equal a loop of
+comes first), a given order, a record without a rank gap (noise) or whose lean start
+misses the precision floor (the full-size subspace then), a singular solve. The results equal a loop of
 :func:`identify` bit for bit (tested), warnings included, in record order.
 
 This module imports nothing that knows MJCF, M, K or MuJoCo.
@@ -110,27 +111,30 @@ def identify_many(
             continue
         todo.append((i, u, y, dt, integrator, nf))
     first_bad = next((i for i, e in enumerate(out) if e is not None), len(records))  # refused before any stage
-    with one_blas_thread:
+    per: dict[int, list] = {}
+    # without ``caught`` no catch_warnings at all: entering one resets the registry that shows a
+    # repeated warning once, and the loop shows it once; with it, one for the whole batch, each
+    # record's share of the log cut out after it (what a catch per record would hold)
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(one_blas_thread)
         recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
-        per: dict[int, list] = {}
+        log = stack.enter_context(warnings.catch_warnings(record=True)) if caught is not None else None
+        if caught is not None:
+            warnings.simplefilter("always")
         for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
             if errors == "raise" and i > first_bad:
                 raise out[first_bad]
-            # without ``caught`` no catch_warnings at all: entering one resets the registry that
-            # shows a repeated warning once, and the loop shows it once
-            with (warnings.catch_warnings(record=True) if caught is not None else contextlib.nullcontext()) as got:
-                if caught is not None:
-                    warnings.simplefilter("always")
-                try:
-                    out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
-                                           first=first)
-                except IdentificationError as exc:
-                    if errors == "raise":
-                        raise
-                    out[i] = exc
-            if got:
-                per[i] = list(got)
+            start = len(log) if log is not None else 0
+            try:
+                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
+                                       lean=first)
+            except IdentificationError as exc:
+                if errors == "raise":
+                    raise
+                out[i] = exc
+            if log is not None and len(log) > start:
+                per[i] = log[start:]
     if errors == "raise" and first_bad < len(records):
         raise out[first_bad]
     if caught is not None:
@@ -139,8 +143,9 @@ def identify_many(
 
 
 def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
-    """The full-size first ``_Starts`` of each record that takes one first (a free response or a
-    constant force's tail, automatic order), built in stacks; None for the others."""
+    """The lean first ``_Starts`` of each record that takes one first (a free response or a constant
+    force's tail, automatic order: :func:`physzeros.identify.fit._lean_free`), built in stacks; None for
+    the others."""
     firsts: list = [None] * len(recs)
     if n_modes is not None:
         return firsts  # a given order makes no jump: the loop's way
@@ -148,13 +153,15 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
     parts: dict[tuple, list] = {}
     for j, rec in enumerate(recs):
         _, _, n0 = fit._orders(rec, n_modes, max_modes)
-        n_rows = fit._rows(rec, fit._Starts.rows_for(n0))
-        if subspace.tail_plan(rec.us, n_rows=n_rows)[0] == "MOESP":
+        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)))[0] == "MOESP":
             continue  # a persistent input tries its small subspace first
         try:
-            path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, lq=True, window=24)
+            path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=fit._rows(rec, fit._ROWS_LEAN), offset=rec.offset,
+                                             lq=True, window=24)
         except (np.linalg.LinAlgError, IdentificationError):
             continue  # the loop's way raises what it raises
+        if path == "MOESP":
+            continue  # the lean start takes no persistent input (the loop's way returns at once)
         parts.setdefault(R.shape, []).append((j, path, m, r, R))
     subs: dict[int, subspace.Subspace] = {}
     for group in parts.values():
@@ -163,32 +170,48 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
         except np.linalg.LinAlgError:  # pragma: no cover - SVD failure on finite data is rare
             continue
         for (j, path, m, r, _), U, s in zip(group, Us, ss):
-            subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s)
+            subs[j] = subspace.Subspace.from_svd(recs[j].N, path, m, r, U, s, ls=True)
     for j, sub in subs.items():
-        firsts[j] = fit._Starts(recs[j], 0, sub=sub)
-    _prefill_poles(recs, firsts, rigid)
+        firsts[j] = fit._Starts(recs[j], 0, grow=False, sub=sub)
+    _prefill_poles(recs, firsts)
+    _prefill_columns(recs, firsts, rigid)
     return firsts
 
 
-def _jump_rank(rec, sub: subspace.Subspace, rigid: bool) -> int | None:
-    """The rank whose poles :func:`physzeros.identify.fit._jump` asks for first (its start's first rank);
-    None when the jump would not reach a start from this subspace as it is (no gap, or rows to grow)."""
-    sv = sub.sv
-    q = int(np.count_nonzero(sv > fit._RANK_GAP * sv[0]))
-    if q == sv.size or q == 0 or q > sub.r:
-        return None
-    n = q // 2 + int(rigid)  # a free response: each flexible mode is a pair
-    q0 = 2 * n
-    return q0 if n >= 1 and q0 <= sub.r else None
+def _prefill_columns(recs: list, firsts: list, rigid: bool) -> None:
+    """The columns ``(Phi, dPhi)`` at each record's lean start (the fit's first evaluation), into its
+    ``_Starts.first``: the modes' :func:`~physzeros.identify.discrete._modal_form` of all records of one
+    integrator in one elementwise call (the same bits as record by record), the responses record by record."""
+    todo: dict[str, list] = {}
+    for j, st in enumerate(firsts):
+        if st is None or len(st.flex) != 1:
+            continue
+        ((q, w),) = st.flex.items()
+        rec = recs[j]
+        if w.size != q // 2 or w.size == 0 or not discrete.complex_form(w, rec.dt, rec.kind):
+            continue  # _lean_free does not fit from it, or the general way computes its columns
+        todo.setdefault(rec.kind, []).append((j, w))
+    for kind, items in todo.items():
+        W = np.concatenate([w for _, w in items])
+        DT = np.concatenate([np.full(w.size, recs[j].dt) for j, w in items])
+        p, dp, r, dr = discrete._modal_form(W, DT, kind, kind)
+        at = 0
+        for j, w in items:
+            sl = slice(at, at + w.size)
+            at += w.size
+            rec = recs[j]
+            h_dh = discrete.responses_of_modal_form((p[sl], dp[sl], r[sl], dr[sl]), rec.us, rec.head, True)
+            firsts[j].first[(rigid, w.tobytes())] = rec.stacked(h_dh, rigid)
 
 
-def _prefill_poles(recs: list, firsts: list, rigid: bool) -> None:
-    """Poles and flexible starts at each record's first rank, stacked by (rows, rank), into its ``_Starts``."""
+def _prefill_poles(recs: list, firsts: list) -> None:
+    """Poles and flexible starts at each record's lean rank (:func:`physzeros.identify.fit._lean_rank`),
+    stacked by (rows, rank), into its ``_Starts``."""
     groups: dict[tuple[int, int], list[int]] = {}
     for j, st in enumerate(firsts):
         if st is None:
             continue
-        q = _jump_rank(recs[j], st.sub, rigid)
+        q = fit._lean_rank(st.sub)
         if q is not None:
             groups.setdefault((st.sub.U.shape[0], q), []).append(j)
     flex_todo: list[tuple[int, int, np.ndarray]] = []
@@ -205,43 +228,44 @@ def _prefill_poles(recs: list, firsts: list, rigid: bool) -> None:
         firsts[j].flex[q] = w
 
 
-def _tls_many(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
-    """:func:`physzeros.identify.subspace.tls` of a stack of problems (None when a solve is singular)."""
-    q = A.shape[2]
-    _, _, Vh = np.linalg.svd(np.concatenate([A, B], axis=2))
-    V = np.swapaxes(Vh, 1, 2)
-    V12, V22 = V[:, :q, q:], V[:, q:, q:]
+def _ls_many(As: list, Bs: list) -> np.ndarray | None:
+    """:func:`physzeros.identify.subspace.ls_shift` of many problems: each product as the single-record
+    way forms it (2-D matmuls, one per matrix), the normal equations solved in one stack (None when one is
+    singular: then each record computes its own, with the fallback)."""
     try:
-        return -np.swapaxes(np.linalg.solve(np.swapaxes(V22, 1, 2), np.swapaxes(V12, 1, 2)), 1, 2)
+        return np.linalg.solve(np.stack([A.T @ A for A in As]), np.stack([A.T @ B for A, B in zip(As, Bs)]))
     except np.linalg.LinAlgError:
         return None
 
 
 def _poles_many(subs: list, q: int) -> list:
-    """``sub.poles(q)`` of subspaces with one row count, stacked; an entry is None where one solve of
-    that stack is singular (then the record computes its own, with the fallbacks)."""
+    """``sub.poles(q)`` of least-squares subspaces with one row count, stacked; an entry is None where one solve
+    of that stack is singular (then the record computes its own, with the fallbacks)."""
     r = subs[0].r
-    G = np.stack([s.U[:, :q] for s in subs])
-    Ge, Go = G[:, : r + 1], G[:, r + 1 :]
-    Pm = _tls_many(Ge[:, :-1], Ge[:, 1:])
-    P1 = _tls_many(Ge, Go)
+    Gs = [s.U[:, :q] for s in subs]
+    Pm = _ls_many([G[:r] for G in Gs], [G[1 : r + 1] for G in Gs])
+    P1 = _ls_many([G[: r + 1] for G in Gs], [G[r + 1 :] for G in Gs])
     if Pm is None or P1 is None:
         return [None] * len(subs)
     mus, Vs = np.linalg.eig(np.swapaxes(Pm, 1, 2))  # the stack's gufunc: complex results for every matrix
-    out: list = []
-    for s, mu, V, p1 in zip(subs, mus, Vs, P1):
-        if np.all(mu.imag == 0.0):
-            mu, V = mu.real, V.real  # as numpy.linalg.eig returns a matrix with real eigenvalues alone
-        try:
-            rough = np.diag(np.linalg.solve(V, p1.T @ V))
+    out: list = [None] * len(subs)
+    real = (mus.imag == 0.0).all(axis=1)
+    for i in np.flatnonzero(real):  # numpy.linalg.eig returns real arrays for a matrix with real eigenvalues alone
+        out[i] = subspace._angles(mus[i].real, Vs[i].real, P1[i], subs[i].m)
+    idx = np.flatnonzero(~real)
+    if idx.size:
+        try:  # the rough poles' solves in one stack, their products one by one (2-D matmuls, as alone)
+            X = np.linalg.solve(Vs[idx], np.stack([P1[i].T @ Vs[i] for i in idx]))
         except np.linalg.LinAlgError:
-            rough = np.linalg.eigvals(p1.T)
-        m = s.m
-        ang_m = np.angle(mu)
-        ang_1 = np.angle(rough)
-        lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
-        theta = (ang_m + 2 * np.pi * lbranch) / m
-        out.append((theta, np.abs(mu) ** (1.0 / m)))
+            X = None
+        if X is None:
+            for i in idx:
+                out[i] = subspace._angles(mus[i], Vs[i], P1[i], subs[i].m)
+        else:
+            m = np.array([float(subs[i].m) for i in idx])[:, None]
+            theta = subspace._branches(mus[idx], X.diagonal(axis1=1, axis2=2), m)
+            for k, i in enumerate(idx):
+                out[i] = (theta[k], np.abs(mus[i]) ** (1.0 / subs[i].m))  # the root as alone
     return out
 
 

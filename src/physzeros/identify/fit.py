@@ -24,7 +24,10 @@ with :math:`H_\omega` the integrator's exact map of one unit mode
    :math:`\omega` only (Kaufman's Jacobian), residues re-solved at every step.
 3. *Order.* A noise-free record goes straight to the order its Hankel
    singular values show (they drop below 1e-9 of the largest after the rank)
-   and stops there when that fit reaches the precision floor. Otherwise orders
+   and stops there when that fit reaches the precision floor; a small Hankel
+   matrix is tried first (8 block rows: a free response's flexible modes at
+   their exact rank, a persistent input's over a short window), the full one
+   when that finds no gap or no fit at the floor. Otherwise orders
    grow from one while an F-test says the residual drops by more than noise
    could, with no fixed cap: the search stops at the precision floor, at a
    given noise floor, after two orders that do not beat the best (one at the
@@ -114,6 +117,7 @@ _ROUNDING = 10.0
 _ROUNDING_REGIME = 1e-9
 #: Fewest samples per fitted parameter.
 _SAMPLES_PER_PARAM = 4
+_EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,7 @@ class Identification:
 def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
     """(rigid-body pair present, flexible angles) from pole angles per sample."""
     near0 = np.abs(theta) * N < _RIGID_TURN
-    rigid = bool(np.any(near0))
+    rigid = bool(near0.any())
     flex = np.sort(theta[(~near0) & (theta > 0) & (theta < np.pi)])
     return rigid, flex
 
@@ -373,7 +377,7 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
 
 def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
-            lean_stop=False):
+            lean_stop=False, take_small=False):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -387,6 +391,12 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     halving a rejected full step below ``_STEP_FLAT`` of the frequencies (the
     functional is flat there to rounding). Without it (the twin) such steps
     are evaluated and halved, which moves the frequencies by rounding only.
+    ``take_small`` (with ``lean_stop``): a step of at most ``_STEP_TAKE`` of
+    every frequency is taken, not dropped, without evaluating it: the
+    frequencies and the linear parameters move by the step, the residual by
+    its linearisation, and the fit stops there (the next step would be at
+    rounding). The twin (``lean_stop=False``) evaluates it and re-solves the
+    linear parameters: the same fit to rounding (tested).
     """
     if columns is None:
         def columns(wv):
@@ -410,8 +420,18 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         accepted = False
         if lean_stop:
             rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
-            if rel_step <= _STEP_ROUNDING:
+            if rel_step <= (_STEP_TAKE if take_small else _STEP_ROUNDING):
                 converged = True
+                if take_small:
+                    # a step this small taken unevaluated: its linearisation is exact to second order
+                    # (~(omega T)^2 rel_step^2, below ~4e-13 of the record at _STEP_TAKE), so the
+                    # linear parameters move by the step's own increments and the residual by J
+                    # step; Phi and dPhi stay (they move by rel_step of themselves, nothing that
+                    # the covariance would see)
+                    w = w + dw
+                    a = a + step[k:]
+                    r = r - J @ step
+                    rss = float(r @ r)
                 break
         for trial in range(8):
             if lean_stop and trial == 1 and rel_step <= _STEP_FLAT:
@@ -443,15 +463,26 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             break
     J = np.column_stack([dPhi * a[nr : nr + k], Phi])
     order = np.argsort(w)
-    w = w[order]
-    a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
-    J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
+    if k > 1 and not (order[1:] > order[:-1]).all():  # not in order yet: sort (else the same arrays, unsorted)
+        w = w[order]
+        a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
+        J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
 
 
 #: A Gauss-Newton step below this fraction of every frequency is not evaluated with ``lean_stop``
 #: (the precision of the minimum itself; the twin's test for a step too small to go on).
 _STEP_ROUNDING = 1e-13
+#: With ``take_small`` too, a Gauss-Newton step below this fraction of every frequency is taken without
+#: evaluating it. Its second-order terms: in the residual, ~(omega T)^2 times its square (omega T <= ~60
+#: over two periods of the slowest of modes up to 5x apart), at most ~4e-13 of the record, 250x below
+#: the precision floor that decides whether the fit is kept; in the frequencies, ~omega T times its
+#: square, ~1e-14 of them, below the rounding of a simulated record's two periods (1e-13 .. 1e-12).
+#: The lean starts are within it (a free response's at 1e-15 .. 2e-12, a persistent input's small
+#: subspace mostly at 1e-12 .. 1e-8). Gauss-Newton evaluations per record on scripts/bench_identify.py's
+#: chains against _STEP_ROUNDING's: pulse 1.11 -> 1.00, random 2.02 -> 1.14, chirp 2.77 -> 2.00,
+#: multisine 2.41 -> 1.70 (at 1e-9: 1.00, 1.32, 2.23, 1.91, the same accuracy maxima to 4 digits).
+_STEP_TAKE = 1e-8
 #: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
 _STEP_FLAT = 1e-11
 
@@ -464,19 +495,57 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
-    sc = np.linalg.norm(J, axis=0)
-    sc[sc == 0] = 1.0
-    R = cast(np.ndarray, np.linalg.qr(J / sc, mode="r"))  # the reduced mode's R (the same geqrf and triu), no Q
+    sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
+    R = _r_of(J / sc)
     try:
-        Ri = _linalg_solve(R, np.eye(p))
+        Ri = _linalg_solve(R, _eye(p))
     except np.linalg.LinAlgError:
         Ri = np.linalg.pinv(R)
-    cov = (Ri @ Ri.T) / np.outer(sc, sc) * s2
+    cov = (Ri @ Ri.T) / (sc[:, None] * sc[None, :]) * s2  # numpy.outer's product
     if fit.rss <= (_ROUNDING_REGIME**2) * float(fit.scale2):
         # a residual at rounding level is no white noise: it is one accumulated error,
         # correlated over the whole record, so it counts as ~1 sample, not N
         cov = cov * n
     return cov, s2
+
+
+def _r_of(A: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.qr(A, mode="r")`` of a float (m, n) array that may be overwritten (a temporary): numpy's
+    own gufunc (geqrf on A's values) and upper triangle, without its wrapper's checks and copy; the same
+    bits (tested). Without the gufunc, numpy itself."""
+    if not _QR_GUFUNC or A.dtype != np.float64 or A.ndim != 2:
+        return cast(np.ndarray, np.linalg.qr(A, mode="r"))
+    m, n = A.shape
+    mn = min(m, n)
+    with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+        try:
+            _gufuncs.qr_r_raw(A, signature="d->d")
+        except FloatingPointError:
+            raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization") from None
+    mask = _TRIU.get((mn, n))
+    if mask is None:
+        mask = _TRIU[(mn, n)] = np.tri(mn, n, k=-1, dtype=bool)  # numpy.triu's mask: where it puts zeros
+        mask.flags.writeable = False
+    return np.where(mask, np.zeros(1, A.dtype), A[:mn, :])
+
+
+def _eye(p: int) -> np.ndarray:
+    """``numpy.eye(p)``, read-only, made once per size (the covariance's right-hand side)."""
+    e = _EYES.get(p)
+    if e is None:
+        e = _EYES[p] = np.eye(p)
+        e.flags.writeable = False
+    return e
+
+
+try:  # numpy's LAPACK gufuncs, which numpy.linalg.qr calls
+    from numpy.linalg import _umath_linalg as _gufuncs
+
+    _QR_GUFUNC = hasattr(_gufuncs, "qr_r_raw")
+except ImportError:  # pragma: no cover - depends on the numpy build
+    _QR_GUFUNC = False
+_TRIU: dict[tuple[int, int], np.ndarray] = {}
+_EYES: dict[int, np.ndarray] = {}
 
 
 # ------------------------------------------------------------- validation
@@ -501,15 +570,15 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
             raise InputError(f"noise_floor must be a finite RMS noise level >= 0 (units of y), got {noise_floor!r}")
     if max_modes is not None and (isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1):
         raise InputError(f"max_modes must be a positive integer or None, got {max_modes!r}")
-    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        bad = "u" if not np.all(np.isfinite(u)) else "y"
+    if not (np.isfinite(u).all() and np.isfinite(y).all()):
+        bad = "u" if not np.isfinite(u).all() else "y"
         raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     N = y.size
     if N < 16:
         raise IdentificationError(f"record of {N} samples is too short: need at least 16")
-    if not np.any(u):
+    if not u.any():
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
-    if not np.any(y):
+    if not y.any():
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
     for name, v in (("maximum", y.max()), ("minimum", y.min())):
         if v == 0.0:
@@ -535,7 +604,9 @@ def _noise_hint(y: np.ndarray) -> float:
     noise it has variance :math:`\binom{8}{4}\sigma^2 = 70\sigma^2`. An upper bound
     for noise-free data; used only to steer the order search, never for error bars.
     """
-    d4 = np.diff(y, 4)
+    d4 = y
+    for _ in range(4):  # numpy.diff(y, 4): four first differences, the same subtractions
+        d4 = d4[1:] - d4[:-1]
     return float(1.4826 * _median(np.abs(d4 - _median(d4))) / np.sqrt(70.0))
 
 
@@ -657,19 +728,19 @@ def identify(
 
 
 def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True,
-              small=True, *, rec: _Record | None = None, first: _Starts | None = None) -> Identification:
+              small=True, *, rec: _Record | None = None, lean: _Starts | None = None) -> Identification:
     """The stages in turn: scale, subspace start, order search, choice, pruning, checks, uncertainty, diagnosis.
 
     ``jump=False`` is the slow twin of the Hankel-rank shortcut (:func:`_jump`):
     the order search from one mode up, as the identifier did before it.
-    ``small=False`` is the twin of the small first subspace (``_ROWS_SMALL``
-    block rows): the shortcut from the full-size subspace only (the same
-    model to rounding, tested).
+    ``small=False`` is the twin of the small first subspaces (a persistent
+    input's ``_ROWS_SMALL`` block rows, :func:`_small_jump`; a free response's
+    ``_ROWS_LEAN``, :func:`_lean_free`): the shortcut from the full-size
+    subspace only (the same model to rounding, tested).
 
-    ``rec`` (:func:`_scale` of the record) and ``first`` (the full-size
-    ``_Starts(rec, n_modes0)`` this function would build first) come already
-    made from the batched identifier (:mod:`physzeros.identify.batch`);
-    ``first`` is used only where this function would build that same start.
+    ``rec`` (:func:`_scale` of the record) and ``lean`` (the free response's
+    lean ``_Starts`` that :func:`_lean_free` would build) come already made
+    from the batched identifier (:mod:`physzeros.identify.batch`).
     """
     rec = _scale(u, y, dt, integrator, noise_floor) if rec is None else rec
     given = n_modes is not None
@@ -678,16 +749,25 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     # fitted and kept only when its residue is significant (the pruning)
     rigid = True if rigid_body is None else bool(rigid_body)
     search = None
-    if jump and not given and small and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
-        # a persistent input's noise-free record of a small system jumps from a subspace of few
-        # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
-        # no fit at the precision floor, all runs as before (a free response gains nothing here)
-        try:
-            search = _small_jump(rec, rigid, hi)
-        except IdentificationError:  # too short for this start: the full one decides, as before
-            search = None
+    if jump and not given and small:
+        # (a lean start given by the batch is a free response's: the batch decided as this line does)
+        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+            # a persistent input's noise-free record of a small system jumps from a subspace of few
+            # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
+            # no fit at the precision floor, all runs as before
+            try:
+                search = _small_jump(rec, rigid, hi)
+            except IdentificationError:  # too short for this start: the full one decides, as before
+                search = None
+        else:
+            # a free response (or a constant force's tail): the lean start, a Hankel matrix of few rows
+            # at its exact rank; when that finds no rank or no fit at the precision floor, all runs as before
+            try:
+                search = _lean_free(rec, rigid, hi, lean)
+            except IdentificationError:
+                search = None
     if search is None:
-        starts = _Starts(rec, n_modes0) if first is None else first
+        starts = _Starts(rec, n_modes0)
         if jump and not given:
             search = _jump(rec, starts, rigid, hi)
         if search is None:
@@ -799,12 +879,13 @@ class _Record:
         """Record length, s."""
         return self.N * self.dt
 
-    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False) -> _Fit:
+    def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
+            take_small: bool = False) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
         (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
-            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop,
+            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop, take_small=take_small,
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
@@ -815,7 +896,12 @@ class _Record:
         as :func:`_columns` stacks it, so the same values in the same memory
         order (tested).
         """
-        h, dh = discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives)
+        return self.stacked(discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives),
+                            rigid)
+
+    def stacked(self, h_dh: tuple, rigid: bool) -> tuple:
+        """``(Phi, dPhi)`` of :meth:`columns` from the mode responses ``(h, dh)`` (``dh`` may be None)."""
+        h, dh = h_dh
         return _stack(h, self.rigid_col if rigid else None, self.offset), (dh.T if dh is not None else None)
 
     def n_params(self, n_flex: int, rigid: bool) -> int:
@@ -850,8 +936,8 @@ class _Record:
 
 def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not)."""
-    uscale = float(np.max(np.abs(u)))
-    yscale = float(np.sqrt(np.mean(y * y)))
+    uscale = float(np.abs(u).max())
+    yscale = float(np.sqrt(np.add.reduce(y * y) / y.size))  # numpy.mean's sum and division
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
     kind = canonical_integrator(integrator)
@@ -864,7 +950,7 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         integrator=integrator,
         uscale=uscale,
         yscale=yscale,
-        ynorm=float(np.linalg.norm(ys)),
+        ynorm=float(np.sqrt(ys.dot(ys))),  # numpy.linalg.norm's arithmetic for a vector
         sigma_known=sigma_known,
         sigma_hint=sigma_hint,
         rigid_col=rigid_col,
@@ -880,18 +966,19 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     ``noise`` is the noise seen in the data (units of y); the threshold is 5
     of it, 5 of the given noise floor, or 1e-6 of max|y|, whichever is largest.
     """
-    return not abs(y[0]) > max(5 * noise, 1e-6 * np.max(np.abs(y)), 5 * (noise_floor or 0.0))
+    return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
 class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, columns: int | None = None, sub: Subspace | None = None):
-        """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's)."""
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False):
+        """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's);
+        ``ls``: its poles by least squares (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
@@ -944,11 +1031,11 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1000,16 +1087,63 @@ _WINDOW_SMALL = 8
 _COLUMNS_SMALL = 120
 
 
+#: Block rows of the lean start of a free response (:func:`_lean_free`): ranks up to 6 (three flexible
+#: modes), enough for the chains of the paper; a larger rank, or no gap, uses the full rows.
+_ROWS_LEAN = 8
+
+
+def _lean_rank(sub: Subspace) -> int | None:
+    """The rank :func:`_lean_free` takes its start at: the flexible modes' pairs below ``_RANK_GAP``, when
+    there is such a gap inside the rows (None where there is none, or the rank is odd: no free response)."""
+    q = int(np.count_nonzero(sub.sv > _RANK_GAP * sub.sv[0]))
+    return None if (q == 0 or q % 2 or q >= sub.r) else q
+
+
+def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None) -> _Search | None:
+    """The shortcut for a free response's noise-free record: a Hankel matrix of ``_ROWS_LEAN`` block rows,
+    its poles at the rank of its singular values' gap (``_RANK_GAP``), refined with ``lean_stop`` and ``take_small``; None
+    where there is no gap below the rows, the rank's poles are not its flexible modes, or the fit misses
+    the precision floor (then the full subspace decides, as before).
+
+    The free-response subspace holds the flexible modes alone (the rigid-body polynomial is projected
+    out): rank ``2 k`` for ``k`` flexible modes, so their starts come at that rank with no candidate to
+    pick. ``starts``: that subspace already built (the batched identifier's, with the columns at the start
+    in its ``first`` when it computed them). The twin is the full-size
+    start (``small=False`` in :func:`_identify`): the same minimum of the same functional, so the same
+    model to rounding (tested).
+    """
+    if starts is None:
+        starts = _Starts(rec, 0, n_rows=_ROWS_LEAN, grow=False, ls=True)
+    sub = starts.sub
+    if sub.path == "MOESP":
+        return None
+    q = _lean_rank(sub)
+    if q is None:
+        return None  # no gap inside the rows (noise, or more modes than they hold)
+    w0 = starts.flexible(q)
+    n = w0.size + int(rigid)
+    if w0.size != q // 2 or not 1 <= n <= hi or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
+        return None
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=True, take_small=True)
+    rel = np.sqrt(fit.rss) / rec.ynorm
+    if not rel <= PRECISION_FLOOR:
+        return None
+    nr = int(rigid)
+    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
+    return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
+
+
 def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
-    then ``_RANK_GAP``, refined with ``lean_stop``; None where no fit reaches the precision floor."""
+    then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
+    precision floor."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL)
-    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None))
+    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
-          gaps: tuple = (None,)) -> _Search | None:
+          gaps: tuple = (None,), take_small: bool = False) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1032,13 +1166,14 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small)
         if search is not None:
             return search
     return None
 
 
-def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool) -> _Search | None:
+def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
+             take_small: bool = False) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1056,7 +1191,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     w0 = _start(rec, starts, n, rigid)
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
@@ -1299,13 +1434,14 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
         cov = cov[: k + n, : k + n]
     C = np.zeros((2 * n, 2 * n))
     scale = np.concatenate([np.ones(k), np.full(n, ratio)])
-    C[nr:, nr:] = cov * np.outer(scale, scale)  # flexible omegas, then residues: all but the rigid omega
-    omega_std = np.sqrt(np.maximum(np.diag(C)[:n], 0.0))
-    residue_std = np.sqrt(np.maximum(np.diag(C)[n:], 0.0))
+    C[nr:, nr:] = cov * (scale[:, None] * scale[None, :])  # flexible omegas, then residues: all but the rigid omega
+    d = C.diagonal()
+    omega_std = np.sqrt(np.maximum(d[:n], 0.0))
+    residue_std = np.sqrt(np.maximum(d[n:], 0.0))
     Ca = C[n:, n:]
-    sum_std = float(np.sqrt(max(np.sum(Ca), 0.0)))
-    denom = float(np.sum(np.abs(residues))) or 1.0
-    degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * np.finfo(float).eps)
+    sum_std = float(np.sqrt(max(Ca.sum(), 0.0)))
+    denom = float(np.abs(residues).sum()) or 1.0
+    degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * _EPS)
     return _Uncertainty(
         ModalModel(omegas, residues), C, omega_std, residue_std, float(degree_rtol), float(s2), offset, offset_std
     )
