@@ -453,3 +453,41 @@ def test_recursion_calls_the_compiled_filter_as_lfilter_would(monkeypatch):
     monkeypatch.setattr(recursion, "_compiled", lambda: None)
     slow = discrete._recursion(p, u, True)
     assert all(a.tobytes() == b.tobytes() for a, b in zip(fast, slow))
+
+
+@pytest.mark.parametrize("integrator", ["zoh", "RK4"])
+def test_small_persistent_start_least_squares_poles_reach_the_tls_fit_to_rounding(integrator):
+    # the small persistent-input start solves its shift equations by least squares (normal equations
+    # of orthonormal observability rows, condition ~1e2 squared) instead of TLS: both are exact on a
+    # noise-free record at its rank but for rounding, so the starts agree far inside the start's own
+    # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
+    # floor of the same functional, to rounding of two periods (~1e-13)
+    rng = np.random.default_rng(33)
+    for i in range(9):
+        w = np.sort(rng.uniform(0.5, 5.0, 2))
+        omegas = np.array([0.0, *w])
+        residues = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
+        dt = rng.uniform(0.01, 0.05) / w[-1]
+        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
+        t = np.arange(n) * dt
+        if i % 3 == 0:
+            u = rng.standard_normal(n)
+        elif i % 3 == 1:
+            u = np.sin(0.75 * w[-1] * t**2 / t[-1])
+        else:
+            u = sum(np.sin(v * t + rng.uniform(0, 2 * np.pi)) for v in np.linspace(0.1, 2.0, 9) * w[-1])
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+        with one_blas_thread:
+            rec = fit._scale(u, y, dt, integrator, None)
+            ls, tls = fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False)
+        assert ls is not None and tls is not None
+        a, b = ls.fits[0], tls.fits[0]
+        assert a.n_modes == b.n_modes == 3
+        np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
+        # the residues: 1e-12 of the largest, or, where two modes come close (eta ~0.99 makes the
+        # minimum flat along their difference: both fits sit ~4e-10 from the truth), a tenth of the
+        # TLS fit's own error against the true residues (scaled units)
+        truth = residues * rec.uscale / rec.yscale
+        scatter = np.abs(b.alpha[:3] - truth).max()
+        np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), 0.1 * scatter))
+        np.testing.assert_allclose(a.omegas, omegas[1:], rtol=1e-10)

@@ -1133,12 +1133,17 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
 
 
-def _small_jump(rec: _Record, rigid: bool, hi: int) -> _Search | None:
+def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
-    precision floor."""
-    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL)
+    precision floor.
+
+    ``ls``: the subspace's shift equations by least squares (:func:`~physzeros.identify.subspace.ls_shift`,
+    a third of the TLS's work; the poles at rank ``q`` are those of a noise-free record to rounding, and
+    the start's own precision in 8-sample rows is ~1e-12 .. 1e-6 of the frequencies anyway);
+    ``ls=False`` is the TLS twin (the same fit to rounding, tested)."""
+    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True)
 
 
