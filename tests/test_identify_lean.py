@@ -456,12 +456,13 @@ def test_recursion_calls_the_compiled_filter_as_lfilter_would(monkeypatch):
 
 
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
-def test_small_persistent_start_least_squares_poles_reach_the_tls_fit_to_rounding(integrator):
+def test_small_persistent_start_lean_poles_and_modal_form_reach_the_twin_fit_to_rounding(integrator):
     # the small persistent-input start solves its shift equations by least squares (normal equations
-    # of orthonormal observability rows, condition ~1e2 squared) instead of TLS: both are exact on a
-    # noise-free record at its rank but for rounding, so the starts agree far inside the start's own
+    # of orthonormal observability rows, condition ~1e2 squared) instead of TLS, and its fit computes
+    # the modal form mode by mode in scalar arithmetic (rounding-level, ~1e-15): on a noise-free record
+    # at its rank both poles are exact but for rounding, so the starts agree far inside the start's own
     # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
-    # floor of the same functional, to rounding of two periods (~1e-13)
+    # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well
     rng = np.random.default_rng(33)
     for i in range(9):
         w = np.sort(rng.uniform(0.5, 5.0, 2))
@@ -479,15 +480,45 @@ def test_small_persistent_start_least_squares_poles_reach_the_tls_fit_to_roundin
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
-            ls, tls = fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False)
-        assert ls is not None and tls is not None
-        a, b = ls.fits[0], tls.fits[0]
-        assert a.n_modes == b.n_modes == 3
-        np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
-        # the residues: 1e-12 of the largest, or, where two modes come close (eta ~0.99 makes the
-        # minimum flat along their difference: both fits sit ~4e-10 from the truth), a tenth of the
-        # TLS fit's own error against the true residues (scaled units)
-        truth = residues * rec.uscale / rec.yscale
-        scatter = np.abs(b.alpha[:3] - truth).max()
-        np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), 0.1 * scatter))
-        np.testing.assert_allclose(a.omegas, omegas[1:], rtol=1e-10)
+            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False)
+            lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
+                    fit._small_jump(rec, True, 100, by_mode=False)]
+        assert twin is not None and all(x is not None for x in lean)
+        b = twin.fits[0]
+        for a in (x.fits[0] for x in lean):
+            _same_fit_to_rounding(a, b, rec, residues, omegas)
+
+
+def _same_fit_to_rounding(a, b, rec, residues, omegas):
+    """Two fits of one noise-free record at the precision floor: the same minimum to rounding."""
+    assert a.n_modes == b.n_modes == 3
+    np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
+    # the residues: 1e-12 of the largest, or, where two modes come close (eta ~0.99 makes the
+    # minimum flat along their difference: both fits sit ~4e-10 from the truth), a tenth of the
+    # twin fit's own error against the true residues (scaled units)
+    truth = residues * rec.uscale / rec.yscale
+    scatter = np.abs(b.alpha[:3] - truth).max()
+    np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), 0.1 * scatter))
+    np.testing.assert_allclose(a.omegas, omegas[1:], rtol=1e-10)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_modal_form_by_mode_is_the_array_form_to_rounding(integrator):
+    # the same formulas on scalars instead of arrays: numpy's scalar complex arithmetic and its array
+    # loops may round a product or quotient differently, by an ulp or two of each quantity (the
+    # complex-step derivatives' ratios amplify nothing: ~1e-15 relative at most)
+    rng = np.random.default_rng(8)
+    kind = canonical_integrator(integrator)
+    for _ in range(200):
+        dt = 10 ** rng.uniform(-4, -1)
+        w = rng.uniform(1e-5, 2.0, 3) / dt
+        want = discrete._modal_form(w, dt, kind, kind)
+        got = discrete.modal_form_by_mode(w, dt, kind)
+        for g, x in zip(got, want):
+            assert g.dtype == complex and g.shape == x.shape
+            np.testing.assert_allclose(g, x, rtol=4e-15, atol=0)
+    h, dh = discrete.responses_planned(w, np.random.default_rng(1).standard_normal(300), dt, kind, 300, True,
+                                       by_mode=True)
+    h0, dh0 = discrete.responses_planned(w, np.random.default_rng(1).standard_normal(300), dt, kind, 300, True)
+    np.testing.assert_allclose(h, h0, rtol=0, atol=1e-13 * np.abs(h0).max())
+    np.testing.assert_allclose(dh, dh0, rtol=0, atol=1e-13 * np.abs(dh0).max())

@@ -528,7 +528,8 @@ def input_head(u: np.ndarray) -> int:
     return int(nz[-1]) + 1 if nz.size else 0
 
 
-def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: int, derivatives: bool):
+def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: int, derivatives: bool,
+                      by_mode: bool = False):
     """:func:`_responses` for a caller that evaluates one record many times: ``(h, dh)`` bit for bit.
 
     ``w`` (n,) float array of omegas >= 0 (rad/s), ``u`` (N,) float array, ``dt``
@@ -537,10 +538,26 @@ def responses_planned(w: np.ndarray, u: np.ndarray, dt: float, kind: str, head: 
     conversions of the public functions are skipped, the arithmetic is theirs.
     A mode below the complex form's ``_X_COMPLEX`` goes the general way.
     Raises InputError for an omega dt beyond the map's oscillating range, as they do.
+    ``by_mode``: the modal form by :func:`modal_form_by_mode` (rounding-level, not bit for bit).
     """
     if not complex_form(w, dt, kind):
         return _responses(w, u, dt, kind, derivatives=derivatives)
-    return responses_of_modal_form(_modal_form(w, dt, kind, kind), u, head, derivatives)
+    modal = modal_form_by_mode(w, dt, kind) if by_mode else _modal_form(w, dt, kind, kind)
+    return responses_of_modal_form(modal, u, head, derivatives)
+
+
+def modal_form_by_mode(w: np.ndarray, dt: float, kind: str) -> tuple:
+    """:func:`_modal_form` ``(p, dp, r, dr)`` of each mode of ``w`` (rad/s) alone, in scalar arithmetic, stacked.
+
+    The same formulas on Python and numpy scalars instead of arrays: for the few modes of one record a
+    fifth of the array path's cost under RK4 (whose maps are products and sums: ~60 array operations of
+    two elements each, 45 against 9 us for two modes), the same under zoh. Not bit for bit: numpy's
+    array loops and its scalar arithmetic may round a complex product or quotient differently (up to
+    ~1e-15 relative, tested); the persistent-input start's fit uses it, the pulses' paths do not.
+    ``dt`` a float > 0 (s), ``kind`` canonical; four complex (n,) arrays.
+    """
+    parts = [_modal_form(x, dt, kind, kind) for x in w.tolist()]
+    return tuple(np.array([t[i] for t in parts], dtype=complex) for i in range(4))
 
 
 def complex_form(w: np.ndarray, dt, kind: str) -> bool:

@@ -880,24 +880,27 @@ class _Record:
         return self.N * self.dt
 
     def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
-            take_small: bool = False) -> _Fit:
+            take_small: bool = False, by_mode: bool = False) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
-        (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`)."""
+        (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`;
+        ``by_mode``: see :meth:`columns`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
-            columns=lambda w: self.columns(w, rigid), first=first, lean_stop=lean_stop, take_small=take_small,
+            columns=lambda w: self.columns(w, rigid, by_mode=by_mode), first=first, lean_stop=lean_stop,
+            take_small=take_small,
         )
 
-    def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True):
+    def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True, by_mode: bool = False):
         """:func:`_columns` of this record (``(Phi, dPhi)``; ``dPhi`` None without ``derivatives``), bit for bit.
 
         The lean twin: the record's integrator and input head are known once
         (:func:`~physzeros.identify.discrete.responses_planned`); Phi is stacked
         as :func:`_columns` stacks it, so the same values in the same memory
-        order (tested).
+        order (tested). ``by_mode``: the modes' modal form in scalar arithmetic
+        (:func:`~physzeros.identify.discrete.modal_form_by_mode`: rounding-level, not bit for bit).
         """
-        return self.stacked(discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives),
-                            rigid)
+        return self.stacked(discrete.responses_planned(omegas, self.us, self.dt, self.kind, self.head, derivatives,
+                                                       by_mode), rigid)
 
     def stacked(self, h_dh: tuple, rigid: bool) -> tuple:
         """``(Phi, dPhi)`` of :meth:`columns` from the mode responses ``(h, dh)`` (``dh`` may be None)."""
@@ -1133,7 +1136,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
 
 
-def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True) -> _Search | None:
+def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1142,13 +1145,17 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True) -> _Sear
     ``ls``: the subspace's shift equations by least squares (:func:`~physzeros.identify.subspace.ls_shift`,
     a third of the TLS's work; the poles at rank ``q`` are those of a noise-free record to rounding, and
     the start's own precision in 8-sample rows is ~1e-12 .. 1e-6 of the frequencies anyway);
-    ``ls=False`` is the TLS twin (the same fit to rounding, tested)."""
+    ``ls=False`` is the TLS twin (the same fit to rounding, tested). ``by_mode``: the fit's mode responses from
+    the modal form computed mode by mode in scalar arithmetic
+    (:func:`~physzeros.identify.discrete.modal_form_by_mode`, 36 us less per evaluation under RK4);
+    ``by_mode=False`` is its array twin (the same fit to rounding, tested)."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
-    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True)
+    return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
+                 by_mode=by_mode)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
-          gaps: tuple = (None,), take_small: bool = False) -> _Search | None:
+          gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1171,14 +1178,14 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode)
         if search is not None:
             return search
     return None
 
 
 def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
-             take_small: bool = False) -> _Search | None:
+             take_small: bool = False, by_mode: bool = False) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1196,7 +1203,8 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     w0 = _start(rec, starts, n, rigid)
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
-    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small)
+    fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small,
+                  by_mode=by_mode)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
@@ -1448,7 +1456,7 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
     denom = float(np.abs(residues).sum()) or 1.0
     degree_rtol = max(_Z_DEGREE * sum_std / denom, 100 * _EPS)
     return _Uncertainty(
-        ModalModel(omegas, residues), C, omega_std, residue_std, float(degree_rtol), float(s2), offset, offset_std
+        ModalModel._trusted(omegas, residues), C, omega_std, residue_std, float(degree_rtol), float(s2), offset, offset_std
     )
 
 
