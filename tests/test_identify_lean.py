@@ -456,10 +456,11 @@ def test_recursion_calls_the_compiled_filter_as_lfilter_would(monkeypatch):
 
 
 @pytest.mark.parametrize("integrator", ["zoh", "RK4"])
-def test_small_persistent_start_lean_poles_and_modal_form_reach_the_twin_fit_to_rounding(integrator):
+def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_to_rounding(integrator):
     # the small persistent-input start solves its shift equations by least squares (normal equations
     # of orthonormal observability rows, condition ~1e2 squared) instead of TLS, and its fit computes
-    # the modal form mode by mode in scalar arithmetic (rounding-level, ~1e-15): on a noise-free record
+    # the modal form mode by mode in scalar arithmetic (rounding-level, ~1e-15) and its solves from one
+    # Householder QR per evaluation (backward stable as the SVD-based ones): on a noise-free record
     # at its rank both poles are exact but for rounding, so the starts agree far inside the start's own
     # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
     # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well
@@ -480,9 +481,9 @@ def test_small_persistent_start_lean_poles_and_modal_form_reach_the_twin_fit_to_
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
-            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False)
+            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False)
             lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
-                    fit._small_jump(rec, True, 100, by_mode=False)]
+                    fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False)]
         assert twin is not None and all(x is not None for x in lean)
         b = twin.fits[0]
         for a in (x.fits[0] for x in lean):
@@ -522,3 +523,33 @@ def test_modal_form_by_mode_is_the_array_form_to_rounding(integrator):
     h0, dh0 = discrete.responses_planned(w, np.random.default_rng(1).standard_normal(300), dt, kind, 300, True)
     np.testing.assert_allclose(h, h0, rtol=0, atol=1e-13 * np.abs(h0).max())
     np.testing.assert_allclose(dh, dh0, rtol=0, atol=1e-13 * np.abs(dh0).max())
+
+
+def test_qr_solve_and_step_are_the_svd_solves_to_rounding():
+    # one Householder QR of [Phi, dPhi] against the SVD-based least squares (dgelsd) of Phi and of
+    # J = [dPhi a, Phi]: both backward stable on full-rank columns (random ones: condition ~1-10, the
+    # derivative columns ~50x the others, as a record's T times its responses), so they agree to
+    # rounding; nearly dependent columns, or a zero residue (a zero column of J), fall back
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        N, n, k = int(rng.integers(40, 400)), 3, 2
+        Phi = rng.standard_normal((N, n))
+        dPhi = rng.standard_normal((N, k)) * 50.0
+        y = Phi @ rng.standard_normal(n) + 1e-6 * rng.standard_normal(N)
+        fac = fit._qr_solve(Phi, dPhi, y)
+        assert fac is not None
+        a0, r0 = fit._solve(Phi, y)
+        np.testing.assert_allclose(fac[0], a0, rtol=1e-12)
+        np.testing.assert_allclose(fac[1], r0, rtol=0, atol=1e-14 * np.abs(y).max())
+        J = np.column_stack([dPhi * a0[1 : 1 + k], Phi])
+        sc = fit._column_norms(J)
+        want = fit._lstsq(J / sc, r0) / sc
+        got = fit._qr_step(fac, fac[0], 1, k)
+        # the step solves for a residual at ~1e-6 of y: each solution carries the rounding of the O(1)
+        # parameters' solve (~1e-15 of |a|), and they agree to that with a margin of 100
+        np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-13 * np.abs(a0).max())
+    # a column that is another's multiple: no factor; a zero residue: no step (the SVD-based solves decide)
+    assert fit._qr_solve(Phi, np.column_stack([Phi[:, 0] * 2.0, dPhi[:, 1]]), y) is None
+    a_zero = fac[0].copy()
+    a_zero[1] = 0.0
+    assert fit._qr_step(fac, a_zero, 1, k) is None

@@ -377,7 +377,7 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
 
 def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
-            lean_stop=False, take_small=False):
+            lean_stop=False, take_small=False, qr=False):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -397,6 +397,9 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     its linearisation, and the fit stops there (the next step would be at
     rounding). The twin (``lean_stop=False``) evaluates it and re-solves the
     linear parameters: the same fit to rounding (tested).
+    ``qr``: each evaluation's solves from one Householder QR of ``[Phi, dPhi]`` (:func:`_qr_solve`, a third of
+    the two SVD-based least-squares solves' work on a few hundred samples and more) where its triangle is
+    well conditioned, else the SVD-based solves as without it (the twin: the same fit to rounding, tested).
     """
     if columns is None:
         def columns(wv):
@@ -405,16 +408,20 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     k = w.size
     nr = 0 if rigid_col is None else 1
     Phi, dPhi = columns(w) if first is None else first
-    a, r = _solve(Phi, y)
+    qr = qr and k > 0
+    fac = _qr_solve(Phi, dPhi, y) if qr else None
+    a, r = fac[:2] if fac is not None else _solve(Phi, y)
     rss = float(r @ r)
     converged = k == 0
     for _ in range(max_iter if k else 0):
         J = np.column_stack([dPhi * a[nr : nr + k], Phi])
-        sc = _column_norms(J)
-        try:
-            step = _lstsq(J / sc, r) / sc
-        except np.linalg.LinAlgError:
-            break
+        step = _qr_step(fac, a, nr, k) if fac is not None else None
+        if step is None:
+            sc = _column_norms(J)
+            try:
+                step = _lstsq(J / sc, r) / sc
+            except np.linalg.LinAlgError:
+                break
         dw = step[:k]
         t = 1.0
         accepted = False
@@ -442,7 +449,8 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
                     Pt, dPt = columns(wt)
                     if not (np.isfinite(Pt).all() and np.isfinite(dPt).all()):
                         raise FloatingPointError
-                    at, rt = _solve(Pt, y)
+                    fac_t = _qr_solve(Pt, dPt, y) if qr else None
+                    at, rt = fac_t[:2] if fac_t is not None else _solve(Pt, y)
             except (InputError, FloatingPointError, np.linalg.LinAlgError):
                 t *= 0.5
                 continue
@@ -456,6 +464,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             break
         small = (np.abs(t * dw) <= 1e-13 * np.maximum(w, 1e-300)).all()
         w, Phi, dPhi, a, r = wt, Pt, dPt, at, rt
+        fac = fac_t if qr else None
         drop = (rss - rsst) / max(rss, 1e-300)
         rss = rsst
         if small or drop < 1e-10:
@@ -468,6 +477,68 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
         J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
+
+
+def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
+    """``(a, r, R, c)``: the least-squares linear parameters ``a`` of ``y`` on Phi and the residual
+    ``r = y - Phi a`` (:func:`_solve`'s, to rounding), from one Householder QR of ``A = [Phi, dPhi]``
+    (``R`` its triangle, ``c = Q^T y``'s first rows), kept for :func:`_qr_step`; None where a column of
+    ``A`` keeps less than ``_QR_COND`` of its norm in the triangle (nearly dependent columns: the
+    SVD-based solves decide there, as without the QR).
+
+    Householder QR solves a full-rank least-squares problem backward stably, as the SVD does, and its
+    errors do not depend on the columns' scaling; the first columns' factor is Phi's own (Householder
+    reflects column by column), so one factorisation serves both the residues and the Gauss-Newton step.
+    """
+    N, n = Phi.shape
+    k = dPhi.shape[1]
+    p = n + k
+    if N < p + 1:
+        return None
+    A = np.empty((N, p), order="F")
+    A[:, :n] = Phi
+    A[:, n:] = dPhi
+    norms = np.sqrt(np.add.reduce(A * A, axis=0))
+    fq, tau, _, info = lapack.dgeqrf(A, overwrite_a=1)
+    if info != 0:  # pragma: no cover - only for invalid arguments
+        return None
+    d = np.abs(fq.diagonal()[:p])
+    if not (d > _QR_COND * norms).all():
+        return None
+    c, _, info = lapack.dormqr("L", "T", fq, tau, y[:, None], max(64, p))
+    if info != 0:  # pragma: no cover - only for invalid arguments
+        return None
+    R = np.triu(fq[:p, :p])
+    c = c[:p, 0]
+    a = lapack.dtrtrs(R[:n, :n], c[:n])[0]
+    return a, y - Phi @ a, R, c
+
+
+def _qr_step(fac: tuple, a: np.ndarray, nr: int, k: int) -> np.ndarray | None:
+    """The Gauss-Newton step ``[d omegas, d linear parameters]`` of :func:`_varpro` from :func:`_qr_solve`'s
+    factor at the residues ``a``: the least-squares solution of ``J step = r``, ``J = [dPhi a_flex, Phi]``.
+
+    ``[Phi, dPhi diag(a_flex)] = Q R diag(1, a_flex)`` (a diagonal scaling keeps the triangle), and the
+    right-hand side is ``Q^T r = c - R[:, :n] a``: its first rows the rounding of the residues' own solve
+    (the correction form), the rest ``Q^T y``'s projection along dPhi. None where a residue is 0 (then
+    its column of J is, and the SVD-based solve takes the minimum-norm step).
+    """
+    _, _, R, c = fac
+    n = R.shape[0] - k
+    af = a[nr : nr + k]
+    if not af.all():
+        return None
+    Rs = R.copy()
+    Rs[:, n:] *= af
+    rhs = c - R[:, :n] @ a
+    sol = lapack.dtrtrs(Rs, rhs)[0]
+    return np.concatenate([sol[n:], sol[:n]])
+
+
+#: :func:`_qr_solve` falls back to the SVD-based solves where a column keeps less than this fraction of
+#: its norm in the QR's triangle (its distance from the other columns' span, relative: a condition
+#: number beyond ~1e10 for that column, far beyond what a resolvable mode's columns come to).
+_QR_COND = 1e-10
 
 
 #: A Gauss-Newton step below this fraction of every frequency is not evaluated with ``lean_stop``
@@ -880,14 +951,14 @@ class _Record:
         return self.N * self.dt
 
     def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
-            take_small: bool = False, by_mode: bool = False) -> _Fit:
+            take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
         (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`;
-        ``by_mode``: see :meth:`columns`)."""
+        ``by_mode``: see :meth:`columns`; ``qr``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
             columns=lambda w: self.columns(w, rigid, by_mode=by_mode), first=first, lean_stop=lean_stop,
-            take_small=take_small,
+            take_small=take_small, qr=qr,
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True, by_mode: bool = False):
@@ -1136,7 +1207,8 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
 
 
-def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True) -> _Search | None:
+def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
+                qr: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1148,14 +1220,15 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode:
     ``ls=False`` is the TLS twin (the same fit to rounding, tested). ``by_mode``: the fit's mode responses from
     the modal form computed mode by mode in scalar arithmetic
     (:func:`~physzeros.identify.discrete.modal_form_by_mode`, 36 us less per evaluation under RK4);
-    ``by_mode=False`` is its array twin (the same fit to rounding, tested)."""
+    ``by_mode=False`` is its array twin (the same fit to rounding, tested). ``qr``: the fit's solves from one QR
+    per evaluation (:func:`_varpro`); ``qr=False`` its SVD-based twin (the same fit to rounding, tested)."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
-                 by_mode=by_mode)
+                 by_mode=by_mode, qr=qr)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
-          gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False) -> _Search | None:
+          gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1178,14 +1251,14 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode, qr)
         if search is not None:
             return search
     return None
 
 
 def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
-             take_small: bool = False, by_mode: bool = False) -> _Search | None:
+             take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1204,7 +1277,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
     fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small,
-                  by_mode=by_mode)
+                  by_mode=by_mode, qr=qr)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
