@@ -553,3 +553,23 @@ def test_qr_solve_and_step_are_the_svd_solves_to_rounding():
     a_zero = fac[0].copy()
     a_zero[1] = 0.0
     assert fit._qr_step(fac, a_zero, 1, k) is None
+
+
+@pytest.mark.parametrize("kind", ["random", "chirp"])
+def test_covariance_from_the_fits_qr_is_the_jacobians_own_to_rounding(kind):
+    # the covariance of a fit made with the QR solves comes from that QR's triangle (scaled by the
+    # residues, permuted); the twin is the QR of the scaled Jacobian itself: one matrix (J^T J)^-1
+    # from two backward-stable factorisations, equal to ~eps x cond(J)^2 (the scaled J's condition is
+    # ~1-2 on these records: 7e-16 measured), so 1e-12 of its diagonal's scale with a margin
+    omegas, u, y, dt = _persistent_record("RK4", kind=kind)
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, "RK4", None)
+        got = fit._small_jump(rec, True, 100)
+        assert got is not None and got.fits[0].fac is not None
+        f = got.fits[0]
+        cov, s2 = fit._covariance(f, rec.N)
+        f.fac = None
+        twin, s2_twin = fit._covariance(f, rec.N)
+    assert s2 == s2_twin
+    scale = np.sqrt(np.outer(np.diag(twin), np.diag(twin)))
+    np.testing.assert_allclose(cov / scale, twin / scale, rtol=0, atol=1e-12)

@@ -302,6 +302,7 @@ class _Fit:
     converged: bool
     scale2: float = 1.0  # ||y||^2 of the fitted record
     offset: bool = False  # whether the last linear parameter is a constant output offset
+    fac: tuple | None = None  # _qr_solve's factor of [Phi, dPhi] at the fit's columns, when it made it
 
     @property
     def n_modes(self) -> int:
@@ -476,7 +477,8 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         w = w[order]
         a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
         J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
-    return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset)
+        fac = None  # its columns in the unsorted order
+    return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset, fac if qr else None)
 
 
 def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
@@ -566,18 +568,43 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
-    sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
-    R = _r_of(J / sc)
-    try:
-        Ri = _linalg_solve(R, _eye(p))
-    except np.linalg.LinAlgError:
-        Ri = np.linalg.pinv(R)
-    cov = (Ri @ Ri.T) / (sc[:, None] * sc[None, :]) * s2  # numpy.outer's product
+    cov = _covariance_of_factor(fit, s2)
+    if cov is None:
+        sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
+        R = _r_of(J / sc)
+        try:
+            Ri = _linalg_solve(R, _eye(p))
+        except np.linalg.LinAlgError:
+            Ri = np.linalg.pinv(R)
+        cov = (Ri @ Ri.T) / (sc[:, None] * sc[None, :]) * s2  # numpy.outer's product
     if fit.rss <= (_ROUNDING_REGIME**2) * float(fit.scale2):
         # a residual at rounding level is no white noise: it is one accumulated error,
         # correlated over the whole record, so it counts as ~1 sample, not N
         cov = cov * n
     return cov, s2
+
+
+def _covariance_of_factor(fit: _Fit, s2: float) -> np.ndarray | None:
+    """``s2 (J^T J)^-1`` from the fit's own QR factor (:func:`_qr_solve`), None without one: ``J`` is
+    ``[dPhi a_flex, Phi]``, whose triangle is the factor's ``R diag(1, a_flex)`` with the columns
+    permuted, so the covariance is that triangle's inverse times its transpose, permuted back (the
+    same matrix as the QR of J itself to rounding, tested; a zero residue leaves it to that QR)."""
+    if fit.fac is None:
+        return None
+    R = fit.fac[2]
+    k = fit.omegas.size
+    n = R.shape[0] - k
+    af = fit.alpha[int(fit.rigid) : int(fit.rigid) + k]
+    if not af.all():
+        return None
+    Rs = R.copy()
+    Rs[:, n:] *= af
+    Ri, info = lapack.dtrtri(Rs, lower=0)
+    if info != 0 or not np.isfinite(Ri).all():
+        return None
+    idx = np.concatenate([np.arange(n, n + k), np.arange(n)])  # J's order: the omegas first
+    Ri = Ri[idx]
+    return (Ri @ Ri.T) * s2
 
 
 def _r_of(A: np.ndarray) -> np.ndarray:
