@@ -385,15 +385,18 @@ def _quiet() -> None:
     os.environ.setdefault("TQDM_DISABLE", "1")
 
 
-def speed_against_era(recs, repeats: int) -> None:
+def speed_against_era(recs, repeats: int, baseline=None) -> None:
     """Goal 2 of issue 12: our median time on 2-period records of each input against the
     hand-tuned ERA's on the pulse record, measured interleaved record by record in this run
-    (each time the best of ``repeats``, so that a busy machine's spikes drop out)."""
+    (each time the best of ``repeats``, so that a busy machine's spikes drop out).
+    ``baseline``: ``(name, identify)`` of another tree, timed interleaved too (rows "input @ name")."""
     print(f"\nSpeed against hand-tuned ERA, interleaved in one run (best of {repeats} per record); "
           f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}")
     t_era = []
-    t_ours: dict = {k: [] for k in INPUTS}
-    errs: dict = {k: [] for k in INPUTS}
+    trees = [("", identify)] + ([baseline] if baseline else [])
+    rows = [(kind, tag, fn) for kind in INPUTS for tag, fn in trees]
+    t_ours: dict = {(k, t): [] for k, t, _ in rows}
+    errs: dict = {(k, t): [] for k, t, _ in rows}
     for true, u, y, dt, integ, n2, other in recs:
         best = np.inf
         for _ in range(repeats):
@@ -401,7 +404,7 @@ def speed_against_era(recs, repeats: int) -> None:
             peer_era_tuned(u, y, dt, integ, true.omegas[-1])
             best = min(best, time.perf_counter() - t0)
         t_era.append(best)
-        for kind in INPUTS:
+        for kind, tag, ident in rows:
             uk, yk = other[kind]
             best = np.inf
             got = None
@@ -410,19 +413,20 @@ def speed_against_era(recs, repeats: int) -> None:
                 try:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
-                        got = identify(uk, yk, dt, integrator=integ).model
+                        got = ident(uk, yk, dt, integrator=integ).model
                 except Exception:  # a failure is an accuracy result (inf), timed all the same
                     got = None
                 best = min(best, time.perf_counter() - t0)
-            t_ours[kind].append(best)
-            errs[kind].append(errors(true, got) if got is not None else (np.inf, np.inf, np.inf, False))
+            t_ours[kind, tag].append(best)
+            errs[kind, tag].append(errors(true, got) if got is not None else (np.inf, np.inf, np.inf, False))
     era = float(np.median(t_era))
-    print(f"{'input':10s} {'ours ms':>8s} {'ERA ms':>8s} {'ratio':>6s} {'omega max':>10s} {'resid max':>10s} {'zeros max':>10s} {'struct':>7s}")
-    for kind in INPUTS:
-        e = np.array([x[:3] for x in errs[kind]])
-        st = sum(x[3] for x in errs[kind])
-        ours = float(np.median(t_ours[kind]))
-        print(f"{kind:10s} {1e3 * ours:8.2f} {1e3 * era:8.2f} {ours / era:6.2f} {e[:, 0].max():10.2e} {e[:, 1].max():10.2e} "
+    print(f"{'input':18s} {'ours ms':>8s} {'ERA ms':>8s} {'ratio':>6s} {'omega max':>10s} {'resid max':>10s} {'zeros max':>10s} {'struct':>7s}")
+    for kind, tag, _ in rows:
+        e = np.array([x[:3] for x in errs[kind, tag]])
+        st = sum(x[3] for x in errs[kind, tag])
+        ours = float(np.median(t_ours[kind, tag]))
+        label = f"{kind} @ {tag}" if tag else kind
+        print(f"{label:18s} {1e3 * ours:8.2f} {1e3 * era:8.2f} {ours / era:6.2f} {e[:, 0].max():10.2e} {e[:, 1].max():10.2e} "
               f"{e[:, 2].max():10.2e} {st:4d}/{len(recs):<2d}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
@@ -537,6 +541,8 @@ def main(argv=None) -> None:
     ap.add_argument("--speed-only", action="store_true", help="only the speed table against ERA")
     ap.add_argument("--stages", nargs="?", const="3862afa", default=None, metavar="REV",
                     help="only the per-stage table, against git revision REV (default 3862afa; '' for none)")
+    ap.add_argument("--baseline", default=None, metavar="REV",
+                    help="the speed table also times git revision REV's identify, interleaved (rows 'input @ REV')")
     args = ap.parse_args(argv)
     _quiet()
     recs, source = make_records(args.n)
@@ -544,7 +550,19 @@ def main(argv=None) -> None:
     if args.stages is not None:
         print_stages(recs, args.repeats, args.stages)
         return
-    speed_against_era(recs, args.repeats)
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        baseline = None
+        if args.baseline:
+            from bench_identify_many import baseline_package
+
+            if baseline_package(args.baseline, Path(tmp)) is not None:
+                import importlib
+
+                baseline = (args.baseline, importlib.import_module("pz_baseline.identify.fit").identify)
+        speed_against_era(recs, args.repeats, baseline)
     if args.speed_only:
         return
     print()
