@@ -9,10 +9,14 @@
 2. Persistent inputs (white noise, a chirp, a multisine) of random chains: the small start's
    unevaluated Gauss-Newton steps (``_STEP_TAKE``) against the same path with steps evaluated
    down to rounding (``_STEP_TAKE = _STEP_ROUNDING``).
+3. The same kind of persistent-input records (issue 12, fifth pass): the small start as it is
+   (least-squares poles, the modal form mode by mode, one QR per evaluation and the covariance
+   from it) against its twin (``fit._small_jump(..., ls=False, by_mode=False, qr=False)``: TLS
+   poles, the array modal form, the SVD-based solves).
 
 Prints the records whose structures differ (with the truth), and the largest difference of the
 rest in units of the larger standard error. Run: ``python scripts/check_identify_lean.py [--n 600]
-[--noisy] [--seed 7]``.
+[--noisy] [--seed 7] [--persistent-only]``.
 """
 
 from __future__ import annotations
@@ -87,6 +91,48 @@ def pulses(n: int, rng, noisy: bool) -> None:
     _compare(pairs)
 
 
+def _persistent_record(rng):
+    """(description, omegas, u, y, dt, integrator) of a random persistent-input record."""
+    integrator = str(rng.choice(["RK4", "zoh", "Euler"]))
+    w = np.sort(rng.uniform(0.5, 5.0, 2))
+    if rng.random() < 0.3:
+        w[-1] = w[-2] * (1 + rng.uniform(1e-2, 0.1))
+    om = np.concatenate([[0.0], w])
+    res = rng.uniform(0.05, 1.0, 3) * rng.choice([-1, 1], 3)
+    dt = rng.uniform(0.01, 0.2) / w[-1]
+    N = int(np.ceil(rng.uniform(1.5, 4.0) * 2 * np.pi / w[0] / dt))
+    t = np.arange(N) * dt
+    kind = str(rng.choice(["random", "chirp", "multisine"]))
+    if kind == "random":
+        u = rng.standard_normal(N)
+    elif kind == "chirp":
+        u = np.sin(0.75 * w[-1] * t**2 / t[-1])
+    else:
+        u = sum(np.sin(x * t + rng.uniform(0, 2 * np.pi)) for x in np.linspace(0.1, 2.0, 9) * w[-1])
+    y = res @ discrete.mode_responses(om, u, dt, integrator=integrator) * (1 + 1e-15 * rng.standard_normal(N))
+    return f"{kind}, {integrator}, {N} samples", om, u, y, dt, integrator
+
+
+def persistent_lean(n: int, rng) -> None:
+    import functools
+
+    pairs = []
+    lean = fit._small_jump
+    try:
+        for _ in range(n):
+            name, om, u, y, dt, integrator = _persistent_record(rng)
+            fit._small_jump = lean
+            a = _identify(u, y, dt, integrator)
+            fit._small_jump = functools.partial(lean, ls=False, by_mode=False, qr=False)
+            b = _identify(u, y, dt, integrator)
+            pairs.append((name, om, a, b))
+    finally:
+        fit._small_jump = lean
+    print("3. persistent inputs, the small start's least-squares poles, scalar modal form and QR solves against "
+          "their twins:")
+    _compare(pairs)
+
+
 def persistent(n: int, rng) -> None:
     pairs = []
     take = fit._STEP_TAKE
@@ -125,11 +171,14 @@ def main(argv=None) -> None:
     ap.add_argument("--n", type=int, default=600, help="pulse records (half as many persistent ones)")
     ap.add_argument("--noisy", action="store_true", help="pulse records with noise 1e-11 .. 1e-8")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--persistent-only", action="store_true", help="only the persistent-input comparisons (2, 3)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(args.seed)
-    pulses(args.n, rng, args.noisy)
+    if not args.persistent_only:
+        pulses(args.n, rng, args.noisy)
     persistent(args.n // 2, rng)
+    persistent_lean(args.n // 2, rng)
 
 
 if __name__ == "__main__":
