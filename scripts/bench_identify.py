@@ -198,6 +198,67 @@ the analyses omega 8.8e-14 -> 8.7e-14, residue 2.7e-14 -> 1.1e-14, 200/200 struc
 batch also computes all records' modal forms at their starts in one elementwise call, and their
 poles' branches in another (the same bits as record by record, tested). In a cProfile of
 validate_many(workers=1) on those 200 chains the identification is 14 % of the time (29 % before).
+
+Fifth pass (issue 12 goal 2 for persistent inputs; 2-core machine shared with two other jobs,
+load average 4.5; ``--stages 3aaa035``: mean wall ms per record, the fastest of 5 runs per record,
+132 persistent-input records; "before" = 3aaa035, the tree before the pass, run in the same
+process; pulses unchanged, bit for bit):
+
+    stage                          persistent inputs
+                                   before     after
+    validation of the arguments    0.023      0.024
+    scale, noise hint              0.076      0.074
+    Hankel subspace (factor, SVD)  0.234      0.235
+    poles (shift equations, eig)   0.180      0.121
+    RK4 angle inversion            0.055      0.055
+    Gauss-Newton fit               0.460      0.385
+    pruning + covariance           0.102      0.065
+    uncertainty                    0.049      0.050
+    the rest (order, checks, ...)  0.164      0.159
+    total                          1.34       1.17
+
+What made the difference (the small persistent-input start only, ``fit._small_jump``; each change
+rounding-level and tested against its twin, ``ls=False``, ``by_mode=False``, ``qr=False``):
+
+- its shift equations by least squares (``subspace.ls_shift``, as the pulses' lean start) instead
+  of TLS: two SVDs fewer per record;
+- the fit's modal form (poles, residues and their derivatives) computed mode by mode in scalar
+  arithmetic (``discrete.modal_form_by_mode``): the same formulas, 45 -> 9 us per evaluation under
+  RK4 (about 60 array operations on two elements each), up to ~1e-15 from the array form;
+- each Gauss-Newton evaluation's two SVD-based least-squares solves (dgelsd on Phi, then on J)
+  replaced by one Householder QR of [Phi, dPhi] (``fit._qr_solve``: the residues from its leading
+  triangle, the step from the triangle scaled by the residues, ``R diag(1, a)``, and ``Q^T r``),
+  18-63 against 34-165 us on 300-2,000 samples, with the SVD-based solves as the fallback where a
+  column is nearly dependent (below 1e-10 of its norm in the triangle) or a residue is 0;
+- the covariance from that QR's triangle (permuted to J's order) instead of a second QR of J.
+
+Mode-response evaluations per record are unchanged (random 1.16, chirp 2.00, multisine 1.68).
+Ratios to ERA, ``--speed-only --baseline 3aaa035`` (both trees interleaved record by record in one
+run): load average 2.1, ERA 0.92 ms: random 1.15 -> 1.05, chirp 1.41 -> 1.22, multisine 1.34 ->
+1.19, pulse 0.86 / 0.90 (the same code); load average 4.0-4.6, ERA 0.88-0.90 ms, two runs:
+random 1.26-1.33 -> 1.14-1.16, chirp 1.48-1.49 -> 1.37-1.38, multisine 1.46-1.50 -> 1.27-1.28.
+Accuracy maxima (44 chains): random 1.18e-11 / 7.25e-11 / 1.76e-11 (omega / residue / zeros,
+the same to the digits printed), chirp 5.19e-11 / 2.79e-10 / 7.05e-11 (zeros 7.04e-11 before),
+multisine 5.95e-12 / 4.43e-11 / 9.62e-12 (5.92e-12 / 4.40e-11 before); each maximum is one record,
+the same record before and after, moved by rounding (over the 44 records the new path is better
+on 15-27 and worse on 13-24 of each error); 44/44 structures each. On 500 random persistent-input
+records (``scripts/check_identify_lean.py --persistent-only --n 1000``, close modes, three
+integrators) the new path and its twin agree within 0.11 (omega) and 0.18 (residue) standard
+errors, with the same structures.
+
+Tried and not kept: a shorter small window (7 or 6 samples per row instead of 8: a smaller factor,
+but evaluations per record rise, random 1.16 -> 1.23 / 1.43, no gain measured) and fewer columns
+(100: the same). Not met: persistent inputs stay at 1.05-1.38x ERA. What remains per record: the
+input-lag factor (a QR of ~120-240 x 76, 0.14 ms, and its 18 x 18 SVD, 0.04 ms), a chirp's second
+evaluation (its small start is at ~6e-7 of the frequencies, median, so one full step must be
+evaluated), and ~0.35 ms of numpy calls around them (scaling, the checks, the uncertainty).
+
+identify_many (``scripts/bench_identify_many.py``) is unchanged by this pass (the pulses' code is
+the same): 0.38-0.39 ms per record at load 4.5, the baseline 3aaa035 the same. Its split, wall us
+per record with timers around the stages (454 us in all): the batch's starts 210 (the stacked 18 x 18 SVDs 35-64, the columns at the starts 57,
+the poles 44, the Hankel factors 33, the path checks 15), validation 25, scaling 45, the records'
+own fit, pruning and checks ~170. The SVD is LAPACK's own time (dgesdd with U and V; a stack
+costs what a loop costs); at fixed pulse bits no stage halves.
 """
 
 from __future__ import annotations
