@@ -1,6 +1,6 @@
 """Benchmark the start-up of ``physzeros validate``: what the CLI costs beyond its imports' floor and its work.
 
-Usage: python scripts/bench_startup.py [--repeat R] [--importtime]
+Usage: python scripts/bench_startup.py [--repeat R] [--importtime] [--from-source]
 
 Three timings, interleaved R times (median and best of each are printed, with the
 1-minute load average beside every figure; other processes on a shared machine
@@ -13,6 +13,13 @@ work   the validations themselves: ``validate(path)`` over the shipped ``models/
        no import and no first-call cost is in it);
 cli    ``python -m physzeros validate`` (no argument: the shipped models), wall
        time of a fresh process, interpreter start included, output discarded.
+
+Both fresh-process timings run with every module's bytecode cached, as an
+installed package's is (pip compiles it at install), in a temporary
+``PYTHONPYCACHEPREFIX`` warmed by a first run of each; ``--from-source`` times
+them as on a machine that sets ``PYTHONDONTWRITEBYTECODE`` (this project's
+does), where every physzeros module is compiled at each start while the
+floor's libraries still load the bytecode of their install.
 
 The issue's target: ``cli <= 1.5 * (base + work)``. The console script
 ``physzeros`` runs the same code; under pyenv its shim (a shell script) adds its
@@ -44,9 +51,39 @@ MODELS = ROOT / "models"
 BASE = "import mujoco, numpy, scipy.linalg"
 
 
+#: Where the timed processes keep their bytecode (see :func:`env`); made at the first call.
+_PYCACHE: list[str] = []
+#: ``--from-source``: time the processes without any bytecode of physzeros (as on a machine that sets
+#: ``PYTHONDONTWRITEBYTECODE``), for comparison.
+_FROM_SOURCE = False
+
+
 def env() -> dict[str, str]:
+    """The timed processes' environment: this tree's ``src`` first, and bytecode cached for every module.
+
+    Both the floor and the CLI read and write their compiled bytecode in one
+    temporary ``PYTHONPYCACHEPREFIX`` (warmed by a first run of each), and
+    ``PYTHONDONTWRITEBYTECODE`` is dropped. A machine that sets it (this
+    project's does) would otherwise compile every physzeros module from
+    source at each start, while the floor's libraries load the bytecode pip
+    compiled at their install: an installed physzeros has its bytecode too.
+    """
+    import tempfile
+
+    if not _PYCACHE:
+        import atexit
+        import shutil
+
+        _PYCACHE.append(tempfile.mkdtemp(prefix="physzeros-bench-pycache-"))
+        atexit.register(shutil.rmtree, _PYCACHE[0], True)
     e = dict(os.environ)
     e["PYTHONPATH"] = str(ROOT / "src") + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
+    if _FROM_SOURCE:  # --from-source: every physzeros module compiled at each start (the floor's libraries not)
+        e["PYTHONDONTWRITEBYTECODE"] = "1"
+        e.pop("PYTHONPYCACHEPREFIX", None)
+        return e
+    e.pop("PYTHONDONTWRITEBYTECODE", None)
+    e["PYTHONPYCACHEPREFIX"] = _PYCACHE[0]
     return e
 
 
@@ -147,12 +184,19 @@ def main() -> None:
     ap.add_argument("--importtime", action="store_true", help="also list the CLI's imports beyond the floor")
     ap.add_argument("--lfilter", action="store_true",
                     help="also time the identifier's recursions against scipy.signal.lfilter per call")
+    ap.add_argument("--from-source", action="store_true",
+                    help="run the timed processes with PYTHONDONTWRITEBYTECODE=1: physzeros compiled at every start")
     args = ap.parse_args()
+    global _FROM_SOURCE
+    _FROM_SOURCE = args.from_source
+    print("bytecode: " + ("none for physzeros (PYTHONDONTWRITEBYTECODE=1, --from-source)" if _FROM_SOURCE
+                          else "cached for every module, as an installed package's (a temporary PYTHONPYCACHEPREFIX)"))
     print(f"cpus: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     once, n_models = validations()
     base_cmd = [sys.executable, "-c", BASE]
     cli_cmd = [sys.executable, "-m", "physzeros", "validate"]
-    wall(cli_cmd)  # warm the page cache and the .pyc files
+    wall(base_cmd)  # warm the page cache and both commands' bytecode (env: one cache for both)
+    wall(cli_cmd)
     rounds = []
     for i in range(args.repeat):
         b, w, c = wall(base_cmd), once(), wall(cli_cmd)
