@@ -2181,6 +2181,30 @@ class ModalModel:
         return model.with_tree_residues(tree, b, c).with_structure(tree, b, c)
 
     @classmethod
+    def from_matrices_many(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> list["ModalModel"]:
+        """``[ModalModel.from_matrices(M[i], K[i], b[i], c[i]) for i in range(k)]`` for stacks of one size: the same
+        models, bit for bit (every field, and the answers of :meth:`minimal`, :meth:`S_roots` and :meth:`undecided`).
+
+        The models that stacked tests clear (finite, a diagonal M, a spring network K without weak or unresolved
+        couplings, frequencies within eigh's spread, N(S)'s degree decided by the matrices, no overflow) are built
+        together: one LAPACK solve each, the rest a few numpy calls on the stack (each matrix of a stacked
+        ``matmul`` is multiplied as alone: tests/test_modal_many.py holds the bits). Every other model is
+        :meth:`from_matrices` itself, so every refusal keeps its words; the first raises, as the loop would.
+
+        Parameters
+        ----------
+        M, K : (k, n, n) arrays (kg, N/m)
+        b, c : (k, n) arrays, actuator and sensor weights
+        rigid_rtol : float
+            As in :meth:`from_matrices`.
+        """
+        M, K = np.asarray(M, dtype=float), np.asarray(K, dtype=float)
+        b, c = np.asarray(b, dtype=float), np.asarray(c, dtype=float)
+        got = _stacked_models(cls, M, K, b, c, rigid_rtol) if M.ndim == 3 and M.shape[0] else [None] * len(M)
+        return [cls.from_matrices(M[i], K[i], b[i], c[i], rigid_rtol=rigid_rtol) if m is None else m
+                for i, m in enumerate(got)]
+
+    @classmethod
     def _from_matrices_twin(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> "ModalModel":
         """:meth:`from_matrices` the slow way, each step from the public functions (its tested twin)."""
         M, K, b, c = _checked_matrices(M, K, b, c)
@@ -2637,3 +2661,165 @@ class ModalModel:
 
 #: :class:`ModalModel`'s fields in order (:meth:`ModalModel._trusted` sets each).
 _FIELDS = tuple(f.name for f in fields(ModalModel))
+
+
+def _unchecked(cls, values: dict) -> "ModalModel":
+    """A :class:`ModalModel` of ``values`` (its fields by name, absent ones None) whose checks the caller made:
+    each array stored as a read-only copy, as :meth:`ModalModel._trusted` stores it."""
+    model = object.__new__(cls)
+    for name in _FIELDS:
+        v = values.get(name)
+        object.__setattr__(model, name, _frozen(v.copy()) if isinstance(v, np.ndarray) else v)
+    return model
+
+
+def _stacked_models(cls, M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray, rigid_rtol: float) -> list:
+    """The stacked part of :meth:`ModalModel.from_matrices_many`: per model its :meth:`~ModalModel.from_matrices`
+    model, or None where that method itself must answer (a refusal, or what these stacked tests do not clear).
+
+    Each step is :meth:`~ModalModel.from_matrices`'s own on a stack: the checks of :func:`_checked_matrices`,
+    the network of :func:`_finite_network` (the same IEEE operations elementwise, its sums in its order), the
+    solve of :func:`_modes_of` (``scipy.linalg.eigh``'s LAPACK call ``dsygvd``, as it makes it), the residues of
+    :func:`_residues_of_modes` and the Markov degree of :func:`_relative_degree` by stacked ``matmul`` (each
+    matrix multiplied as alone) and the checks of :meth:`ModalModel._trusted`. A model is cleared only where
+    every branch it takes is the common one (a diagonal M, a spring network with one free group or none and
+    no weak coupling, flexible frequencies within :data:`EIGH_MAX_SPREAD`, the degree decided); the tree's
+    steps (:meth:`~ModalModel.with_tree_residues`, :meth:`~ModalModel.with_structure`) are the model's own calls.
+    """
+    k = M.shape[0]
+    out: list = [None] * k
+    n = M.shape[1] if M.ndim == 3 else 0
+    if n < 2 or M.shape != (k, n, n) or K.shape != (k, n, n) or b.shape != (k, n) or c.shape != (k, n):
+        return out
+    eps = float(np.finfo(float).eps)
+    off = ~np.eye(n, dtype=bool)
+    iu, ju = np.triu_indices(n, 1)
+    with np.errstate(all="ignore"):
+        ok = (np.isfinite(M).all(axis=(1, 2)) & np.isfinite(K).all(axis=(1, 2))
+              & np.isfinite(b).all(axis=1) & np.isfinite(c).all(axis=1))
+        m = np.diagonal(M, axis1=1, axis2=2)
+        ok &= ~(M[:, off] != 0.0).any(axis=1) & (m > 0).all(axis=1)  # a diagonal M of positive masses
+        # _finite_network: symmetric to atol, no positive coupling, no weak one
+        d = np.diagonal(K, axis1=1, axis2=2)
+        atol = NETWORK_RTOL * np.maximum(np.max(np.abs(d), axis=1), 1e-300)
+        ok &= (d >= 0).all(axis=1) & (np.abs(K - K.transpose(0, 2, 1)) <= atol[:, None, None]).all(axis=(1, 2))
+        kij = (0.5 * (K + K.transpose(0, 2, 1)))[:, iu, ju]
+        tol = NETWORK_RTOL * np.sqrt(d[:, iu] * d[:, ju])
+        edge = kij < -tol
+        ok &= ~(kij > tol).any(axis=1) & ~(~edge & (kij < 0.0)).any(axis=1)
+    by_edges: dict = {}
+    for i in np.flatnonzero(ok).tolist():
+        by_edges.setdefault(edge[i].tobytes(), []).append(i)
+    for idx in by_edges.values():
+        q = np.flatnonzero(edge[idx[0]]).tolist()
+        pairs = [(int(iu[p]), int(ju[p])) for p in q]
+        ks = -kij[idx][:, q]  # (g, edges): each spring's k, N/m
+        with np.errstate(all="ignore"):
+            dg = d[idx]
+            g = np.empty_like(dg)
+            for i in range(n):  # the spring to ground: the diagonal less the springs on the DoF, summed in order
+                acc = np.zeros(len(idx))
+                for e, (a, bb) in enumerate(pairs):
+                    if i in (a, bb):
+                        acc = acc + ks[:, e]
+                g[:, i] = dg[:, i] - acc
+            fine = ~(g < -NETWORK_RTOL * dg).any(axis=1)
+            ground = g > NETWORK_RTOL * dg
+        by_grounds: dict = {}
+        for r_, i in enumerate(idx):
+            if fine[r_]:
+                by_grounds.setdefault(ground[r_].tobytes(), []).append(r_)
+        for rows in by_grounds.values():
+            gd = np.flatnonzero(ground[rows[0]]).tolist()
+            comps = _components(n, [(a, bb, 0.0) for a, bb in pairs])
+            free = [grp for grp in comps if not any(i in grp for i in gd)]
+            if len(free) > 1:
+                continue  # _check_weak_couplings decides: the one-model path
+            nets = [([(a, bb, float(ks[r_, e])) for e, (a, bb) in enumerate(pairs)],
+                     [(i, float(g[r_, i])) for i in gd]) for r_ in rows]
+            _stacked_group(cls, [idx[r_] for r_ in rows], nets, tuple(free), M, K, b, c, m, out, eps)
+    return out
+
+
+def _stacked_group(cls, idx: list, nets: list, free: tuple, M, K, b, c, m, out: list, eps: float) -> None:
+    """:func:`_stacked_models` for models ``idx`` of one spring pattern (their networks ``nets``, free groups
+    ``free``): fills ``out[i]`` with each model cleared."""
+    from scipy.linalg.lapack import dsygvd
+
+    n = M.shape[1]
+    r = len(free)
+    g = len(idx)
+    lam = np.empty((g, n))
+    P = np.empty((g, n, n))  # P[j] = phi_j^T: Phi[j] below is phi_j in its own (Fortran) layout, as eigh returns it
+    good = np.ones(g, dtype=bool)
+    for j, i in enumerate(idx):
+        w, v, info = dsygvd(K[i], M[i], itype=1, jobz="V", uplo="L")  # scipy.linalg.eigh(K, M)'s own call
+        if info != 0:
+            good[j] = False
+            continue
+        lam[j], P[j] = w, v.T
+    Phi = P.transpose(0, 2, 1)
+    with np.errstate(all="ignore"):
+        good &= np.isfinite(lam).all(axis=1) & np.isfinite(P).all(axis=(1, 2))
+        flex = lam[:, r:]
+        if r < n:
+            good &= (flex[:, 0] > 0) & (flex[:, -1] <= EIGH_MAX_SPREAD * flex[:, 0])
+        lam[:, :r] = 0.0
+        om = np.sqrt(np.maximum(lam, 0.0))
+        bs, cs = b[idx], c[idx]
+        x = np.matmul(cs[:, None, :], Phi)[:, 0, :]
+        y = np.matmul(bs[:, None, :], Phi)[:, 0, :]
+        al = x * y
+        rows = np.sqrt(np.add.reduce(Phi * Phi, axis=2))
+        X = np.matmul(np.abs(cs)[:, None, :], rows[:, :, None])[:, 0, 0]
+        Y = np.matmul(np.abs(bs)[:, None, :], rows[:, :, None])[:, 0, 0]
+        sc = np.maximum(X[:, None] * np.abs(y), Y[:, None] * np.abs(x))
+        er = _rounding_of_residues(om, sc)
+        good &= np.isfinite(al).all(axis=1) & np.isfinite(sc).all(axis=1) & np.isfinite(er).all(axis=1)
+        good &= (om[:, 1:] >= om[:, :-1]).all(axis=1) & (sc >= 0).all(axis=1) & (er >= 0).all(axis=1)
+        # _relative_degree of the rounding-zeroed weights, M diagonal
+        bz = np.where(np.abs(bs) <= eps * np.max(np.abs(bs), axis=1, keepdims=True, initial=0.0), 0.0, bs)
+        cz = np.where(np.abs(cs) <= eps * np.max(np.abs(cs), axis=1, keepdims=True, initial=0.0), 0.0, cs)
+        Kg = K[idx]
+        dd = np.sqrt(np.abs(np.diagonal(Kg, axis1=1, axis2=2)))
+        Kz = np.where((np.abs(Kg) <= eps * (dd[:, :, None] * dd[:, None, :])) & ~np.eye(n, dtype=bool), 0.0, Kg)
+        Minv = np.zeros((g, n, n))
+        Minv[:, np.arange(n), np.arange(n)] = 1.0 / m[idx]
+        absMinv = np.abs(Minv)
+        A, absA = np.matmul(Minv, Kz), np.matmul(absMinv, np.abs(Kz))
+        v = np.matmul(Minv, bz[:, :, None])[:, :, 0]
+        w = np.matmul(absMinv, np.abs(bz)[:, :, None])[:, :, 0]
+        top_all = np.ones(g)
+        abs_c = np.abs(cz)
+        rd = np.full(g, -1)
+        hr = np.zeros(g)
+        active = good.copy()
+        for kk in range(n):
+            h = np.matmul(cz[:, None, :], v[:, :, None])[:, 0, 0]
+            size = np.matmul(abs_c[:, None, :], w[:, :, None])[:, 0, 0]
+            bad = active & ~(np.isfinite(h) & np.isfinite(size))
+            zero = active & ~bad & (size == 0.0)
+            dec = active & ~bad & ~zero & (np.abs(h) > _markov_bound(kk, n, size))
+            rd[dec], hr[dec] = kk, h[dec] * top_all[dec]
+            good &= ~(active & ~zero & ~dec)  # not finite, or within rounding of zero: the one-model path's words
+            active = zero & good
+            if not active.any():
+                break
+            top = np.max(w, axis=1)
+            good &= ~(active & ((top == 0.0) | ~np.isfinite(top)))
+            active &= good
+            v, w = np.matmul(A, v[:, :, None])[:, :, 0] / top[:, None], np.matmul(absA, w[:, :, None])[:, :, 0] / top[:, None]
+            top_all = top_all * top
+        good &= ~active & (rd >= 0) & np.isfinite(hr)  # an h_r that overflows: the one-model path refuses it
+        points = (np.count_nonzero(bs, axis=1) == 1) & (np.count_nonzero(cs, axis=1) == 1)
+        weak = (np.abs(al) <= ROUNDING_MULTIPLE * er).any(axis=1)
+    rd_l, hr_l = rd.tolist(), hr.tolist()
+    for j in np.flatnonzero(good).tolist():
+        i = idx[j]
+        rigid = _rigid_zero(free, bz[j].tolist(), cz[j].tolist(), lambda: True) if free else None
+        model = _unchecked(cls, {"omegas": om[j], "residues": al[j], "residue_scales": sc[j], "residue_errors": er[j],
+                                 "relative_degree": rd_l[j], "leading_markov": hr_l[j], "rigid_residue_zero": rigid})
+        if points[j] or weak[j]:  # the tree's steps, as from_matrices takes them (else both return the model itself)
+            tree = _tree_of(np.diag(M[i]).copy(), nets[j])
+            model = model.with_tree_residues(tree, b[i], c[i]).with_structure(tree, b[i], c[i])
+        out[i] = model
