@@ -245,19 +245,19 @@ def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch
     from physzeros.algebra.modal import ModalModel
 
     ms = [load_model_string(x) for x in _chains(4, 22)]
-    real = ModalModel.from_matrices.__func__
+    real = ModalModel.undecided  # asked once per model by both paths (from_matrices is not: a chunk's are stacked)
     calls = []
 
-    def noisy(cls, *a, **kw):  # each model's analysis warns once, numbered in the order the loop reaches it
+    def noisy(self, *a, **kw):  # each model's analysis warns once, numbered in the order the loop reaches it
         calls.append(None)
         warnings.warn(f"model {len(calls)}", UserWarning)
-        return real(cls, *a, **kw)
+        return real(self, *a, **kw)
 
     def warned(models, *, minimals=None, _real=an.paper_views):  # a batch of views that warned
         warnings.warn("the batch warned", UserWarning)
         return _real(models, minimals=minimals)
 
-    monkeypatch.setattr(ModalModel, "from_matrices", classmethod(noisy))
+    monkeypatch.setattr(ModalModel, "undecided", noisy)
     if views_warn:
         monkeypatch.setattr(an, "paper_views", warned)
     with warnings.catch_warnings(record=True) as loop:

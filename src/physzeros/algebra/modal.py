@@ -2200,9 +2200,18 @@ class ModalModel:
         """
         M, K = np.asarray(M, dtype=float), np.asarray(K, dtype=float)
         b, c = np.asarray(b, dtype=float), np.asarray(c, dtype=float)
-        got = _stacked_models(cls, M, K, b, c, rigid_rtol) if M.ndim == 3 and M.shape[0] else [None] * len(M)
         return [cls.from_matrices(M[i], K[i], b[i], c[i], rigid_rtol=rigid_rtol) if m is None else m
-                for i, m in enumerate(got)]
+                for i, m in enumerate(cls._stacked(M, K, b, c, rigid_rtol=rigid_rtol))]
+
+    @classmethod
+    def _stacked(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> list:
+        """The models :meth:`from_matrices_many` builds together, None where :meth:`from_matrices` itself must
+        answer (its refusal, in the caller's turn: :func:`~physzeros.physics.analysis.analyze_many`)."""
+        M, K = np.asarray(M, dtype=float), np.asarray(K, dtype=float)
+        b, c = np.asarray(b, dtype=float), np.asarray(c, dtype=float)
+        if M.ndim != 3 or not M.shape[0]:
+            return [None] * len(M)
+        return _stacked_models(cls, M, K, b, c, rigid_rtol)
 
     @classmethod
     def _from_matrices_twin(cls, M, K, b, c, *, rigid_rtol: float = RIGID_RTOL) -> "ModalModel":

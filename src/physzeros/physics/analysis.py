@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPaperSystemError, PhyszerosError
 from physzeros.physics.linearize import Linearization, _linearize_batched, linearize
 from physzeros.physics.mjcf import load_model
@@ -120,8 +122,9 @@ def analyze_mjmodel(mjmodel, *, name: str, actuator: str | None = None, sensor: 
 def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analysis]:
     """``[analyze_mjmodel(m, name=n, keep_undecided=...) for m, n in zip(mjmodels, names)]`` (each model's one
     actuator and one sensor), with the models of one layout linearised together
-    (:func:`~physzeros.physics.linearize.linearize_many`) and the paper's views
-    computed for all at once (:func:`~physzeros.algebra.paper.paper_views`): the same bits.
+    (:func:`~physzeros.physics.linearize.linearize_many`), their modal models
+    built together by size (:meth:`~physzeros.algebra.modal.ModalModel.from_matrices_many`)
+    and the paper's views computed for all at once (:func:`~physzeros.algebra.paper.paper_views`): the same bits.
 
     The first model that ``analyze_mjmodel`` refuses raises its error, as the
     loop would, and every warning is issued in the loop's order (each model's
@@ -133,13 +136,14 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
     if len(names) != len(mjmodels):
         raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
     lins = _linearize_batched(mjmodels, None, None)
+    modals = _modals_stacked(lins)
     first: list = []  # per model: (Analysis, exception or (modal, minimal) to view, its warnings)
-    for m, n, lin in zip(mjmodels, names, lins):
+    for m, n, lin, modal in zip(mjmodels, names, lins, modals):
         with warnings.catch_warnings(record=True) as ws:
             warnings.simplefilter("always")
             try:
                 got = (analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
-                       else _modal_of(lin, name=n, keep_undecided=keep_undecided))
+                       else _modal_of(lin, name=n, keep_undecided=keep_undecided, modal=modal))
             except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
                 got = exc
         first.append((got, list(ws)))
@@ -180,10 +184,32 @@ def _reissue(caught) -> None:
         warnings.warn(w.message, w.category, stacklevel=3)
 
 
-def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool):
+def _modals_stacked(lins) -> list:
+    """Per linearisation, its ``ModalModel.from_matrices`` built with the others of its size
+    (:meth:`~physzeros.algebra.modal.ModalModel.from_matrices_many`'s stacked models, the same bits), or None
+    where the one-model path answers (no linearisation, or one the stack leaves to it)."""
+    out: list = [None] * len(lins)
+    by_size: dict = {}
+    for i, lin in enumerate(lins):
+        if lin is not None:
+            by_size.setdefault(np.shape(lin.M), []).append(i)
+    for idx in by_size.values():
+        try:
+            stack = [np.array([np.asarray(getattr(lins[i], f), dtype=float) for i in idx]) for f in "MK"]
+            weights = [np.array([np.asarray(getattr(lins[i], f), dtype=float).ravel() for i in idx]) for f in "bc"]
+        except ValueError:  # weights of another size than M's: the one-model path refuses them
+            continue
+        for i, modal in zip(idx, ModalModel._stacked(*stack, *weights)):
+            out[i] = modal
+    return out
+
+
+def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel | None = None):
     """The first part of :func:`_analysis_of`: ``(modal, minimal)`` for the paper's view, or the undecided
-    model's Analysis (with ``keep_undecided``); raises what :func:`analyze_mjmodel` raises before its view."""
-    modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+    model's Analysis (with ``keep_undecided``); raises what :func:`analyze_mjmodel` raises before its view.
+    ``modal``: ``ModalModel.from_matrices`` of the linearisation, when built already (:func:`_modals_stacked`)."""
+    if modal is None:
+        modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
     try:
         # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
         minimal = modal.minimal()
