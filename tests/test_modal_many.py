@@ -219,3 +219,18 @@ def test_sizes_the_stack_does_not_take_go_to_the_loop():
     with pytest.raises(ModelError, match="matrices must be"):
         ModalModel.from_matrices_many(np.array([np.eye(3)] * 2), np.array([np.eye(3)] * 2), bad, bad)
     assert ModalModel.from_matrices_many(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3))) == []
+
+
+@pytest.mark.parametrize("n", [9, 12])
+def test_longer_chains_stacked_are_the_loops(n):
+    # beyond 8 modes the loop's bounds and couplings take numpy's paths (not Python floats): near-uniform
+    # chains, whose flexible frequencies stay within eigh's spread, so that the stack builds them
+    rng = np.random.default_rng(n)
+    cases = []
+    for t in range(12):
+        M = np.diag(rng.uniform(1.0, 1.5, n))
+        K = _laplacian(n, [(i, i + 1, float(k)) for i, k in enumerate(rng.uniform(100.0, 150.0, n - 1))])
+        b = np.eye(n)[0] if t % 3 == 0 else rng.standard_normal(n)
+        c = np.eye(n)[n - 1] if t % 2 == 0 else rng.standard_normal(n)
+        cases.append((M, K, b, c))
+    assert _compare(cases) >= 8
