@@ -197,6 +197,25 @@ now: 1 worker 3.60 / 2.90 (load 2.3), 3.95 / 3.00 (load 3.1) and 3.75 / 2.80
 validations/s); the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99,
 4.02 / 2.82 and 5.98 / 3.88 (MuJoCo's stepping measured 0.85, 1.33 and 0.93
 ms per record in those runs: the load moves it).
+
+Issue 12's batched modal stage (``scripts/bench_modal_many.py``: CPU us per model, the loop
+against the stacked path interleaved in one process, medians of 7 rounds, 200 chains, load 2.2,
+2-core machine): ``from_matrices`` 188 -> 22 (``ModalModel.from_matrices_many``), the modal stage
+of ``analyze_many`` (the modal model, its minimal form and the undecided test) 298 -> 112,
+``analyze_many`` 479 -> 321, ``validate_many(workers=1)`` 2076 -> 1987; every result equal as
+bytes. The profile first (cProfile of ``validate_many(workers=1)``): ``_modal_of`` was the largest
+single stage, 0.217 of 0.936 s, and unprofiled ``from_matrices`` was 180 us a model of Python-level
+steps on 3 x 3 arrays (the eigen-solve itself 13 us). ``analyze_many`` now builds a chunk's models
+of one size together: the network's tests elementwise on the stack (its ground springs summed in
+its order), one LAPACK ``dsygvd`` per model (``scipy.linalg.eigh``'s own call, without its
+wrapper), the residues, their rounding bounds and the Markov degree as stacked ``matmul`` (numpy
+multiplies each matrix of a stack as alone, by the same BLAS kernel in the same layout; Python's
+sums or ``einsum`` would not keep the bits) and ``_trusted``'s checks for the stack. A model whose
+steps are not all the common ones (not finite, M not diagonal, K no spring network or with a weak
+coupling, two free groups, a spread beyond eigh's, the degree undecided, an overflow) is
+``from_matrices`` itself in its turn, so every refusal and issue-13 rule keeps its words; the
+tree's steps are the model's own calls. What is left of the stage (90 us a model) is
+``minimal()``'s reduction, ``S_roots()`` and ``undecided()``, per model.
 """
 
 from __future__ import annotations
