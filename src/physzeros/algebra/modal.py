@@ -2694,6 +2694,7 @@ def _stacked_models(cls, M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndar
     every branch it takes is the common one (a diagonal M, a spring network with one free group or none and
     no weak coupling, flexible frequencies within :data:`EIGH_MAX_SPREAD`, the degree decided); the tree's
     steps (:meth:`~ModalModel.with_tree_residues`, :meth:`~ModalModel.with_structure`) are the model's own calls.
+    ``rigid_rtol`` decides only for a K that is no spring network, which the one-model path answers.
     """
     k = M.shape[0]
     out: list = [None] * k
@@ -2817,7 +2818,8 @@ def _stacked_group(cls, idx: list, nets: list, free: tuple, M, K, b, c, m, out: 
             top = np.max(w, axis=1)
             good &= ~(active & ((top == 0.0) | ~np.isfinite(top)))
             active &= good
-            v, w = np.matmul(A, v[:, :, None])[:, :, 0] / top[:, None], np.matmul(absA, w[:, :, None])[:, :, 0] / top[:, None]
+            v = np.matmul(A, v[:, :, None])[:, :, 0] / top[:, None]
+            w = np.matmul(absA, w[:, :, None])[:, :, 0] / top[:, None]
             top_all = top_all * top
         good &= ~active & (rd >= 0) & np.isfinite(hr)  # an h_r that overflows: the one-model path refuses it
         points = (np.count_nonzero(bs, axis=1) == 1) & (np.count_nonzero(cs, axis=1) == 1)
