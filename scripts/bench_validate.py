@@ -202,8 +202,9 @@ Issue 12's batched modal stage (``scripts/bench_modal_many.py``: CPU us per mode
 against the stacked path interleaved in one process, medians of 7 rounds, 200 chains, load 2.2,
 2-core machine): ``from_matrices`` 188 -> 22 (``ModalModel.from_matrices_many``), the modal stage
 of ``analyze_many`` (the modal model, its minimal form and the undecided test) 298 -> 112,
-``analyze_many`` 479 -> 321, ``validate_many(workers=1)`` 2076 -> 1987; every result equal as
-bytes. The profile first (cProfile of ``validate_many(workers=1)``): ``_modal_of`` was the largest
+``analyze_many`` 479 -> 321, ``validate_many(workers=1)`` 2076 -> 1987; a second run at load 3.0-3.4:
+186 -> 22, 274 -> 110, 463 -> 294, 2170 -> 1906; every result equal as bytes (and
+``bench_validate.py --quick``'s "== loop" column yes in every setting). The profile first (cProfile of ``validate_many(workers=1)``): ``_modal_of`` was the largest
 single stage, 0.217 of 0.936 s, and unprofiled ``from_matrices`` was 180 us a model of Python-level
 steps on 3 x 3 arrays (the eigen-solve itself 13 us). ``analyze_many`` now builds a chunk's models
 of one size together: the network's tests elementwise on the stack (its ground springs summed in
