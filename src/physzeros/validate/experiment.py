@@ -21,6 +21,7 @@ import contextlib
 import dataclasses
 import functools
 import os
+import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1059,9 +1060,12 @@ def validate_many(
     workers : int
         Processes to validate on. 1 (default): this process. ``n > 1``: the
         models are split into contiguous chunks, each linearised, simulated
-        (MuJoCo on one thread), identified and compared in one of ``n`` worker
-        processes (forked where the platform allows, else spawned), and
-        warnings are re-raised here; 0: one per CPU. BLAS runs on one thread
+        (MuJoCo on one thread), identified and compared in one of ``n``
+        processes: this one and ``n - 1`` workers of the default pool (forked
+        where the platform allows, else spawned; this process takes the last
+        chunk and, from the back, the middle ones no worker has started:
+        ``_shared_chunks``), or ``n`` workers of ``pool``; warnings are
+        re-raised here; 0: one per CPU. BLAS runs on one thread
         throughout (its matrices are small: threads only contend).
     tolerances : Tolerances
     batch : bool
@@ -1075,7 +1079,7 @@ def validate_many(
         Worker processes of the caller's (:class:`ValidationPool`): the
         chunks go to its workers, whose number replaces ``workers``; the same
         results as without it, bit for bit. Without it, ``workers > 1`` runs
-        on the default pool of that many workers, kept across calls: forked at
+        here and on the default pool of ``workers - 1`` workers, kept across calls: forked at
         its first use, and forked again before any call for which this
         process's code is not what the workers were forked with (a function,
         class attribute or constant of a physzeros, numpy, scipy or mujoco
@@ -1112,12 +1116,12 @@ def validate_many(
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    # chunks per worker: a slow chunk (another process on the core) holds back less
-    bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
-    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
-    with contextlib.ExitStack() as stack:
-        if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
-            pool = stack.enter_context(_DEFAULT.lease(workers))
+    if pool is None:  # this process and workers - 1 of the default pool's
+        parts = _shared(mjmodels, names, workers, job)
+    else:
+        # chunks per worker: a slow chunk (another process on the core) holds back less
+        bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
+        chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
         executor = pool._executor()
         futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
@@ -1126,6 +1130,70 @@ def validate_many(
         out.extend(part)
         _reissue(caught)
     return out
+
+
+#: With the default pool, the share of a call's models in the big chunks (one per process, this one's
+#: last); the rest, between them, is cut into :data:`_MIDDLE_CHUNKS` chunks that go to whichever process is
+#: free first (:func:`_shared`).
+_BIG_SHARE = 0.8
+_MIDDLE_CHUNKS = 2
+#: Held while this process validates a chunk of a call on the default pool: one thread's call at a time
+#: works here (``warnings.catch_warnings`` is process-wide); another thread's call meanwhile sends its
+#: own chunk to the workers too.
+_HERE = threading.Lock()
+
+
+def _shared_chunks(n: int, processes: int) -> list[slice]:
+    """Contiguous chunks of ``n`` models for ``processes`` processes, this one among them: a big chunk
+    for each worker at the front, this process's at the back, and the middle in smaller chunks."""
+    big = int(n * _BIG_SHARE / processes)
+    if big < 1:
+        bounds = list(np.linspace(0, n, min(processes, n) + 1).round().astype(int))
+    else:
+        lo, hi = (processes - 1) * big, n - big
+        middle = np.linspace(lo, hi, min(_MIDDLE_CHUNKS, hi - lo) + 1).round().astype(int)
+        bounds = [i * big for i in range(processes - 1)] + list(middle) + [n]
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _shared(mjmodels, names, workers: int, job: dict) -> list:
+    """The chunks' ``(validations, warnings)`` in order, validated by this process and ``workers - 1`` workers
+    of the default pool (:func:`_shared_chunks`).
+
+    The workers take the chunks from the front (the executor's queue),
+    this process its own from the back and then, from the back, each middle
+    chunk no worker has started (``Future.cancel``). A chunk's results are
+    the same bits wherever it runs; the first error in the models' order is
+    raised, as from the workers.
+    """
+    chunks = _shared_chunks(len(mjmodels), workers)
+    parts: list = [None] * len(chunks)
+    with _DEFAULT.lease(workers - 1) as pool:
+        executor = pool._executor()
+        here = _HERE.acquire(blocking=False)
+        sent = chunks[:-1] if here else chunks
+        futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in sent]
+        try:
+            if here:
+                mine = [len(chunks) - 1] + [k for k in range(len(chunks) - 2, workers - 2, -1)]
+                for k in mine:
+                    if k < len(futures) and not futures[k].cancel():
+                        break  # a worker has it (and every chunk before it)
+                    try:
+                        parts[k] = _validate_chunk(mjmodels[chunks[k]], names[chunks[k]], nthread=1, **job)
+                    except Exception as exc:  # raised in the models' order, below
+                        parts[k] = exc
+        finally:
+            if here:
+                _HERE.release()
+        for k, part in enumerate(parts):
+            if isinstance(part, Exception):
+                for f in futures:
+                    f.cancel()
+                raise part
+            if part is None:
+                parts[k] = futures[k].result()
+    return parts
 
 
 class ValidationPool:
@@ -1228,20 +1296,30 @@ def _code_state() -> tuple[tuple, list]:
     warnings it issued, does not); what it does not see is an object
     mutated in place deeper than that (a frozen dataclass forced with
     ``object.__setattr__``, a dict inside a dict).
+
+    A memo of :data:`_MEMOS` (a dict or list of values its module's own
+    code computes from the key, kept for the next call) is in ``objects``
+    as itself and its entries, but not in ``values``: :func:`_same_state`
+    lets it grow (a worker without the new entry computes the same value)
+    and forks again when an entry it had is rebound or dropped.
     """
     import sys
     import types
 
     values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
     objects: list = []
+    memos: list = []
     for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
                             and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
         # (a module's __warningregistry__ is which warnings it issued, not code)
         items = sorted(((k, v) for k, v in vars(mod).items() if k != "__warningregistry__"), key=lambda kv: kv[0])
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
-        for _, v in items:
+        for k, v in items:
             objects.append(v)
+            if k in _MEMOS.get(name, ()) and isinstance(v, (dict, list)):
+                memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
+                continue
             if isinstance(v, type) and getattr(v, "__module__", None) == name:
                 attrs = [(a, x) for a, x in vars(v).items() if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
@@ -1257,7 +1335,46 @@ def _code_state() -> tuple[tuple, list]:
                 objects.extend(v)
             elif isinstance(v, np.ndarray) and v.size <= 10_000:
                 values.append(v.tobytes())
-    return tuple(values), objects
+    return tuple(values), objects + memos
+
+
+def _same_state(held: tuple[tuple, list], now: tuple[tuple, list]) -> bool:
+    """Whether the :func:`_code_state` ``now`` is the ``held`` one: the same values, the same objects, and each
+    memo holding at least the entries it held (the same values: a memo that only grew is the same code)."""
+    (hv, ho), (nv, no) = held, now
+    if hv != nv or len(ho) != len(no):
+        return False
+    for a, b in zip(ho, no):
+        if isinstance(a, _Memo):
+            if not (isinstance(b, _Memo) and b.memo is a.memo):
+                return False
+            memo = a.memo
+            if isinstance(memo, dict):
+                if any(memo.get(k, _MISSING) is not v for k, v in a.entries):
+                    return False
+            elif len(memo) < len(a.entries) or any(memo[i] is not v for i, v in a.entries):
+                return False
+        elif a is not b:
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class _Memo:
+    """A memo of :data:`_MEMOS` and its entries, (key, value) pairs, as :func:`_code_state` saw them."""
+
+    memo: Any
+    entries: list
+
+
+_MISSING = object()
+#: Memos of the default pool's state (:func:`_code_state`), by module: a cache of values the module computes
+#: from the key alone (workspace sizes, constant masks, the identifier's default cap), filled at first use.
+_MEMOS: dict[str, tuple[str, ...]] = {
+    "physzeros.identify.fit": ("_GELSD_WORK", "_TRIU", "_EYES"),
+    "physzeros.identify.subspace": ("_POLY", "_TRIU"),
+    "physzeros.validate.experiment": ("_CAP",),
+}
 
 
 class _DefaultPools:
@@ -1285,8 +1402,7 @@ class _DefaultPools:
         values, objects = _code_state()
         with self._lock:
             held = self._held.get(workers)
-            if held is not None and not (held[0] == values and len(held[1]) == len(objects)
-                                         and all(a is b for a, b in zip(held[1], objects))):
+            if held is not None and not _same_state((held[0], held[1]), (values, objects)):
                 self._retire(held[2])  # forked from other code: never serve it again
                 held = None
             if held is None:
