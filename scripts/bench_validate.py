@@ -639,6 +639,26 @@ def physics_twins(on: bool):
         ex.analyze_many, ex.design_many, ex.simulate_models = saved
 
 
+def all_in_workers(models, *, names, periods: float, workers: int = 2):
+    """``validate_many(workers=2)`` as it was before issue 12's shared pass: every chunk (two per worker) sent to
+    the default pool's ``workers`` workers, this process waiting (the same bits; the same kept pool rules)."""
+    import physzeros.validate.experiment as ex
+    from physzeros.validate.comparison import Tolerances
+
+    job = dict(input_kind="pulse", periods=periods, timestep=None, tolerances=Tolerances(), batch=True)
+    bounds = np.linspace(0, len(models), min(2 * workers, len(models)) + 1).round().astype(int)
+    with ex._DEFAULT.lease(workers) as pool:
+        executor = pool._executor()
+        futures = [executor.submit(ex._validate_chunk, models[lo:hi], names[lo:hi], nthread=1, **job)
+                   for lo, hi in zip(bounds[:-1], bounds[1:])]
+        parts = [f.result() for f in futures]
+    out = []
+    for part, caught in parts:
+        out.extend(part)
+        ex._reissue(caught)
+    return out
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -663,14 +683,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
           "(on 2 workers: validate_many's default pool, kept across the calls while the code is unchanged); "
           "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
-          "'kept pool' = one ValidationPool kept across the calls; all with the chunk's records identified in one "
-          "batch")
+          "'kept pool' = one ValidationPool kept across the calls; 'all in workers' = the default pool as before "
+          "issue 12's shared pass (all_in_workers: 2 workers, this process waiting; 'now' is this process and 1 "
+          "worker); all with the chunk's records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
-                (2, "now, fresh pool"), (2, "now"), (2, "now, kept pool"))
+                (2, "now, fresh pool"), (2, "all in workers"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -683,10 +704,13 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
-                            pool = (kept if "kept" in setting else None if setting == "now"
+                            pool = (kept if "kept" in setting else None if setting in ("now", "all in workers")
                                     else stack.enter_context(ValidationPool(workers=workers)))
-                            outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
-                                                      pool=pool if workers > 1 else None)
+                            if setting == "all in workers":
+                                outs[key] = all_in_workers(models, names=names, periods=periods, workers=workers)
+                            else:
+                                outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
+                                                          pool=pool if workers > 1 else None)
                         wall = time.perf_counter() - t0
                     if rnd:
                         walls[key].append(wall)

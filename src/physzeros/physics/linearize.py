@@ -57,7 +57,7 @@ import numpy as np
 
 from physzeros._checks import readonly as _readonly
 from physzeros.errors import LinearizationWarning, ModelError, UnsupportedModelError
-from physzeros.physics.mjcf import _layout_by_field, select
+from physzeros.physics.mjcf import _layout_by_field, new_batch, select
 from physzeros.physics.mjcf import layout as _layout
 from physzeros.algebra.modal import ModalModel
 
@@ -850,8 +850,6 @@ def _dense_inertia(model: mujoco.MjModel, values: np.ndarray) -> np.ndarray:
 def _linearize_group(ms, actuator, sensor) -> list:
     """:func:`linearize_many` of models of one layout: a Linearization per model, or None where the one-model
     path must answer (a refusal, or what this path does not cover)."""
-    from mujoco import batch as mj_batch
-
     from physzeros.errors import PhyszerosError
 
     k = len(ms)
@@ -894,7 +892,7 @@ def _linearize_group(ms, actuator, sensor) -> list:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            b = mj_batch.Batch(ms[0], k * P, 1)
+            b = new_batch(ms[0], k * P, 1)
             b.set_models([m for m in ms for _ in range(P)])
             outs = {name: b.bind(name) for name in names}
             # each model's state as mj_resetData leaves it (ctrl, act, mocap ... of its own), then q and qdot

@@ -13,8 +13,10 @@ Python :class:`MujocoWarning` instead, which the CLI prints as one line.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import threading
 import warnings
 from dataclasses import dataclass
 
@@ -261,3 +263,33 @@ def select(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | 
     ia = _pick(act_names, actuator, "actuator", "--actuator")
     js = _pick(sen_names, sensor, "sensor", "--sensor")
     return Selection(actuator_id=ia, sensor_id=js, actuator=act_names[ia], sensor=sen_names[js])
+
+
+#: One thread's field-shape template of :func:`new_batch`: (layout key, MjData) or absent.
+_TEMPLATE = threading.local()
+
+
+def new_batch(model: mujoco.MjModel, nsim: int, nthread: int = 0, *, template: bool = True):
+    """``mujoco.batch.Batch(model, nsim, nthread)``, its field-shape template a data kept per thread for the layout.
+
+    A batch makes an ``MjData`` of its model at its first bind or record
+    (``Batch._data``, 0.7-1 ms, more than a short batch's own cost), only
+    to read the shapes and dtypes of MjData's fields; an ``MjData`` of any
+    model of the same :func:`layout` has the same. This one is made once
+    per thread and layout and never written to (nor read for its values).
+    ``template=False``, or a ``mujoco.batch`` without that cached template:
+    the plain batch, the twin (the same fields, shapes and records, tested).
+    Its named views (``batch.joint(name)``) would read the template model's
+    names: a batch made here serves ``bind``, ``rollout`` and ``forward``.
+    """
+    from mujoco import batch as mj_batch
+
+    b = mj_batch.Batch(model, nsim, nthread)
+    if template and isinstance(type(b).__dict__.get("_data"), functools.cached_property):
+        key = layout(model)
+        held = getattr(_TEMPLATE, "held", None)
+        if held is None or held[0] != key:
+            held = (key, mujoco.MjData(model))
+            _TEMPLATE.held = held
+        b.__dict__["_data"] = held[1]  # the cached property's value, as its first read would leave it
+    return b

@@ -57,7 +57,7 @@ from physzeros.algebra.integrators import SIMULATED
 from physzeros.errors import InputError, ModelError, UnsupportedModelError
 from physzeros.physics.build import MJ_INTEGRATORS, integrator_name
 from physzeros.records import Response
-from physzeros.physics.mjcf import Selection, select
+from physzeros.physics.mjcf import Selection, new_batch, select
 from physzeros.physics.signals import (  # re-exported: an experiment is designed here too
     DEFAULT_INPUT,
     DEFAULT_PERIODS,
@@ -755,7 +755,7 @@ def simulate_many(
         "tendon_stiffness": _per_sim("tendon_stiffness", tendon_stiffness, nsim, m.ntendon, positive=False),
         "jnt_stiffness": _per_sim("joint_stiffness", joint_stiffness, nsim, m.njnt, positive=False),
     }
-    b = mj_batch.Batch(m, nsim, nthread)
+    b = new_batch(m, nsim, nthread)
     for field, values in fields.items():
         if values is not None:
             b.expand(field)[...] = values
@@ -826,7 +826,7 @@ def simulate_models(
         _check_ctrlrange(m, s, u2[i])
     nthread = _check_nthread(nthread)
     if copier is None:
-        b = mj_batch.Batch(ms[0], len(ms), nthread)
+        b = new_batch(ms[0], len(ms), nthread)
     try:
         b.set_models(ms)
     except ValueError as exc:
@@ -871,7 +871,7 @@ def _copier(models, nthread: int):
     while len(scratch) < len(models):
         scratch.append(copy.copy(m0))
     _SCRATCH.held = (key, scratch) if len(scratch) * int(m0.nbuffer) <= SCRATCH_BYTES else None
-    b = mj_batch.Batch(m0, len(models), int(nthread))
+    b = new_batch(m0, len(models), int(nthread))
     try:
         b.set_models(models)
     except ValueError:  # not one data layout after all: copies, and the refusal below
