@@ -297,11 +297,14 @@ def random_chains(n: int, seed: int = 0) -> list[mujoco.MjModel]:
     return out
 
 
-def stepping_time(validations, repeat: int) -> float:
+def stepping_time(validations, repeat: int, *, rollout_only: bool = False) -> float:
     """Seconds inside MuJoCo's batch rollout alone, on one thread, for the same records.
 
     One batch per record length (the models' own timesteps and inputs, the
-    actuator being each chain's only one).
+    actuator being each chain's only one), each made in the timed run (the
+    goal's baseline: a ``Batch`` and the ``MjData`` it makes at its first record
+    cost about 0.9 ms each, 94 lengths for the 200 chains); ``rollout_only``: the
+    batches made beforehand, the timed run the resets and rollouts alone.
     """
     by_length: dict[int, list] = {}
     for v, m in validations:
@@ -324,7 +327,18 @@ def stepping_time(validations, repeat: int) -> float:
             b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
             b.rollout(n, control, record=("sensordata",))
 
-    return median_time(run, repeat)[0]
+    made = []
+    for n, ms, control in batches:
+        b = mj_batch.Batch(ms[0], len(ms), 1)
+        b.set_models(ms)
+        made.append(b)
+
+    def rollouts():
+        for b, (n, ms, control) in zip(made, batches):
+            b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.rollout(n, control, record=("sensordata",))
+
+    return median_time(rollouts if rollout_only else run, repeat)[0]
 
 
 def cpu_seconds() -> float:
@@ -673,11 +687,13 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                                repeat)
     steps = np.array([v.steps for v in loop])
     t_step = stepping_time(list(zip(loop, models)), repeat)
+    t_roll = stepping_time(list(zip(loop, models)), repeat, rollout_only=True)
     print(f"steps per validation: median {np.median(steps):.0f} (range {steps.min()}..{steps.max()}); "
           f"worst errors omega {max(v.errors.omega for v in loop):.2g}, residue {max(v.errors.residue for v in loop):.2g}, "
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
-          f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
+          f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation; "
+          f"the rollouts alone, their batches made beforehand: {t_roll / n * 1e3:.2f} ms)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
           "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
           "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
@@ -736,7 +752,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         print(f"issue 12 goal 1 ({setting}): time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
               f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
               f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
-              f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
+              f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
+              f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
