@@ -197,6 +197,29 @@ now: 1 worker 3.60 / 2.90 (load 2.3), 3.95 / 3.00 (load 3.1) and 3.75 / 2.80
 validations/s); the CPU ratio to MuJoCo's one-thread stepping: 6.67 / 4.99,
 4.02 / 2.82 and 5.98 / 3.88 (MuJoCo's stepping measured 0.85, 1.33 and 0.93
 ms per record in those runs: the load moves it).
+
+Issue 12's pass on the cost of 2 workers (measured first; 200 chains, CPU ms per model, 2-core
+machine at load 2-4 from other sessions). A warm worker given the same chunk again costs what
+this process does (1.9 against 2.2 in that run); the first task after a fork costs 2.9. The
+transfers are 0.1-0.17 ms to unpickle each ``MjModel`` in the worker, 0.075 ms to pickle each
+``Validation`` (4.7 KB) and 0.1 ms per validation in this process. Two processes at once each
+take 2.3-2.8 ms per model against 1.95 alone: that contention is most of what 2 workers add
+here. Per chunk a validation paid about 10 ms (CPU ms per validation, one process, load 2: 2.15
+on one chunk of 200, 2.41 on 4 of 50, 2.84 on 8 of 25). Most of it was a fresh ``MjData`` each
+``mujoco.batch.Batch`` makes at its first bind or record, for field shapes only (0.6-1 ms, one
+per length group and chunk). And the default pool was forked again at the 2nd and 3rd calls,
+because the identifier's memos grew (``_GELSD_WORK``, ``_POLY``). Changes: ``mjcf.new_batch`` (a
+template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.22 <- 2.44 on 1, 4 and
+8 chunks, 8 interleaved rounds, load 2.4); ``_MEMOS`` (a memo may grow without a fork); and on
+the default pool this process works a share beside ``workers - 1`` workers (``_shared``:
+2.30 against 2.50 and 2.50 against 2.70 CPU ms in 10-12 interleaved rounds of the two
+dispatches alone, load 3.3-4.2). With ``--quick --repeat 3``, "all in workers" (the old
+dispatch, :func:`all_in_workers`) / "now" / "kept pool" gave 2.55 / 2.80 / 2.35 at load 3.2
+and 2.70 / 2.80 / 2.60 at load 4.0. Goal-1 wall ratio 5.00 / 5.91 / 4.88 and 7.65 / 9.05 /
+7.54; CPU ratio 1.90 / 2.08 / 1.75 and 2.62 / 2.72 / 2.53. The goal's baseline
+(:func:`stepping_time`) makes a batch per record length in its timed run (94 lengths): the
+rollouts alone take 0.53-0.84 ms per record against its 0.93-1.34, and against them the CPU
+ratio is 2.9-3.5.
 """
 
 from __future__ import annotations
