@@ -204,12 +204,12 @@ this process does (1.9 against 2.2 in that run); the first task after a fork cos
 transfers are 0.1-0.17 ms to unpickle each ``MjModel`` in the worker, 0.075 ms to pickle each
 ``Validation`` (4.7 KB) and 0.1 ms per validation in this process. Two processes at once each
 take 2.3-2.8 ms per model against 1.95 alone: that contention is most of what 2 workers add
-here. Per chunk a validation paid about 10 ms (CPU ms per validation, one process, load 2: 2.15
+here. Each chunk cost about 15-20 ms (CPU ms per validation, one process, load 2: 2.15
 on one chunk of 200, 2.41 on 4 of 50, 2.84 on 8 of 25). Most of it was a fresh ``MjData`` each
 ``mujoco.batch.Batch`` makes at its first bind or record, for field shapes only (0.6-1 ms, one
 per length group and chunk). And the default pool was forked again at the 2nd and 3rd calls,
 because the identifier's memos grew (``_GELSD_WORK``, ``_POLY``). Changes: ``mjcf.new_batch`` (a
-template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.22 <- 2.44 on 1, 4 and
+template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.44 -> 2.22 on 1, 4 and
 8 chunks, 8 interleaved rounds, load 2.4); ``_MEMOS`` (a memo may grow without a fork); and on
 the default pool this process works a share beside ``workers - 1`` workers (``_shared``:
 2.30 against 2.50 and 2.50 against 2.70 CPU ms in 10-12 interleaved rounds of the two

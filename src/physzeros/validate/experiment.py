@@ -1199,9 +1199,10 @@ def _shared(mjmodels, names, workers: int, job: dict) -> list:
 class ValidationPool:
     """Worker processes for :func:`validate_many`, kept across calls (``pool=``).
 
-    Each ``validate_many(..., workers=n)`` without a pool forks ``n`` fresh
-    workers and ends them; on short calls the forks and their first touches of
-    the parent's memory cost as much as the validations. A pool forks its
+    ``validate_many(..., workers=n)`` without a pool runs in this process and
+    on ``n - 1`` workers of a default pool, forked again whenever this
+    process's code changed; a fresh pool for each call would cost as much in
+    forks and first touches of the parent's memory as short calls' validations. A pool forks its
     workers once, at its first use, and keeps them until :meth:`close` (or the
     end of its ``with`` block). The results are those of ``workers=1``, bit for
     bit (tested).
