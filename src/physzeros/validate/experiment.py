@@ -1183,6 +1183,10 @@ def _shared(mjmodels, names, workers: int, job: dict) -> list:
                         parts[k] = _validate_chunk(mjmodels[chunks[k]], names[chunks[k]], nthread=1, **job)
                     except Exception as exc:  # raised in the models' order, below
                         parts[k] = exc
+        except BaseException:  # an interrupt here: the chunks no worker has started are not run
+            for f in futures:
+                f.cancel()
+            raise
         finally:
             if here:
                 _HERE.release()
