@@ -204,22 +204,26 @@ this process does (1.9 against 2.2 in that run); the first task after a fork cos
 transfers are 0.1-0.17 ms to unpickle each ``MjModel`` in the worker, 0.075 ms to pickle each
 ``Validation`` (4.7 KB) and 0.1 ms per validation in this process. Two processes at once each
 take 2.3-2.8 ms per model against 1.95 alone: that contention is most of what 2 workers add
-here. Each chunk cost about 15-20 ms (CPU ms per validation, one process, load 2: 2.15
-on one chunk of 200, 2.41 on 4 of 50, 2.84 on 8 of 25). Most of it was a fresh ``MjData`` each
+here. Each chunk cost about 15-20 ms (CPU ms per validation, one process, load 2: 2.15 on one
+chunk of 200, 2.41 on 4 of 50, 2.84 on 8 of 25). Most of it was a fresh ``MjData`` each
 ``mujoco.batch.Batch`` makes at its first bind or record, for field shapes only (0.6-1 ms, one
 per length group and chunk). And the default pool was forked again at the 2nd and 3rd calls,
-because the identifier's memos grew (``_GELSD_WORK``, ``_POLY``). Changes: ``mjcf.new_batch`` (a
-template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.44 -> 2.22 on 1, 4 and
-8 chunks, 8 interleaved rounds, load 2.4); ``_MEMOS`` (a memo may grow without a fork); and on
-the default pool this process works a share beside ``workers - 1`` workers (``_shared``:
-2.30 against 2.50 and 2.50 against 2.70 CPU ms in 10-12 interleaved rounds of the two
-dispatches alone, load 3.3-4.2). With ``--quick --repeat 3``, "all in workers" (the old
-dispatch, :func:`all_in_workers`) / "now" / "kept pool" gave 2.55 / 2.80 / 2.35 at load 3.2
-and 2.70 / 2.80 / 2.60 at load 4.0. Goal-1 wall ratio 5.00 / 5.91 / 4.88 and 7.65 / 9.05 /
-7.54; CPU ratio 1.90 / 2.08 / 1.75 and 2.62 / 2.72 / 2.53. The goal's baseline
-(:func:`stepping_time`) makes a batch per record length in its timed run (94 lengths): the
-rollouts alone take 0.53-0.84 ms per record against its 0.93-1.34, and against them the CPU
-ratio is 2.9-3.5.
+because the identifier's memos grew (``_GELSD_WORK``, ``_POLY``). Kept: ``mjcf.new_batch`` (a
+template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.44 -> 2.22 on 1, 4
+and 8 chunks, 8 interleaved rounds, load 2.4) and ``_MEMOS`` (a memo may grow without a fork).
+Tried and left out: this process validating a share beside ``workers - 1`` workers (big chunks
+at both ends, the middle ones to whoever is free first, ``Future.cancel``). Interleaved with the
+old dispatch in this script (``--quick --repeat 3``), it was worse in all three runs: CPU 2.80
+against 2.55 (load 3.2), 2.80 against 2.70 (load 4.0) and 2.60 against 2.45 (load 1.8); wall
+ratio 5.91 against 5.00, 9.05 against 7.65 and 5.64 against 5.07. Runs of the two alone (8-12
+rounds) gave it 2.30 against 2.50, 2.50 against 2.70 and 2.45 against 2.45. No figure showed a
+gain beyond the noise. The goal's baseline (:func:`stepping_time`) makes a batch per record
+length in its timed run (94 lengths). The rollouts alone take 0.53-0.84 ms per record against
+its 0.88-1.34, and against them the CPU ratio of 2 workers is 2.9-4.6. The pass in one run
+(``--quick --repeat 3``, load 1.7), 2 workers, :func:`before_pool_pass` ("before 2-worker") /
+now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per validation
+(1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
+stepping 0.92 ms per record, the rollouts alone 0.56).
 """
 
 from __future__ import annotations
@@ -676,24 +680,39 @@ def physics_twins(on: bool):
         ex.analyze_many, ex.design_many, ex.simulate_models = saved
 
 
-def all_in_workers(models, *, names, periods: float, workers: int = 2):
-    """``validate_many(workers=2)`` as it was before issue 12's shared pass: every chunk (two per worker) sent to
-    the default pool's ``workers`` workers, this process waiting (the same bits; the same kept pool rules)."""
-    import physzeros.validate.experiment as ex
-    from physzeros.validate.comparison import Tolerances
+_BEFORE_POOL_PASS: dict = {}
 
-    job = dict(input_kind="pulse", periods=periods, timestep=None, tolerances=Tolerances(), batch=True)
-    bounds = np.linspace(0, len(models), min(2 * workers, len(models)) + 1).round().astype(int)
-    with ex._DEFAULT.lease(workers) as pool:
-        executor = pool._executor()
-        futures = [executor.submit(ex._validate_chunk, models[lo:hi], names[lo:hi], nthread=1, **job)
-                   for lo, hi in zip(bounds[:-1], bounds[1:])]
-        parts = [f.result() for f in futures]
-    out = []
-    for part, caught in parts:
-        out.extend(part)
-        ex._reissue(caught)
-    return out
+
+@contextlib.contextmanager
+def before_pool_pass(on: bool):
+    """``validate_many`` as it was before issue 12's pass on the cost of 2 workers, when ``on``: the twins.
+
+    Every package batch makes its own ``MjData`` template (``new_batch(template=False)``), and no memo
+    may grow without forking the default pool again (``_MEMOS`` empty: the state holds each memo's
+    entries, as before). The call runs on a default pool of its own (another ``_DefaultPools``), so that
+    switching settings forks neither; the objects set are made once, so that the rounds see one state.
+    The same bits (tests/test_batch_template.py).
+    """
+    import functools
+
+    import physzeros.physics.linearize as lz
+    import physzeros.physics.mjcf as mjcf
+    import physzeros.physics.simulate as sm
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    if not _BEFORE_POOL_PASS:
+        _BEFORE_POOL_PASS.update(batch=functools.partial(mjcf.new_batch, template=False), memos={},
+                                 pools=ex._DefaultPools())
+    saved = (sm.new_batch, lz.new_batch, ex._MEMOS, ex._DEFAULT)
+    sm.new_batch = lz.new_batch = _BEFORE_POOL_PASS["batch"]
+    ex._MEMOS, ex._DEFAULT = _BEFORE_POOL_PASS["memos"], _BEFORE_POOL_PASS["pools"]
+    try:
+        yield
+    finally:
+        sm.new_batch, lz.new_batch, ex._MEMOS, ex._DEFAULT = saved
 
 
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
@@ -722,15 +741,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
           "(on 2 workers: validate_many's default pool, kept across the calls while the code is unchanged); "
           "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
-          "'kept pool' = one ValidationPool kept across the calls; 'all in workers' = the default pool as before "
-          "issue 12's shared pass (all_in_workers: 2 workers, this process waiting; 'now' is this process and 1 "
-          "worker); all with the chunk's records identified in one batch")
+          "'kept pool' = one ValidationPool kept across the calls; 'before 2-worker' = the default pool before "
+          "issue 12's pass on the cost of 2 workers (before_pool_pass: a fresh MjData template per batch, a pool "
+          "forked again when a memo grew); all with the chunk's records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
-                (2, "now, fresh pool"), (2, "all in workers"), (2, "now"), (2, "now, kept pool"))
+                (2, "now, fresh pool"), (2, "before 2-worker"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -738,18 +757,16 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         for rnd in range(repeat + 1):
             for key in settings:
                 workers, setting = key
-                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")):
+                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")), \
+                        before_pool_pass(setting == "before 2-worker"):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
-                            pool = (kept if "kept" in setting else None if setting in ("now", "all in workers")
+                            pool = (kept if "kept" in setting else None if setting in ("now", "before 2-worker")
                                     else stack.enter_context(ValidationPool(workers=workers)))
-                            if setting == "all in workers":
-                                outs[key] = all_in_workers(models, names=names, periods=periods, workers=workers)
-                            else:
-                                outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
-                                                          pool=pool if workers > 1 else None)
+                            outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
+                                                      pool=pool if workers > 1 else None)
                         wall = time.perf_counter() - t0
                     if rnd:
                         walls[key].append(wall)

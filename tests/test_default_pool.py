@@ -49,10 +49,10 @@ def test_the_default_pool_is_kept_and_gives_the_serial_results(chains):
     first = validate_many(models, names=names, periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
     second = validate_many(models[:4], names=names[:4], periods=2.0, workers=2)
-    assert len(pids) == 1 and ex._DEFAULT.pids == pids  # this process and one worker; not forked again
+    assert len(pids) == 2 and ex._DEFAULT.pids == pids  # not forked again
     assert _validations_equal(first, serial) and _validations_equal(second, serial[:4])
     validate_many(models, names=names, periods=2.0, workers=3)  # another worker count: a pool of its own
-    assert len(ex._DEFAULT.pids) == 3 and set(pids) <= set(ex._DEFAULT.pids)
+    assert len(ex._DEFAULT.pids) == 5 and set(pids) <= set(ex._DEFAULT.pids)
     ex.close_default_pools()
     deadline = time.monotonic() + 10
     while any(_alive(p) for p in pids) and time.monotonic() < deadline:
@@ -65,13 +65,8 @@ def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
     validate_many(models, names=names, periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
 
-    parent = os.getpid()
-    real = ex.analyze_many
-
     def refuses(mjmodels, *, names, keep_undecided=False):
-        if os.getpid() != parent:  # this process's share runs it through; the worker's refuses
-            raise ModelError("patched after the fork")
-        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+        raise ModelError("patched after the fork")
 
     monkeypatch.setattr(ex, "analyze_many", refuses)
     with pytest.raises(ModelError, match="patched after the fork"):  # the workers run the patch
@@ -163,32 +158,3 @@ def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
     while any(_alive(p) for p in old) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert not any(_alive(p) for p in old) and not set(ex._DEFAULT.pids) & set(old)
-
-
-def test_this_process_validates_a_share_beside_its_workers(chains, monkeypatch):
-    # the default pool's call: one big chunk for each worker at the front, this process's at the back, the
-    # middle ones to whoever is free; every chunk's results are the loop's bits wherever it ran
-    models, names = chains
-    assert [(c.start, c.stop) for c in ex._shared_chunks(200, 2)] == [(0, 80), (80, 100), (100, 120), (120, 200)]
-    assert [(c.start, c.stop) for c in ex._shared_chunks(2, 2)] == [(0, 1), (1, 2)]
-    for n, p in ((200, 3), (7, 3), (5, 2), (1000, 4), (3, 3)):  # contiguous, every model once, none empty
-        cut = ex._shared_chunks(n, p)
-        assert cut[0].start == 0 and cut[-1].stop == n and all(a.stop == b.start for a, b in zip(cut, cut[1:]))
-        assert all(c.stop > c.start for c in cut) and len(cut) >= p
-    ran = _RAN
-    monkeypatch.setattr(ex, "_validate_chunk", _counted)
-    many = models * 5
-    serial = validate_many(many, names=names * 5, periods=2.0)
-    ran.clear()
-    assert _validations_equal(validate_many(many, names=names * 5, periods=2.0, workers=2), serial)
-    mine = sum(k for pid, k in ran if pid == os.getpid())
-    assert ran and 0 < mine < len(many)  # this process took its share, the worker the rest
-
-
-_REAL_CHUNK = ex._validate_chunk
-_RAN: list = []
-
-
-def _counted(mjmodels, *args, **kwargs):  # (module level: the workers unpickle it by name)
-    _RAN.append((os.getpid(), len(mjmodels)))  # in this process's list only where this process ran it
-    return _REAL_CHUNK(mjmodels, *args, **kwargs)

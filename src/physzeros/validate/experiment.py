@@ -21,7 +21,6 @@ import contextlib
 import dataclasses
 import functools
 import os
-import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1060,12 +1059,9 @@ def validate_many(
     workers : int
         Processes to validate on. 1 (default): this process. ``n > 1``: the
         models are split into contiguous chunks, each linearised, simulated
-        (MuJoCo on one thread), identified and compared in one of ``n``
-        processes: this one and ``n - 1`` workers of the default pool (forked
-        where the platform allows, else spawned; this process takes the last
-        chunk and, from the back, the middle ones no worker has started:
-        ``_shared_chunks``), or ``n`` workers of ``pool``; warnings are
-        re-raised here; 0: one per CPU. BLAS runs on one thread
+        (MuJoCo on one thread), identified and compared in one of ``n`` worker
+        processes (forked where the platform allows, else spawned), and
+        warnings are re-raised here; 0: one per CPU. BLAS runs on one thread
         throughout (its matrices are small: threads only contend).
     tolerances : Tolerances
     batch : bool
@@ -1079,7 +1075,7 @@ def validate_many(
         Worker processes of the caller's (:class:`ValidationPool`): the
         chunks go to its workers, whose number replaces ``workers``; the same
         results as without it, bit for bit. Without it, ``workers > 1`` runs
-        here and on the default pool of ``workers - 1`` workers, kept across calls: forked at
+        on the default pool of that many workers, kept across calls: forked at
         its first use, and forked again before any call for which this
         process's code is not what the workers were forked with (a function,
         class attribute or constant of a physzeros, numpy, scipy or mujoco
@@ -1116,12 +1112,12 @@ def validate_many(
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    if pool is None:  # this process and workers - 1 of the default pool's
-        parts = _shared(mjmodels, names, workers, job)
-    else:
-        # chunks per worker: a slow chunk (another process on the core) holds back less
-        bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
-        chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    # chunks per worker: a slow chunk (another process on the core) holds back less
+    bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
+    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    with contextlib.ExitStack() as stack:
+        if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
+            pool = stack.enter_context(_DEFAULT.lease(workers))
         executor = pool._executor()
         futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
         parts = [f.result() for f in futures]
@@ -1132,81 +1128,13 @@ def validate_many(
     return out
 
 
-#: With the default pool, the share of a call's models in the big chunks (one per process, this one's
-#: last); the rest, between them, is cut into :data:`_MIDDLE_CHUNKS` chunks that go to whichever process is
-#: free first (:func:`_shared`).
-_BIG_SHARE = 0.8
-_MIDDLE_CHUNKS = 2
-#: Held while this process validates a chunk of a call on the default pool: one thread's call at a time
-#: works here (``warnings.catch_warnings`` is process-wide); another thread's call meanwhile sends its
-#: own chunk to the workers too.
-_HERE = threading.Lock()
-
-
-def _shared_chunks(n: int, processes: int) -> list[slice]:
-    """Contiguous chunks of ``n`` models for ``processes`` processes, this one among them: a big chunk
-    for each worker at the front, this process's at the back, and the middle in smaller chunks."""
-    big = int(n * _BIG_SHARE / processes)
-    if big < 1:
-        bounds = list(np.linspace(0, n, min(processes, n) + 1).round().astype(int))
-    else:
-        lo, hi = (processes - 1) * big, n - big
-        middle = np.linspace(lo, hi, min(_MIDDLE_CHUNKS, hi - lo) + 1).round().astype(int)
-        bounds = [i * big for i in range(processes - 1)] + list(middle) + [n]
-    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-
-
-def _shared(mjmodels, names, workers: int, job: dict) -> list:
-    """The chunks' ``(validations, warnings)`` in order, validated by this process and ``workers - 1`` workers
-    of the default pool (:func:`_shared_chunks`).
-
-    The workers take the chunks from the front (the executor's queue),
-    this process its own from the back and then, from the back, each middle
-    chunk no worker has started (``Future.cancel``). A chunk's results are
-    the same bits wherever it runs; the first error in the models' order is
-    raised, as from the workers.
-    """
-    chunks = _shared_chunks(len(mjmodels), workers)
-    parts: list = [None] * len(chunks)
-    with _DEFAULT.lease(workers - 1) as pool:
-        executor = pool._executor()
-        here = _HERE.acquire(blocking=False)
-        sent = chunks[:-1] if here else chunks
-        futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in sent]
-        try:
-            if here:
-                mine = [len(chunks) - 1] + [k for k in range(len(chunks) - 2, workers - 2, -1)]
-                for k in mine:
-                    if k < len(futures) and not futures[k].cancel():
-                        break  # a worker has it (and every chunk before it)
-                    try:
-                        parts[k] = _validate_chunk(mjmodels[chunks[k]], names[chunks[k]], nthread=1, **job)
-                    except Exception as exc:  # raised in the models' order, below
-                        parts[k] = exc
-        except BaseException:  # an interrupt here: the chunks no worker has started are not run
-            for f in futures:
-                f.cancel()
-            raise
-        finally:
-            if here:
-                _HERE.release()
-        for k, part in enumerate(parts):
-            if isinstance(part, Exception):
-                for f in futures:
-                    f.cancel()
-                raise part
-            if part is None:
-                parts[k] = futures[k].result()
-    return parts
-
-
 class ValidationPool:
     """Worker processes for :func:`validate_many`, kept across calls (``pool=``).
 
-    ``validate_many(..., workers=n)`` without a pool runs in this process and
-    on ``n - 1`` workers of a default pool, forked again whenever this
-    process's code changed; a fresh pool for each call would cost as much in
-    forks and first touches of the parent's memory as short calls' validations. A pool forks its
+    ``validate_many(..., workers=n)`` without a pool runs on a default pool of
+    ``n`` workers, forked again whenever this process's code changed; a fresh
+    pool for each call would cost as much in forks and first touches of the
+    parent's memory as short calls' validations. A pool forks its
     workers once, at its first use, and keeps them until :meth:`close` (or the
     end of its ``with`` block). The results are those of ``workers=1``, bit for
     bit (tested).
