@@ -24,8 +24,11 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     warm-up round): 1 and 2 workers "before" (:func:`before_reuse_pass`: the twins of issue
     12's reuse pass outside the identifier) and "now", and 2 workers on a pool kept across
     the calls (``ValidationPool``, forked in the warm-up round; its live workers' CPU is
-    counted with psutil). :func:`old_path` (the previous pass's twins: a fresh ``MjData``
-    per linearisation, the minimal form recomputed at each use) stays for reruns of those figures;
+    counted with psutil). Later passes added "physics twins" (:func:`physics_twins`), a fresh
+    pool per call, and "before 2-worker" (:func:`before_pool_pass`); the goal-1 lines also give
+    the ratios against the rollouts alone, their batches made beforehand. :func:`old_path`
+    (the previous pass's twins: a fresh ``MjData`` per linearisation, the minimal form
+    recomputed at each use) stays for reruns of those figures;
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
