@@ -24,8 +24,11 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     warm-up round): 1 and 2 workers "before" (:func:`before_reuse_pass`: the twins of issue
     12's reuse pass outside the identifier) and "now", and 2 workers on a pool kept across
     the calls (``ValidationPool``, forked in the warm-up round; its live workers' CPU is
-    counted with psutil). :func:`old_path` (the previous pass's twins: a fresh ``MjData``
-    per linearisation, the minimal form recomputed at each use) stays for reruns of those figures;
+    counted with psutil). Later passes added "physics twins" (:func:`physics_twins`), a fresh
+    pool per call, and "before 2-worker" (:func:`before_pool_pass`); the goal-1 lines also give
+    the ratios against the rollouts alone, their batches made beforehand. :func:`old_path`
+    (the previous pass's twins: a fresh ``MjData`` per linearisation, the minimal form
+    recomputed at each use) stays for reruns of those figures;
 (d) the cost of the experiment's design (issue 9): per validation of the
     chains of (c), the CPU ms of the design (amplitude from the model's
     length scales) against the whole validation; per hand-written model
@@ -217,6 +220,33 @@ coupling, two free groups, a spread beyond eigh's, the degree undecided, an over
 ``from_matrices`` itself in its turn, so every refusal and issue-13 rule keeps its words; the
 tree's steps are the model's own calls. What is left of the stage (90 us a model) is
 ``minimal()``'s reduction, ``S_roots()`` and ``undecided()``, per model.
+
+Issue 12's pass on the cost of 2 workers (measured first; 200 chains, CPU ms per model, 2-core
+machine at load 2-4 from other sessions). A warm worker given the same chunk again costs what
+this process does (1.9 against 2.2 in that run); the first task after a fork costs 2.9. The
+transfers are 0.1-0.17 ms to unpickle each ``MjModel`` in the worker, 0.075 ms to pickle each
+``Validation`` (4.7 KB) and 0.1 ms per validation in this process. Two processes at once each
+take 2.3-2.8 ms per model against 1.95 alone: that contention is most of what 2 workers add
+here. Each chunk cost about 15-20 ms (CPU ms per validation, one process, load 2: 2.15 on one
+chunk of 200, 2.41 on 4 of 50, 2.84 on 8 of 25). Most of it was a fresh ``MjData`` each
+``mujoco.batch.Batch`` makes at its first bind or record, for field shapes only (0.6-1 ms, one
+per length group and chunk). And the default pool was forked again at the 2nd and 3rd calls,
+because the identifier's memos grew (``_GELSD_WORK``, ``_POLY``). Kept: ``mjcf.new_batch`` (a
+template data kept per thread and layout: 2.04 -> 1.95, 2.20 -> 2.03 and 2.44 -> 2.22 on 1, 4
+and 8 chunks, 8 interleaved rounds, load 2.4) and ``_MEMOS`` (a memo may grow without a fork).
+Tried and left out: this process validating a share beside ``workers - 1`` workers (big chunks
+at both ends, the middle ones to whoever is free first, ``Future.cancel``). Interleaved with the
+old dispatch in this script (``--quick --repeat 3``), it was worse in all three runs: CPU 2.80
+against 2.55 (load 3.2), 2.80 against 2.70 (load 4.0) and 2.60 against 2.45 (load 1.8); wall
+ratio 5.91 against 5.00, 9.05 against 7.65 and 5.64 against 5.07. Runs of the two alone (8-12
+rounds) gave it 2.30 against 2.50, 2.50 against 2.70 and 2.45 against 2.45. No figure showed a
+gain beyond the noise. The goal's baseline (:func:`stepping_time`) makes a batch per record
+length in its timed run (94 lengths). The rollouts alone take 0.53-0.84 ms per record against
+its 0.88-1.34, and against them the CPU ratio of 2 workers is 2.9-4.6. The pass in one run
+(``--quick --repeat 3``, load 1.7), 2 workers, :func:`before_pool_pass` ("before 2-worker") /
+now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per validation
+(1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
+stepping 0.92 ms per record, the rollouts alone 0.56).
 """
 
 from __future__ import annotations
@@ -317,11 +347,14 @@ def random_chains(n: int, seed: int = 0) -> list[mujoco.MjModel]:
     return out
 
 
-def stepping_time(validations, repeat: int) -> float:
+def stepping_time(validations, repeat: int, *, rollout_only: bool = False) -> float:
     """Seconds inside MuJoCo's batch rollout alone, on one thread, for the same records.
 
     One batch per record length (the models' own timesteps and inputs, the
-    actuator being each chain's only one).
+    actuator being each chain's only one), each made in the timed run (the
+    goal's baseline: a ``Batch`` and the ``MjData`` it makes at its first record
+    cost about 0.9 ms each, 94 lengths for the 200 chains); ``rollout_only``: the
+    batches made beforehand, the timed run the resets and rollouts alone.
     """
     by_length: dict[int, list] = {}
     for v, m in validations:
@@ -344,7 +377,18 @@ def stepping_time(validations, repeat: int) -> float:
             b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
             b.rollout(n, control, record=("sensordata",))
 
-    return median_time(run, repeat)[0]
+    made = []
+    for n, ms, control in batches:
+        b = mj_batch.Batch(ms[0], len(ms), 1)
+        b.set_models(ms)
+        made.append(b)
+
+    def rollouts():
+        for b, (n, ms, control) in zip(made, batches):
+            b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.rollout(n, control, record=("sensordata",))
+
+    return median_time(rollouts if rollout_only else run, repeat)[0]
 
 
 def cpu_seconds() -> float:
@@ -659,6 +703,41 @@ def physics_twins(on: bool):
         ex.analyze_many, ex.design_many, ex.simulate_models = saved
 
 
+_BEFORE_POOL_PASS: dict = {}
+
+
+@contextlib.contextmanager
+def before_pool_pass(on: bool):
+    """``validate_many`` as it was before issue 12's pass on the cost of 2 workers, when ``on``: the twins.
+
+    Every package batch makes its own ``MjData`` template (``new_batch(template=False)``), and no memo
+    may grow without forking the default pool again (``_MEMOS`` empty: the state holds each memo's
+    entries, as before). The call runs on a default pool of its own (another ``_DefaultPools``), so that
+    switching settings forks neither; the objects set are made once, so that the rounds see one state.
+    The same bits (tests/test_batch_template.py).
+    """
+    import functools
+
+    import physzeros.physics.linearize as lz
+    import physzeros.physics.mjcf as mjcf
+    import physzeros.physics.simulate as sm
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    if not _BEFORE_POOL_PASS:
+        _BEFORE_POOL_PASS.update(batch=functools.partial(mjcf.new_batch, template=False), memos={},
+                                 pools=ex._DefaultPools())
+    saved = (sm.new_batch, lz.new_batch, ex._MEMOS, ex._DEFAULT)
+    sm.new_batch = lz.new_batch = _BEFORE_POOL_PASS["batch"]
+    ex._MEMOS, ex._DEFAULT = _BEFORE_POOL_PASS["memos"], _BEFORE_POOL_PASS["pools"]
+    try:
+        yield
+    finally:
+        sm.new_batch, lz.new_batch, ex._MEMOS, ex._DEFAULT = saved
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -673,24 +752,27 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                                repeat)
     steps = np.array([v.steps for v in loop])
     t_step = stepping_time(list(zip(loop, models)), repeat)
+    t_roll = stepping_time(list(zip(loop, models)), repeat, rollout_only=True)
     print(f"steps per validation: median {np.median(steps):.0f} (range {steps.min()}..{steps.max()}); "
           f"worst errors omega {max(v.errors.omega for v in loop):.2g}, residue {max(v.errors.residue for v in loop):.2g}, "
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
-          f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation)")
+          f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation; "
+          f"the rollouts alone, their batches made beforehand: {t_roll / n * 1e3:.2f} ms)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
           "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
           "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
           "(on 2 workers: validate_many's default pool, kept across the calls while the code is unchanged); "
           "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
-          "'kept pool' = one ValidationPool kept across the calls; all with the chunk's records identified in one "
-          "batch")
+          "'kept pool' = one ValidationPool kept across the calls; 'before 2-worker' = the default pool before "
+          "issue 12's pass on the cost of 2 workers (before_pool_pass: a fresh MjData template per batch, a pool "
+          "forked again when a memo grew); all with the chunk's records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
-                (2, "now, fresh pool"), (2, "now"), (2, "now, kept pool"))
+                (2, "now, fresh pool"), (2, "before 2-worker"), (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -698,12 +780,13 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         for rnd in range(repeat + 1):
             for key in settings:
                 workers, setting = key
-                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")):
+                with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")), \
+                        before_pool_pass(setting == "before 2-worker"):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
-                            pool = (kept if "kept" in setting else None if setting == "now"
+                            pool = (kept if "kept" in setting else None if setting in ("now", "before 2-worker")
                                     else stack.enter_context(ValidationPool(workers=workers)))
                             outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
                                                       pool=pool if workers > 1 else None)
@@ -732,7 +815,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
         print(f"issue 12 goal 1 ({setting}): time / MuJoCo stepping on {workers} cores = {ratio:.2f} (target <= 2: "
               f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
               f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
-              f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f})")
+              f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
+              f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:

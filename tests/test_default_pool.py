@@ -78,16 +78,21 @@ def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
 
 
 @pytest.mark.parametrize("patch", ["class attribute", "constant", "array written into", "environment",
-                                   "module imported"])
+                                   "module imported", "memo entry rebound"])
 def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch):
     import physzeros.physics.linearize as lz
 
     models, names = chains
+    import physzeros.identify.fit as fit
+
     monkeypatch.setattr(lz, "_PROBE", np.zeros(3), raising=False)
+    monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))  # a memo's entry, there when the workers fork
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
     # what a warning issued from the module leaves in it is not code
     monkeypatch.setitem(vars(lz), "__warningregistry__", {"version": 0, ("a warning", UserWarning, 1): True})
+    # nor is a memo's new entry (a value its module computes from the key: a worker computes the same)
+    monkeypatch.setitem(fit._EYES, 10_001, np.eye(2))
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     assert ex._DEFAULT.pids == pids  # nothing changed: kept
     if patch == "class attribute":
@@ -99,6 +104,8 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
         lz._PROBE[1] = 1.0
     elif patch == "environment":
         monkeypatch.setenv("PHYSZEROS_PROBE", "1")
+    elif patch == "memo entry rebound":  # an entry the workers were forked with, another object now
+        monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))
     else:
         import sys
         import types

@@ -1131,9 +1131,10 @@ def validate_many(
 class ValidationPool:
     """Worker processes for :func:`validate_many`, kept across calls (``pool=``).
 
-    Each ``validate_many(..., workers=n)`` without a pool forks ``n`` fresh
-    workers and ends them; on short calls the forks and their first touches of
-    the parent's memory cost as much as the validations. A pool forks its
+    ``validate_many(..., workers=n)`` without a pool runs on a default pool of
+    ``n`` workers, forked again whenever this process's code changed; a fresh
+    pool for each call would cost as much in forks and first touches of the
+    parent's memory as short calls' validations. A pool forks its
     workers once, at its first use, and keeps them until :meth:`close` (or the
     end of its ``with`` block). The results are those of ``workers=1``, bit for
     bit (tested).
@@ -1228,20 +1229,30 @@ def _code_state() -> tuple[tuple, list]:
     warnings it issued, does not); what it does not see is an object
     mutated in place deeper than that (a frozen dataclass forced with
     ``object.__setattr__``, a dict inside a dict).
+
+    A memo of :data:`_MEMOS` (a dict or list of values its module's own
+    code computes from the key, kept for the next call) is in ``objects``
+    as itself and its entries, but not in ``values``: :func:`_same_state`
+    lets it grow (a worker without the new entry computes the same value)
+    and forks again when an entry it had is rebound or dropped.
     """
     import sys
     import types
 
     values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
     objects: list = []
+    memos: list = []
     for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
                             and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
         # (a module's __warningregistry__ is which warnings it issued, not code)
         items = sorted(((k, v) for k, v in vars(mod).items() if k != "__warningregistry__"), key=lambda kv: kv[0])
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
-        for _, v in items:
+        for k, v in items:
             objects.append(v)
+            if k in _MEMOS.get(name, ()) and isinstance(v, (dict, list)):
+                memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
+                continue
             if isinstance(v, type) and getattr(v, "__module__", None) == name:
                 attrs = [(a, x) for a, x in vars(v).items() if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
@@ -1257,7 +1268,46 @@ def _code_state() -> tuple[tuple, list]:
                 objects.extend(v)
             elif isinstance(v, np.ndarray) and v.size <= 10_000:
                 values.append(v.tobytes())
-    return tuple(values), objects
+    return tuple(values), objects + memos
+
+
+def _same_state(held: tuple[tuple, list], now: tuple[tuple, list]) -> bool:
+    """Whether the :func:`_code_state` ``now`` is the ``held`` one: the same values, the same objects, and each
+    memo holding at least the entries it held (the same values: a memo that only grew is the same code)."""
+    (hv, ho), (nv, no) = held, now
+    if hv != nv or len(ho) != len(no):
+        return False
+    for a, b in zip(ho, no):
+        if isinstance(a, _Memo):
+            if not (isinstance(b, _Memo) and b.memo is a.memo):
+                return False
+            memo = a.memo
+            if isinstance(memo, dict):
+                if any(memo.get(k, _MISSING) is not v for k, v in a.entries):
+                    return False
+            elif len(memo) < len(a.entries) or any(memo[i] is not v for i, v in a.entries):
+                return False
+        elif a is not b:
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class _Memo:
+    """A memo of :data:`_MEMOS` and its entries, (key, value) pairs, as :func:`_code_state` saw them."""
+
+    memo: Any
+    entries: list
+
+
+_MISSING = object()
+#: Memos of the default pool's state (:func:`_code_state`), by module: a cache of values the module computes
+#: from the key alone (workspace sizes, constant masks, the identifier's default cap), filled at first use.
+_MEMOS: dict[str, tuple[str, ...]] = {
+    "physzeros.identify.fit": ("_GELSD_WORK", "_TRIU", "_EYES"),
+    "physzeros.identify.subspace": ("_POLY", "_TRIU"),
+    "physzeros.validate.experiment": ("_CAP",),
+}
 
 
 class _DefaultPools:
@@ -1285,8 +1335,7 @@ class _DefaultPools:
         values, objects = _code_state()
         with self._lock:
             held = self._held.get(workers)
-            if held is not None and not (held[0] == values and len(held[1]) == len(objects)
-                                         and all(a is b for a, b in zip(held[1], objects))):
+            if held is not None and not _same_state((held[0], held[1]), (values, objects)):
                 self._retire(held[2])  # forked from other code: never serve it again
                 held = None
             if held is None:
