@@ -7,8 +7,8 @@
    1e-12 (``--noisy``: 1e-11 .. 1e-8). Each is identified with the lean free-response start
    (``small=True``, the default) and with the full-size start alone (``small=False``).
 2. Persistent inputs (white noise, a chirp, a multisine) of random chains: the small start's
-   unevaluated Gauss-Newton steps (``_STEP_TAKE``) against the same path with steps evaluated
-   down to rounding (``_STEP_TAKE = _STEP_ROUNDING``).
+   unevaluated Gauss-Newton steps (``_STEP_TAKE_SMALL``, sixth pass; ``_STEP_TAKE`` before) against
+   the same path with steps evaluated down to rounding (both bounds ``_STEP_ROUNDING``).
 3. The same kind of persistent-input records (issue 12, fifth pass): the small start as it is
    (least-squares poles, the modal form mode by mode, one QR per evaluation and the covariance
    from it) against its twin (``fit._small_jump(..., ls=False, by_mode=False, qr=False)``: TLS
@@ -135,7 +135,7 @@ def persistent_lean(n: int, rng) -> None:
 
 def persistent(n: int, rng) -> None:
     pairs = []
-    take = fit._STEP_TAKE
+    take, take_small = fit._STEP_TAKE, fit._STEP_TAKE_SMALL
     try:
         for _ in range(n):
             integrator = str(rng.choice(["RK4", "zoh", "Euler"]))
@@ -155,14 +155,14 @@ def persistent(n: int, rng) -> None:
             else:
                 u = sum(np.sin(x * t + rng.uniform(0, 2 * np.pi)) for x in np.linspace(0.1, 2.0, 9) * w[-1])
             y = res @ discrete.mode_responses(om, u, dt, integrator=integrator) * (1 + 1e-15 * rng.standard_normal(N))
-            fit._STEP_TAKE = take
+            fit._STEP_TAKE, fit._STEP_TAKE_SMALL = take, take_small
             a = _identify(u, y, dt, integrator)
-            fit._STEP_TAKE = fit._STEP_ROUNDING
+            fit._STEP_TAKE = fit._STEP_TAKE_SMALL = fit._STEP_ROUNDING
             b = _identify(u, y, dt, integrator)
             pairs.append((f"{kind}, {integrator}, {N} samples", om, a, b))
     finally:
-        fit._STEP_TAKE = take
-    print(f"2. persistent inputs, steps below {take:g} unevaluated against steps evaluated down to rounding:")
+        fit._STEP_TAKE, fit._STEP_TAKE_SMALL = take, take_small
+    print(f"2. persistent inputs, steps below {take_small:g} unevaluated against steps evaluated down to rounding:")
     _compare(pairs)
 
 

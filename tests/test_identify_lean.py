@@ -463,7 +463,9 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
     # Householder QR per evaluation (backward stable as the SVD-based ones): on a noise-free record
     # at its rank both poles are exact but for rounding, so the starts agree far inside the start's own
     # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
-    # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well
+    # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well;
+    # the wider unevaluated step (``_STEP_TAKE_SMALL``, 1e-7 of the frequencies against 1e-8) leaves
+    # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies
     rng = np.random.default_rng(33)
     for i in range(9):
         w = np.sort(rng.uniform(0.5, 5.0, 2))
@@ -481,16 +483,23 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
-            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False)
+            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE)
             lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
-                    fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False)]
+                    fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False),
+                    fit._small_jump(rec, True, 100, take=fit._STEP_TAKE)]
         assert twin is not None and all(x is not None for x in lean)
         b = twin.fits[0]
-        for a in (x.fits[0] for x in lean):
-            _same_fit_to_rounding(a, b, rec, residues, omegas)
+        # with the twin's bound (1e-8): the lean poles, modal form and QR together
+        _same_fit_to_rounding(lean[4].fits[0], b, rec, residues, omegas)
+        # with the wider bound (1e-7), each change alone and all together: the fits differ by its
+        # unevaluated step's second-order term too, which along two close modes' flat direction (eta
+        # 0.988 here: both fits ~3e-10 from the true residues) moves the residues by up to a quarter
+        # of the twin fit's own error (on the other records by at most 1e-12 of the largest)
+        for a in (x.fits[0] for x in lean[:4]):
+            _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.3)
 
 
-def _same_fit_to_rounding(a, b, rec, residues, omegas):
+def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1):
     """Two fits of one noise-free record at the precision floor: the same minimum to rounding."""
     assert a.n_modes == b.n_modes == 3
     np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
@@ -499,7 +508,7 @@ def _same_fit_to_rounding(a, b, rec, residues, omegas):
     # twin fit's own error against the true residues (scaled units)
     truth = residues * rec.uscale / rec.yscale
     scatter = np.abs(b.alpha[:3] - truth).max()
-    np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), 0.1 * scatter))
+    np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), flat * scatter))
     np.testing.assert_allclose(a.omegas, omegas[1:], rtol=1e-10)
 
 
@@ -573,3 +582,45 @@ def test_covariance_from_the_fits_qr_is_the_jacobians_own_to_rounding(kind):
     assert s2 == s2_twin
     scale = np.sqrt(np.outer(np.diag(twin), np.diag(twin)))
     np.testing.assert_allclose(cov / scale, twin / scale, rtol=0, atol=1e-12)
+
+
+def test_small_persistent_start_takes_steps_up_to_its_wider_bound_unevaluated(monkeypatch):
+    # the small persistent-input start takes a Gauss-Newton step of up to _STEP_TAKE_SMALL (1e-7) of
+    # the frequencies without evaluating it, where the twin (take=_STEP_TAKE, 1e-8) evaluates it: on
+    # chirps, whose start in 8-sample rows is ~1e-7 .. 1e-6 off, the wider bound saves evaluations of
+    # the mode responses (counted here) and never costs one; each fit still reaches the precision floor
+    # and the frequencies agree with the twin's to 1e-12 (the second-order term, <= 6e-13, plus the
+    # rounding of two periods)
+    assert fit._STEP_TAKE < fit._STEP_TAKE_SMALL <= 1e-7
+    calls = [0]
+    orig = discrete.responses_of_modal_form
+
+    def counted(*a, **k):
+        calls[0] += 1
+        return orig(*a, **k)
+
+    monkeypatch.setattr(discrete, "responses_of_modal_form", counted)
+    rng = np.random.default_rng(12)
+    saved = 0
+    for _ in range(12):
+        w = np.sort(rng.uniform(0.5, 5.0, 2))
+        omegas = np.array([0.0, *w])
+        residues = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
+        dt = rng.uniform(0.01, 0.05) / w[-1]
+        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
+        t = np.arange(n) * dt
+        u = np.sin(0.75 * w[-1] * t**2 / t[-1])
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+        with one_blas_thread:
+            rec = fit._scale(u, y, dt, "RK4", None)
+            c0 = calls[0]
+            wide = fit._small_jump(rec, True, 100)
+            c1 = calls[0]
+            twin = fit._small_jump(rec, True, 100, take=fit._STEP_TAKE)
+            c2 = calls[0]
+        assert wide is not None and twin is not None
+        assert c1 - c0 <= c2 - c1
+        saved += (c2 - c1) - (c1 - c0)
+        np.testing.assert_allclose(wide.fits[0].omegas, twin.fits[0].omegas, rtol=1e-12)
+        assert np.sqrt(wide.fits[0].rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    assert saved > 0

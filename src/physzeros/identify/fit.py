@@ -378,7 +378,7 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
 
 def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
-            lean_stop=False, take_small=False, qr=False):
+            lean_stop=False, take_small=False, qr=False, take=None):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -392,7 +392,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     halving a rejected full step below ``_STEP_FLAT`` of the frequencies (the
     functional is flat there to rounding). Without it (the twin) such steps
     are evaluated and halved, which moves the frequencies by rounding only.
-    ``take_small`` (with ``lean_stop``): a step of at most ``_STEP_TAKE`` of
+    ``take_small`` (with ``lean_stop``): a step of at most ``take`` (None: ``_STEP_TAKE``) of
     every frequency is taken, not dropped, without evaluating it: the
     frequencies and the linear parameters move by the step, the residual by
     its linearisation, and the fit stops there (the next step would be at
@@ -428,7 +428,7 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         accepted = False
         if lean_stop:
             rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
-            if rel_step <= (_STEP_TAKE if take_small else _STEP_ROUNDING):
+            if rel_step <= ((_STEP_TAKE if take is None else take) if take_small else _STEP_ROUNDING):
                 converged = True
                 if take_small:
                     # a step this small taken unevaluated: its linearisation is exact to second order
@@ -556,6 +556,16 @@ _STEP_ROUNDING = 1e-13
 #: chains against _STEP_ROUNDING's: pulse 1.11 -> 1.00, random 2.02 -> 1.14, chirp 2.77 -> 2.00,
 #: multisine 2.41 -> 1.70 (at 1e-9: 1.00, 1.32, 2.23, 1.91, the same accuracy maxima to 4 digits).
 _STEP_TAKE = 1e-8
+#: The small persistent-input start's ``_STEP_TAKE`` (:func:`_small_jump`): its starts are mostly at
+#: 1e-12 .. 1e-6 of the frequencies (a chirp's median ~6e-7), so a tenfold larger step is taken unevaluated.
+#: Its second-order terms at this bound: in the residual ~(omega T)^2 / 2 times its square, at most
+#: ~2e-11 of the record (omega T <= ~60), 5x below the precision floor; in the frequencies ~omega T
+#: times its square, <= 6e-13 of them. Measured on the 132 persistent-input records of
+#: scripts/bench_identify.py against ``_STEP_TAKE``'s: omega moves by at most 5.7e-14 of itself (0.13 of
+#: its standard error), the residues by 2.5e-13 of the largest, the accuracy maxima to 3 digits stay;
+#: Gauss-Newton evaluations per record random 1.16 -> 1.07, chirp 2.00 -> 1.80, multisine 1.68 -> 1.50
+#: (at 3e-7 omega moved by 5.7e-13, 0.76 standard errors; at 1e-6 the random and multisine maxima rose).
+_STEP_TAKE_SMALL = 1e-7
 #: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
 _STEP_FLAT = 1e-11
 
@@ -978,14 +988,14 @@ class _Record:
         return self.N * self.dt
 
     def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
-            take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Fit:
+            take_small: bool = False, by_mode: bool = False, qr: bool = False, take: float | None = None) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
         (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`;
-        ``by_mode``: see :meth:`columns`; ``qr``: see :func:`_varpro`)."""
+        ``by_mode``: see :meth:`columns`; ``qr``, ``take``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
             columns=lambda w: self.columns(w, rigid, by_mode=by_mode), first=first, lean_stop=lean_stop,
-            take_small=take_small, qr=qr,
+            take_small=take_small, qr=qr, take=take,
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True, by_mode: bool = False):
@@ -1235,7 +1245,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
-                qr: bool = True) -> _Search | None:
+                qr: bool = True, take: float | None = None) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1248,14 +1258,17 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode:
     the modal form computed mode by mode in scalar arithmetic
     (:func:`~physzeros.identify.discrete.modal_form_by_mode`, 36 us less per evaluation under RK4);
     ``by_mode=False`` is its array twin (the same fit to rounding, tested). ``qr``: the fit's solves from one QR
-    per evaluation (:func:`_varpro`); ``qr=False`` its SVD-based twin (the same fit to rounding, tested)."""
+    per evaluation (:func:`_varpro`); ``qr=False`` its SVD-based twin (the same fit to rounding, tested).
+    ``take``: the largest relative step taken unevaluated (None: ``_STEP_TAKE_SMALL``, read at the call);
+    ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested)."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
-                 by_mode=by_mode, qr=qr)
+                 by_mode=by_mode, qr=qr, take=_STEP_TAKE_SMALL if take is None else take)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
-          gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Search | None:
+          gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False, qr: bool = False,
+          take: float | None = None) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1278,14 +1291,15 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode, qr)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode, qr, take)
         if search is not None:
             return search
     return None
 
 
 def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
-             take_small: bool = False, by_mode: bool = False, qr: bool = False) -> _Search | None:
+             take_small: bool = False, by_mode: bool = False, qr: bool = False,
+             take: float | None = None) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1304,7 +1318,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
     fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small,
-                  by_mode=by_mode, qr=qr)
+                  by_mode=by_mode, qr=qr, take=take)
     rel = np.sqrt(fit.rss) / rec.ynorm
     if not rel <= PRECISION_FLOOR:
         return None
