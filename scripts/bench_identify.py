@@ -259,6 +259,46 @@ per record with timers around the stages (454 us in all): the batch's starts 210
 the poles 44, the Hankel factors 33, the path checks 15), validation 25, scaling 45, the records'
 own fit, pruning and checks ~170. The SVD is LAPACK's own time (dgesdd with U and V; a stack
 costs what a loop costs); at fixed pulse bits no stage halves.
+
+Sixth pass (issue 12 goal 2 for persistent inputs, a short one; 2-core machine shared with two
+other jobs, load average 1.9-2.6; "before" = 16abd8f, the tree before the pass, timed interleaved
+record by record in the same run). One change, in the small persistent-input start only: its
+Gauss-Newton steps up to 1e-7 of the frequencies are taken unevaluated (``fit._STEP_TAKE_SMALL``;
+the pulses' ``_STEP_TAKE``, 1e-8, before). Its second-order terms at that bound: ~2e-11 of the
+record in the residual (5x below the precision floor), <= 6e-13 of the frequencies; measured on the
+132 persistent-input records here against the twin (``_small_jump(..., take=_STEP_TAKE)``): omega
+within 5.7e-14 of itself, residues within 2.5e-13 of the largest. Mode-response evaluations per
+record: random 1.16 -> 1.07, chirp 2.00 -> 1.80, multisine 1.68 -> 1.50 (at 3e-7: omega moved by
+5.7e-13, 0.76 standard errors; at 1e-6 the random and multisine maxima rose). On 300 random
+persistent-input records (``scripts/check_identify_lean.py --persistent-only --n 600``, close modes,
+three integrators) the path agrees with steps evaluated down to rounding within 0.24 (omega) and 0.56
+(residue) standard errors (a noise-free record's standard errors are its rounding), with the same
+structures; against the fifth pass's twins and the old bound together, within 0.33 and 0.31.
+
+Ratios to ERA, ``--speed-only --baseline 16abd8f``, three runs (ERA 0.86-0.93 ms): random 1.08-1.11
+-> 1.07-1.14 (its median record took one evaluation already: no change beyond the noise), chirp
+1.23-1.32 -> 1.21-1.26, multisine 1.20-1.30 -> 1.16-1.26, pulse 0.88-0.96 / 0.92-0.97 (the same code,
+tests/golden byte for byte). Accuracy maxima: random 1.18e-11 / 7.25e-11 / 1.76e-11, chirp 5.19e-11 /
+2.79e-10 / 7.05e-11, multisine 5.95e-12 / 4.42e-11 / 9.62e-12 (residue 4.43e-11 before; the same
+record), 44/44 structures each. ``--stages 16abd8f`` (load 1.9): the Gauss-Newton row 0.386 -> 0.375
+ms; the rest of the table within its run-to-run noise (+-0.01 per row).
+
+Tried and not kept: the small subspace's factor on exactly 120 (or 100, 160) time instants spread
+evenly over the record (gathered by index into LAPACK's order) instead of every s-th of them (120-240):
+the factor's columns fall from 120-240 to 120, but the gather costs what that saves and the
+evaluations per record move by -0.05 .. +0.16 (mean ms per record: random 0.98 -> 0.97-1.03, chirp
+1.14 -> 1.15-1.21, multisine 1.07 -> 1.09-1.15, one run); no gain. Seven block rows in the small subspace instead of
+eight (``_ROWS_SMALL``; the factor 67 columns wide instead of 76): medians 2-6 % lower in one run
+(random 0.90 -> 0.85, chirp 0.99 -> 0.97, multisine 0.97 -> 0.91 ms), evaluations 1.07 / 1.80 / 1.50 ->
+1.07 / 1.91 / 1.59, multisine's residue maximum 4.42e-11 -> 4.44e-11; not kept: within two runs'
+noise, and a rigid-body mode with three flexible ones (rank 8) would no longer fit in the rows and
+would fall back to the full subspace (several times the time). Not met:
+persistent inputs stay at 1.07-1.26x ERA. What remains per record (``--stages``): the input-lag QR
+(dgeqrf of ~120-240 x 76, ~0.14 ms, at ~12 GFlop/s: flop-bound, only fewer rows or columns cut it,
+and fewer cost evaluations) and its 18 x 18 SVD (0.04 ms), the one evaluation's mode responses and
+QR (~0.25 ms), a chirp's second evaluation on 80 % of its records (its start in 8-sample rows at
+1e-7 .. 1e-6), and ~0.35 ms spread thinly over numpy calls in the scaling, checks, pruning and
+uncertainty (no single call above ~20 us).
 """
 
 from __future__ import annotations
