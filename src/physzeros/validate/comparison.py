@@ -368,27 +368,7 @@ def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | N
                                                                 ident.degree_rtol, tol.sigmas, ref=i_struct,
                                                                 solved=solved_structure))
     )
-    structure_agrees = a_struct == i_struct
-    origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
-    if not structure_agrees and not near and not origin_only:
-        reasons.append(f"structure {structure_name(i_struct)} identified, {structure_name(a_struct)} in the model")
-    closed = None
-    if paper is not None:
-        closed = tuple(paper.predicted) == a_struct
-        if not closed:
-            reasons.append(f"closed form predicts {structure_name(paper.predicted)}, roots give {structure_name(a_struct)}")
-    return Comparison(
-        errors=ValidationErrors(e_w, e_r, e_z),
-        thresholds=ValidationErrors(t_w, t_r, t_z),
-        analytic_structure=a_struct,
-        identified_structure=i_struct,
-        structure_agrees=structure_agrees,
-        closed_form_agrees=closed,
-        near_boundary=near,
-        agree=not reasons and not undecided,
-        reasons=tuple(reasons),
-        undecided=tuple(undecided),
-    )
+    return _comparison(a_struct, i_struct, near, paper, reasons, undecided, (e_w, e_r, e_z), (t_w, t_r, t_z))
 
 
 #: :func:`_nearest_match` decides a pairing only when each nearest distance is this fraction of the largest
@@ -591,27 +571,7 @@ def _compare(truth: ModalModel, ident: Identification, paper: PaperView | None, 
         or _structure_uncertain(got, ident.omega_std, ident.residue_std, ident.degree_rtol, tol.sigmas, ref=i_struct,
                                 solved=solved_structure)
     )
-    structure_agrees = a_struct == i_struct
-    origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
-    if not structure_agrees and not near and not origin_only:
-        reasons.append(f"structure {structure_name(i_struct)} identified, {structure_name(a_struct)} in the model")
-    closed = None
-    if paper is not None:
-        closed = tuple(paper.predicted) == a_struct
-        if not closed:
-            reasons.append(f"closed form predicts {structure_name(paper.predicted)}, roots give {structure_name(a_struct)}")
-    return Comparison(
-        errors=ValidationErrors(e_w, e_r, e_z),
-        thresholds=ValidationErrors(t_w, t_r, t_z),
-        analytic_structure=a_struct,
-        identified_structure=i_struct,
-        structure_agrees=structure_agrees,
-        closed_form_agrees=closed,
-        near_boundary=near,
-        agree=not reasons and not undecided,
-        reasons=tuple(reasons),
-        undecided=tuple(undecided),
-    )
+    return _comparison(a_struct, i_struct, near, paper, reasons, undecided, (e_w, e_r, e_z), (t_w, t_r, t_z))
 
 
 def _without_origin(structure: tuple[str, ...]) -> tuple[str, ...]:
@@ -865,3 +825,30 @@ def _structure_uncertain(model: ModalModel, omega_std, residue_std, degree_rtol,
     moves = _structure_moves(model, omega_std, residue_std, sigmas)
     solve = _solver(moves, degree_rtol, roots, solved)
     return any(structure_of_roots(solve(k)) != ref for k in range(len(moves)))
+
+
+def _comparison(a_struct, i_struct, near: bool, paper, reasons: list, undecided: list, errors: tuple,
+                thresholds: tuple) -> Comparison:
+    """The Comparison of both paths (``_compare`` and ``_compare_lean``) from their errors and structures: the
+    structure's and the closed form's reasons added to ``reasons``."""
+    structure_agrees = a_struct == i_struct
+    origin_only = bool(undecided) and _without_origin(a_struct) == _without_origin(i_struct)
+    if not structure_agrees and not near and not origin_only:
+        reasons.append(f"structure {structure_name(i_struct)} identified, {structure_name(a_struct)} in the model")
+    closed = None
+    if paper is not None:
+        closed = tuple(paper.predicted) == a_struct
+        if not closed:
+            reasons.append(f"closed form predicts {structure_name(paper.predicted)}, roots give {structure_name(a_struct)}")
+    return Comparison(
+        errors=ValidationErrors(*errors),
+        thresholds=ValidationErrors(*thresholds),
+        analytic_structure=a_struct,
+        identified_structure=i_struct,
+        structure_agrees=structure_agrees,
+        closed_form_agrees=closed,
+        near_boundary=near,
+        agree=not reasons and not undecided,
+        reasons=tuple(reasons),
+        undecided=tuple(undecided),
+    )
