@@ -1236,12 +1236,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
     if w0.size != q // 2 or not 1 <= n <= hi or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
     fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=True, take_small=True)
-    rel = np.sqrt(fit.rss) / rec.ynorm
-    if not rel <= PRECISION_FLOOR:
-        return None
-    nr = int(rigid)
-    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
-    return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
+    return _at_floor(rec, fit, rigid)
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
@@ -1319,12 +1314,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
         return None
     fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small,
                   by_mode=by_mode, qr=qr, take=take)
-    rel = np.sqrt(fit.rss) / rec.ynorm
-    if not rel <= PRECISION_FLOOR:
-        return None
-    nr = int(rigid)
-    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
-    return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
+    return _at_floor(rec, fit, rigid)
 
 
 def _retry_starts(rec: _Record, fit: _Fit, prev: _Fit, w0: np.ndarray, rigid: bool) -> _Fit:
@@ -1660,3 +1650,14 @@ def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool, keep: dict | None
         if np.array_equal(w[sel], chosen):
             keep[(rigid, chosen.tobytes())] = (_stack(h[sel], rec.rigid_col if rigid else None, rec.offset), dh[sel].T)
     return chosen
+
+
+def _at_floor(rec: _Record, fit: _Fit, rigid: bool) -> _Search | None:
+    """A one-fit search from ``fit`` where its residual is at the precision floor, else None (the lean
+    starts' acceptance: :func:`_lean_free`, :func:`_jump_at`)."""
+    rel = np.sqrt(fit.rss) / rec.ynorm
+    if not rel <= PRECISION_FLOOR:
+        return None
+    nr = int(rigid)
+    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
+    return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
