@@ -647,12 +647,7 @@ def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None, 
     if not linear_fd:
         reasons.append("the passive forces are not linear in q")
     linear = not reasons
-    notes = []
-    if reasons:
-        notes.append("linearised about qpos0: " + "; ".join(reasons))
-    contact = _possible_contacts(model)
-    if contact is not None:
-        notes.append(f"valid only while no contact acts: {contact}")
+    note = _note(model, reasons)
     b = _moment_row(model, data, sel.actuator_id) * float(model.actuator_gainprm[sel.actuator_id, 0])
     c = _sensor_row(model, data, sel.sensor_id)
     if not np.any(c):
@@ -668,7 +663,7 @@ def _linearize(model: mujoco.MjModel, actuator: str | None, sensor: str | None, 
         actuator=sel.actuator,
         sensor=sel.sensor,
         linear=linear,
-        note=". ".join(notes) if notes else None,
+        note=note,
         qpos0=q0,
         dofs=dofs,
         stiffness_asymmetry=asym,
@@ -965,15 +960,10 @@ def _linearize_group(ms, actuator, sensor) -> list:
         reasons = _structural_nonlinearities(m) if springs[i] else []
         if not linear_fd[i]:
             reasons.append("the passive forces are not linear in q")
-        notes = []
-        if reasons:
-            notes.append("linearised about qpos0: " + "; ".join(reasons))
-        contact = _possible_contacts(m)
-        if contact is not None:
-            notes.append(f"valid only while no contact acts: {contact}")
+        note = _note(m, reasons)
         out[int(idx[i])] = Linearization(
             M=M[i], K=K[i], b=b_vec, c=c_vec, actuator=sel.actuator, sensor=sel.sensor, linear=not reasons,
-            note=". ".join(notes) if notes else None, qpos0=Q0[i],
+            note=note, qpos0=Q0[i],
             dofs=tuple(_joint_name(m, int(m.dof_jntid[d])) for d in range(n)), stiffness_asymmetry=float(asym[i]),
             C=Cm[i])
     return out
@@ -1049,3 +1039,15 @@ def analyze_model(model: mujoco.MjModel, *, actuator: str | None = None, sensor:
     if lin.note is not None:
         warnings.warn(lin.note, LinearizationWarning, stacklevel=2)
     return ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+
+
+def _note(model: mujoco.MjModel, reasons: list[str]) -> str | None:
+    """A linearisation's note (both paths: :func:`_linearize`, :func:`linearize_many`): why it holds only
+    about qpos0 (``reasons``), and while no contact acts; None when neither."""
+    notes = []
+    if reasons:
+        notes.append("linearised about qpos0: " + "; ".join(reasons))
+    contact = _possible_contacts(model)
+    if contact is not None:
+        notes.append(f"valid only while no contact acts: {contact}")
+    return ". ".join(notes) if notes else None
