@@ -135,6 +135,18 @@ def _persistent_record(integrator, seed=4, kind="random"):
     return omegas, u, y, dt
 
 
+def _counting(rec):
+    """(a copy of ``rec`` that counts its evaluations of the mode responses, the list it appends to)."""
+    calls: list = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(1)
+            return super().columns(w, rigid, **kw)
+
+    return Counting(**rec.__dict__), calls
+
+
 @pytest.mark.parametrize("integrator", ["zoh", "RK4", "Euler"])
 @pytest.mark.parametrize("kind", ["random", "chirp"])
 def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integrator, kind):
@@ -143,14 +155,7 @@ def test_lean_stop_is_the_full_refinement_to_rounding_in_fewer_evaluations(integ
     # evaluations of the mode responses
     omegas, u, y, dt = _persistent_record(integrator, kind=kind)
     rec = fit._scale(u, y, dt, integrator, None)
-    calls = []
-
-    class Counting(fit._Record):
-        def columns(self, w, rigid, **kw):
-            calls.append(1)
-            return super().columns(w, rigid, **kw)
-
-    crec = Counting(**rec.__dict__)
+    crec, calls = _counting(rec)
     got = {}
     for lean in (False, True):
         calls.clear()
@@ -188,14 +193,7 @@ def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
         omegas, u, y, dt = _persistent_record(integrator, kind=kind)
     y = y * (1 + 1e-15 * np.random.default_rng(1).standard_normal(y.size))  # rounding of a simulator
     rec = fit._scale(u, y, dt, integrator, None)
-    calls = []
-
-    class Counting(fit._Record):
-        def columns(self, w, rigid, **kw):
-            calls.append(1)
-            return super().columns(w, rigid, **kw)
-
-    crec = Counting(**rec.__dict__)
+    crec, calls = _counting(rec)
     w0 = omegas[1:] * (1 + off * np.array([1.0, -0.75]))
     got = {}
     for take in (False, True):
