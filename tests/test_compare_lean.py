@@ -479,3 +479,19 @@ def test_rounding_bounds_of_one_model_in_python_floats_equal_the_arrays():
     assert kinds == {"inf", "zero", "finite"}
     om, al, er, S = (np.array([r[k] for r in rows]) for k in range(4))  # rows of many: the array path itself
     assert len(om) > 50 and _bits(root_rounding_bounds(om, al, er, S)) == _bits(twin(om, al, er, S))
+
+
+def test_compare_many_of_a_truth_without_a_flexible_mode_equals_compare(records):
+    # the lean path's scales are Python floats, whose division by zero raises where numpy's gives inf: a truth
+    # with only its rigid-body mode (omega_max = 0) must give compare's inf error, not a ZeroDivisionError
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    _, ident = records[0]
+    one = dataclasses.replace(ident, model=ModalModel([1e-3], [1.0]), omega_std=np.array([1e-6]),
+                              residue_std=np.array([1e-6]))
+    truth = ModalModel([0.0], [1.0])
+    tol = Tolerances()
+    with np.errstate(divide="ignore", invalid="ignore"):  # numpy gives inf (x / 0) and nan here: the answer
+        got = compare_many([truth], [one], papers=[None], tolerances=tol)
+        assert _comparison_bits(got[0]) == _twin(truth, one, None, tol, None)
+    assert got[0].errors.omega == np.inf

@@ -78,7 +78,7 @@ def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
 
 
 @pytest.mark.parametrize("patch", ["class attribute", "constant", "array written into", "environment",
-                                   "module imported", "memo entry rebound"])
+                                   "module imported", "memo entry rebound", "LAPACK routine", "MuJoCo callback"])
 def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch):
     import physzeros.physics.linearize as lz
 
@@ -106,6 +106,24 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
         monkeypatch.setenv("PHYSZEROS_PROBE", "1")
     elif patch == "memo entry rebound":  # an entry the workers were forked with, another object now
         monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))
+    elif patch == "LAPACK routine":  # looked up in scipy.linalg.lapack at each call (the identifier's, the modal's)
+        import scipy.linalg.lapack as lapack
+
+        real_gelsd = lapack.dgelsd
+        monkeypatch.setattr(lapack, "dgelsd", lambda *a, **k: real_gelsd(*a, **k))
+    elif patch == "MuJoCo callback":  # a global of MuJoCo's C library, not of a module: read into the state
+        import mujoco
+
+        mujoco.set_mjcb_passive(lambda m, d: None)
+        try:  # the workers see it as this process does (MuJoCo's batch refuses a Python callback, in both)
+            with pytest.raises(ValueError, match="C callbacks") as serial:
+                validate_many(models[:2], names=names[:2], periods=2.0)
+            with pytest.raises(ValueError, match="C callbacks") as pooled:
+                validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+            assert str(pooled.value) == str(serial.value) and not set(ex._DEFAULT.pids) & set(pids)
+        finally:
+            mujoco.set_mjcb_passive(None)
+        return
     else:
         import sys
         import types
@@ -158,3 +176,29 @@ def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
     while any(_alive(p) for p in old) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert not any(_alive(p) for p in old) and not set(ex._DEFAULT.pids) & set(old)
+
+
+def test_a_failed_call_leaves_no_chunk_running(chains, monkeypatch):
+    # a chunk's error (or an interrupt) ends the call at once: the chunks still running or queued are ended
+    # with their workers (a later call would otherwise wait behind them), and the next call forks new ones
+    models, names = chains
+    real = ex.analyze_many
+
+    def first_refuses(mjmodels, *, names, keep_undecided=False):
+        if names[0] == "c0":
+            raise ModelError("the first chunk refuses")
+        time.sleep(30)  # the other chunks: far longer than the test waits
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    monkeypatch.setattr(ex, "analyze_many", first_refuses)
+    t0 = time.monotonic()
+    with pytest.raises(ModelError, match="the first chunk refuses"):
+        validate_many(models, names=names, periods=2.0, workers=2)
+    pids = [p for p in ex._DEFAULT.pids]
+    assert time.monotonic() - t0 < 20 and pids == []  # not waited for the sleeping chunks; the pool is dropped
+    monkeypatch.undo()
+    t0 = time.monotonic()
+    again = validate_many(models, names=names, periods=2.0, workers=2)
+    assert time.monotonic() - t0 < 20
+    assert _validations_equal(again, validate_many(models, names=names, periods=2.0))
+

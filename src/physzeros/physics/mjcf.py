@@ -214,8 +214,9 @@ def _pick(names: list[str], wanted: str | None, kind: str, flag: str) -> int:
     return names.index(wanted)
 
 
-#: The size fields of ``MjModel`` (``nq``, ``nv``, ..., ``nbuffer``, ``narena``): equal sizes, equal data layout.
-_SIZE_FIELDS: tuple[str, ...] = ()
+#: The size fields of ``MjModel`` (``nq``, ``nv``, ..., ``nbuffer``, ``narena``): equal sizes, equal data layout
+#: (filled in place at the first use, a memo of the default pool's state: ``validate.experiment._MEMOS``).
+_SIZE_FIELDS: list[str] = []
 #: Whether ``MjModel._sizes`` (every size at once, one array) holds all of :data:`_SIZE_FIELDS`.
 _SIZES_AT_ONCE: list[bool] = []
 
@@ -242,9 +243,8 @@ def layout(model: mujoco.MjModel) -> tuple:
 
 def _layout_by_field(model: mujoco.MjModel) -> tuple:
     """:func:`layout`'s key from each size field by name."""
-    global _SIZE_FIELDS
     if not _SIZE_FIELDS:
-        _SIZE_FIELDS = tuple(sorted(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int)))
+        _SIZE_FIELDS.extend(sorted(a for a in dir(model) if a.startswith("n") and isinstance(getattr(model, a), int)))
     return (int(model.signature),) + tuple(getattr(model, a) for a in _SIZE_FIELDS)
 
 

@@ -419,6 +419,8 @@ def _mode_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, 
         return _mode_errors(true, ident, tol, reasons)
     w_max = max(tw)
     r_max = max(abs(x) for x in ta)
+    if not (w_max > 0 and r_max > 0 and math.isfinite(w_max) and math.isfinite(r_max)):
+        return _mode_errors(true, ident, tol, reasons)  # numpy's inf / nan where a Python float division raises
     err_w, err_r, lim_w, lim_r = [], [], [], []
     for i, j in enumerate(perm):
         scale = tw[j] if tw[j] > 0 else w_max

@@ -1120,7 +1120,12 @@ def validate_many(
             pool = stack.enter_context(_DEFAULT.lease(workers))
         executor = pool._executor()
         futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
-        parts = [f.result() for f in futures]
+        try:
+            parts = [f.result() for f in futures]
+        except BaseException:  # an interrupt, or a chunk's error: no chunk of this call may go on running
+            if not all(f.done() for f in futures):
+                pool._abandon()
+            raise
     out = []
     for part, caught in parts:
         out.extend(part)
@@ -1182,6 +1187,17 @@ class ValidationPool:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
 
+    def _abandon(self) -> None:
+        """End the workers now, mid-chunk (a call was interrupted or failed: its other chunks must not run on);
+        a later use forks new ones, and the default pool stops serving this one."""
+        with self._lock:
+            if self._pool is not None:
+                for p in list((self._pool._processes or {}).values()):
+                    p.terminate()
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
+        _DEFAULT.forget(self)
+
     @property
     def pids(self) -> tuple[int, ...]:
         """The worker processes' ids (empty before the first use and after :meth:`close`)."""
@@ -1207,8 +1223,10 @@ class ValidationPool:
 
 #: Modules whose namespaces (and classes) a default pool's workers must share with this process, besides
 #: every ``physzeros`` module (see :func:`_code_state`).
-_WATCHED_MODULES = ("numpy", "numpy.linalg", "scipy", "scipy.linalg", "mujoco", "mujoco.batch", "mujoco.rollout",
-                    "threadpoolctl")
+_WATCHED_MODULES = ("numpy", "numpy.linalg", "scipy", "scipy.linalg", "scipy.linalg.lapack", "scipy.optimize",
+                    "scipy.signal", "scipy.special", "mujoco", "mujoco.batch", "mujoco.rollout", "threadpoolctl")
+#: MuJoCo's global callbacks (a worker forked before one was set would run without it), read into the state.
+_MJCB = ("control", "passive", "act_bias", "act_dyn", "act_gain", "sensor", "time", "contactfilter")
 #: Seconds a default pool's workers wait idle for the next call before they end.
 DEFAULT_POOL_IDLE = 30.0
 
@@ -1239,13 +1257,16 @@ def _code_state() -> tuple[tuple, list]:
     import sys
     import types
 
+    import mujoco
+
     values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
-    objects: list = []
+    objects: list = [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]
     memos: list = []
     for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
                             and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
         # (a module's __warningregistry__ is which warnings it issued, not code)
-        items = sorted(((k, v) for k, v in vars(mod).items() if k != "__warningregistry__"), key=lambda kv: kv[0])
+        # (copied at once: another thread may bind a name meanwhile)
+        items = sorted(((k, v) for k, v in list(vars(mod).items()) if k != "__warningregistry__"), key=lambda kv: kv[0])
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
         for k, v in items:
@@ -1254,7 +1275,7 @@ def _code_state() -> tuple[tuple, list]:
                 memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
                 continue
             if isinstance(v, type) and getattr(v, "__module__", None) == name:
-                attrs = [(a, x) for a, x in vars(v).items() if a != "__slotnames__"]  # (pickle's cache)
+                attrs = [(a, x) for a, x in list(vars(v).items()) if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
                 objects.extend(x for _, x in attrs)
             elif isinstance(v, types.FunctionType):
@@ -1307,6 +1328,7 @@ _MEMOS: dict[str, tuple[str, ...]] = {
     "physzeros.identify.fit": ("_GELSD_WORK", "_TRIU", "_EYES"),
     "physzeros.identify.subspace": ("_POLY", "_TRIU"),
     "physzeros.validate.experiment": ("_CAP",),
+    "physzeros.physics.mjcf": ("_SIZE_FIELDS", "_SIZES_AT_ONCE"),
 }
 
 
@@ -1361,6 +1383,11 @@ class _DefaultPools:
                         pool.close()  # retired while this call ran on it
                 if not self._leases and self._held:
                     self._timer = _threading_timer(DEFAULT_POOL_IDLE, self._idle)
+
+    def forget(self, pool: "ValidationPool") -> None:
+        """Never lease ``pool`` again (its workers were ended mid-call: :meth:`ValidationPool._abandon`)."""
+        with self._lock:
+            self._held = {w: h for w, h in self._held.items() if h[2] is not pool}
 
     def _retire(self, pool: "ValidationPool") -> None:
         """Drop ``pool`` from the held ones; close it now unless a call still runs on it."""
