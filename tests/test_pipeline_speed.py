@@ -397,3 +397,28 @@ def test_special_values_and_closed_form_of_one_row_equal_a_column_of_rows():
         want = tuple(None if np.isnan(v[i]) else float(v[i]) for v in col)
         assert one == want, (i, one, want)
         assert int(classify_closed_form(float(kappa[i]), float(eta[i]), float(alpha_v[i]))) == int(codes[i]), i
+
+
+def test_validate_many_of_models_of_different_layouts_is_the_loop():
+    # one MuJoCo batch runs models of one data layout: a list mixing layouts (the shipped models interleaved with
+    # random chains) is simulated in one batch per layout and length group, with the loop's bits and verdicts
+    import warnings
+
+    from physzeros.validate import validate_many, validate_mjmodel
+    from test_validate import random_chain
+
+    root = Path(__file__).resolve().parents[1] / "models"
+    paths = ["collocated.xml", "case_b_top_cnmp_quartet.xml", "damped_collocated_spring_damper.xml",
+             "reaction_alphaR0.xml"]
+    models, names = [], []
+    for k, p in enumerate(paths):
+        models += [load_model(root / p), random_chain(np.random.default_rng(40 + k))]
+        names += [p, f"chain{k}"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loop = [validate_mjmodel(m, name=n) for m, n in zip(models, names)]
+        got = validate_many(models, names=names)
+    assert [v.verdict for v in got] == [v.verdict for v in loop]
+    undamped = [i for i, v in enumerate(loop) if v.analysis.damped is None]
+    assert _validations_equal([got[i] for i in undamped], [loop[i] for i in undamped])
+    assert all(np.array_equal(a.response.y, b.response.y) for a, b in zip(got, loop))

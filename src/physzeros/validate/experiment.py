@@ -1523,11 +1523,17 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
                          "tendon_stiffness or jnt_stiffness, or a list of models")
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
+    if fields is None and len(mjmodels) > 1:  # one MuJoCo batch runs models of one data layout only
+        from physzeros.physics.mjcf import layout
+
+        keys = [layout(m) for m in mjmodels]
+        order = np.concatenate([order[[keys[i] == k for i in order]] for k in dict.fromkeys(keys[i] for i in order)])
     out: list[Response | None] = [None] * len(inputs)
     start = 0
     while start < order.size:
         stop = start + 1
-        while stop < order.size and lengths[order[stop]] <= _BATCH_LENGTH_RATIO * lengths[order[start]]:
+        while (stop < order.size and lengths[order[stop]] <= _BATCH_LENGTH_RATIO * lengths[order[start]]
+               and (fields is not None or len(mjmodels) == 1 or keys[order[stop]] == keys[order[start]])):
             stop += 1
         group = order[start:stop]
         n = int(lengths[group].max())
