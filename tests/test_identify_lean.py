@@ -218,6 +218,33 @@ def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
     assert np.all(np.abs(fast.J - slow.J) <= (100 * off + 1e-11) * size)
 
 
+def test_take_small_evaluates_a_step_whose_second_order_term_a_long_record_makes_large(monkeypatch):
+    # a pulse record of ~290 cycles of its fastest mode (omega_max T ~ 1,800): a step of 5e-9 of the frequencies,
+    # inside _STEP_TAKE, would leave ~(omega_max T step)^2 / 2 ~ 4e-11 of the record unevaluated, over
+    # _SECOND_ORDER_MAX (2e-11): it is evaluated, as the twin evaluates it; with the guard lifted the same
+    # step is taken unevaluated (one evaluation: the start's)
+    omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])
+    dt = 0.03 / omegas.max()
+    n = 60_000
+    u = np.zeros(n)
+    u[0] = 1.0
+    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+    y = y * (1 + 1e-15 * np.random.default_rng(1).standard_normal(y.size))  # rounding of a simulator
+    rec = fit._scale(u, y, dt, "RK4", None)
+    assert (omegas.max() * n * dt * 5e-9) ** 2 / 2 > fit._SECOND_ORDER_MAX
+    crec, calls = _counting(rec)
+    w0 = omegas[1:] * (1 + 5e-9 * np.array([1.0, -0.75]))
+    guarded = crec.fit(w0, True, lean_stop=True, take_small=True)
+    n_guarded = len(calls)
+    calls.clear()
+    monkeypatch.setattr(fit, "_SECOND_ORDER_MAX", np.inf)
+    lifted = crec.fit(w0, True, lean_stop=True, take_small=True)
+    assert len(calls) == 1 < n_guarded, (len(calls), n_guarded)
+    assert guarded.converged and np.sqrt(guarded.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+    np.testing.assert_allclose(guarded.omegas, omegas[1:], rtol=1e-12)  # the evaluated minimum, to rounding
+    np.testing.assert_allclose(lifted.omegas, guarded.omegas, rtol=1e-10)  # what it would cost: ~omega T step^2
+
+
 def test_take_small_leaves_a_larger_step_to_the_evaluated_iteration():
     # a start 1e-7 off: its step is beyond _STEP_TAKE, so it is evaluated as the twin evaluates it
     # (the line search), and only the next, at rounding, is taken unevaluated

@@ -428,7 +428,10 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         accepted = False
         if lean_stop:
             rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
-            if rel_step <= ((_STEP_TAKE if take is None else take) if take_small else _STEP_ROUNDING):
+            limit = (_STEP_TAKE if take is None else take) if take_small else _STEP_ROUNDING
+            if take_small and (float(w.max()) * y.size * dt * rel_step) ** 2 / 2 > _SECOND_ORDER_MAX:
+                limit = _STEP_ROUNDING  # a long record of a fast mode: its step's second order is evaluated
+            if rel_step <= limit:
                 converged = True
                 if take_small:
                     # a step this small taken unevaluated: its linearisation is exact to second order
@@ -556,6 +559,11 @@ _STEP_ROUNDING = 1e-13
 #: chains against _STEP_ROUNDING's: pulse 1.11 -> 1.00, random 2.02 -> 1.14, chirp 2.77 -> 2.00,
 #: multisine 2.41 -> 1.70 (at 1e-9: 1.00, 1.32, 2.23, 1.91, the same accuracy maxima to 4 digits).
 _STEP_TAKE = 1e-8
+#: The largest second-order term, ``(omega_max T rel_step)^2 / 2`` of the record, that a step taken
+#: unevaluated may leave in the residual (the bounds above assume omega_max T <= ~60): a fifth of the
+#: precision floor that decides whether a fit is kept. A longer record of a faster mode (a step's
+#: linearisation worse than this) evaluates its step, as without ``take_small``.
+_SECOND_ORDER_MAX = 0.2 * PRECISION_FLOOR
 #: The small persistent-input start's ``_STEP_TAKE`` (:func:`_small_jump`): its starts are mostly at
 #: 1e-12 .. 1e-6 of the frequencies (a chirp's median ~6e-7), so a tenfold larger step is taken unevaluated.
 #: Its second-order terms at this bound: in the residual ~(omega T)^2 / 2 times its square, at most
