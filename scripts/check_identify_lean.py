@@ -138,28 +138,12 @@ def persistent(n: int, rng) -> None:
     take, take_small = fit._STEP_TAKE, fit._STEP_TAKE_SMALL
     try:
         for _ in range(n):
-            integrator = str(rng.choice(["RK4", "zoh", "Euler"]))
-            w = np.sort(rng.uniform(0.5, 5.0, 2))
-            if rng.random() < 0.3:
-                w[-1] = w[-2] * (1 + rng.uniform(1e-2, 0.1))
-            om = np.concatenate([[0.0], w])
-            res = rng.uniform(0.05, 1.0, 3) * rng.choice([-1, 1], 3)
-            dt = rng.uniform(0.01, 0.2) / w[-1]
-            N = int(np.ceil(rng.uniform(1.5, 4.0) * 2 * np.pi / w[0] / dt))
-            t = np.arange(N) * dt
-            kind = str(rng.choice(["random", "chirp", "multisine"]))
-            if kind == "random":
-                u = rng.standard_normal(N)
-            elif kind == "chirp":
-                u = np.sin(0.75 * w[-1] * t**2 / t[-1])
-            else:
-                u = sum(np.sin(x * t + rng.uniform(0, 2 * np.pi)) for x in np.linspace(0.1, 2.0, 9) * w[-1])
-            y = res @ discrete.mode_responses(om, u, dt, integrator=integrator) * (1 + 1e-15 * rng.standard_normal(N))
+            desc, om, u, y, dt, integrator = _persistent_record(rng)
             fit._STEP_TAKE, fit._STEP_TAKE_SMALL = take, take_small
             a = _identify(u, y, dt, integrator)
             fit._STEP_TAKE = fit._STEP_TAKE_SMALL = fit._STEP_ROUNDING
             b = _identify(u, y, dt, integrator)
-            pairs.append((f"{kind}, {integrator}, {N} samples", om, a, b))
+            pairs.append((desc, om, a, b))
     finally:
         fit._STEP_TAKE, fit._STEP_TAKE_SMALL = take, take_small
     print(f"2. persistent inputs, steps below {take_small:g} unevaluated against steps evaluated down to rounding:")
