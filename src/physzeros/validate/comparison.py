@@ -498,12 +498,7 @@ def _zero_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, 
         if (ta == ORIGIN) != (ti == ORIGIN):
             if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
                 flagged.add("origin")
-                other, where = (ti, zi[i]) if ta == ORIGIN else (ta, za[j])
-                side = "the record gives" if ta == ORIGIN else "the model has"
-                undecided.append(
-                    f"a zero pair at the origin: {'the model' if ta == ORIGIN else 'the record'} has ORIGIN, {side} "
-                    f"{other} at {float(np.abs(where)):.3g} rad/s, within {tol.sigmas:g} standard errors of it: the "
-                    "record's precision cannot decide ORIGIN against " + other)  # numpy's abs, as the twin's
+                undecided.append(_origin_undecided(ta, ti, zi[i], za[j], tol))
                 err_z[k] = 0.0  # judged by this flag, not by a relative distance
         elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
             flagged.add("wide")
@@ -640,12 +635,7 @@ def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
         if (ta == ORIGIN) != (ti == ORIGIN):
             if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
                 flagged.add("origin")
-                other, where = (ti, zi[i]) if ta == ORIGIN else (ta, za[j])
-                side = "the record gives" if ta == ORIGIN else "the model has"
-                undecided.append(
-                    f"a zero pair at the origin: {'the model' if ta == ORIGIN else 'the record'} has ORIGIN, {side} "
-                    f"{other} at {abs(where):.3g} rad/s, within {tol.sigmas:g} standard errors of it: the record's "
-                    "precision cannot decide ORIGIN against " + other)
+                undecided.append(_origin_undecided(ta, ti, zi[i], za[j], tol))
                 err_z[k] = 0.0  # judged by this flag, not by a relative distance
         elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
             flagged.add("wide")
@@ -854,3 +844,13 @@ def _comparison(a_struct, i_struct, near: bool, paper, reasons: list, undecided:
         reasons=tuple(reasons),
         undecided=tuple(undecided),
     )
+
+
+def _origin_undecided(ta: str, ti: str, zi, za, tol: Tolerances) -> str:
+    """Why a zero pair at the origin is undecided: one side (``ta`` the model's type, ``ti`` the record's) has
+    ORIGIN, the other a zero (``za``, ``zi``, S) within the record's precision of it (both comparison paths)."""
+    other, where = (ti, zi) if ta == ORIGIN else (ta, za)
+    side = "the record gives" if ta == ORIGIN else "the model has"
+    return (f"a zero pair at the origin: {'the model' if ta == ORIGIN else 'the record'} has ORIGIN, {side} "
+            f"{other} at {float(np.abs(where)):.3g} rad/s, within {tol.sigmas:g} standard errors of it: the record's "
+            "precision cannot decide ORIGIN against " + other)  # numpy's abs (a Python complex's may differ)
