@@ -26,7 +26,8 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     the calls (``ValidationPool``, forked in the warm-up round; its live workers' CPU is
     counted with psutil). Later passes added "physics twins" (:func:`physics_twins`), a fresh
     pool per call, and "before 2-worker" (:func:`before_pool_pass`); the goal-1 lines also give
-    the ratios against the rollouts alone, their batches made beforehand. :func:`old_path`
+    the ratios against the rollouts alone, their batches made beforehand, and against MuJoCo
+    stepping the records on 2 threads at once (``stepping_time(threads=2)``). :func:`old_path`
     (the previous pass's twins: a fresh ``MjData`` per linearisation, the minimal form
     recomputed at each use) stays for reruns of those figures;
 (d) the cost of the experiment's design (issue 9): per validation of the
@@ -347,8 +348,13 @@ def random_chains(n: int, seed: int = 0) -> list[mujoco.MjModel]:
     return out
 
 
-def stepping_time(validations, repeat: int, *, rollout_only: bool = False) -> float:
+def stepping_time(validations, repeat: int, *, rollout_only: bool = False, threads: int = 1) -> float:
     """Seconds inside MuJoCo's batch rollout alone, on one thread, for the same records.
+
+    ``threads=2``: the same batches split in two halves of about equal steps, each
+    stepped by a thread of its own at once (MuJoCo's rollout releases the GIL): the
+    time MuJoCo takes for these records on the 2 cores themselves, rather than the
+    one-thread time halved.
 
     One batch per record length (the models' own timesteps and inputs, the
     actuator being each chain's only one), each made in the timed run (the
@@ -388,7 +394,32 @@ def stepping_time(validations, repeat: int, *, rollout_only: bool = False) -> fl
             b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
             b.rollout(n, control, record=("sensordata",))
 
-    return median_time(rollouts if rollout_only else run, repeat)[0]
+    if threads == 1:
+        return median_time(rollouts if rollout_only else run, repeat)[0]
+    import threading
+
+    halves: list[list] = [[] for _ in range(threads)]
+    load = [0] * threads
+    for b in sorted(batches, key=lambda x: -x[0] * len(x[1])):  # the longest first, each to the lighter half
+        i = int(np.argmin(load))
+        halves[i].append(b)
+        load[i] += b[0] * len(b[1])
+
+    def share(part):
+        for n, ms, control in part:
+            b = mj_batch.Batch(ms[0], len(ms), 1)
+            b.set_models(ms)
+            b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.rollout(n, control, record=("sensordata",))
+
+    def together():
+        ts = [threading.Thread(target=share, args=(part,)) for part in halves]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+
+    return median_time(together, repeat)[0]
 
 
 def cpu_seconds() -> float:
@@ -753,12 +784,14 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     steps = np.array([v.steps for v in loop])
     t_step = stepping_time(list(zip(loop, models)), repeat)
     t_roll = stepping_time(list(zip(loop, models)), repeat, rollout_only=True)
+    t_two = stepping_time(list(zip(loop, models)), repeat, threads=2)
     print(f"steps per validation: median {np.median(steps):.0f} (range {steps.min()}..{steps.max()}); "
           f"worst errors omega {max(v.errors.omega for v in loop):.2g}, residue {max(v.errors.residue for v in loop):.2g}, "
           f"zeros {max(v.errors.zeros for v in loop):.2g}")
     print(f"baseline, a loop of validate_mjmodel: {n / t_loop:.0f} validations/s ({t_loop / n * 1e3:.2f} ms each); "
           f"MuJoCo stepping alone: {t_step * 1e3:.1f} ms on one thread ({t_step / n * 1e3:.2f} ms per validation; "
-          f"the rollouts alone, their batches made beforehand: {t_roll / n * 1e3:.2f} ms)")
+          f"the rollouts alone, their batches made beforehand: {t_roll / n * 1e3:.2f} ms); on 2 threads at once: "
+          f"{t_two * 1e3:.1f} ms ({t_step / t_two:.2f}x one thread)")
     print("settings: 'before' = the pipeline before issue 12's reuse pass (before_reuse_pass: no minimal-form memo, "
           "compare one by one), 'physics twins' = as shipped but for the physics side before the batched physics "
           "pass (physics_twins: linearisation, design and model copies one model at a time), 'now' = as shipped "
@@ -816,7 +849,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
               f"{'met' if ratio <= 2 else 'NOT met'}; {n / t:.0f}/s measured, {2 * n / cpu:.0f}/s if both cores "
               f"were ours: 2 / CPU time per validation); CPU time of all processes / MuJoCo's one-thread "
               f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
-              f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}")
+              f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}; against "
+              f"MuJoCo's stepping measured on 2 threads at once: time {t / t_two:.2f}")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
