@@ -492,19 +492,7 @@ def _zero_errors_lean(true: ModalModel, ident: Identification, tol: Tolerances, 
     lim_z = [max(tol.zeros, tol.sigmas * zstd[i] / s) for i, s in zip(range(n), scale)]
     if not all(math.isfinite(x) for x in err_z) or any(math.isnan(x) for x in lim_z):
         return twin()
-    flagged: set[str] = set()
-    for k, (i, j) in enumerate(enumerate(perm)):
-        ta, ti = za_z[j].type, zi_z[i].type
-        if (ta == ORIGIN) != (ti == ORIGIN):
-            if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
-                flagged.add("origin")
-                undecided.append(_origin_undecided(ta, ti, zi[i], za[j], tol))
-                err_z[k] = 0.0  # judged by this flag, not by a relative distance
-        elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
-            flagged.add("wide")
-            undecided.append(
-                f"the zero at {zi[i].real:.3g}{zi[i].imag:+.3g}j rad/s has a standard error ({zstd[i]:.3g}) beyond "
-                f"1/{tol.sigmas:g} of its size ({scale[k]:.3g}): the record cannot place it")
+    _flag_undecided_zeros(list(enumerate(perm)), za_z, zi_z, za, zi, zstd, dist, scale, err_z, lim_z, w_scale, tol, undecided)
     e_z = max(err_z)
     t_z = lim_z[_argmax_ratio(err_z, lim_z)]
     if any(e > lim for e, lim in zip(err_z, lim_z)):
@@ -629,19 +617,7 @@ def _zero_errors(true: ModalModel, ident: Identification, tol: Tolerances, reaso
     scale = np.where(np.abs(za[ia_]) > 0, np.abs(za[ia_]), w_scale)
     err_z = dist / scale
     lim_z = np.maximum(tol.zeros, tol.sigmas * zstd[ii] / scale)
-    flagged: set[str] = set()
-    for k, (i, j) in enumerate(zip(ii, ia_)):
-        ta, ti = za_z[j].type, zi_z[i].type
-        if (ta == ORIGIN) != (ti == ORIGIN):
-            if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
-                flagged.add("origin")
-                undecided.append(_origin_undecided(ta, ti, zi[i], za[j], tol))
-                err_z[k] = 0.0  # judged by this flag, not by a relative distance
-        elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
-            flagged.add("wide")
-            undecided.append(
-                f"the zero at {zi[i].real:.3g}{zi[i].imag:+.3g}j rad/s has a standard error ({zstd[i]:.3g}) beyond "
-                f"1/{tol.sigmas:g} of its size ({scale[k]:.3g}): the record cannot place it")
+    _flag_undecided_zeros(list(zip(ii, ia_)), za_z, zi_z, za, zi, zstd, dist, scale, err_z, lim_z, w_scale, tol, undecided)
     e_z = float(err_z.max())
     t_z = float(lim_z[np.argmax(err_z / lim_z)])
     if np.any(err_z > lim_z):
@@ -854,3 +830,27 @@ def _origin_undecided(ta: str, ti: str, zi, za, tol: Tolerances) -> str:
     return (f"a zero pair at the origin: {'the model' if ta == ORIGIN else 'the record'} has ORIGIN, {side} "
             f"{other} at {float(np.abs(where)):.3g} rad/s, within {tol.sigmas:g} standard errors of it: the record's "
             "precision cannot decide ORIGIN against " + other)  # numpy's abs (a Python complex's may differ)
+
+
+def _flag_undecided_zeros(pairs, za_z, zi_z, za, zi, zstd, dist, scale, err_z, lim_z, w_scale: float,
+                          tol: Tolerances, undecided: list[str]) -> None:
+    """What the record cannot decide about its paired zeros (both paths: ``_zero_errors``, its lean twin).
+
+    ``pairs``: (identified index, analytic index) of each pairing, in order; ``dist``, ``scale``,
+    ``err_z``, ``lim_z``: per pairing. A pair at the origin on one side only, within the record's
+    precision, and a zero whose standard error exceeds 1/sigmas of its size are each flagged once
+    (appended to ``undecided``); the first also zeroes its ``err_z`` entry in place.
+    """
+    flagged: set[str] = set()
+    for k, (i, j) in enumerate(pairs):
+        ta, ti = za_z[j].type, zi_z[i].type
+        if (ta == ORIGIN) != (ti == ORIGIN):
+            if dist[k] <= max(tol.sigmas * zstd[i], tol.zeros * w_scale) and "origin" not in flagged:
+                flagged.add("origin")
+                undecided.append(_origin_undecided(ta, ti, zi[i], za[j], tol))
+                err_z[k] = 0.0  # judged by this flag, not by a relative distance
+        elif err_z[k] > tol.zeros and lim_z[k] >= 1.0 and err_z[k] <= lim_z[k] and "wide" not in flagged:
+            flagged.add("wide")
+            undecided.append(
+                f"the zero at {zi[i].real:.3g}{zi[i].imag:+.3g}j rad/s has a standard error ({zstd[i]:.3g}) beyond "
+                f"1/{tol.sigmas:g} of its size ({scale[k]:.3g}): the record cannot place it")
