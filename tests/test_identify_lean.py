@@ -135,6 +135,16 @@ def _persistent_record(integrator, seed=4, kind="random"):
     return omegas, u, y, dt
 
 
+def _pulse_record(omegas, residues, x: float, integrator: str):
+    """(u, y, dt): a one-step pulse's exact response over 2 periods of the slowest flexible mode, at
+    dt = x / omega_max (``discrete.mode_responses``, no simulator rounding)."""
+    dt = x / omegas.max()
+    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
+    u = np.zeros(n)
+    u[0] = 1.0
+    return u, residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator), dt
+
+
 def _counting(rec):
     """(a copy of ``rec`` that counts its evaluations of the mode responses, the list it appends to)."""
     calls: list = []
@@ -184,11 +194,7 @@ def test_take_small_is_the_evaluated_step_to_rounding(integrator, kind, off):
     # evaluated one to rounding too, and one evaluation of the mode responses instead of two or more
     if kind == "pulse":
         omegas, residues = np.array([0.0, 1.3, 3.1]), np.array([1.0, -0.6, 0.45])
-        dt = 0.03 / omegas.max()
-        n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
-        u = np.zeros(n)
-        u[0] = 1.0
-        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+        u, y, dt = _pulse_record(omegas, residues, 0.03, integrator)
     else:
         omegas, u, y, dt = _persistent_record(integrator, kind=kind)
     y = y * (1 + 1e-15 * np.random.default_rng(1).standard_normal(y.size))  # rounding of a simulator
@@ -261,11 +267,7 @@ def test_pick_keeps_the_columns_of_its_choice_bit_for_bit(integrator):
     # a pulse record whose rank-6 poles give one candidate more than the order: the columns the pick
     # keeps are those the fit would compute at its choice, and the fit from them is the same fit
     omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
-    dt = 0.02 / omegas.max()
-    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
-    u = np.zeros(n)
-    u[0] = 1.0
-    y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+    u, y, dt = _pulse_record(omegas, residues, 0.02, integrator)
     rec = fit._scale(u, y, dt, integrator, None)
     cand = np.array([omegas[1], 3.0, omegas[2]])  # one spurious candidate between the modes
     for rigid in (True, False):
@@ -388,11 +390,8 @@ def test_fit_returns_the_sorted_jacobian_of_its_frequencies(descending):
     # are out of order; either way J is the columns at the returned frequencies times the returned
     # residues, bit for bit and in the same memory order, as the sort of an ordered fit gave
     omegas, residues = np.array([0.0, 1.7, 4.1]), np.array([1.0, -0.4, 0.6])
-    dt = 0.02 / omegas.max()
-    n = int(np.ceil(2 * 2 * np.pi / omegas[1] / dt))
-    u = np.zeros(n)
-    u[0] = 1.0
-    y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+    u, y, dt = _pulse_record(omegas, residues, 0.02, "RK4")
+    n = u.size
     y = y * (1 + 1e-6 * np.random.default_rng(2).standard_normal(n))  # off the floor: steps evaluated
     rec = fit._scale(u, y, dt, "RK4", None)
     w0 = omegas[1:] * (1 + np.array([2e-4, -3e-4]))
