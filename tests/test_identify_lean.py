@@ -145,6 +145,16 @@ def _pulse_record(omegas, residues, x: float, integrator: str):
     return u, residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator), dt
 
 
+def _drawn_modes(rng):
+    """(omegas, residues, dt, t) of a random 3-mode model (a rigid-body mode and two flexible ones in
+    0.5 .. 5 rad/s), dt = 0.01 .. 0.05 / omega_max, t over 2 periods of the slowest flexible mode."""
+    w = np.sort(rng.uniform(0.5, 5.0, 2))
+    residues = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
+    dt = rng.uniform(0.01, 0.05) / w[-1]
+    n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
+    return np.array([0.0, *w]), residues, dt, np.arange(n) * dt
+
+
 def _counting(rec):
     """(a copy of ``rec`` that counts its evaluations of the mode responses, the list it appends to)."""
     calls: list = []
@@ -492,12 +502,8 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
     # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies
     rng = np.random.default_rng(33)
     for i in range(9):
-        w = np.sort(rng.uniform(0.5, 5.0, 2))
-        omegas = np.array([0.0, *w])
-        residues = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
-        dt = rng.uniform(0.01, 0.05) / w[-1]
-        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
-        t = np.arange(n) * dt
+        omegas, residues, dt, t = _drawn_modes(rng)
+        w, n = omegas[1:], t.size
         if i % 3 == 0:
             u = rng.standard_normal(n)
         elif i % 3 == 1:
@@ -627,12 +633,8 @@ def test_small_persistent_start_takes_steps_up_to_its_wider_bound_unevaluated(mo
     rng = np.random.default_rng(12)
     saved = 0
     for _ in range(12):
-        w = np.sort(rng.uniform(0.5, 5.0, 2))
-        omegas = np.array([0.0, *w])
-        residues = np.array([1.0, *(rng.uniform(0.2, 1.0, 2) * rng.choice([-1.0, 1.0], 2))])
-        dt = rng.uniform(0.01, 0.05) / w[-1]
-        n = int(np.ceil(2 * 2 * np.pi / w[0] / dt))
-        t = np.arange(n) * dt
+        omegas, residues, dt, t = _drawn_modes(rng)
+        w, n = omegas[1:], t.size
         u = np.sin(0.75 * w[-1] * t**2 / t[-1])
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
         with one_blas_thread:
