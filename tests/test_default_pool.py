@@ -49,10 +49,11 @@ def test_the_default_pool_is_kept_and_gives_the_serial_results(chains):
     first = validate_many(models, names=names, periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
     second = validate_many(models[:4], names=names[:4], periods=2.0, workers=2)
-    assert len(pids) == 2 and ex._DEFAULT.pids == pids  # not forked again
+    assert len(pids) == 1 and ex._DEFAULT.pids == pids  # not forked again (this process is the 2nd worker)
+    assert os.getpid() not in pids
     assert _validations_equal(first, serial) and _validations_equal(second, serial[:4])
     validate_many(models, names=names, periods=2.0, workers=3)  # another worker count: a pool of its own
-    assert len(ex._DEFAULT.pids) == 5 and set(pids) <= set(ex._DEFAULT.pids)
+    assert len(ex._DEFAULT.pids) == 1 + 2 and set(pids) <= set(ex._DEFAULT.pids)
     ex.close_default_pools()
     deadline = time.monotonic() + 10
     while any(_alive(p) for p in pids) and time.monotonic() < deadline:
@@ -78,7 +79,8 @@ def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
 
 
 @pytest.mark.parametrize("patch", ["class attribute", "constant", "array written into", "environment",
-                                   "module imported", "memo entry rebound", "LAPACK routine", "MuJoCo callback"])
+                                   "module imported", "memo entry rebound", "LAPACK routine", "MuJoCo callback",
+                                   "builtin bound"])
 def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch):
     import physzeros.physics.linearize as lz
 
@@ -104,6 +106,10 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
         lz._PROBE[1] = 1.0
     elif patch == "environment":
         monkeypatch.setenv("PHYSZEROS_PROBE", "1")
+    elif patch == "builtin bound":  # every module's __builtins__ is one dict, whose entries the state holds once
+        import builtins
+
+        monkeypatch.setattr(builtins, "_physzeros_probe", 1, raising=False)
     elif patch == "memo entry rebound":  # an entry the workers were forked with, another object now
         monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))
     elif patch == "LAPACK routine":  # looked up in scipy.linalg.lapack at each call (the identifier's, the modal's)
@@ -179,26 +185,113 @@ def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
 
 
 def test_a_failed_call_leaves_no_chunk_running(chains, monkeypatch):
-    # a chunk's error (or an interrupt) ends the call at once: the chunks still running or queued are ended
-    # with their workers (a later call would otherwise wait behind them), and the next call forks new ones
+    # a chunk's error (or an interrupt) ends the call at once: the workers' chunks still running or queued are
+    # ended with their workers (a later call would otherwise wait behind them), and the next call forks new ones.
+    # workers=3: this process's chunk (c4, c5) and two forked workers', the first of which refuses
     models, names = chains
     real = ex.analyze_many
+    here = os.getpid()
 
     def first_refuses(mjmodels, *, names, keep_undecided=False):
         if names[0] == "c0":
             raise ModelError("the first chunk refuses")
-        time.sleep(30)  # the other chunks: far longer than the test waits
+        if os.getpid() != here:
+            time.sleep(30)  # the other worker's chunk: far longer than the test waits
         return real(mjmodels, names=names, keep_undecided=keep_undecided)
 
     monkeypatch.setattr(ex, "analyze_many", first_refuses)
     t0 = time.monotonic()
     with pytest.raises(ModelError, match="the first chunk refuses"):
-        validate_many(models, names=names, periods=2.0, workers=2)
+        validate_many(models, names=names, periods=2.0, workers=3)
     pids = [p for p in ex._DEFAULT.pids]
-    assert time.monotonic() - t0 < 20 and pids == []  # not waited for the sleeping chunks; the pool is dropped
+    assert time.monotonic() - t0 < 20 and pids == []  # not waited for the sleeping chunk; the pool is dropped
     monkeypatch.undo()
     t0 = time.monotonic()
-    again = validate_many(models, names=names, periods=2.0, workers=2)
+    again = validate_many(models, names=names, periods=2.0, workers=3)
     assert time.monotonic() - t0 < 20
     assert _validations_equal(again, validate_many(models, names=names, periods=2.0))
 
+
+def test_an_interrupt_in_this_process_s_chunk_ends_the_workers_chunks(chains, monkeypatch):
+    # Ctrl-C while this process validates its own chunk (the last): the workers' chunks, still running,
+    # are ended with their workers, at once; the next call forks new ones and gives the serial results
+    models, names = chains
+    real = ex.analyze_many
+    here = os.getpid()
+
+    during: list = []
+
+    def interrupted_here(mjmodels, *, names, keep_undecided=False):
+        if os.getpid() == here:
+            during.extend(ex._DEFAULT.pids)  # the call's workers, running their chunks now
+            raise KeyboardInterrupt
+        time.sleep(30)  # a worker's chunk: far longer than the test waits
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    monkeypatch.setattr(ex, "analyze_many", interrupted_here)
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        validate_many(models, names=names, periods=2.0, workers=3)
+    assert time.monotonic() - t0 < 20 and ex._DEFAULT.pids == () and len(during) == 2
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in during) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not any(_alive(p) for p in during)
+    monkeypatch.undo()
+    assert _validations_equal(validate_many(models, names=names, periods=2.0, workers=3),
+                              validate_many(models, names=names, periods=2.0))
+
+
+def test_this_process_validates_the_last_chunk_and_each_warning_comes_once(chains, monkeypatch):
+    # workers=2: one forked worker takes the first half, this process the second; each chunk's warnings are
+    # issued here once each, in the models' order, as workers=1 issues them
+    import warnings
+
+    models, names = chains
+    real = ex.analyze_many
+
+    def tells(mjmodels, *, names, keep_undecided=False):
+        warnings.warn(f"{names[0]}..{names[-1]} in {os.getpid()}", UserWarning)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    monkeypatch.setattr(ex, "analyze_many", tells)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        pooled = validate_many(models, names=names, periods=2.0, workers=2)
+    worker, = ex._DEFAULT.pids
+    told = [str(w.message) for w in caught if " in " in str(w.message)]
+    assert told == [f"c0..c2 in {worker}", f"c3..c5 in {os.getpid()}"]
+    monkeypatch.undo()
+    assert _validations_equal(pooled, validate_many(models, names=names, periods=2.0))
+
+
+def test_a_call_from_another_thread_meanwhile_sends_all_its_chunks_to_the_workers(chains, monkeypatch):
+    # while one thread's call validates its chunk here, another thread's call (warnings.catch_warnings is
+    # process-wide) sends every chunk to the workers; both give the serial results
+    import concurrent.futures as cf
+    import threading
+
+    models, names = chains
+    real = ex.analyze_many
+    inside, release = threading.Event(), threading.Event()
+    here = os.getpid()
+    where: list = []
+
+    def held_here(mjmodels, *, names, keep_undecided=False):
+        where.append((names[0], os.getpid() == here))
+        if os.getpid() == here and names[0] == "c3":
+            inside.set()
+            release.wait(20)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    serial = validate_many(models, names=names, periods=2.0)
+    monkeypatch.setattr(ex, "analyze_many", held_here)
+    with cf.ThreadPoolExecutor(1) as t:
+        first = t.submit(validate_many, models, names=names, periods=2.0, workers=2)
+        assert inside.wait(20)
+        where.clear()
+        second = validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+        assert where == []  # none of it ran here (the worker's analyze_many reports nothing back to this list)
+        release.set()
+        assert _validations_equal(first.result(), serial)
+    assert _validations_equal(second, serial[:2])

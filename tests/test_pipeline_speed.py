@@ -300,7 +300,7 @@ def test_a_kept_pool_gives_the_serial_results_with_the_same_workers():
         first = validate_many(models[:5], names=names[:5], periods=2.0, pool=pool)
         pids = pool.pids
         second = validate_many(models, names=names, periods=2.0, pool=pool)
-        assert pool.pids == pids and len(pids) == 2  # not forked again
+        assert pool.pids == pids and len(pids) == 1  # not forked again (this process is the 2nd worker)
     assert pool.pids == ()  # the block's end closed it
     assert _validations_equal(first, serial[:5]) and _validations_equal(second, serial)
     # a worker killed between calls breaks that pool: the next call forks new workers and gives the same results
@@ -340,7 +340,7 @@ def test_a_killed_parent_leaves_no_pool_workers(tmp_path):
         "import numpy as np\n"
         "from test_validate import random_chain\n"
         "from physzeros.validate import ValidationPool, validate_many\n"
-        "pool = ValidationPool(workers=2)\n"
+        "pool = ValidationPool(workers=3)\n"
         "models = [random_chain(np.random.default_rng(s)) for s in range(2)]\n"
         "validate_many(models, names=['a', 'b'], periods=2.0, pool=pool)\n"
         "print(' '.join(str(p) for p in pool.pids), flush=True)\n"

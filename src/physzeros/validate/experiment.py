@@ -21,6 +21,8 @@ import contextlib
 import dataclasses
 import functools
 import os
+import pickle
+import threading
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1057,12 +1059,18 @@ def validate_many(
     nthread : int
         With ``workers=1``: threads MuJoCo steps each batch on (0: every CPU).
     workers : int
-        Processes to validate on. 1 (default): this process. ``n > 1``: the
-        models are split into contiguous chunks, each linearised, simulated
-        (MuJoCo on one thread), identified and compared in one of ``n`` worker
-        processes (forked where the platform allows, else spawned), and
-        warnings are re-raised here; 0: one per CPU. BLAS runs on one thread
-        throughout (its matrices are small: threads only contend).
+        Processes to validate on, this one included. 1 (default): this
+        process. ``n > 1``: the models are split into ``n`` contiguous chunks
+        of equal size, each linearised, simulated (MuJoCo on one thread),
+        identified and compared in one process: ``n - 1`` forked worker
+        processes (forked where the platform allows, else spawned) take the
+        first ``n - 1``, and this process validates the last itself meanwhile
+        (its models and results are never pickled), unless another thread's
+        call is validating here already: then every chunk goes to the
+        workers. Warnings are re-raised here, once each, in the models'
+        order; 0: one per CPU. An error is raised after the chunks before it;
+        an interrupt or an error ends the workers' chunks still running. BLAS
+        runs on one thread throughout (its matrices are small: threads only contend).
     tolerances : Tolerances
     batch : bool
         Identify each chunk's records in one batch
@@ -1072,10 +1080,11 @@ def validate_many(
         (:func:`~physzeros.validate.comparison.compare_many`), the default;
         False identifies and compares them one by one, the twin (the same bits, tested).
     pool : ValidationPool, optional
-        Worker processes of the caller's (:class:`ValidationPool`): the
-        chunks go to its workers, whose number replaces ``workers``; the same
-        results as without it, bit for bit. Without it, ``workers > 1`` runs
-        on the default pool of that many workers, kept across calls: forked at
+        Worker processes of the caller's (:class:`ValidationPool`): its
+        ``workers`` (this process and the pool's forked workers) replaces
+        ``workers``; the same results as without it, bit for bit. Without it,
+        ``workers > 1`` runs on the default pool of ``workers - 1`` forked
+        workers, kept across calls: forked at
         its first use, and forked again before any call for which this
         process's code is not what the workers were forked with (a function,
         class attribute or constant of a physzeros, numpy, scipy or mujoco
@@ -1112,20 +1121,15 @@ def validate_many(
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
-    # chunks per worker: a slow chunk (another process on the core) holds back less
-    bounds = np.linspace(0, len(mjmodels), min(_CHUNKS_PER_WORKER * workers, len(mjmodels)) + 1).round().astype(int)
-    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
     with contextlib.ExitStack() as stack:
         if pool is None:  # the kept default pool, forked again if this process's code changed since its fork
             pool = stack.enter_context(_DEFAULT.lease(workers))
-        executor = pool._executor()
-        futures = [executor.submit(_validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
-        try:
-            parts = [f.result() for f in futures]
-        except BaseException:  # an interrupt, or a chunk's error: no chunk of this call may go on running
-            if not all(f.done() for f in futures):
-                pool._abandon()
-            raise
+        # this process validates a chunk of its own unless another thread's call is validating here already
+        # (warnings.catch_warnings is process-wide): then every chunk goes to the forked workers
+        here = _HERE.acquire(blocking=False)
+        if here:
+            stack.callback(_HERE.release)
+        parts = _dispatch(mjmodels, names, pool, workers, job, here=here)
     out = []
     for part, caught in parts:
         out.extend(part)
@@ -1133,11 +1137,57 @@ def validate_many(
     return out
 
 
+#: Held while this process validates a chunk of a ``validate_many`` call beside its workers: one thread's
+#: call at a time does (``warnings.catch_warnings`` is process-wide); another thread's call meanwhile sends
+#: all its chunks to the workers.
+_HERE = threading.Lock()
+
+
+def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict, *, here: bool) -> list:
+    """The chunks' ``(validations, warnings)`` in the models' order, validated on ``processes`` processes of
+    ``pool``: ``processes - 1`` forked workers and, when ``here``, this process (the last chunk).
+
+    One contiguous chunk per process, of equal sizes: a chunk costs about 8 ms of its own (measured:
+    4 and 8 chunks of 200 models cost 0.1 and 0.3 ms per validation more than 1 or 2), and the chunk
+    validated here is neither sent nor sent back. Without ``here`` (another thread's call validates
+    here) the workers get :data:`_CHUNKS_PER_WORKER` chunks each. The first error in the models' order
+    is raised, after the chunks before it; a chunk of a worker's still running or queued then (or at an
+    interrupt, here or while waiting) is ended with the workers (:meth:`ValidationPool._abandon`).
+    """
+    forks = min(pool.workers, processes) - 1
+    count = processes if here else min(_CHUNKS_PER_WORKER * forks, len(mjmodels))
+    bounds = np.linspace(0, len(mjmodels), count + 1).round().astype(int)
+    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    sent = chunks[:-1] if here else chunks
+    futures: list = []
+    try:
+        if sent:
+            executor = pool._executor()
+            futures = [executor.submit(_validate_chunk_pickled, mjmodels[c], names[c], nthread=1, **job) for c in sent]
+        mine: Any = None
+        if here:
+            c = chunks[-1]
+            try:
+                mine = _validate_chunk(mjmodels[c], names[c], nthread=1, **job)
+            except Exception as exc:  # raised in the models' order, after the workers' chunks before it
+                mine = exc
+        parts = [pickle.loads(f.result()) for f in futures]
+        if isinstance(mine, Exception):
+            raise mine
+    except BaseException:  # an interrupt, or a chunk's error: no chunk of this call may go on running
+        if not all(f.done() for f in futures):
+            pool._abandon()
+        raise
+    return parts + ([mine] if here else [])
+
+
 class ValidationPool:
     """Worker processes for :func:`validate_many`, kept across calls (``pool=``).
 
-    ``validate_many(..., workers=n)`` without a pool runs on a default pool of
-    ``n`` workers, forked again whenever this process's code changed; a fresh
+    ``ValidationPool(workers=n)`` validates on ``n`` processes: this one and
+    ``n - 1`` forked workers (:attr:`pids`), as ``validate_many(..., workers=n)``
+    does; without a pool that call runs on a default pool of ``n - 1``
+    workers, forked again whenever this process's code changed; a fresh
     pool for each call would cost as much in forks and first touches of the
     parent's memory as short calls' validations. A pool forks its
     workers once, at its first use, and keeps them until :meth:`close` (or the
@@ -1145,10 +1195,10 @@ class ValidationPool:
     bit (tested).
 
     The workers are forked from this process as it is at the pool's first use:
-    a module changed after that (a test's monkeypatch) is not seen in them.
-    Patch before the first use, or use a fresh pool (or ``workers=1``, or
-    ``validate_many``'s default pool, which forks again when the code
-    changed) for code that patches. Each worker exits as soon as this process dies, however it
+    a module changed after that (a test's monkeypatch) is not seen in them,
+    though this process's own chunk of a call runs it. Patch before the first
+    use, or use a fresh pool (or ``workers=1``, or ``validate_many``'s default
+    pool, which forks again when the code changed) for code that patches. Each worker exits as soon as this process dies, however it
     dies (:func:`physzeros.cores.watch_parent`); none is left behind. A call
     during which a worker dies fails (``BrokenProcessPool``); the next call
     forks new workers.
@@ -1156,7 +1206,9 @@ class ValidationPool:
     Parameters
     ----------
     workers : int
-        Worker processes; 0 (default): one per CPU.
+        Processes a call validates on, this one included (``workers - 1``
+        are forked); 0 (default): one per CPU. 1: none is forked, and a
+        call validates in this process alone.
 
     Examples
     --------
@@ -1168,7 +1220,6 @@ class ValidationPool:
     def __init__(self, workers: int = 0):
         if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 0:
             raise InputError(f"workers = {workers!r} is out of range: it must be an integer >= 0 (0: every CPU)")
-        import threading
 
         self.workers = int(workers) or (os.cpu_count() or 1)
         self._pool: Any = None
@@ -1200,11 +1251,13 @@ class ValidationPool:
 
     @property
     def pids(self) -> tuple[int, ...]:
-        """The worker processes' ids (empty before the first use and after :meth:`close`)."""
+        """The forked worker processes' ids, ``workers - 1`` of them (this process, which validates a
+        chunk of each call too, is not among them; empty before the first use and after :meth:`close`)."""
         return () if self._pool is None else tuple(sorted(p.pid for p in self._pool._processes.values()))
 
     def _executor(self):
-        """The process pool, forked at the first call, and again after a worker died (a broken pool)."""
+        """The process pool of ``workers - 1`` workers, forked at the first call, and again after a worker
+        died (a broken pool)."""
         with self._lock:
             return self._executor_locked()
 
@@ -1217,7 +1270,8 @@ class ValidationPool:
             import concurrent.futures as cf
 
             one_blas_thread.prepare()  # built once here: the workers inherit it
-            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp_context(), initializer=watch_parent)
+            self._pool = cf.ProcessPoolExecutor(max(self.workers - 1, 1), mp_context=mp_context(),
+                                                initializer=watch_parent)
         return self._pool
 
 
@@ -1262,32 +1316,41 @@ def _code_state() -> tuple[tuple, list]:
     values: list = [os.getpid(), tuple(sorted(os.environ.items())), tuple(sorted(np.geterr().items()))]
     objects: list = [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]
     memos: list = []
+    opened: set = set()  # ids of the values whose contents are in the state (each is held in objects)
     for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
                             and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
         # (a module's __warningregistry__ is which warnings it issued, not code)
         # (copied at once: another thread may bind a name meanwhile)
-        items = sorted(((k, v) for k, v in list(vars(mod).items()) if k != "__warningregistry__"), key=lambda kv: kv[0])
+        # (sorted by name: the names are unique, so the pairs' comparison never reaches the values)
+        items = sorted((k, v) for k, v in list(vars(mod).items()) if k != "__warningregistry__")
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
         for k, v in items:
             objects.append(v)
-            if k in _MEMOS.get(name, ()) and isinstance(v, (dict, list)):
-                memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
+            if id(v) in opened:  # its contents are in the state already (every module's __builtins__: one dict)
                 continue
-            if isinstance(v, type) and getattr(v, "__module__", None) == name:
+            if k in _MEMOS.get(name, ()) and isinstance(v, (dict, list)):
+                opened.add(id(v))
+                memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
+            elif isinstance(v, type) and getattr(v, "__module__", None) == name:  # (in its own module only)
+                opened.add(id(v))
                 attrs = [(a, x) for a, x in list(vars(v).items()) if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
                 objects.extend(x for _, x in attrs)
             elif isinstance(v, types.FunctionType):
+                opened.add(id(v))
                 objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
             elif isinstance(v, dict) and len(v) <= 1000:
+                opened.add(id(v))
                 entries = list(v.items())
                 values.append(len(entries))
                 objects.extend(x for entry in entries for x in entry)
             elif isinstance(v, list) and len(v) <= 1000:
+                opened.add(id(v))
                 values.append(len(v))
                 objects.extend(v)
             elif isinstance(v, np.ndarray) and v.size <= 10_000:
+                opened.add(id(v))
                 values.append(v.tobytes())
     return tuple(values), objects + memos
 
@@ -1345,7 +1408,6 @@ class _DefaultPools:
     """
 
     def __init__(self):
-        import threading
 
         self._lock = threading.Lock()
         self._held: dict = {}  # workers -> (state values, state objects, ValidationPool)
@@ -1419,7 +1481,6 @@ class _DefaultPools:
 
 def _threading_timer(seconds: float, fn):
     """A started daemon ``threading.Timer`` (it never holds the interpreter's exit)."""
-    import threading
 
     t = threading.Timer(seconds, fn)
     t.daemon = True
@@ -1481,6 +1542,13 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
             out.append(validation_of(a, r, ident, tolerances=tolerances, amplitude=amp, superposition=defect,
                                      limits=d.limits + limits, coordinates=d.coordinate_scale, comparison=c))
     return out, [(w.category, str(w.message)) for w in caught]
+
+
+def _validate_chunk_pickled(mjmodels, names, **job) -> bytes:
+    """:func:`_validate_chunk` in a worker, its result pickled here by ``pickle.dumps`` (protocol 5):
+    the executor then sends bytes. The same objects come back; the C pickler alone takes 9 ms for 100
+    validations, where the executor's (``ForkingPickler``, protocol 4) took 20 (measured, 2-core machine)."""
+    return pickle.dumps(_validate_chunk(mjmodels, names, **job), protocol=5)
 
 
 def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAULT_INPUT, actuator=None, sensor=None):
