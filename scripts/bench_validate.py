@@ -248,6 +248,42 @@ its 0.88-1.34, and against them the CPU ratio of 2 workers is 2.9-4.6. The pass 
 now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per validation
 (1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
 stepping 0.92 ms per record, the rollouts alone 0.56).
+
+Issue 12's caller-as-worker pass (measured first, in one process; 200 chains, 2-core machine,
+load 1.1-4 from other sessions). At load 1.1, 1 worker took 2.15 CPU ms per validation and 2 (the
+default pool) 2.65. Per call, what the 0.5 ms per validation was: each worker unpickling its
+models (0.2 ms each: the ``MjModel`` wrapper's construction, which ``copy.copy`` costs as well:
+40 ms for 200), the executor's ``ForkingPickler`` pickling the results (20 ms per 100, where the C
+``pickle.dumps`` takes 12 with protocol 4 and 9 with protocol 5; 4.7 KB and 19 small arrays
+each), this process unpickling them (13 ms per 200), 4 chunks where 2 do (a chunk costs about 8
+ms of its own: 4 and 8 chunks of 200 cost 0.1 and 0.3 ms per validation more than 1 or 2, 9
+interleaved rounds), ``_code_state`` and its comparison (4.4 + 1.5 ms a call), and the two
+processes slowing each other (this process's chunk of 100: 211 ms median beside the worker, 196
+alone; the garbage collector is 1 % of a chunk). What changed (``experiment._dispatch``):
+``validate_many(workers=n)`` cuts the models into n equal chunks, n - 1 forked workers take the
+first ones and this process validates the last meanwhile, so half the models and results are
+never pickled; the workers pickle their results themselves with the C pickler
+(``_validate_chunk_pickled``, protocol 5); ``_code_state`` opens each value once (every module's
+``__builtins__``, one dict, was 13k of its 24k objects): 4.4 + 1.5 -> 3.7 + 0.7 ms a call.
+``ValidationPool(workers=n)`` now means n processes in all, n - 1 forked (its ``pids``).
+:func:`before_caller_pass` ("before caller") is the dispatch it replaces (2 forked workers, 2
+chunks each, this process waiting); its ``stealing`` ("now, stealing") is the alternative measured
+and left out: 40 / 10 / 10 / 40 % chunks, the middle ones to whichever process is free first
+(the worker's next submitted by its last one's done-callback: ``ProcessPoolExecutor`` hands a
+worker its queued chunks at once, so ``Future.cancel`` cannot take them back). Its two extra
+chunks cost more than its balance gave (CPU 2.50 against 2.50 and 2.70 against 2.25 ms per
+validation in two runs). Also left out: a leaner ``Validation`` pickle (its 19 small arrays are
+most of the 90 us; the only one rebuilt exactly, ``Response.t = arange(n) dt``, would save about
+5 us) and a layout's models sent as one model plus the fields that differ (the worker needs a
+model object per model, and that wrapper is what the unpickling costs). Three runs of
+``--quick --repeat 5`` at load 4.9, 3.5 and 4.8 (other sessions' benchmarks and tests on the
+cores), CPU ms per validation, 1 worker / 2 workers "before caller" / now (the default pool) /
+now on a kept pool / "now, stealing": 2.15 / 2.70 / 2.50 / 2.55 / 2.50, 2.00 / 2.50 / 2.25 /
+2.20 / 2.70 and 2.15 / 2.90 / 2.50 / 2.50 / 2.70: what 2 workers add over one went from 0.50-0.75
+to 0.25-0.35 ms per validation, every result equal to the loop's. The goal-1 CPU ratio (all
+processes' CPU over MuJoCo's one-thread stepping, measured in the same run at 1.32, 1.97 and 1.24
+ms per record: the load inflates it) was 2.04 -> 1.89, 1.27 -> 1.14 and 2.33 -> 2.01; the wall
+ratios at these loads say more of the other sessions than of this code.
 """
 
 from __future__ import annotations
@@ -769,6 +805,92 @@ def before_pool_pass(on: bool):
         sm.new_batch, lz.new_batch, ex._MEMOS, ex._DEFAULT = saved
 
 
+_BEFORE_CALLER_PASS: dict = {}
+
+
+@contextlib.contextmanager
+def before_caller_pass(on: bool, *, stealing: bool = False):
+    """``validate_many(workers=n)``'s dispatch before issue 12's caller-as-worker pass, when ``on``: ``n``
+    forked workers, :data:`~physzeros.validate.experiment._CHUNKS_PER_WORKER` chunks each, this process
+    waiting, the results pickled by the executor (``_validate_chunk``, not ``_validate_chunk_pickled``).
+
+    ``stealing``: instead, the alternative the pass measured and left out: this process and ``n - 1``
+    workers, the models cut 40 / 10 / 10 / 40 %, a worker's chunk at the front and this process's at the
+    back, each middle chunk to whichever is free first (a worker's next chunk is submitted by its last
+    one's done-callback; this process claims from the back). The same bits either way.
+
+    Each runs on a default pool of its own (another ``_DefaultPools``, whose pools fork ``n`` workers for
+    the twin), so that switching settings forks neither; the objects set are made once.
+    """
+    import pickle
+    import threading
+
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    if not _BEFORE_CALLER_PASS:
+        class _AllForked(ex._DefaultPools):  # a pool of n forked workers for n (ValidationPool(workers=n + 1))
+            def lease(self, workers):
+                return super().lease(workers + 1)
+
+        def dispatch(mjmodels, names, pool, processes, job, *, here):
+            bounds = np.linspace(0, len(mjmodels), min(ex._CHUNKS_PER_WORKER * processes, len(mjmodels)) + 1)
+            chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1].round(), bounds[1:].round())]
+            executor = pool._executor()
+            futures = [executor.submit(ex._validate_chunk, mjmodels[c], names[c], nthread=1, **job) for c in chunks]
+            try:
+                return [f.result() for f in futures]
+            except BaseException:
+                if not all(f.done() for f in futures):
+                    pool._abandon()
+                raise
+
+        def stealing_dispatch(mjmodels, names, pool, processes, job, *, here):
+            n = len(mjmodels)
+            if not here or processes != 2 or n < 10:
+                return _BEFORE_CALLER_PASS["shipped"](mjmodels, names, pool, processes, job, here=here)
+            cuts = [0, round(0.4 * n), n // 2, round(0.6 * n), n]
+            chunks = [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+            executor = pool._executor()
+            lock = threading.Lock()
+            middle = [1, 2]  # unclaimed: the worker takes from the front, this process from the back
+            futures: dict = {}
+
+            def submit(k):
+                futures[k] = executor.submit(ex._validate_chunk_pickled, mjmodels[chunks[k]], names[chunks[k]],
+                                             nthread=1, **job)
+                futures[k].add_done_callback(next_for_worker)
+
+            def next_for_worker(_done):
+                with lock:
+                    if middle:
+                        submit(middle.pop(0))
+
+            with lock:
+                submit(0)
+            mine = {3: ex._validate_chunk(mjmodels[chunks[3]], names[chunks[3]], nthread=1, **job)}
+            while True:
+                with lock:
+                    k = middle.pop() if middle else None
+                if k is None:
+                    break
+                mine[k] = ex._validate_chunk(mjmodels[chunks[k]], names[chunks[k]], nthread=1, **job)
+            with lock:
+                held = dict(futures)
+            return [mine[k] if k in mine else pickle.loads(held[k].result()) for k in range(4)]
+
+        _BEFORE_CALLER_PASS.update(shipped=ex._dispatch, twin=(dispatch, _AllForked()),
+                                   stealing=(stealing_dispatch, ex._DefaultPools()))
+    saved = (ex._dispatch, ex._DEFAULT)
+    ex._dispatch, ex._DEFAULT = _BEFORE_CALLER_PASS["stealing" if stealing else "twin"]
+    try:
+        yield
+    finally:
+        ex._dispatch, ex._DEFAULT = saved
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -799,13 +921,18 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
           "'kept pool' = one ValidationPool kept across the calls; 'before 2-worker' = the default pool before "
           "issue 12's pass on the cost of 2 workers (before_pool_pass: a fresh MjData template per batch, a pool "
-          "forked again when a memo grew); all with the chunk's records identified in one batch")
+          "forked again when a memo grew); 'before caller' = the dispatch before issue 12's caller-as-worker pass "
+          "(before_caller_pass: 2 forked workers, 2 chunks each, this process waiting); 'now, stealing' = the "
+          "alternative that pass left out (this process and 1 worker, the middle chunks to whichever is free first); "
+          "every other 2-worker setting: this process and 1 forked worker, one chunk each; all with the chunk's "
+          "records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
-                (2, "now, fresh pool"), (2, "before 2-worker"), (2, "now"), (2, "now, kept pool"))
+                (2, "now, fresh pool"), (2, "before 2-worker"), (2, "before caller"), (2, "now, stealing"),
+                (2, "now"), (2, "now, kept pool"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -814,12 +941,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
             for key in settings:
                 workers, setting = key
                 with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")), \
-                        before_pool_pass(setting == "before 2-worker"):
+                        before_pool_pass(setting == "before 2-worker"), \
+                        before_caller_pass(setting in ("before caller", "now, stealing"),
+                                           stealing=setting == "now, stealing"):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
-                            pool = (kept if "kept" in setting else None if setting in ("now", "before 2-worker")
+                            pool = (kept if "kept" in setting else None
+                                    if setting in ("now", "before 2-worker", "before caller", "now, stealing")
                                     else stack.enter_context(ValidationPool(workers=workers)))
                             outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
                                                       pool=pool if workers > 1 else None)
