@@ -1198,8 +1198,9 @@ class ValidationPool:
     a module changed after that (a test's monkeypatch) is not seen in them,
     though this process's own chunk of a call runs it. Patch before the first
     use, or use a fresh pool (or ``workers=1``, or ``validate_many``'s default
-    pool, which forks again when the code changed) for code that patches. Each worker exits as soon as this process dies, however it
-    dies (:func:`physzeros.cores.watch_parent`); none is left behind. A call
+    pool, which forks again when the code changed) for code that patches.
+    Each worker exits as soon as this process dies, however it dies
+    (:func:`physzeros.cores.watch_parent`); none is left behind. A call
     during which a worker dies fails (``BrokenProcessPool``); the next call
     forks new workers.
 
@@ -1496,7 +1497,8 @@ def close_default_pools() -> None:
     _DEFAULT.close()
 
 
-#: Chunks ``validate_many`` gives each worker.
+#: Chunks ``validate_many`` gives each worker when this process validates none of a call's (another thread's
+#: call is validating here: :func:`_dispatch`).
 _CHUNKS_PER_WORKER = 2
 #: Records whose lengths differ by at most this factor are simulated in one batch.
 _BATCH_LENGTH_RATIO = 1.25
