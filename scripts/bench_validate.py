@@ -271,18 +271,19 @@ chunks each, this process waiting); its ``stealing`` ("now, stealing") is the al
 and left out: 40 / 10 / 10 / 40 % chunks, the middle ones to whichever process is free first
 (the worker's next submitted by its last one's done-callback: ``ProcessPoolExecutor`` hands a
 worker its queued chunks at once, so ``Future.cancel`` cannot take them back). Its two extra
-chunks cost more than its balance gave (CPU 2.50 against 2.50 and 2.70 against 2.25 ms per
-validation in two runs). Also left out: a leaner ``Validation`` pickle (its 19 small arrays are
+chunks cost more than its balance gave (CPU 2.50, 2.70, 2.70 and 2.55 ms per validation against
+the fixed split's 2.50, 2.25, 2.50 and 2.25 in the four runs below; wall time no better). Also left out: a leaner ``Validation`` pickle (its 19 small arrays are
 most of the 90 us; the only one rebuilt exactly, ``Response.t = arange(n) dt``, would save about
 5 us) and a layout's models sent as one model plus the fields that differ (the worker needs a
-model object per model, and that wrapper is what the unpickling costs). Three runs of
-``--quick --repeat 5`` at load 4.9, 3.5 and 4.8 (other sessions' benchmarks and tests on the
+model object per model, and that wrapper is what the unpickling costs). Four runs of
+``--quick --repeat 5`` at load 4.9, 3.5, 4.8 and 4.5 (other sessions' benchmarks and tests on the
 cores), CPU ms per validation, 1 worker / 2 workers "before caller" / now (the default pool) /
 now on a kept pool / "now, stealing": 2.15 / 2.70 / 2.50 / 2.55 / 2.50, 2.00 / 2.50 / 2.25 /
-2.20 / 2.70 and 2.15 / 2.90 / 2.50 / 2.50 / 2.70: what 2 workers add over one went from 0.50-0.75
-to 0.25-0.35 ms per validation, every result equal to the loop's. The goal-1 CPU ratio (all
-processes' CPU over MuJoCo's one-thread stepping, measured in the same run at 1.32, 1.97 and 1.24
-ms per record: the load inflates it) was 2.04 -> 1.89, 1.27 -> 1.14 and 2.33 -> 2.01; the wall
+2.20 / 2.70, 2.15 / 2.90 / 2.50 / 2.50 / 2.70 and 2.35 / 2.65 / 2.25 / 2.20 / 2.55: 2 workers
+cost 0.20-0.40 ms per validation less than with the dispatch replaced, in every run, and every
+result equals the loop's. The goal-1 CPU ratio (all processes' CPU over MuJoCo's one-thread
+stepping, measured in the same run at 1.32, 1.97, 1.24 and 1.37 ms per record: the load inflates
+it) was 2.04 -> 1.89, 1.27 -> 1.14, 2.33 -> 2.01 and 1.94 -> 1.64; the wall
 ratios at these loads say more of the other sessions than of this code.
 """
 
