@@ -275,7 +275,9 @@ chunks cost more than its balance gave (CPU 2.50, 2.70, 2.70 and 2.55 ms per val
 the fixed split's 2.50, 2.25, 2.50 and 2.25 in the four runs below; wall time no better). Also left out: a leaner ``Validation`` pickle (its 19 small arrays are
 most of the 90 us; the only one rebuilt exactly, ``Response.t = arange(n) dt``, would save about
 5 us) and a layout's models sent as one model plus the fields that differ (the worker needs a
-model object per model, and that wrapper is what the unpickling costs). Four runs of
+model object per model, and that wrapper is what the unpickling costs), and a larger chunk for
+this process (a worker's CPU per call was 1.035 of this process's, means of 25 calls of 200 on a
+kept pool at load 4.9: at most about 2 % of the wall time to win). Four runs of
 ``--quick --repeat 5`` at load 4.9, 3.5, 4.8 and 4.5 (other sessions' benchmarks and tests on the
 cores), CPU ms per validation, 1 worker / 2 workers "before caller" / now (the default pool) /
 now on a kept pool / "now, stealing": 2.15 / 2.70 / 2.50 / 2.55 / 2.50, 2.00 / 2.50 / 2.25 /
