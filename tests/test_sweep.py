@@ -33,6 +33,7 @@ from physzeros.figures.save import save_figure
 from physzeros.algebra.modal import ModalModel
 from physzeros.algebra.paper import paper_view, structure_code
 from physzeros.studies.schema import Study, load_study, parse_study, resolve_study
+from physzeros.studies.executors import LOCAL_CLUSTER_CONFIG
 from physzeros.studies.sweep import (
     MANIFEST,
     DaskExecutor,
@@ -362,6 +363,12 @@ def test_results_do_not_depend_on_chunk_size_or_workers(tmp_path):
     assert_tables_identical(read_results(tmp_path / "o"), ref)
 
 
+def _dask_config(keys):
+    import dask
+
+    return [dask.config.get(k) for k in keys]
+
+
 def test_dask_local_cluster_equals_local_executor(tmp_path):
     s = study_of(RANDOM.replace("count = 600", "count = 6000"))
     s = type(s)(**{**s.__dict__, "chunk_size": 1000})
@@ -369,6 +376,10 @@ def test_dask_local_cluster_equals_local_executor(tmp_path):
         run_study(s, tmp_path / "local", executor=ex)
     with DaskExecutor("local") as ex:  # a real LocalCluster of 2 processes on 127.0.0.1
         assert ex.workers == 2 and ex.workers_write  # same machine: the workers write, receipts come back
+        # the quiet timers reach the worker processes (spawned: they read the config they are given)
+        seen = ex.client.run(_dask_config, sorted(LOCAL_CLUSTER_CONFIG))
+        assert len(seen) == 2 and all(v == [LOCAL_CLUSTER_CONFIG[k] for k in sorted(LOCAL_CLUSTER_CONFIG)]
+                                      for v in seen.values()), seen
         r = run_study(s, tmp_path / "dask", executor=ex)
         ex.workers_write = False  # as for a remote cluster: the rows come back, this process writes
         r2 = run_study(s, tmp_path / "dask-rows", executor=ex)

@@ -163,6 +163,24 @@ class LocalExecutor:
 
 
 # --------------------------------------------------------------------------- dask
+#: Dask settings of the ``"local"`` cluster, whose workers share this machine's cores with nothing
+#: to show a dashboard. The nanny's default MALLOC_TRIM_THRESHOLD_ switches glibc's dynamic mmap
+#: threshold off: every temporary array of a chunk is then a fresh mmap whose pages fault in, and a
+#: chunk computed 2.2x slower in a worker (measured). The other four are diagnostics' timers: the
+#: event loop's blocked-tick check (every 20 ms by default), the workers' statistical profiler
+#: (a stack sample every 10 ms), the system monitor (500 ms) and the memory monitor (100 ms). An
+#: idle cluster of 2 spent 9-12 % of one core on them, 1.4 % with these values (2-core machine,
+#: ``psutil`` CPU of every process over 8 s, three runs): CPU the chunks then lacked. The memory
+#: monitor still ends a worker that outgrows its limit, within a second.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.admin.tick.interval": "1000ms",
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
 _ADDRESS = re.compile(r"^(?:(?P<scheme>[a-z][a-z0-9+.-]*)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]+)/?$")
 
 
@@ -219,10 +237,7 @@ class DaskExecutor:
             if address == "local":
                 import dask
 
-                # the nanny's default MALLOC_TRIM_THRESHOLD_ switches glibc's dynamic mmap
-                # threshold off: every temporary array of a chunk is then a fresh mmap whose
-                # pages fault in, and a chunk computed 2.2x slower in a worker (measured)
-                with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+                with dask.config.set(LOCAL_CLUSTER_CONFIG):
                     self._cluster = LocalCluster(
                         n_workers=2,
                         threads_per_worker=1,
