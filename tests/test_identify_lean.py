@@ -650,3 +650,50 @@ def test_small_persistent_start_takes_steps_up_to_its_wider_bound_unevaluated(mo
         np.testing.assert_allclose(wide.fits[0].omegas, twin.fits[0].omegas, rtol=1e-12)
         assert np.sqrt(wide.fits[0].rss) / rec.ynorm <= fit.PRECISION_FLOOR
     assert saved > 0
+
+
+def test_rk4_angle_inversion_on_python_floats_is_the_array_path_bit_for_bit(monkeypatch):
+    # the few angles of one record iterate on Python floats (IEEE double, as numpy's float64 loops);
+    # the array path is the twin: the same iterates, stopping tests and 2-cycles, so the same bits
+    rng = np.random.default_rng(11)
+    cap = float(discrete._rk4_angle_cap())
+    rows = [rng.uniform(0.0, cap, n) for n in (1, 2, 3, 4) for _ in range(300)]
+    rows += [10 ** rng.uniform(-7, np.log10(cap), n) for n in (1, 2, 3, 4) for _ in range(300)]
+    rows += [np.array([0.0, cap]), np.array([cap]), np.array([0.0])]
+    got = [discrete._newton_rk4(th, discrete._X_MAX_RK4) for th in rows]
+    monkeypatch.setattr(discrete, "_NEWTON_SCALAR", 0)  # every size through the arrays
+    for th, g in zip(rows, got):
+        assert g.dtype == float and _same(g, discrete._newton_rk4(th, discrete._X_MAX_RK4))
+
+
+def test_noise_hint_is_computed_only_where_read_with_the_same_value_and_offset():
+    # a record from rest that the lean start fits never reads the hint; one whose y[0] is beyond the
+    # thresholds that do not depend on the noise decides its offset with it, as when it was computed at once
+    rng = np.random.default_rng(2)
+    _, u, y, dt = _persistent_record("RK4")
+    integrator = "RK4"
+    rec = fit._scale(u, y, dt, integrator, None)
+    assert rec.hint is None and not rec.offset
+    fit._identify(u, y, dt, integrator, None, None, None, None, rec=rec)
+    assert rec.hint is None
+    assert rec.sigma_hint == fit._noise_hint(rec.ys) and rec.hint == rec.sigma_hint
+    for y0 in (1e-7, 1e-3, 1.0):  # below, near and far beyond the noise-free thresholds
+        yo = y + y0 * np.abs(y).max() * (1 + 0.1 * rng.standard_normal())
+        yo[0] = y0 * np.abs(y).max()
+        ro = fit._scale(u, yo, dt, integrator, None)
+        hint = fit._noise_hint(yo / ro.yscale)
+        assert ro.offset == (not fit._from_rest(yo, hint * ro.yscale, None))
+        assert ro.sigma_hint == hint
+    known = fit._scale(u, y, dt, integrator, 1e-3)
+    assert known.hint == known.sigma_hint == 1e-3 / known.yscale
+
+
+def test_fit_jacobian_made_on_first_read_is_the_stacked_one():
+    _, u, y, dt = _persistent_record("RK4")
+    rec = fit._scale(u, y, dt, "RK4", None)
+    search = fit._small_jump(rec, True, 10)
+    f = search.fits[0]
+    assert isinstance(f.J_, tuple) and f.n_cols == 2 * f.omegas.size + 1
+    dPhi, af, Phi = f.J_
+    J = f.J
+    assert _same(J, np.column_stack([dPhi * af, Phi])) and f.J is J and f.n_cols == J.shape[1]

@@ -268,6 +268,8 @@ def _newton_rk4(th: np.ndarray, x_hi: float, *, cycles: bool = True) -> np.ndarr
     """
     if not cycles:
         return _newton_rk4_slow(th, x_hi)
+    if th.ndim == 1 and th.size <= _NEWTON_SCALAR:
+        return _newton_rk4_scalar(th, x_hi)
     x = th.copy()
     prev = None
     mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
@@ -290,6 +292,55 @@ def _newton_rk4(th: np.ndarray, x_hi: float, *, cycles: bool = True) -> np.ndarr
             return x_new if (_NEWTON_RK4 - 1 - it) % 2 == 0 else x
         prev, x = x, x_new
     return x
+
+
+#: Angles up to which :func:`_newton_rk4` iterates on Python floats (:func:`_newton_rk4_scalar`) instead of arrays.
+_NEWTON_SCALAR = 4
+
+
+def _newton_rk4_scalar(th: np.ndarray, x_hi: float) -> np.ndarray:
+    """:func:`_newton_rk4` of a few angles (1-D ``th``) on Python floats: the same iterations, the same
+    stopping tests on all the angles together, bit for bit (tested against the array path and the slow twin).
+
+    Python's float arithmetic is IEEE double, as numpy's float64 loops (each +, -, *, / correctly rounded,
+    the same operations in the same order); the angle goes through numpy's ``arctan2`` loop on the array of
+    all the angles, as in the array path; the clip and the maximum follow numpy's comparisons (a NaN passes
+    through). For the two or three angles of one record, a fifth of the array path's cost (about 20 ufunc
+    calls per iteration on two-element arrays).
+    """
+    th_l = th.tolist()
+    x = th_l
+    prev = None
+    arctan2 = np.arctan2
+    for it in range(_NEWTON_RK4):
+        res, ims, ds = [], [], []
+        for xi in x:
+            x2 = xi * xi
+            a = 1.0 - x2 / 2.0
+            re = a + x2 * x2 / 24.0
+            t = x2 * xi / 6.0
+            im = xi - t
+            res.append(re)
+            ims.append(im)
+            ds.append((re * a - im * (-xi + t)) / (re * re + im * im))
+        ang = arctan2(np.array(ims), np.array(res)).tolist()
+        x_new = []
+        done_step = True
+        for xi, an, ti, di in zip(x, ang, th_l, ds):
+            step = (an - ti) / di
+            v = xi - step
+            v = v if (v > 0.0 or v != v) else 0.0  # numpy's clip: max(v, 0), then min(., x_hi)
+            v = v if (v < x_hi or v != v) else x_hi
+            av = abs(v)
+            if not abs(step) <= 1e-16 * (av if (av >= 1e-300 or av != av) else 1e-300):
+                done_step = False
+            x_new.append(v)
+        if x_new == x or done_step:
+            return np.array(x_new)
+        if prev is not None and x_new == prev:
+            return np.array(x_new if (_NEWTON_RK4 - 1 - it) % 2 == 0 else x)
+        prev, x = x, x_new
+    return np.array(x)
 
 
 #: numpy's clip ufunc (``np.clip`` without its Python wrapper; the same loop).

@@ -298,7 +298,10 @@ class _Fit:
     rigid: bool
     alpha: np.ndarray  # scaled units: rigid first, then the flexible residues, then the offset
     rss: float
-    J: np.ndarray  # columns: flexible omegas, rigid residue, flexible residues, offset
+    #: J's columns: flexible omegas, rigid residue, flexible residues, offset; or ``(dPhi, a_flex, Phi)``, from which
+    #: :attr:`J` makes it on first read (``column_stack([dPhi * a_flex, Phi])``, the same expression: a fit whose
+    #: covariance comes from its QR factor reads only its width, :attr:`n_cols`)
+    J_: np.ndarray | tuple
     converged: bool
     scale2: float = 1.0  # ||y||^2 of the fitted record
     offset: bool = False  # whether the last linear parameter is a constant output offset
@@ -308,6 +311,21 @@ class _Fit:
     def n_modes(self) -> int:
         """Modes fitted, the rigid-body mode included."""
         return self.omegas.size + int(self.rigid)
+
+    @property
+    def J(self) -> np.ndarray:
+        """The Jacobian ``[dPhi a_flex, Phi]`` at the fit (made on first read, then kept)."""
+        if isinstance(self.J_, tuple):
+            dPhi, af, Phi = self.J_
+            self.J_ = np.column_stack([dPhi * af, Phi])
+        return self.J_
+
+    @property
+    def n_cols(self) -> int:
+        """Columns of :attr:`J`: the parameters fitted (without making J)."""
+        if isinstance(self.J_, tuple):
+            return self.J_[0].shape[1] + self.J_[2].shape[1]
+        return self.J_.shape[1]
 
 
 def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
@@ -415,9 +433,11 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     rss = float(r @ r)
     converged = k == 0
     for _ in range(max_iter if k else 0):
-        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
+        # J where it is read (the SVD-based step, a step taken unevaluated), else not made
+        J = None
         step = _qr_step(fac, a, nr, k) if fac is not None else None
         if step is None:
+            J = np.column_stack([dPhi * a[nr : nr + k], Phi])
             sc = _column_norms(J)
             try:
                 step = _lstsq(J / sc, r) / sc
@@ -439,6 +459,8 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
                     # linear parameters move by the step's own increments and the residual by J
                     # step; Phi and dPhi stay (they move by rel_step of themselves, nothing that
                     # the covariance would see)
+                    if J is None:
+                        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
                     w = w + dw
                     a = a + step[k:]
                     r = r - J @ step
@@ -474,9 +496,10 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         if small or drop < 1e-10:
             converged = True
             break
-    J = np.column_stack([dPhi * a[nr : nr + k], Phi])
+    J = (dPhi, a[nr : nr + k], Phi)  # made on first read (_Fit.J)
     order = np.argsort(w)
     if k > 1 and not (order[1:] > order[:-1]).all():  # not in order yet: sort (else the same arrays, unsorted)
+        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
         w = w[order]
         a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
         J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
@@ -580,14 +603,14 @@ _STEP_FLAT = 1e-11
 
 def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     """cov of (flexible omegas, residues) in scaled units and s^2."""
-    J = fit.J
-    p = J.shape[1]
+    p = fit.n_cols
     # rounding floor: the record and the recursions each carry ~eps per step,
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
     s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
     cov = _covariance_of_factor(fit, s2)
     if cov is None:
+        J = fit.J
         sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
         R = _r_of(J / sc)
         try:
@@ -954,8 +977,10 @@ class _Record:
         :math:`\\|y_s\\|`.
     sigma_known : float or None
         The given noise floor in scaled units.
-    sigma_hint : float
-        The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint`.
+    hint : float or None
+        The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint`; None until
+        :attr:`sigma_hint` first reads it (a noise-free record from rest that the lean starts fit to
+        the precision floor never does, and skips its two partitions of the record).
     rigid_col : (N,) ndarray
         The rigid-body mode's response to ``us``.
     offset : bool
@@ -975,7 +1000,7 @@ class _Record:
     yscale: float
     ynorm: float
     sigma_known: float | None
-    sigma_hint: float
+    hint: float | None
     rigid_col: np.ndarray
     offset: bool = False
     kind: str = ""
@@ -985,6 +1010,16 @@ class _Record:
         if not self.kind:  # a record made without them: derived here, as _scale does
             object.__setattr__(self, "kind", canonical_integrator(self.integrator))
             object.__setattr__(self, "head", discrete.input_head(self.us))
+
+    @property
+    def sigma_hint(self) -> float:
+        """The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint` of ``ys``
+        (computed on first read, then kept: the same value as computing it at once)."""
+        h = self.hint
+        if h is None:
+            h = _noise_hint(self.ys)
+            object.__setattr__(self, "hint", h)
+        return h
 
     @property
     def N(self) -> int:
@@ -1029,7 +1064,7 @@ class _Record:
 
     def s_of(self, fit: _Fit) -> float:
         """The fit's residual RMS per degree of freedom, scaled units."""
-        return float(np.sqrt(fit.rss / max(self.N - fit.J.shape[1], 1)))
+        return float(np.sqrt(fit.rss / max(self.N - fit.n_cols, 1)))
 
     def better(self, big: _Fit, small: _Fit) -> tuple[bool, float]:
         """Is ``big`` (more parameters) significantly better than ``small``? (verdict, F statistic).
@@ -1039,10 +1074,10 @@ class _Record:
         noise floor when there is one; never once ``small`` is at the precision floor.
         """
         N = self.N
-        dp = big.J.shape[1] - small.J.shape[1]
+        dp = big.n_cols - small.n_cols
         if dp <= 0:
             return False, np.nan
-        dof = max(N - big.J.shape[1], 1)
+        dof = max(N - big.n_cols, 1)
         if self.sigma_known is not None:
             sig2 = max(big.rss / dof, self.sigma_known**2)
             f = max(small.rss - big.rss, 0.0) / dp / sig2
@@ -1061,8 +1096,7 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     sigma_known = None if noise_floor is None else noise_floor / yscale
     kind = canonical_integrator(integrator)
     rigid_col = discrete.rigid_response(us, dt, kind)
-    sigma_hint = _noise_hint(ys) if sigma_known is None else sigma_known
-    return _Record(
+    rec = _Record(
         us=us,
         ys=ys,
         dt=dt,
@@ -1071,12 +1105,15 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         yscale=yscale,
         ynorm=float(np.sqrt(ys.dot(ys))),  # numpy.linalg.norm's arithmetic for a vector
         sigma_known=sigma_known,
-        sigma_hint=sigma_hint,
+        hint=sigma_known,  # None: the noise hint on first read (_Record.sigma_hint)
         rigid_col=rigid_col,
-        offset=not _from_rest(y, float(sigma_hint) * yscale, noise_floor),
         kind=kind,
         head=discrete.input_head(us),
     )
+    # the noise hint only where y[0] is beyond the thresholds that do not depend on it (_from_rest)
+    if not _quiet_start(y, noise_floor) and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
+        object.__setattr__(rec, "offset", True)
+    return rec
 
 
 def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
@@ -1086,6 +1123,12 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     of it, 5 of the given noise floor, or 1e-6 of max|y|, whichever is largest.
     """
     return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
+
+
+def _quiet_start(y: np.ndarray, noise_floor: float | None) -> bool:
+    """Whether y[0] is 0 within :func:`_from_rest`'s thresholds that do not depend on the noise seen
+    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise."""
+    return not abs(y[0]) > max(1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
 class _Starts:
@@ -1496,7 +1539,7 @@ def _check_resolvable(rec: _Record, fit: _Fit) -> None:
             f"the lowest flexible mode found, omega = {fit.omegas[0]:.6g} rad/s, completes "
             f"{fit.omegas[0] * T / (2 * np.pi):.3g} periods in the record ({T:.6g} s): need at least half a period"
         )
-    n_par = fit.J.shape[1]
+    n_par = fit.n_cols
     if N < _SAMPLES_PER_PARAM * n_par:
         raise IdentificationError(
             f"record of {N} samples is too short for {n_par} parameters: need {_SAMPLES_PER_PARAM} samples per parameter"
@@ -1514,7 +1557,7 @@ def _check_significant(rec: _Record, fit: _Fit, unc: _Uncertainty) -> None:
     z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, np.finfo(float).tiny)
     if fit.n_modes and np.any(z >= _Z_RESIDUE):
         return
-    N, p = rec.N, fit.J.shape[1]
+    N, p = rec.N, fit.n_cols
     dof = max(N - p, 1)
     total = rec.ynorm**2
     f = max(total - fit.rss, 0.0) / max(p, 1) / max(fit.rss / dof, np.finfo(float).tiny * total)
@@ -1604,7 +1647,7 @@ def _diagnose(rec: _Record, y: np.ndarray, fit: _Fit, unc: _Uncertainty, still_d
             f"y[0] = {y[0]:.6g} is not 0: the record does not start from rest; fitted a constant output offset "
             f"{unc.offset:.6g} +- {unc.offset_std:.2g} (subtract it, or start the record before the force, to avoid it)"
         )
-    else:
+    elif not _quiet_start(y, noise_floor):  # (else at rest whatever the noise: no hint needed)
         # judged against the noise seen in the data itself (sigma_hint), not the fit's residual:
         # an offset inflates the residual and would hide itself
         noise_seen = min(noise_std, float(rec.sigma_hint) * rec.yscale)
