@@ -697,3 +697,20 @@ def test_fit_jacobian_made_on_first_read_is_the_stacked_one():
     dPhi, af, Phi = f.J_
     J = f.J
     assert _same(J, np.column_stack([dPhi * af, Phi])) and f.J is J and f.n_cols == J.shape[1]
+
+
+def test_input_head_and_tail_plan_without_a_scan_are_the_scans():
+    # a force that changes at its last step skips the scan for its last change; the scan is the twin
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(8)
+    cases = [rng.standard_normal(n) for n in (2, 17, 300)]
+    cases += [np.r_[rng.standard_normal(40), np.zeros(60)], np.r_[rng.standard_normal(40), np.full(60, 0.5)],
+              np.r_[np.zeros(10), 1.0], np.r_[1.0, np.zeros(99)], np.r_[0.5, 0.5], np.zeros(5), np.array([2.0])]
+    for u in cases:
+        nz = np.flatnonzero(u)
+        assert discrete.input_head(u) == (int(nz[-1]) + 1 if nz.size else 0)
+        for n_rows in (4, 8, 16):
+            path, k0, r = subspace.tail_plan(u, n_rows=n_rows)
+            ch = np.flatnonzero(u != u[-1])
+            assert k0 == (int(ch[-1]) + 1 if ch.size else 0)

@@ -575,6 +575,8 @@ def _rigid_coefficients(dt: float, kind: str) -> tuple[np.ndarray, np.ndarray]:
 def input_head(u: np.ndarray) -> int:
     """Samples up to the last nonzero force (0 for a zero force): the head :func:`_responses` runs
     before a force that ends; :func:`responses_planned` takes it once per record."""
+    if u.size and u[-1] != 0:  # a force to the end (a persistent input): no scan
+        return int(u.size)
     nz = np.flatnonzero(u)
     return int(nz[-1]) + 1 if nz.size else 0
 

@@ -118,6 +118,7 @@ _ROUNDING_REGIME = 1e-9
 #: Fewest samples per fitted parameter.
 _SAMPLES_PER_PARAM = 4
 _EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)  # (numpy.finfo is a call of its own: ~0.5 us each time)
 
 
 @dataclass(frozen=True)
@@ -354,7 +355,7 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     m, n = A.shape
     if not (m >= n >= 1 and b.ndim == 1):
         return np.linalg.lstsq(A, b, rcond=None)[0]
-    cond = np.finfo(float).eps * m
+    cond = _EPS * m
     key = (m, n)
     work = _GELSD_WORK.get(key)
     if work is None:
@@ -607,7 +608,7 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # rounding floor: the record and the recursions each carry ~eps per step,
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
-    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
+    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * _EPS) ** 2
     cov = _covariance_of_factor(fit, s2)
     if cov is None:
         J = fit.J
@@ -1491,7 +1492,7 @@ def _residue_z(fit: _Fit, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     n = fit.n_modes
     alpha = fit.alpha[:n]
     a_std = np.sqrt(np.maximum(np.diag(cov)[k : k + n], 0.0))
-    z = np.abs(alpha) / np.where(a_std > 0, a_std, np.finfo(float).tiny)
+    z = np.abs(alpha) / np.where(a_std > 0, a_std, _TINY)
     return alpha, a_std, z
 
 
@@ -1554,13 +1555,13 @@ def _check_significant(rec: _Record, fit: _Fit, unc: _Uncertainty) -> None:
     model explains the record to rounding (two modes closer than the record
     resolves share one response); that is a resolution limit, not noise.
     """
-    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, np.finfo(float).tiny)
+    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, _TINY)
     if fit.n_modes and np.any(z >= _Z_RESIDUE):
         return
     N, p = rec.N, fit.n_cols
     dof = max(N - p, 1)
     total = rec.ynorm**2
-    f = max(total - fit.rss, 0.0) / max(p, 1) / max(fit.rss / dof, np.finfo(float).tiny * total)
+    f = max(total - fit.rss, 0.0) / max(p, 1) / max(fit.rss / dof, _TINY * total)
     if fit.n_modes and f > float(fdtri(max(p, 1), dof, 1 - _F_ALPHA)):
         return
     raise IdentificationError(
@@ -1601,7 +1602,7 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
         offset_std = float(np.sqrt(max(cov[k + n, k + n], 0.0)) * rec.yscale)
         cov = cov[: k + n, : k + n]
     C = np.zeros((2 * n, 2 * n))
-    scale = np.concatenate([np.ones(k), np.full(n, ratio)])
+    scale = np.array([1.0] * k + [ratio] * n)  # ones for the omegas, the residues' unit ratio
     C[nr:, nr:] = cov * (scale[:, None] * scale[None, :])  # flexible omegas, then residues: all but the rigid omega
     d = C.diagonal()
     omega_std = np.sqrt(np.maximum(d[:n], 0.0))

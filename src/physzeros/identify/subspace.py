@@ -250,8 +250,11 @@ def tail_plan(u: np.ndarray, *, n_rows: int) -> tuple[str, int, int]:
     # the longest tail over which the force is constant: there the windows of the
     # record are free responses plus one fixed forced response (zero for a zero force)
     c = u[-1]
-    nz = np.flatnonzero(u != c)
-    k0 = int(nz[-1]) + 1 if nz.size else 0
+    if N >= 2 and u[-2] != c:  # the force changes at its last step (a persistent input): no scan
+        k0 = N - 1
+    else:
+        nz = np.flatnonzero(u != c)
+        k0 = int(nz[-1]) + 1 if nz.size else 0
     L = N - k0
     # a short free tail takes fewer rows (each row needs ~4 samples of it); the
     # order search then stops at the rank they allow
