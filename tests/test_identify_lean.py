@@ -714,3 +714,13 @@ def test_input_head_and_tail_plan_without_a_scan_are_the_scans():
             path, k0, r = subspace.tail_plan(u, n_rows=n_rows)
             ch = np.flatnonzero(u != u[-1])
             assert k0 == (int(ch[-1]) + 1 if ch.size else 0)
+
+
+def test_triangle_without_numpys_wrapper_is_numpy_triu_bit_for_bit():
+    from physzeros.identify.subspace import _triu
+
+    rng = np.random.default_rng(9)
+    for shape in ((5, 5), (3, 3), (18, 18), (7, 4)):
+        a = rng.standard_normal((shape[0] + 2, shape[1]))
+        for view in (a[: shape[0]], np.asfortranarray(a)[: shape[0]]):
+            assert _same(_triu(view), np.triu(view))

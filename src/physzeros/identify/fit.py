@@ -90,6 +90,7 @@ from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
 from physzeros.identify.subspace import Subspace, tail_plan
 from physzeros.identify.subspace import _solve as _linalg_solve
+from physzeros.identify.subspace import _triu
 
 __all__ = [
     "Identification",
@@ -537,7 +538,7 @@ def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
     c, _, info = lapack.dormqr("L", "T", fq, tau, y[:, None], max(64, p))
     if info != 0:  # pragma: no cover - only for invalid arguments
         return None
-    R = np.triu(fq[:p, :p])
+    R = _triu(fq[:p, :p])  # numpy.triu's own where and mask, without its wrapper (the same bits)
     c = c[:p, 0]
     a = lapack.dtrtrs(R[:n, :n], c[:n])[0]
     return a, y - Phi @ a, R, c
