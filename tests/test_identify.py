@@ -464,3 +464,24 @@ def test_direct_dgelsd_is_numpys_lstsq_bit_for_bit():
         np.testing.assert_array_equal(r, r0)
     with pytest.raises(np.linalg.LinAlgError):
         _lstsq(np.full((8, 2), np.nan), np.ones(8))  # numpy refuses it too
+
+
+def test_one_blas_thread_leaves_blas_alone_where_it_is_on_one_thread_and_limits_it_where_not():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def counts():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    guard = one_blas_thread
+    with guard:
+        pass  # the controller built
+    with threadpool_limits(limits=1, user_api="blas"):
+        with guard:
+            assert guard._limiter is None and all(n == 1 for n in counts())
+        assert all(n == 1 for n in counts())
+    with threadpool_limits(limits=2, user_api="blas"):  # (a one-core machine may keep 1)
+        inside = counts()
+        with guard:
+            assert (guard._limiter is not None) == any(n != 1 for n in inside)
+            assert all(n == 1 for n in counts())
+        assert counts() == inside

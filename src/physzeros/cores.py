@@ -24,8 +24,10 @@ class OneBlasThread:
 
     The first of overlapping entries (any thread) limits BLAS, the last one
     out restores it; the controller is built once, on first use (~1 ms), and
-    each entry then costs a few microseconds. Other Python threads using BLAS
-    meanwhile also get one thread.
+    each entry then costs a few microseconds (~9 us with two BLAS libraries to
+    set and restore; ~1 us where every one of them is on one thread already, as
+    under ``OPENBLAS_NUM_THREADS=1``: there is nothing to limit or restore).
+    Other Python threads using BLAS meanwhile also get one thread.
     """
 
     def __init__(self):
@@ -33,6 +35,7 @@ class OneBlasThread:
         self._depth = 0
         self._limiter = None
         self._controller = None
+        self._blas: list = []
 
     def prepare(self) -> "OneBlasThread":
         """Build the controller now (~20 ms the first time): in a parent before it forks its
@@ -48,14 +51,19 @@ class OneBlasThread:
                     from threadpoolctl import ThreadpoolController
 
                     self._controller = ThreadpoolController()
-                self._limiter = self._controller.limit(limits=1, user_api="blas")
+                    self._blas = [c for c in self._controller.lib_controllers if c.user_api == "blas"]
+                # (each library's thread count read now: another caller may have changed it meanwhile)
+                if all(c.num_threads == 1 for c in self._blas):
+                    self._limiter = None
+                else:
+                    self._limiter = self._controller.limit(limits=1, user_api="blas")
             self._depth += 1
         return self
 
     def __exit__(self, *exc):
         with self._lock:
             self._depth -= 1
-            if self._depth == 0:
+            if self._depth == 0 and self._limiter is not None:
                 self._limiter.restore_original_limits()
                 self._limiter = None
         return False
