@@ -724,3 +724,28 @@ def test_triangle_without_numpys_wrapper_is_numpy_triu_bit_for_bit():
         a = rng.standard_normal((shape[0] + 2, shape[1]))
         for view in (a[: shape[0]], np.asfortranarray(a)[: shape[0]]):
             assert _same(_triu(view), np.triu(view))
+
+
+def test_no_weak_residue_in_python_floats_is_the_array_test():
+    # _prune's shortcut for a fit to keep must decide as its array test (_residue_z and the comparisons)
+    rng = np.random.default_rng(12)
+    for _ in range(3000):
+        k, rigid = int(rng.integers(0, 4)), bool(rng.integers(0, 2))
+        n = k + int(rigid)
+        alpha = rng.standard_normal(n + 1) * 10 ** rng.uniform(-14, 1, n + 1)
+        var = np.abs(rng.standard_normal(2 * n + 1)) * 10 ** rng.uniform(-30, 0, 2 * n + 1)
+        if rng.random() < 0.2 and n:
+            var[k + int(rng.integers(0, n))] = rng.choice([0.0, -1e-30, np.nan])
+        if rng.random() < 0.1 and n:
+            alpha[int(rng.integers(0, n))] = 0.0
+        f = fit._Fit(np.sort(rng.uniform(1, 5, k)), rigid, alpha, 1.0, np.zeros((4, 2 * n + 1)), True)
+        cov = np.diag(var)
+        with np.errstate(invalid="ignore", over="ignore"):  # a residue over _TINY: inf, as in _prune
+            _, _, z = fit._residue_z(f, cov)
+        a = np.abs(alpha[:n])
+        with np.errstate(invalid="ignore"):
+            weak = (z < fit._Z_RESIDUE) | (a <= 1e-12 * (a.max() if n else 0.0))
+        if fit._none_weak(f, cov):
+            assert n and not weak.any()
+        elif n and np.isfinite(alpha[:n]).all() and np.isfinite(var[k : k + n]).all():
+            assert weak.any()

@@ -70,6 +70,7 @@ References
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import cast
@@ -1497,6 +1498,24 @@ def _residue_z(fit: _Fit, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     return alpha, a_std, z
 
 
+def _none_weak(fit: _Fit, cov: np.ndarray) -> bool:
+    """Whether :func:`_prune` finds no weak residue in ``fit`` (its test in Python floats: the same
+    IEEE operations as :func:`_residue_z` and the comparisons, for the usual case of a fit to keep);
+    False also where a value is not finite or there is no residue (the array test decides then)."""
+    k = fit.omegas.size
+    n = fit.n_modes
+    alpha = fit.alpha[:n].tolist()
+    var = cov.diagonal()[k : k + n].tolist()
+    if not alpha or not all(math.isfinite(x) for x in alpha + var):
+        return False
+    amax = max(abs(a) for a in alpha)
+    for a, v in zip(alpha, var):
+        std = math.sqrt(v) if v > 0.0 else 0.0  # numpy.sqrt(numpy.maximum(v, 0))
+        if abs(a) / (std if std > 0 else _TINY) < _Z_RESIDUE or abs(a) <= 1e-12 * amax:
+            return False
+    return True
+
+
 def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | None]:
     """Drop the least significant mode (:math:`|\\alpha| < 3\\sigma_\\alpha`, or below 1e-12 of the largest)
     and refit, until every mode left is significant or none would be.
@@ -1509,6 +1528,8 @@ def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | N
     for _ in range(fit.n_modes):
         cov_s2 = _covariance(fit, rec.N)
         cov = cov_s2[0]
+        if _none_weak(fit, cov):
+            return fit, rejected, cov_s2
         nr = int(fit.rigid)
         alpha, a_std, z = _residue_z(fit, cov)
         amax = np.max(np.abs(alpha)) if alpha.size else 0.0
@@ -1556,9 +1577,11 @@ def _check_significant(rec: _Record, fit: _Fit, unc: _Uncertainty) -> None:
     model explains the record to rounding (two modes closer than the record
     resolves share one response); that is a resolution limit, not noise.
     """
-    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, _TINY)
-    if fit.n_modes and np.any(z >= _Z_RESIDUE):
+    # |residue| / std >= _Z_RESIDUE for some mode (Python floats: the same division and comparison)
+    if fit.n_modes and any(abs(a) / (s if s > 0 else _TINY) >= _Z_RESIDUE
+                           for a, s in zip(unc.model.residues.tolist(), unc.residue_std.tolist())):
         return
+    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, _TINY)
     N, p = rec.N, fit.n_cols
     dof = max(N - p, 1)
     total = rec.ynorm**2
