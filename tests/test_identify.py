@@ -368,6 +368,11 @@ def test_r_factor_is_numpys_qr():
     R = np.linalg.qr(A, mode="r")
     # one LAPACK routine (dgeqrf) either way; only the memory order of the input differs
     np.testing.assert_allclose(r_factor(A), R, rtol=0, atol=1e-13 * np.abs(R).max())
+    # the blocked QR (dgeqrt): the same Householder reflections (the same signs) applied in another
+    # order, so the same triangle to rounding
+    for B in (A, A[:120, :76 - 42], np.random.default_rng(4).standard_normal((180, 76))):
+        R = np.linalg.qr(B, mode="r")
+        np.testing.assert_allclose(r_factor(B, blocked=True), R, rtol=0, atol=1e-13 * np.abs(R).max())
 
 
 def test_one_blas_thread_nests_and_restores():

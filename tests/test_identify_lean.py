@@ -499,7 +499,8 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
     # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
     # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well;
     # the wider unevaluated step (``_STEP_TAKE_SMALL``, 1e-7 of the frequencies against 1e-8) leaves
-    # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies
+    # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies; the input-lag
+    # factor by the blocked QR (dgeqrt: the same reflections in another order, rounding only)
     rng = np.random.default_rng(33)
     for i in range(9):
         omegas, residues, dt, t = _drawn_modes(rng)
@@ -513,10 +514,12 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
-            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE)
+            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE,
+                                   blocked=False)
             lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
                     fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False),
-                    fit._small_jump(rec, True, 100, take=fit._STEP_TAKE)]
+                    fit._small_jump(rec, True, 100, take=fit._STEP_TAKE),
+                    fit._small_jump(rec, True, 100, blocked=False)]
         assert twin is not None and all(x is not None for x in lean)
         b = twin.fits[0]
         # with the twin's bound (1e-8): the lean poles, modal form and QR together
@@ -524,15 +527,19 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         # with the wider bound (1e-7), each change alone and all together: the fits differ by its
         # unevaluated step's second-order term too, which along two close modes' flat direction (eta
         # 0.988 here: both fits ~3e-10 from the true residues) moves the residues by up to a quarter
-        # of the twin fit's own error (on the other records by at most 1e-12 of the largest)
-        for a in (x.fits[0] for x in lean[:4]):
-            _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.3)
+        # of the twin fit's own error (on the other records by at most 1e-12 of the largest); with the
+        # blocked QR's rounding in the start as well, up to 0.4 of it there (1.3e-10 of 3.3e-10)
+        for a in (x.fits[0] for x in lean[:4] + lean[5:]):
+            _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.5)
 
 
 def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1):
     """Two fits of one noise-free record at the precision floor: the same minimum to rounding."""
     assert a.n_modes == b.n_modes == 3
-    np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
+    # the frequencies: 1e-12, or where two modes come close (the flat direction below) half of the
+    # twin fit's own error against the true ones (eta 0.988: both ~3e-12 off, 1.2e-12 apart)
+    own = float(np.max(np.abs(b.omegas - omegas[1:]) / omegas[1:]))
+    np.testing.assert_allclose(a.omegas, b.omegas, rtol=max(1e-12, 0.5 * own))
     # the residues: 1e-12 of the largest, or, where two modes come close (eta ~0.99 makes the
     # minimum flat along their difference: both fits sit ~4e-10 from the truth), a tenth of the
     # twin fit's own error against the true residues (scaled units)

@@ -1138,12 +1138,15 @@ class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False):
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False,
+                 blocked: bool = False):
         """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's);
-        ``ls``: its poles by least squares (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``)."""
+        ``ls``, ``blocked``: its poles by least squares, its factor by a blocked QR
+        (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``, ``blocked``)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls,
+            blocked=blocked)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
@@ -1196,11 +1199,13 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False,
+              blocked: bool = False) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls,
+                        blocked=blocked)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1294,7 +1299,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
-                qr: bool = True, take: float | None = None) -> _Search | None:
+                qr: bool = True, take: float | None = None, blocked: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1309,8 +1314,11 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode:
     ``by_mode=False`` is its array twin (the same fit to rounding, tested). ``qr``: the fit's solves from one QR
     per evaluation (:func:`_varpro`); ``qr=False`` its SVD-based twin (the same fit to rounding, tested).
     ``take``: the largest relative step taken unevaluated (None: ``_STEP_TAKE_SMALL``, read at the call);
-    ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested)."""
-    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
+    ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested).
+    ``blocked``: the subspace's input-lag factor by a blocked QR (:func:`~physzeros.identify.subspace.r_factor`'s
+    dgeqrt, 0.6-0.7x dgeqrf's time); ``blocked=False`` is the dgeqrf twin (the same fit to rounding, tested)."""
+    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls,
+                     blocked=blocked)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
                  by_mode=by_mode, qr=qr, take=_STEP_TAKE_SMALL if take is None else take)
 

@@ -86,7 +86,7 @@ class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
     def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
-                 window: int = 24, columns: int | None = None, ls: bool = False):
+                 window: int = 24, columns: int | None = None, ls: bool = False, blocked: bool = False):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
 
         With a persistent input the output rows span at most ``window`` samples
@@ -111,8 +111,12 @@ class Subspace:
         (:func:`ls_shift`, the normal equations) instead of total least squares
         (:func:`tls`): the same poles to rounding on a noise-free record at its exact
         rank, at a third of the work (the lean start's; the TLS is the twin).
+
+        ``blocked``: the MOESP factor by :func:`r_factor`'s ``blocked`` QR (dgeqrt; the same subspace to
+        rounding, the small persistent-input start's; dgeqrf is the twin).
         """
-        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns)
+        path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns,
+                                blocked=blocked)
         Us, s, _ = _svd(R.T)
         self._set(y.size, path, m, r, Us, s, ls)
 
@@ -173,7 +177,7 @@ def _branches(mu: np.ndarray, rough: np.ndarray, m) -> np.ndarray:
 
 
 def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int,
-            columns: int | None = None):
+            columns: int | None = None, blocked: bool = False):
     """``(path, m, r, R)``: the subspace's plan and the small triangular factor whose SVD it takes
     (see :class:`Subspace`; split out so that a batch of records can stack the SVDs)."""
     N = y.size
@@ -229,7 +233,7 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         A = np.empty((ncol, p + H.shape[0]), order="F")  # [U^T H^T] made in LAPACK's order: no more copies
         A[:, :p] = U.T
         A[:, p:] = H.T
-        R = r_factor(A, overwrite=True)[p:, p:]
+        R = r_factor(A, overwrite=True, blocked=blocked)[p:, p:]
     else:
         if path == "MOESP":
             H = _project_out(H, U)
@@ -289,19 +293,32 @@ def _project_out(H: np.ndarray, U: np.ndarray) -> np.ndarray:
     return H - (H @ base) @ base.T
 
 
-def r_factor(A: np.ndarray, *, overwrite: bool = False) -> np.ndarray:
+def r_factor(A: np.ndarray, *, overwrite: bool = False, blocked: bool = False) -> np.ndarray:
     """R of ``A = QR`` for a tall ``A`` (LAPACK's dgeqrf on A's own Fortran-ordered memory, no Q).
 
     The lean twin of ``numpy.linalg.qr(A, mode="r")`` (equal up to rounding, tested):
     it skips numpy's copy into Fortran order, which costs as much as the
     factorisation at these sizes. ``overwrite``: ``A`` is the caller's temporary and a
     Fortran-ordered one is factorised in place (no copy at all; the same numbers).
+    ``blocked``: LAPACK's dgeqrt instead (``_QRT_BLOCK`` columns per block, each panel by its
+    recursive factorisation, dgeqrt3, rich in matrix products), the same Householder
+    reflections in another order: the same R to rounding (tested), 0.6-0.7x dgeqrf's time on
+    the small persistent-input start's 120-240 x 76 factor (dgeqrf's panels are matrix-vector work).
     """
-    qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A), overwrite_a=int(overwrite))
+    if blocked:
+        qr, _, info = lapack.dgeqrt(min(_QRT_BLOCK, *A.shape), np.asfortranarray(A), overwrite_a=int(overwrite))
+    else:
+        qr, _, _, info = lapack.dgeqrf(np.asfortranarray(A), overwrite_a=int(overwrite))
     if info != 0:  # pragma: no cover - only for invalid arguments
-        raise np.linalg.LinAlgError(f"dgeqrf failed with info = {info}")
+        raise np.linalg.LinAlgError(f"QR factorisation failed with info = {info}")
     p = A.shape[1]
     return _triu(qr[:p, :p])
+
+
+#: Columns per block of :func:`r_factor`'s ``blocked`` factorisation: on the 120-240 x 76 factor of the small
+#: persistent-input start, wall us (best of 400, interleaved) dgeqrf 91 / 136 / 178 against 70 / 88 / 110 at 8,
+#: 71 / 91 / 112 at 16, 78 / 99 / 124 at 32 (120 / 180 / 239 rows; OpenBLAS, one thread).
+_QRT_BLOCK = 8
 
 
 def _triu(a: np.ndarray) -> np.ndarray:
