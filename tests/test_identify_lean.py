@@ -756,3 +756,17 @@ def test_no_weak_residue_in_python_floats_is_the_array_test():
             assert n and not weak.any()
         elif n and np.isfinite(alpha[:n]).all() and np.isfinite(var[k : k + n]).all():
             assert weak.any()
+
+
+def test_complex_form_test_on_python_floats_is_the_array_test():
+    rng = np.random.default_rng(13)
+    for kind in ("zoh", "rk4", "euler"):
+        for _ in range(2000):
+            n = int(rng.integers(0, 5))
+            dt = float(10 ** rng.uniform(-4, 0))
+            w = np.abs(rng.standard_normal(n)) * 10 ** rng.uniform(-7, 1.5, n) / dt
+            if n and rng.random() < 0.2:
+                w[int(rng.integers(0, n))] = rng.choice([0.0, discrete._X_COMPLEX / dt, discrete._X_LIMIT[kind] / dt])
+            x = w * dt
+            want = not ((np.abs(x) > discrete._X_LIMIT[kind]).any() or not (x > discrete._X_COMPLEX).all())
+            assert discrete.complex_form(w, dt, kind) == want

@@ -616,6 +616,10 @@ def modal_form_by_mode(w: np.ndarray, dt: float, kind: str) -> tuple:
 def complex_form(w: np.ndarray, dt, kind: str) -> bool:
     """Whether every mode of ``w`` (rad/s) runs the complex first-order form in :func:`responses_planned`
     (omega dt above ``_X_COMPLEX`` and inside the map's oscillating range; ``dt`` s, a float or one per mode)."""
+    if type(dt) is float and w.dtype == np.float64 and w.ndim == 1 and w.size <= _NEWTON_SCALAR:
+        # a few modes of one record: the same products and comparisons on Python floats
+        lim = _X_LIMIT[kind]
+        return all(abs(v) <= lim and v > _X_COMPLEX for v in (wi * dt for wi in w.tolist()))
     x = w * dt
     return not ((np.abs(x) > _X_LIMIT[kind]).any() or not (x > _X_COMPLEX).all())
 
