@@ -770,3 +770,23 @@ def test_complex_form_test_on_python_floats_is_the_array_test():
             x = w * dt
             want = not ((np.abs(x) > discrete._X_LIMIT[kind]).any() or not (x > discrete._X_COMPLEX).all())
             assert discrete.complex_form(w, dt, kind) == want
+
+
+def test_validation_from_each_arrays_extremes_refuses_as_the_elementwise_checks():
+    # finite where max and min are (a NaN propagates, an infinity is one of them), zero throughout
+    # where both are 0 (-0.0 included): the same refusals, in the same order, as the checks element by element
+    from physzeros.errors import IdentificationError
+
+    rng = np.random.default_rng(14)
+    u, y = rng.standard_normal(100), rng.standard_normal(100)
+    cases = [
+        (np.r_[u[:-1], np.nan], y, "u has non-finite"), (u, np.r_[y[:-1], np.inf], "y has non-finite"),
+        (np.r_[u[:-1], -np.inf], np.r_[np.nan, y[1:]], "u has non-finite"), (u, np.r_[-np.inf, y[1:]], "y has non-finite"),
+        (np.r_[np.nan, u[:5]], y[:6], "u has non-finite"), (u[:10], y[:10], "too short"), (u[:0], y[:0], "too short"),
+        (np.zeros(100), y, "input u is zero"), (-np.zeros(100), np.zeros(100), "input u is zero"),
+        (u, -np.zeros(100), "output y is zero"), (u, np.r_[np.zeros(50), np.full(50, 2.0)], "clipped"),
+    ]
+    for uu, yy, words in cases:
+        with pytest.raises(IdentificationError, match=words):
+            fit._validate(uu, yy, 0.01, "RK4", None, None, None, None)
+    assert fit._validate(u, y, 0.01, "RK4", None, None, None, None)[0] is not None

@@ -712,17 +712,21 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
             raise InputError(f"noise_floor must be a finite RMS noise level >= 0 (units of y), got {noise_floor!r}")
     if max_modes is not None and (isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1):
         raise InputError(f"max_modes must be a positive integer or None, got {max_modes!r}")
-    if not (np.isfinite(u).all() and np.isfinite(y).all()):
-        bad = "u" if not np.isfinite(u).all() else "y"
-        raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     N = y.size
+    # each array's extremes once: a NaN propagates through max and min and an infinity is one of them,
+    # so an array is finite where both are; and it is zero throughout where both are 0
+    ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
+    finite_u = bool(np.isfinite(ulo) and np.isfinite(uhi))
+    if not (finite_u and np.isfinite(ylo) and np.isfinite(yhi)):
+        bad = "u" if not finite_u else "y"
+        raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     if N < 16:
         raise IdentificationError(f"record of {N} samples is too short: need at least 16")
-    if not u.any():
+    if uhi == 0 and ulo == 0:
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
-    if not y.any():
+    if yhi == 0 and ylo == 0:
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
-    for name, v in (("maximum", y.max()), ("minimum", y.min())):
+    for name, v in (("maximum", yhi), ("minimum", ylo)):
         if v == 0.0:
             continue
         at = y == v
