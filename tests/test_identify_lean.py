@@ -447,15 +447,17 @@ def test_lean_start_least_squares_poles_are_the_total_least_squares_ones_to_roun
 def test_persistent_hankel_rows_are_the_stacked_slices():
     # the strided copies of a persistent input's Hankel and input-lag rows against stacking the
     # slices as the factor did: the same factor, bit for bit (every column or every s-th, with and
-    # without the offset's row of ones)
+    # without the offset's row of ones; the LQ's matrix written from the views straight into LAPACK's
+    # order, by dgeqrf and by the blocked dgeqrt)
     from physzeros.identify import subspace
 
     rng = np.random.default_rng(8)
     for n, columns, offset in ((300, None, False), (871, 120, False), (1301, 120, True), (2000, 200, False)):
         u = rng.standard_normal(n)
         y = np.cumsum(rng.standard_normal(n))
-        for n_rows, window in ((8, 8), (16, 24)):
-            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=offset, lq=True, window=window, columns=columns)
+        for n_rows, window, blocked in ((8, 8, False), (8, 8, True), (16, 24, False)):
+            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=offset, lq=True, window=window, columns=columns,
+                                             blocked=blocked)
             assert path == "MOESP"
             W = min(n // 4, window * r)
             span = r * m + 2
@@ -469,7 +471,7 @@ def test_persistent_hankel_rows_are_the_stacked_slices():
                 U = np.vstack([U, np.ones(H.shape[1])])
             assert m == max(1, (W - 2) // r)
             if H.shape[1] >= U.shape[0] + H.shape[0]:  # the LQ factor
-                ref = subspace.r_factor(np.hstack([U.T, H.T]))[U.shape[0]:, U.shape[0]:]
+                ref = subspace.r_factor(np.hstack([U.T, H.T]), blocked=blocked)[U.shape[0]:, U.shape[0]:]
             else:  # too few columns for it: the explicit projection
                 ref = subspace.r_factor(subspace._project_out(H, U).T)
             assert R.tobytes() == ref.tobytes()

@@ -218,6 +218,17 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
         u = np.ascontiguousarray(u, dtype=float)
         n_s = len(range(0, ncol, s))
         step = y.itemsize
+        p = span + int(offset)
+        if lq and n_s >= p + 2 * (r + 1):
+            # MOESP's LQ (below) with [U^T H^T] written from the strided views straight into LAPACK's order:
+            # the same values in the same places as through U and H (the same R, tested), two copies fewer
+            A = np.empty((n_s, p + 2 * (r + 1)), order="F")
+            A[:, :span] = np.ndarray((span, n_s), u.dtype, u, 0, (step, s * step)).T
+            if offset:
+                A[:, span] = 1.0
+            A[:, p : p + r + 1] = np.ndarray((r + 1, n_s), y.dtype, y, 0, (m * step, s * step)).T
+            A[:, p + r + 1 :] = np.ndarray((r + 1, n_s), y.dtype, y, step, (m * step, s * step)).T
+            return path, m, r, r_factor(A, overwrite=True, blocked=blocked)[p:, p:]
         H = np.empty((2 * (r + 1), n_s))
         H[: r + 1] = np.ndarray((r + 1, n_s), y.dtype, y, 0, (m * step, s * step))
         H[r + 1 :] = np.ndarray((r + 1, n_s), y.dtype, y, step, (m * step, s * step))
