@@ -792,3 +792,23 @@ def test_validation_from_each_arrays_extremes_refuses_as_the_elementwise_checks(
         with pytest.raises(IdentificationError, match=words):
             fit._validate(uu, yy, 0.01, "RK4", None, None, None, None)
     assert fit._validate(u, y, 0.01, "RK4", None, None, None, None)[0] is not None
+
+
+def test_pole_angles_and_modes_on_python_floats_are_the_array_forms():
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(15)
+    for _ in range(2000):
+        n = int(rng.integers(0, 17))
+        th = rng.uniform(-np.pi, np.pi, n) * 10 ** rng.uniform(-6, 0, n)
+        if n and rng.random() < 0.3:
+            th[int(rng.integers(0, n))] = rng.choice([0.0, -0.0, np.pi, 1.0 / 500])
+        N = int(rng.integers(16, 5000))
+        near0 = np.abs(th) * N < fit._RIGID_TURN
+        rigid, flex = fit._modes_from_poles(th, N)
+        assert rigid == bool(near0.any()) and _same(flex, np.sort(th[(~near0) & (th > 0) & (th < np.pi)]))
+        mu = rng.standard_normal(n) + (1j * rng.standard_normal(n) if rng.random() < 0.7 else 0.0)
+        rough = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        m = int(rng.integers(1, 12))
+        want = (np.angle(mu) + 2 * np.pi * np.round((np.angle(rough) * m - np.angle(mu)) / (2 * np.pi))) / m
+        assert _same(subspace._branches(mu, rough, m), want)

@@ -288,6 +288,11 @@ class Identification:
 
 def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
     """(rigid-body pair present, flexible angles) from pole angles per sample."""
+    if theta.dtype == np.float64 and theta.ndim == 1 and theta.size <= 16:
+        # a small subspace's few angles: the same products and comparisons on Python floats
+        th = theta.tolist()
+        near = [abs(x) * N < _RIGID_TURN for x in th]
+        return any(near), np.array(sorted(x for x, z in zip(th, near) if not z and 0 < x < np.pi), dtype=float)
     near0 = np.abs(theta) * N < _RIGID_TURN
     rigid = bool(near0.any())
     flex = np.sort(theta[(~near0) & (theta > 0) & (theta < np.pi)])

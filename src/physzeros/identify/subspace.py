@@ -159,7 +159,7 @@ def _angles(mu: np.ndarray, V: np.ndarray, P1: np.ndarray, m: int) -> tuple[np.n
     """Unaliased pole angles per sample and |pole| from the m-step poles ``mu`` (eigenvectors ``V``) and the
     one-step shift ``P1``: its rough poles in the same eigenbasis choose each angle's branch."""
     try:
-        rough = np.diag(_solve(V, P1.T @ V))
+        rough = _solve(V, P1.T @ V).diagonal()  # (numpy.diag's values, without its wrapper)
     except np.linalg.LinAlgError:
         rough = np.linalg.eigvals(P1.T)
     return _branches(mu, rough, m), np.abs(mu) ** (1.0 / m)
@@ -169,8 +169,8 @@ def _branches(mu: np.ndarray, rough: np.ndarray, m) -> np.ndarray:
     """The angles per sample of the m-step poles ``mu`` on the branch each rough one-step pole ``rough`` picks
     (``m`` an int, or one per row of stacked ``mu``: elementwise arithmetic, the same numbers row by row,
     tested; the poles' m-th roots are not, numpy's power with a broadcast exponent can differ in the last bit)."""
-    ang_m = np.angle(mu)
-    ang_1 = np.angle(rough)
+    ang_m = np.arctan2(mu.imag, mu.real)  # numpy.angle's own arithmetic, without its wrapper
+    ang_1 = np.arctan2(rough.imag, rough.real)
     lbranch = np.round((ang_1 * m - ang_m) / (2 * np.pi))
     return (ang_m + 2 * np.pi * lbranch) / m
 
