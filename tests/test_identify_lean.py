@@ -812,3 +812,19 @@ def test_pole_angles_and_modes_on_python_floats_are_the_array_forms():
         m = int(rng.integers(1, 12))
         want = (np.angle(mu) + 2 * np.pi * np.round((np.angle(rough) * m - np.angle(mu)) / (2 * np.pi))) / m
         assert _same(subspace._branches(mu, rough, m), want)
+
+
+def test_step_size_on_python_floats_is_numpys():
+    # _varpro's relative step and largest frequency on Python floats: numpy's values, NaN included
+    rng = np.random.default_rng(16)
+    for _ in range(3000):
+        k = int(rng.integers(1, 5))
+        w = np.abs(rng.standard_normal(k)) * 10 ** rng.uniform(-305, 3, k)
+        dw = rng.standard_normal(k) * 10 ** rng.uniform(-16, 0, k)
+        if rng.random() < 0.1:
+            (w if rng.random() < 0.5 else dw)[int(rng.integers(0, k))] = rng.choice([np.nan, 0.0, 1e-300])
+        want = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+        wl = w.tolist()
+        got = fit._nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), wl)])
+        assert (got == want) or (np.isnan(got) and np.isnan(want))
+        assert fit._nanmax(wl) == float(w.max()) or (np.isnan(fit._nanmax(wl)) and np.isnan(w.max()))

@@ -455,9 +455,10 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         t = 1.0
         accepted = False
         if lean_stop:
-            rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+            wl = w.tolist()  # numpy.max(abs(dw) / maximum(w, 1e-300)) in Python floats (NaN passes through)
+            rel_step = _nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), wl)])
             limit = (_STEP_TAKE if take is None else take) if take_small else _STEP_ROUNDING
-            if take_small and (float(w.max()) * y.size * dt * rel_step) ** 2 / 2 > _SECOND_ORDER_MAX:
+            if take_small and (_nanmax(wl) * y.size * dt * rel_step) ** 2 / 2 > _SECOND_ORDER_MAX:
                 limit = _STEP_ROUNDING  # a long record of a fast mode: its step's second order is evaluated
             if rel_step <= limit:
                 converged = True
@@ -505,14 +506,27 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
             converged = True
             break
     J = (dPhi, a[nr : nr + k], Phi)  # made on first read (_Fit.J)
-    order = np.argsort(w)
-    if k > 1 and not (order[1:] > order[:-1]).all():  # not in order yet: sort (else the same arrays, unsorted)
+    wl = w.tolist()
+    if k > 1 and not all(x < z for x, z in zip(wl, wl[1:])):  # not in order yet: sort (else the same arrays)
+        order = np.argsort(w)
+    else:
+        order = None
+    if order is not None and not (order[1:] > order[:-1]).all():
         J = np.column_stack([dPhi * a[nr : nr + k], Phi])
         w = w[order]
         a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
         J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
         fac = None  # its columns in the unsorted order
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset, fac if qr else None)
+
+
+def _nanmax(values: list) -> float:
+    """``float(numpy.max(values))`` of a non-empty list of floats: the largest, NaN where one is NaN
+    (numpy's maximum propagates it), without making an array (a Gauss-Newton step's few frequencies)."""
+    for v in values:
+        if v != v:
+            return v
+    return max(values)
 
 
 def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
@@ -651,9 +665,16 @@ def _covariance_of_factor(fit: _Fit, s2: float) -> np.ndarray | None:
     Ri, info = lapack.dtrtri(Rs, lower=0)
     if info != 0 or not np.isfinite(Ri).all():
         return None
-    idx = np.concatenate([np.arange(n, n + k), np.arange(n)])  # J's order: the omegas first
+    idx = _J_ORDER.get((n, k))
+    if idx is None:  # J's order: the omegas first (made once per shape)
+        idx = _J_ORDER[(n, k)] = np.concatenate([np.arange(n, n + k), np.arange(n)])
+        idx.flags.writeable = False
     Ri = Ri[idx]
     return (Ri @ Ri.T) * s2
+
+
+#: :func:`_covariance_of_factor`'s row order per (linear parameters, frequencies).
+_J_ORDER: dict[tuple[int, int], np.ndarray] = {}
 
 
 def _r_of(A: np.ndarray) -> np.ndarray:
