@@ -299,6 +299,70 @@ and fewer cost evaluations) and its 18 x 18 SVD (0.04 ms), the one evaluation's 
 QR (~0.25 ms), a chirp's second evaluation on 80 % of its records (its start in 8-sample rows at
 1e-7 .. 1e-6), and ~0.35 ms spread thinly over numpy calls in the scaling, checks, pruning and
 uncertainty (no single call above ~20 us).
+
+Seventh pass (issue 12 goal 2 for persistent inputs; 2-core machine shared with two other jobs, load
+average 2.8-3.6; "before" = 2550c41, the tree before the pass). Profiled first: cProfile over the 132
+persistent-input records (about 30 numpy reductions and 25 small array constructions per record, and
+threadpoolctl's set-and-restore of two BLAS libraries, ~9 us, inside every call), then line timings of
+fit.py, subspace.py and discrete.py. ``--stages 2550c41``, two runs (load 3.0; both trees in one
+process), mean wall ms per record:
+
+    stage                          pulses               persistent inputs
+                                   before     after     before       after
+    validation of the arguments    0.022      0.018     0.026-0.031  0.020
+    scale, noise hint              0.066      0.044     0.079-0.087  0.035
+    Hankel subspace (factor, SVD)  0.137-0.141 0.132-0.142 0.251-0.267 0.190-0.195
+    poles (shift equations, eig)   0.084-0.086 0.080-0.086 0.128-0.143 0.100-0.103
+    RK4 angle inversion            0.047      0.020-0.023 0.059-0.064 0.022
+    Gauss-Newton fit               0.261-0.263 0.228-0.245 0.400-0.415 0.277-0.288
+    pruning + covariance           0.084-0.089 0.072-0.078 0.070-0.078 0.035-0.036
+    uncertainty                    0.043-0.044 0.037-0.041 0.050-0.056 0.038-0.040
+    the rest (order, checks, ...)  0.134-0.137 0.100-0.107 0.167-0.185 0.100-0.104
+    total                          0.886-0.887 0.732-0.787 1.23-1.33    0.82-0.84
+
+What made the difference (each bit for bit, tested against the code it replaces, unless said):
+
+- work whose result is not read, skipped: the noise hint (two partitions of the record) computed on
+  first read (``_Record.sigma_hint``; a noise-free record from rest fitted by a lean start never reads
+  it), the fit's Jacobian made only where read (a QR-factored fit reads its width,
+  ``_Fit.n_cols``), no scan for a persistent force's head and tail (it changes at its last step),
+  and no BLAS limit to set and restore where every BLAS library is on one thread already
+  (``cores.one_blas_thread``, ~9 -> ~1 us per call);
+- numpy's Python wrappers and calls on two-element arrays replaced by what they compute:
+  ``numpy.triu`` in the QR solve (15-20 us per evaluation: its wrapper), ``numpy.finfo``,
+  ``numpy.angle``, ``numpy.diag``; on Python floats (IEEE double, the same operations and
+  comparisons, NaN passed through): the RK4 angle inversion of a few angles (23 -> 5 us), the
+  complex-form test, the flexible angles of a small subspace, a Gauss-Newton step's relative size,
+  ``_prune``'s test of a fit with no weak residue and ``_check_significant``'s residue test;
+  ``_validate`` from each array's extremes (finiteness, zeros and the clipping levels: 4 passes over
+  the record fewer); the small start's ``[U^T H^T]`` written from the strided views straight into
+  LAPACK's order (two copies fewer);
+- the one rounding-level change: the small start's input-lag factor (the QR of 120-240 x 76) by
+  LAPACK's blocked dgeqrt (8 columns per block) instead of dgeqrf, 0.6-0.85x its time (~20 us per
+  record measured in place; ``subspace.r_factor(blocked=True)``, ``fit._small_jump(blocked=False)``
+  is the twin). Against the tree before, on the 132 persistent-input records: omega within 1e-13 of
+  itself, residues within 5.6e-13 of the largest; on 300 random persistent-input records
+  (``scripts/check_identify_lean.py --persistent-only --n 600``) the small start and its twins (now
+  dgeqrf too) agree within 0.16 (omega) and 0.24 (residue) standard errors, the same structures.
+  Mode-response evaluations per record: random 1.07 -> 1.02, chirp 1.80 -> 1.82, multisine 1.50.
+
+Ratios to ERA, ``--speed-only --baseline 2550c41``, three runs (load 2.8-2.9, ERA 0.79-0.92 ms):
+pulse 0.74-0.78 (before 0.88-0.94), random 0.81-0.85 (1.03-1.11), chirp 0.97-1.00 (1.19-1.28),
+multisine 0.90-0.96 (1.16-1.24); ``--baseline 3862afa``, four runs (load 3.1-3.6, ERA 0.81-0.95 ms):
+pulse 0.75-0.82, random 0.85-0.87, chirp 0.98-1.04, multisine 0.96-0.98 (3862afa: 1.62-1.72,
+1.67-1.74, 1.83-1.96, 1.75-1.89). Accuracy maxima (omega / residue / zeros): random 1.17e-11 /
+7.22e-11 / 1.75e-11 (before 1.18e-11 / 7.25e-11 / 1.76e-11), chirp 5.19e-11 / 2.79e-10 / 7.04e-11
+(7.05e-11), multisine 5.95e-12 / 4.47e-11 / 9.60e-12 (4.42e-11, 9.62e-12): each one record moved by
+rounding; 44/44 structures each; pulses bit for bit (tests/golden unchanged). Chirps sit at ERA's
+time (0.97-1.04 in seven runs): their median record takes two evaluations (18 of 44 take one, 18
+two, 8 three or four), because the small start's precision is the ratio of the first singular value
+below the rank gap to the last above it (1e-9 .. 4e-3 on chirps: the weak mode's singular value at
+1e-11 .. 1e-9 of the largest in 8-sample rows). Tried and not kept: dgesvd or scipy's dgesdd for the
+18 x 18 SVD (no faster than numpy's gufunc, 29-31 us), dgeqrt for the N x 5 QR of each evaluation
+(slower than dgeqrf with dormqr). What remains per persistent record (~0.8 ms): the input-lag QR
+(~90 us) and its SVD (~30 us), the poles (~50 us, half of it the 6 x 6 eig), each evaluation's four
+first-order recursions (~18 us each on 1,100 samples) and QR (~28 us), and ~0.3 ms of numpy and
+Python calls of a few us each.
 """
 
 from __future__ import annotations
