@@ -447,15 +447,17 @@ def test_lean_start_least_squares_poles_are_the_total_least_squares_ones_to_roun
 def test_persistent_hankel_rows_are_the_stacked_slices():
     # the strided copies of a persistent input's Hankel and input-lag rows against stacking the
     # slices as the factor did: the same factor, bit for bit (every column or every s-th, with and
-    # without the offset's row of ones)
+    # without the offset's row of ones; the LQ's matrix written from the views straight into LAPACK's
+    # order, by dgeqrf and by the blocked dgeqrt)
     from physzeros.identify import subspace
 
     rng = np.random.default_rng(8)
     for n, columns, offset in ((300, None, False), (871, 120, False), (1301, 120, True), (2000, 200, False)):
         u = rng.standard_normal(n)
         y = np.cumsum(rng.standard_normal(n))
-        for n_rows, window in ((8, 8), (16, 24)):
-            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=offset, lq=True, window=window, columns=columns)
+        for n_rows, window, blocked in ((8, 8, False), (8, 8, True), (16, 24, False)):
+            path, m, r, R = subspace._factor(u, y, n_rows=n_rows, offset=offset, lq=True, window=window, columns=columns,
+                                             blocked=blocked)
             assert path == "MOESP"
             W = min(n // 4, window * r)
             span = r * m + 2
@@ -469,7 +471,7 @@ def test_persistent_hankel_rows_are_the_stacked_slices():
                 U = np.vstack([U, np.ones(H.shape[1])])
             assert m == max(1, (W - 2) // r)
             if H.shape[1] >= U.shape[0] + H.shape[0]:  # the LQ factor
-                ref = subspace.r_factor(np.hstack([U.T, H.T]))[U.shape[0]:, U.shape[0]:]
+                ref = subspace.r_factor(np.hstack([U.T, H.T]), blocked=blocked)[U.shape[0]:, U.shape[0]:]
             else:  # too few columns for it: the explicit projection
                 ref = subspace.r_factor(subspace._project_out(H, U).T)
             assert R.tobytes() == ref.tobytes()
@@ -499,7 +501,8 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
     # precision in 8-sample rows (~1e-6 on a late chirp), and the fits from them, both at the precision
     # floor of the same functional, to rounding of two periods (~1e-13); each change alone as well;
     # the wider unevaluated step (``_STEP_TAKE_SMALL``, 1e-7 of the frequencies against 1e-8) leaves
-    # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies
+    # second-order terms of ~omega T times its square (<= 6e-13) in the frequencies; the input-lag
+    # factor by the blocked QR (dgeqrt: the same reflections in another order, rounding only)
     rng = np.random.default_rng(33)
     for i in range(9):
         omegas, residues, dt, t = _drawn_modes(rng)
@@ -513,10 +516,12 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
-            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE)
+            twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE,
+                                   blocked=False)
             lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
                     fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False),
-                    fit._small_jump(rec, True, 100, take=fit._STEP_TAKE)]
+                    fit._small_jump(rec, True, 100, take=fit._STEP_TAKE),
+                    fit._small_jump(rec, True, 100, blocked=False)]
         assert twin is not None and all(x is not None for x in lean)
         b = twin.fits[0]
         # with the twin's bound (1e-8): the lean poles, modal form and QR together
@@ -524,15 +529,19 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         # with the wider bound (1e-7), each change alone and all together: the fits differ by its
         # unevaluated step's second-order term too, which along two close modes' flat direction (eta
         # 0.988 here: both fits ~3e-10 from the true residues) moves the residues by up to a quarter
-        # of the twin fit's own error (on the other records by at most 1e-12 of the largest)
-        for a in (x.fits[0] for x in lean[:4]):
-            _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.3)
+        # of the twin fit's own error (on the other records by at most 1e-12 of the largest); with the
+        # blocked QR's rounding in the start as well, up to 0.4 of it there (1.3e-10 of 3.3e-10)
+        for a in (x.fits[0] for x in lean[:4] + lean[5:]):
+            _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.5)
 
 
 def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1):
     """Two fits of one noise-free record at the precision floor: the same minimum to rounding."""
     assert a.n_modes == b.n_modes == 3
-    np.testing.assert_allclose(a.omegas, b.omegas, rtol=1e-12)
+    # the frequencies: 1e-12, or where two modes come close (the flat direction below) half of the
+    # twin fit's own error against the true ones (eta 0.988: both ~3e-12 off, 1.2e-12 apart)
+    own = float(np.max(np.abs(b.omegas - omegas[1:]) / omegas[1:]))
+    np.testing.assert_allclose(a.omegas, b.omegas, rtol=max(1e-12, 0.5 * own))
     # the residues: 1e-12 of the largest, or, where two modes come close (eta ~0.99 makes the
     # minimum flat along their difference: both fits sit ~4e-10 from the truth), a tenth of the
     # twin fit's own error against the true residues (scaled units)
@@ -650,3 +659,172 @@ def test_small_persistent_start_takes_steps_up_to_its_wider_bound_unevaluated(mo
         np.testing.assert_allclose(wide.fits[0].omegas, twin.fits[0].omegas, rtol=1e-12)
         assert np.sqrt(wide.fits[0].rss) / rec.ynorm <= fit.PRECISION_FLOOR
     assert saved > 0
+
+
+def test_rk4_angle_inversion_on_python_floats_is_the_array_path_bit_for_bit(monkeypatch):
+    # the few angles of one record iterate on Python floats (IEEE double, as numpy's float64 loops);
+    # the array path is the twin: the same iterates, stopping tests and 2-cycles, so the same bits
+    rng = np.random.default_rng(11)
+    cap = float(discrete._rk4_angle_cap())
+    rows = [rng.uniform(0.0, cap, n) for n in (1, 2, 3, 4) for _ in range(300)]
+    rows += [10 ** rng.uniform(-7, np.log10(cap), n) for n in (1, 2, 3, 4) for _ in range(300)]
+    rows += [np.array([0.0, cap]), np.array([cap]), np.array([0.0])]
+    got = [discrete._newton_rk4(th, discrete._X_MAX_RK4) for th in rows]
+    monkeypatch.setattr(discrete, "_NEWTON_SCALAR", 0)  # every size through the arrays
+    for th, g in zip(rows, got):
+        assert g.dtype == float and _same(g, discrete._newton_rk4(th, discrete._X_MAX_RK4))
+
+
+def test_noise_hint_is_computed_only_where_read_with_the_same_value_and_offset():
+    # a record from rest that the lean start fits never reads the hint; one whose y[0] is beyond the
+    # thresholds that do not depend on the noise decides its offset with it, as when it was computed at once
+    rng = np.random.default_rng(2)
+    _, u, y, dt = _persistent_record("RK4")
+    integrator = "RK4"
+    rec = fit._scale(u, y, dt, integrator, None)
+    assert rec.hint is None and not rec.offset
+    fit._identify(u, y, dt, integrator, None, None, None, None, rec=rec)
+    assert rec.hint is None
+    assert rec.sigma_hint == fit._noise_hint(rec.ys) and rec.hint == rec.sigma_hint
+    for y0 in (1e-7, 1e-3, 1.0):  # below, near and far beyond the noise-free thresholds
+        yo = y + y0 * np.abs(y).max() * (1 + 0.1 * rng.standard_normal())
+        yo[0] = y0 * np.abs(y).max()
+        ro = fit._scale(u, yo, dt, integrator, None)
+        hint = fit._noise_hint(yo / ro.yscale)
+        assert ro.offset == (not fit._from_rest(yo, hint * ro.yscale, None))
+        assert ro.sigma_hint == hint
+    known = fit._scale(u, y, dt, integrator, 1e-3)
+    assert known.hint == known.sigma_hint == 1e-3 / known.yscale
+
+
+def test_fit_jacobian_made_on_first_read_is_the_stacked_one():
+    _, u, y, dt = _persistent_record("RK4")
+    rec = fit._scale(u, y, dt, "RK4", None)
+    search = fit._small_jump(rec, True, 10)
+    f = search.fits[0]
+    assert isinstance(f.J_, tuple) and f.n_cols == 2 * f.omegas.size + 1
+    dPhi, af, Phi = f.J_
+    J = f.J
+    assert _same(J, np.column_stack([dPhi * af, Phi])) and f.J is J and f.n_cols == J.shape[1]
+
+
+def test_input_head_and_tail_plan_without_a_scan_are_the_scans():
+    # a force that changes at its last step skips the scan for its last change; the scan is the twin
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(8)
+    cases = [rng.standard_normal(n) for n in (2, 17, 300)]
+    cases += [np.r_[rng.standard_normal(40), np.zeros(60)], np.r_[rng.standard_normal(40), np.full(60, 0.5)],
+              np.r_[np.zeros(10), 1.0], np.r_[1.0, np.zeros(99)], np.r_[0.5, 0.5], np.zeros(5), np.array([2.0])]
+    for u in cases:
+        nz = np.flatnonzero(u)
+        assert discrete.input_head(u) == (int(nz[-1]) + 1 if nz.size else 0)
+        for n_rows in (4, 8, 16):
+            path, k0, r = subspace.tail_plan(u, n_rows=n_rows)
+            ch = np.flatnonzero(u != u[-1])
+            assert k0 == (int(ch[-1]) + 1 if ch.size else 0)
+
+
+def test_triangle_without_numpys_wrapper_is_numpy_triu_bit_for_bit():
+    from physzeros.identify.subspace import _triu
+
+    rng = np.random.default_rng(9)
+    for shape in ((5, 5), (3, 3), (18, 18), (7, 4)):
+        a = rng.standard_normal((shape[0] + 2, shape[1]))
+        for view in (a[: shape[0]], np.asfortranarray(a)[: shape[0]]):
+            assert _same(_triu(view), np.triu(view))
+
+
+def test_no_weak_residue_in_python_floats_is_the_array_test():
+    # _prune's shortcut for a fit to keep must decide as its array test (_residue_z and the comparisons)
+    rng = np.random.default_rng(12)
+    for _ in range(3000):
+        k, rigid = int(rng.integers(0, 4)), bool(rng.integers(0, 2))
+        n = k + int(rigid)
+        alpha = rng.standard_normal(n + 1) * 10 ** rng.uniform(-14, 1, n + 1)
+        var = np.abs(rng.standard_normal(2 * n + 1)) * 10 ** rng.uniform(-30, 0, 2 * n + 1)
+        if rng.random() < 0.2 and n:
+            var[k + int(rng.integers(0, n))] = rng.choice([0.0, -1e-30, np.nan])
+        if rng.random() < 0.1 and n:
+            alpha[int(rng.integers(0, n))] = 0.0
+        f = fit._Fit(np.sort(rng.uniform(1, 5, k)), rigid, alpha, 1.0, np.zeros((4, 2 * n + 1)), True)
+        cov = np.diag(var)
+        with np.errstate(invalid="ignore", over="ignore"):  # a residue over _TINY: inf, as in _prune
+            _, _, z = fit._residue_z(f, cov)
+        a = np.abs(alpha[:n])
+        with np.errstate(invalid="ignore"):
+            weak = (z < fit._Z_RESIDUE) | (a <= 1e-12 * (a.max() if n else 0.0))
+        if fit._none_weak(f, cov):
+            assert n and not weak.any()
+        elif n and np.isfinite(alpha[:n]).all() and np.isfinite(var[k : k + n]).all():
+            assert weak.any()
+
+
+def test_complex_form_test_on_python_floats_is_the_array_test():
+    rng = np.random.default_rng(13)
+    for kind in ("zoh", "rk4", "euler"):
+        for _ in range(2000):
+            n = int(rng.integers(0, 5))
+            dt = float(10 ** rng.uniform(-4, 0))
+            w = np.abs(rng.standard_normal(n)) * 10 ** rng.uniform(-7, 1.5, n) / dt
+            if n and rng.random() < 0.2:
+                w[int(rng.integers(0, n))] = rng.choice([0.0, discrete._X_COMPLEX / dt, discrete._X_LIMIT[kind] / dt])
+            x = w * dt
+            want = not ((np.abs(x) > discrete._X_LIMIT[kind]).any() or not (x > discrete._X_COMPLEX).all())
+            assert discrete.complex_form(w, dt, kind) == want
+
+
+def test_validation_from_each_arrays_extremes_refuses_as_the_elementwise_checks():
+    # finite where max and min are (a NaN propagates, an infinity is one of them), zero throughout
+    # where both are 0 (-0.0 included): the same refusals, in the same order, as the checks element by element
+    from physzeros.errors import IdentificationError
+
+    rng = np.random.default_rng(14)
+    u, y = rng.standard_normal(100), rng.standard_normal(100)
+    cases = [
+        (np.r_[u[:-1], np.nan], y, "u has non-finite"), (u, np.r_[y[:-1], np.inf], "y has non-finite"),
+        (np.r_[u[:-1], -np.inf], np.r_[np.nan, y[1:]], "u has non-finite"), (u, np.r_[-np.inf, y[1:]], "y has non-finite"),
+        (np.r_[np.nan, u[:5]], y[:6], "u has non-finite"), (u[:10], y[:10], "too short"), (u[:0], y[:0], "too short"),
+        (np.zeros(100), y, "input u is zero"), (-np.zeros(100), np.zeros(100), "input u is zero"),
+        (u, -np.zeros(100), "output y is zero"), (u, np.r_[np.zeros(50), np.full(50, 2.0)], "clipped"),
+    ]
+    for uu, yy, words in cases:
+        with pytest.raises(IdentificationError, match=words):
+            fit._validate(uu, yy, 0.01, "RK4", None, None, None, None)
+    assert fit._validate(u, y, 0.01, "RK4", None, None, None, None)[0] is not None
+
+
+def test_pole_angles_and_modes_on_python_floats_are_the_array_forms():
+    from physzeros.identify import subspace
+
+    rng = np.random.default_rng(15)
+    for _ in range(2000):
+        n = int(rng.integers(0, 17))
+        th = rng.uniform(-np.pi, np.pi, n) * 10 ** rng.uniform(-6, 0, n)
+        if n and rng.random() < 0.3:
+            th[int(rng.integers(0, n))] = rng.choice([0.0, -0.0, np.pi, 1.0 / 500])
+        N = int(rng.integers(16, 5000))
+        near0 = np.abs(th) * N < fit._RIGID_TURN
+        rigid, flex = fit._modes_from_poles(th, N)
+        assert rigid == bool(near0.any()) and _same(flex, np.sort(th[(~near0) & (th > 0) & (th < np.pi)]))
+        mu = rng.standard_normal(n) + (1j * rng.standard_normal(n) if rng.random() < 0.7 else 0.0)
+        rough = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        m = int(rng.integers(1, 12))
+        want = (np.angle(mu) + 2 * np.pi * np.round((np.angle(rough) * m - np.angle(mu)) / (2 * np.pi))) / m
+        assert _same(subspace._branches(mu, rough, m), want)
+
+
+def test_step_size_on_python_floats_is_numpys():
+    # _varpro's relative step and largest frequency on Python floats: numpy's values, NaN included
+    rng = np.random.default_rng(16)
+    for _ in range(3000):
+        k = int(rng.integers(1, 5))
+        w = np.abs(rng.standard_normal(k)) * 10 ** rng.uniform(-305, 3, k)
+        dw = rng.standard_normal(k) * 10 ** rng.uniform(-16, 0, k)
+        if rng.random() < 0.1:
+            (w if rng.random() < 0.5 else dw)[int(rng.integers(0, k))] = rng.choice([np.nan, 0.0, 1e-300])
+        want = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+        wl = w.tolist()
+        got = fit._nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), wl)])
+        assert (got == want) or (np.isnan(got) and np.isnan(want))
+        assert fit._nanmax(wl) == float(w.max()) or (np.isnan(fit._nanmax(wl)) and np.isnan(w.max()))

@@ -70,6 +70,7 @@ References
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import cast
@@ -90,6 +91,7 @@ from physzeros.algebra.modal import ModalModel, Zero
 from physzeros.cores import one_blas_thread
 from physzeros.identify.subspace import Subspace, tail_plan
 from physzeros.identify.subspace import _solve as _linalg_solve
+from physzeros.identify.subspace import _triu
 
 __all__ = [
     "Identification",
@@ -118,6 +120,7 @@ _ROUNDING_REGIME = 1e-9
 #: Fewest samples per fitted parameter.
 _SAMPLES_PER_PARAM = 4
 _EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)  # (numpy.finfo is a call of its own: ~0.5 us each time)
 
 
 @dataclass(frozen=True)
@@ -285,6 +288,11 @@ class Identification:
 
 def _modes_from_poles(theta: np.ndarray, N: int) -> tuple[bool, np.ndarray]:
     """(rigid-body pair present, flexible angles) from pole angles per sample."""
+    if theta.dtype == np.float64 and theta.ndim == 1 and theta.size <= 16:
+        # a small subspace's few angles: the same products and comparisons on Python floats
+        th = theta.tolist()
+        near = [abs(x) * N < _RIGID_TURN for x in th]
+        return any(near), np.array(sorted(x for x, z in zip(th, near) if not z and 0 < x < np.pi), dtype=float)
     near0 = np.abs(theta) * N < _RIGID_TURN
     rigid = bool(near0.any())
     flex = np.sort(theta[(~near0) & (theta > 0) & (theta < np.pi)])
@@ -298,7 +306,10 @@ class _Fit:
     rigid: bool
     alpha: np.ndarray  # scaled units: rigid first, then the flexible residues, then the offset
     rss: float
-    J: np.ndarray  # columns: flexible omegas, rigid residue, flexible residues, offset
+    #: J's columns: flexible omegas, rigid residue, flexible residues, offset; or ``(dPhi, a_flex, Phi)``, from which
+    #: :attr:`J` makes it on first read (``column_stack([dPhi * a_flex, Phi])``, the same expression: a fit whose
+    #: covariance comes from its QR factor reads only its width, :attr:`n_cols`)
+    J_: np.ndarray | tuple
     converged: bool
     scale2: float = 1.0  # ||y||^2 of the fitted record
     offset: bool = False  # whether the last linear parameter is a constant output offset
@@ -308,6 +319,21 @@ class _Fit:
     def n_modes(self) -> int:
         """Modes fitted, the rigid-body mode included."""
         return self.omegas.size + int(self.rigid)
+
+    @property
+    def J(self) -> np.ndarray:
+        """The Jacobian ``[dPhi a_flex, Phi]`` at the fit (made on first read, then kept)."""
+        if isinstance(self.J_, tuple):
+            dPhi, af, Phi = self.J_
+            self.J_ = np.column_stack([dPhi * af, Phi])
+        return self.J_
+
+    @property
+    def n_cols(self) -> int:
+        """Columns of :attr:`J`: the parameters fitted (without making J)."""
+        if isinstance(self.J_, tuple):
+            return self.J_[0].shape[1] + self.J_[2].shape[1]
+        return self.J_.shape[1]
 
 
 def _columns(omegas, rigid_col, u, dt, integrator, offset=False):
@@ -336,7 +362,7 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     m, n = A.shape
     if not (m >= n >= 1 and b.ndim == 1):
         return np.linalg.lstsq(A, b, rcond=None)[0]
-    cond = np.finfo(float).eps * m
+    cond = _EPS * m
     key = (m, n)
     work = _GELSD_WORK.get(key)
     if work is None:
@@ -415,9 +441,11 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     rss = float(r @ r)
     converged = k == 0
     for _ in range(max_iter if k else 0):
-        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
+        # J where it is read (the SVD-based step, a step taken unevaluated), else not made
+        J = None
         step = _qr_step(fac, a, nr, k) if fac is not None else None
         if step is None:
+            J = np.column_stack([dPhi * a[nr : nr + k], Phi])
             sc = _column_norms(J)
             try:
                 step = _lstsq(J / sc, r) / sc
@@ -427,9 +455,10 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         t = 1.0
         accepted = False
         if lean_stop:
-            rel_step = float(np.max(np.abs(dw) / np.maximum(w, 1e-300)))
+            wl = w.tolist()  # numpy.max(abs(dw) / maximum(w, 1e-300)) in Python floats (NaN passes through)
+            rel_step = _nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), wl)])
             limit = (_STEP_TAKE if take is None else take) if take_small else _STEP_ROUNDING
-            if take_small and (float(w.max()) * y.size * dt * rel_step) ** 2 / 2 > _SECOND_ORDER_MAX:
+            if take_small and (_nanmax(wl) * y.size * dt * rel_step) ** 2 / 2 > _SECOND_ORDER_MAX:
                 limit = _STEP_ROUNDING  # a long record of a fast mode: its step's second order is evaluated
             if rel_step <= limit:
                 converged = True
@@ -439,6 +468,8 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
                     # linear parameters move by the step's own increments and the residual by J
                     # step; Phi and dPhi stay (they move by rel_step of themselves, nothing that
                     # the covariance would see)
+                    if J is None:
+                        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
                     w = w + dw
                     a = a + step[k:]
                     r = r - J @ step
@@ -474,14 +505,28 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
         if small or drop < 1e-10:
             converged = True
             break
-    J = np.column_stack([dPhi * a[nr : nr + k], Phi])
-    order = np.argsort(w)
-    if k > 1 and not (order[1:] > order[:-1]).all():  # not in order yet: sort (else the same arrays, unsorted)
+    J = (dPhi, a[nr : nr + k], Phi)  # made on first read (_Fit.J)
+    wl = w.tolist()
+    if k > 1 and not all(x < z for x, z in zip(wl, wl[1:])):  # not in order yet: sort (else the same arrays)
+        order = np.argsort(w)
+    else:
+        order = None
+    if order is not None and not (order[1:] > order[:-1]).all():
+        J = np.column_stack([dPhi * a[nr : nr + k], Phi])
         w = w[order]
         a = np.concatenate([a[:nr], a[nr : nr + k][order], a[nr + k :]])
         J = np.column_stack([J[:, :k][:, order], J[:, k : k + nr], J[:, k + nr : 2 * k + nr][:, order], J[:, 2 * k + nr :]])
         fac = None  # its columns in the unsorted order
     return _Fit(w, rigid_col is not None, a, rss, J, converged, float(y @ y), offset, fac if qr else None)
+
+
+def _nanmax(values: list) -> float:
+    """``float(numpy.max(values))`` of a non-empty list of floats: the largest, NaN where one is NaN
+    (numpy's maximum propagates it), without making an array (a Gauss-Newton step's few frequencies)."""
+    for v in values:
+        if v != v:
+            return v
+    return max(values)
 
 
 def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
@@ -513,7 +558,7 @@ def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
     c, _, info = lapack.dormqr("L", "T", fq, tau, y[:, None], max(64, p))
     if info != 0:  # pragma: no cover - only for invalid arguments
         return None
-    R = np.triu(fq[:p, :p])
+    R = _triu(fq[:p, :p])  # numpy.triu's own where and mask, without its wrapper (the same bits)
     c = c[:p, 0]
     a = lapack.dtrtrs(R[:n, :n], c[:n])[0]
     return a, y - Phi @ a, R, c
@@ -580,14 +625,14 @@ _STEP_FLAT = 1e-11
 
 def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     """cov of (flexible omegas, residues) in scaled units and s^2."""
-    J = fit.J
-    p = J.shape[1]
+    p = fit.n_cols
     # rounding floor: the record and the recursions each carry ~eps per step,
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
-    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * np.finfo(float).eps) ** 2
+    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * _EPS) ** 2
     cov = _covariance_of_factor(fit, s2)
     if cov is None:
+        J = fit.J
         sc = _column_norms(J)  # numpy.linalg.norm(J, axis=0)'s arithmetic, zeros set to 1
         R = _r_of(J / sc)
         try:
@@ -620,9 +665,16 @@ def _covariance_of_factor(fit: _Fit, s2: float) -> np.ndarray | None:
     Ri, info = lapack.dtrtri(Rs, lower=0)
     if info != 0 or not np.isfinite(Ri).all():
         return None
-    idx = np.concatenate([np.arange(n, n + k), np.arange(n)])  # J's order: the omegas first
+    idx = _J_ORDER.get((n, k))
+    if idx is None:  # J's order: the omegas first (made once per shape)
+        idx = _J_ORDER[(n, k)] = np.concatenate([np.arange(n, n + k), np.arange(n)])
+        idx.flags.writeable = False
     Ri = Ri[idx]
     return (Ri @ Ri.T) * s2
+
+
+#: :func:`_covariance_of_factor`'s row order per (linear parameters, frequencies).
+_J_ORDER: dict[tuple[int, int], np.ndarray] = {}
 
 
 def _r_of(A: np.ndarray) -> np.ndarray:
@@ -686,17 +738,21 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
             raise InputError(f"noise_floor must be a finite RMS noise level >= 0 (units of y), got {noise_floor!r}")
     if max_modes is not None and (isinstance(max_modes, bool) or not isinstance(max_modes, (int, np.integer)) or max_modes < 1):
         raise InputError(f"max_modes must be a positive integer or None, got {max_modes!r}")
-    if not (np.isfinite(u).all() and np.isfinite(y).all()):
-        bad = "u" if not np.isfinite(u).all() else "y"
-        raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     N = y.size
+    # each array's extremes once: a NaN propagates through max and min and an infinity is one of them,
+    # so an array is finite where both are; and it is zero throughout where both are 0
+    ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
+    finite_u = bool(np.isfinite(ulo) and np.isfinite(uhi))
+    if not (finite_u and np.isfinite(ylo) and np.isfinite(yhi)):
+        bad = "u" if not finite_u else "y"
+        raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     if N < 16:
         raise IdentificationError(f"record of {N} samples is too short: need at least 16")
-    if not u.any():
+    if uhi == 0 and ulo == 0:
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
-    if not y.any():
+    if yhi == 0 and ylo == 0:
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
-    for name, v in (("maximum", y.max()), ("minimum", y.min())):
+    for name, v in (("maximum", yhi), ("minimum", ylo)):
         if v == 0.0:
             continue
         at = y == v
@@ -954,8 +1010,10 @@ class _Record:
         :math:`\\|y_s\\|`.
     sigma_known : float or None
         The given noise floor in scaled units.
-    sigma_hint : float
-        The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint`.
+    hint : float or None
+        The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint`; None until
+        :attr:`sigma_hint` first reads it (a noise-free record from rest that the lean starts fit to
+        the precision floor never does, and skips its two partitions of the record).
     rigid_col : (N,) ndarray
         The rigid-body mode's response to ``us``.
     offset : bool
@@ -975,7 +1033,7 @@ class _Record:
     yscale: float
     ynorm: float
     sigma_known: float | None
-    sigma_hint: float
+    hint: float | None
     rigid_col: np.ndarray
     offset: bool = False
     kind: str = ""
@@ -985,6 +1043,16 @@ class _Record:
         if not self.kind:  # a record made without them: derived here, as _scale does
             object.__setattr__(self, "kind", canonical_integrator(self.integrator))
             object.__setattr__(self, "head", discrete.input_head(self.us))
+
+    @property
+    def sigma_hint(self) -> float:
+        """The noise the search steers by, scaled: ``sigma_known`` or :func:`_noise_hint` of ``ys``
+        (computed on first read, then kept: the same value as computing it at once)."""
+        h = self.hint
+        if h is None:
+            h = _noise_hint(self.ys)
+            object.__setattr__(self, "hint", h)
+        return h
 
     @property
     def N(self) -> int:
@@ -1029,7 +1097,7 @@ class _Record:
 
     def s_of(self, fit: _Fit) -> float:
         """The fit's residual RMS per degree of freedom, scaled units."""
-        return float(np.sqrt(fit.rss / max(self.N - fit.J.shape[1], 1)))
+        return float(np.sqrt(fit.rss / max(self.N - fit.n_cols, 1)))
 
     def better(self, big: _Fit, small: _Fit) -> tuple[bool, float]:
         """Is ``big`` (more parameters) significantly better than ``small``? (verdict, F statistic).
@@ -1039,10 +1107,10 @@ class _Record:
         noise floor when there is one; never once ``small`` is at the precision floor.
         """
         N = self.N
-        dp = big.J.shape[1] - small.J.shape[1]
+        dp = big.n_cols - small.n_cols
         if dp <= 0:
             return False, np.nan
-        dof = max(N - big.J.shape[1], 1)
+        dof = max(N - big.n_cols, 1)
         if self.sigma_known is not None:
             sig2 = max(big.rss / dof, self.sigma_known**2)
             f = max(small.rss - big.rss, 0.0) / dp / sig2
@@ -1061,8 +1129,7 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
     sigma_known = None if noise_floor is None else noise_floor / yscale
     kind = canonical_integrator(integrator)
     rigid_col = discrete.rigid_response(us, dt, kind)
-    sigma_hint = _noise_hint(ys) if sigma_known is None else sigma_known
-    return _Record(
+    rec = _Record(
         us=us,
         ys=ys,
         dt=dt,
@@ -1071,12 +1138,15 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         yscale=yscale,
         ynorm=float(np.sqrt(ys.dot(ys))),  # numpy.linalg.norm's arithmetic for a vector
         sigma_known=sigma_known,
-        sigma_hint=sigma_hint,
+        hint=sigma_known,  # None: the noise hint on first read (_Record.sigma_hint)
         rigid_col=rigid_col,
-        offset=not _from_rest(y, float(sigma_hint) * yscale, noise_floor),
         kind=kind,
         head=discrete.input_head(us),
     )
+    # the noise hint only where y[0] is beyond the thresholds that do not depend on it (_from_rest)
+    if not _quiet_start(y, noise_floor) and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
+        object.__setattr__(rec, "offset", True)
+    return rec
 
 
 def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
@@ -1088,16 +1158,25 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
+def _quiet_start(y: np.ndarray, noise_floor: float | None) -> bool:
+    """Whether y[0] is 0 within :func:`_from_rest`'s thresholds that do not depend on the noise seen
+    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise."""
+    return not abs(y[0]) > max(1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
+
+
 class _Starts:
     """The Hankel subspace that gives starting values, grown on demand to the rank an order needs."""
 
     def __init__(self, rec: _Record, n_modes: int, *, n_rows: int | None = None, grow: bool = True,
-                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False):
+                 window: int = 24, columns: int | None = None, sub: Subspace | None = None, ls: bool = False,
+                 blocked: bool = False):
         """``sub``: the subspace :func:`_subspace` gives for these rows, already built (the batched identifier's);
-        ``ls``: its poles by least squares (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``)."""
+        ``ls``, ``blocked``: its poles by least squares, its factor by a blocked QR
+        (:class:`~physzeros.identify.subspace.Subspace`'s ``ls``, ``blocked``)."""
         self.rec = rec
         self.sub = sub if sub is not None else _subspace(
-            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls)
+            rec, n_rows=self.rows_for(n_modes) if n_rows is None else n_rows, window=window, columns=columns, ls=ls,
+            blocked=blocked)
         self.full = not grow  # the record (or the caller) allows no more rows
         #: flexible starts per rank of the current subspace (:meth:`flexible`)
         self.flex: dict[int, np.ndarray] = {}
@@ -1150,11 +1229,13 @@ def _rows(rec: _Record, n_rows: int) -> int:
     return min(n_rows, max(4, (rec.N // 2 - 2) // 2))
 
 
-def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False) -> Subspace:
+def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | None = None, ls: bool = False,
+              blocked: bool = False) -> Subspace:
     """The Hankel start with ``n_rows`` block rows, as far as the record allows."""
     n_rows = _rows(rec, n_rows)
     try:
-        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls)
+        return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls,
+                        blocked=blocked)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1248,7 +1329,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
-                qr: bool = True, take: float | None = None) -> _Search | None:
+                qr: bool = True, take: float | None = None, blocked: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1263,8 +1344,11 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode:
     ``by_mode=False`` is its array twin (the same fit to rounding, tested). ``qr``: the fit's solves from one QR
     per evaluation (:func:`_varpro`); ``qr=False`` its SVD-based twin (the same fit to rounding, tested).
     ``take``: the largest relative step taken unevaluated (None: ``_STEP_TAKE_SMALL``, read at the call);
-    ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested)."""
-    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls)
+    ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested).
+    ``blocked``: the subspace's input-lag factor by a blocked QR (:func:`~physzeros.identify.subspace.r_factor`'s
+    dgeqrt, 0.6-0.7x dgeqrf's time); ``blocked=False`` is the dgeqrf twin (the same fit to rounding, tested)."""
+    starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls,
+                     blocked=blocked)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
                  by_mode=by_mode, qr=qr, take=_STEP_TAKE_SMALL if take is None else take)
 
@@ -1448,8 +1532,26 @@ def _residue_z(fit: _Fit, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     n = fit.n_modes
     alpha = fit.alpha[:n]
     a_std = np.sqrt(np.maximum(np.diag(cov)[k : k + n], 0.0))
-    z = np.abs(alpha) / np.where(a_std > 0, a_std, np.finfo(float).tiny)
+    z = np.abs(alpha) / np.where(a_std > 0, a_std, _TINY)
     return alpha, a_std, z
+
+
+def _none_weak(fit: _Fit, cov: np.ndarray) -> bool:
+    """Whether :func:`_prune` finds no weak residue in ``fit`` (its test in Python floats: the same
+    IEEE operations as :func:`_residue_z` and the comparisons, for the usual case of a fit to keep);
+    False also where a value is not finite or there is no residue (the array test decides then)."""
+    k = fit.omegas.size
+    n = fit.n_modes
+    alpha = fit.alpha[:n].tolist()
+    var = cov.diagonal()[k : k + n].tolist()
+    if not alpha or not all(math.isfinite(x) for x in alpha + var):
+        return False
+    amax = max(abs(a) for a in alpha)
+    for a, v in zip(alpha, var):
+        std = math.sqrt(v) if v > 0.0 else 0.0  # numpy.sqrt(numpy.maximum(v, 0))
+        if abs(a) / (std if std > 0 else _TINY) < _Z_RESIDUE or abs(a) <= 1e-12 * amax:
+            return False
+    return True
 
 
 def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | None]:
@@ -1464,6 +1566,8 @@ def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | N
     for _ in range(fit.n_modes):
         cov_s2 = _covariance(fit, rec.N)
         cov = cov_s2[0]
+        if _none_weak(fit, cov):
+            return fit, rejected, cov_s2
         nr = int(fit.rigid)
         alpha, a_std, z = _residue_z(fit, cov)
         amax = np.max(np.abs(alpha)) if alpha.size else 0.0
@@ -1496,7 +1600,7 @@ def _check_resolvable(rec: _Record, fit: _Fit) -> None:
             f"the lowest flexible mode found, omega = {fit.omegas[0]:.6g} rad/s, completes "
             f"{fit.omegas[0] * T / (2 * np.pi):.3g} periods in the record ({T:.6g} s): need at least half a period"
         )
-    n_par = fit.J.shape[1]
+    n_par = fit.n_cols
     if N < _SAMPLES_PER_PARAM * n_par:
         raise IdentificationError(
             f"record of {N} samples is too short for {n_par} parameters: need {_SAMPLES_PER_PARAM} samples per parameter"
@@ -1511,13 +1615,15 @@ def _check_significant(rec: _Record, fit: _Fit, unc: _Uncertainty) -> None:
     model explains the record to rounding (two modes closer than the record
     resolves share one response); that is a resolution limit, not noise.
     """
-    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, np.finfo(float).tiny)
-    if fit.n_modes and np.any(z >= _Z_RESIDUE):
+    # |residue| / std >= _Z_RESIDUE for some mode (Python floats: the same division and comparison)
+    if fit.n_modes and any(abs(a) / (s if s > 0 else _TINY) >= _Z_RESIDUE
+                           for a, s in zip(unc.model.residues.tolist(), unc.residue_std.tolist())):
         return
-    N, p = rec.N, fit.J.shape[1]
+    z = np.abs(unc.model.residues) / np.where(unc.residue_std > 0, unc.residue_std, _TINY)
+    N, p = rec.N, fit.n_cols
     dof = max(N - p, 1)
     total = rec.ynorm**2
-    f = max(total - fit.rss, 0.0) / max(p, 1) / max(fit.rss / dof, np.finfo(float).tiny * total)
+    f = max(total - fit.rss, 0.0) / max(p, 1) / max(fit.rss / dof, _TINY * total)
     if fit.n_modes and f > float(fdtri(max(p, 1), dof, 1 - _F_ALPHA)):
         return
     raise IdentificationError(
@@ -1558,7 +1664,7 @@ def _uncertainty(rec: _Record, fit: _Fit, cov_s2: tuple | None = None) -> _Uncer
         offset_std = float(np.sqrt(max(cov[k + n, k + n], 0.0)) * rec.yscale)
         cov = cov[: k + n, : k + n]
     C = np.zeros((2 * n, 2 * n))
-    scale = np.concatenate([np.ones(k), np.full(n, ratio)])
+    scale = np.array([1.0] * k + [ratio] * n)  # ones for the omegas, the residues' unit ratio
     C[nr:, nr:] = cov * (scale[:, None] * scale[None, :])  # flexible omegas, then residues: all but the rigid omega
     d = C.diagonal()
     omega_std = np.sqrt(np.maximum(d[:n], 0.0))
@@ -1604,7 +1710,7 @@ def _diagnose(rec: _Record, y: np.ndarray, fit: _Fit, unc: _Uncertainty, still_d
             f"y[0] = {y[0]:.6g} is not 0: the record does not start from rest; fitted a constant output offset "
             f"{unc.offset:.6g} +- {unc.offset_std:.2g} (subtract it, or start the record before the force, to avoid it)"
         )
-    else:
+    elif not _quiet_start(y, noise_floor):  # (else at rest whatever the noise: no hint needed)
         # judged against the noise seen in the data itself (sigma_hint), not the fit's residual:
         # an offset inflates the residual and would hide itself
         noise_seen = min(noise_std, float(rec.sigma_hint) * rec.yscale)
