@@ -9,11 +9,11 @@
 2. Persistent inputs (white noise, a chirp, a multisine) of random chains: the small start's
    unevaluated Gauss-Newton steps (``_STEP_TAKE_SMALL``, sixth pass; ``_STEP_TAKE`` before) against
    the same path with steps evaluated down to rounding (both bounds ``_STEP_ROUNDING``).
-3. The same kind of persistent-input records (issue 12, fifth and seventh passes): the small start
-   as it is (least-squares poles, the modal form mode by mode, one QR per evaluation and the
-   covariance from it, the input-lag factor by a blocked QR) against its twin
-   (``fit._small_jump(..., ls=False, by_mode=False, qr=False, blocked=False)``: TLS poles, the
-   array modal form, the SVD-based solves, dgeqrf).
+3. The same kind of persistent-input records (issue 12, fifth, seventh and eighth passes): the small
+   start as it is (least-squares poles, the modal form mode by mode, one QR per evaluation and the
+   covariance from it, the input-lag factor by a blocked QR, the chord step) against its twin
+   (``fit._small_jump(..., ls=False, by_mode=False, qr=False, blocked=False, chord=False)``: TLS
+   poles, the array modal form, the SVD-based solves, dgeqrf, every step evaluated in full).
 
 Prints the records whose structures differ (with the truth), and the largest difference of the
 rest in units of the larger standard error. Run: ``python scripts/check_identify_lean.py [--n 600]
@@ -124,13 +124,13 @@ def persistent_lean(n: int, rng) -> None:
             name, om, u, y, dt, integrator = _persistent_record(rng)
             fit._small_jump = lean
             a = _identify(u, y, dt, integrator)
-            fit._small_jump = functools.partial(lean, ls=False, by_mode=False, qr=False, blocked=False)
+            fit._small_jump = functools.partial(lean, ls=False, by_mode=False, qr=False, blocked=False, chord=False)
             b = _identify(u, y, dt, integrator)
             pairs.append((name, om, a, b))
     finally:
         fit._small_jump = lean
-    print("3. persistent inputs, the small start's least-squares poles, scalar modal form, QR solves and blocked "
-          "input-lag factor against their twins:")
+    print("3. persistent inputs, the small start's least-squares poles, scalar modal form, QR solves, blocked "
+          "input-lag factor and chord step against their twins:")
     _compare(pairs)
 
 

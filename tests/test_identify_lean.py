@@ -517,7 +517,7 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
             twin = fit._small_jump(rec, True, 100, ls=False, by_mode=False, qr=False, take=fit._STEP_TAKE,
-                                   blocked=False)
+                                   blocked=False, chord=False)
             lean = [fit._small_jump(rec, True, 100), fit._small_jump(rec, True, 100, ls=False),
                     fit._small_jump(rec, True, 100, by_mode=False), fit._small_jump(rec, True, 100, qr=False),
                     fit._small_jump(rec, True, 100, take=fit._STEP_TAKE),
@@ -535,8 +535,9 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
             _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.5)
 
 
-def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1):
-    """Two fits of one noise-free record at the precision floor: the same minimum to rounding."""
+def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1, off=1e-10):
+    """Two fits of one noise-free record at the precision floor: the same minimum to rounding (and
+    within ``off`` of the true frequencies)."""
     assert a.n_modes == b.n_modes == 3
     # the frequencies: 1e-12, or where two modes come close (the flat direction below) half of the
     # twin fit's own error against the true ones (eta 0.988: both ~3e-12 off, 1.2e-12 apart)
@@ -548,7 +549,7 @@ def _same_fit_to_rounding(a, b, rec, residues, omegas, flat=0.1):
     truth = residues * rec.uscale / rec.yscale
     scatter = np.abs(b.alpha[:3] - truth).max()
     np.testing.assert_allclose(a.alpha, b.alpha, rtol=0, atol=max(1e-12 * np.abs(b.alpha).max(), flat * scatter))
-    np.testing.assert_allclose(a.omegas, omegas[1:], rtol=1e-10)
+    np.testing.assert_allclose(a.omegas, omegas[1:], rtol=off)
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
@@ -828,3 +829,101 @@ def test_step_size_on_python_floats_is_numpys():
         got = fit._nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), wl)])
         assert (got == want) or (np.isnan(got) and np.isnan(want))
         assert fit._nanmax(wl) == float(w.max()) or (np.isnan(fit._nanmax(wl)) and np.isnan(w.max()))
+
+
+@pytest.mark.parametrize("integrator", ["RK4", "zoh"])
+def test_chord_step_is_the_evaluated_step_to_rounding_in_fewer_evaluations(integrator):
+    # the small persistent-input start evaluates a step of up to _STEP_CHORD (4e-6) of the frequencies
+    # without derivatives and takes the next step from the first evaluation's QR factor (a chord
+    # step), where the twin (chord=False) evaluates the step with its derivatives and a new QR: on
+    # chirps and multisines, whose start in 8-sample rows is ~1e-7 .. 1e-6 off, fewer evaluations with
+    # derivatives (counted), never more, and the same minimum to rounding: the chord's Jacobian is off
+    # by ~omega T rel_step (<= ~2e-4) of itself, its step (~omega T rel_step^2 <= 1e-9) by that fraction,
+    # which _chord bounds by _STEP_ROUNDING (1e-13) of the frequencies
+    rng = np.random.default_rng(16)
+    saved = chords = 0
+    for i in range(12):
+        omegas, residues, dt, t = _drawn_modes(rng)
+        w, n = omegas[1:], t.size
+        if i % 2 == 0:
+            u = np.sin(0.75 * w[-1] * t**2 / t[-1])
+        else:
+            u = sum(np.sin(v * t + rng.uniform(0, 2 * np.pi)) for v in np.linspace(0.1, 2.0, 9) * w[-1])
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
+        with one_blas_thread:
+            rec = fit._scale(u, y, dt, integrator, None)
+            got = {}
+            for chord in (True, False):
+                crec, calls = _counting_derivatives(rec)
+                search = fit._small_jump(crec, True, 100, chord=chord)
+                assert search is not None
+                got[chord] = (search.fits[0], calls.count(True), calls.count(False))
+        (a, full_a, half_a), (b, full_b, half_b) = got[True], got[False]
+        assert half_b == 0 and full_a <= full_b
+        saved += full_b - full_a
+        chords += half_a
+        assert np.sqrt(a.rss) / rec.ynorm <= fit.PRECISION_FLOOR
+        # against the truth: a chirp over two periods of modes 2 % apart (eta ~0.98, drawn here) leaves
+        # both fits ~1.2e-10 off the true frequencies (its record's own conditioning, the twin's too)
+        _same_fit_to_rounding(a, b, rec, residues, omegas, off=5e-10)
+    assert saved > 0 and chords > 0
+
+
+def _counting_derivatives(rec):
+    """(a copy of ``rec`` whose evaluations of the mode responses append whether they made derivatives, the list)."""
+    calls: list = []
+
+    class Counting(fit._Record):
+        def columns(self, w, rigid, **kw):
+            calls.append(kw.get("derivatives", True))
+            return super().columns(w, rigid, **kw)
+
+    return Counting(**rec.__dict__), calls
+
+
+def test_a_refused_chord_step_leaves_the_evaluated_path_bit_for_bit(monkeypatch):
+    # where _chord refuses (no descent, its next step too large or its error beyond rounding), the
+    # step is evaluated in full as without chord: the twin's fit bit for bit (the chord's evaluation
+    # without derivatives is only wasted work)
+    refused: list = []
+    orig = fit._chord
+
+    def refuse(*a, **k):
+        refused.append(orig(*a, **k))
+        return None
+
+    rng = np.random.default_rng(16)
+    for _ in range(6):
+        omegas, residues, dt, t = _drawn_modes(rng)
+        u = np.sin(0.75 * omegas[-1] * t**2 / t[-1])
+        y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
+        with one_blas_thread:
+            rec = fit._scale(u, y, dt, "RK4", None)
+            twin = fit._small_jump(rec, True, 100, chord=False).fits[0]
+            with monkeypatch.context() as m:
+                m.setattr(fit, "_chord", refuse)
+                got = fit._small_jump(rec, True, 100).fits[0]
+        assert np.array_equal(got.omegas, twin.omegas) and np.array_equal(got.alpha, twin.alpha)
+        assert got.rss == twin.rss
+    assert refused  # the chord was tried (these chirps' starts are ~1e-7 .. 1e-6 off)
+
+
+def test_chord_refuses_a_step_whose_next_step_it_cannot_take():
+    # a first step far beyond the chord's reach (a start 1e-4 off: the next step ~omega T 1e-8, and
+    # the chord's error ~omega T rel_step of it) is refused; at the minimum (a start at rounding) the
+    # chord's next step is at rounding and taken
+    omegas, u, y, dt = _persistent_record("RK4", kind="chirp")
+    with one_blas_thread:
+        rec = fit._scale(u, y, dt, "RK4", None)
+        for off, want in ((1e-4, False), (2e-7, True)):
+            w = omegas[1:] * (1 + off * np.array([1.0, -0.7]))
+            Phi, dPhi = rec.columns(w, True, by_mode=True)
+            fac = fit._qr_solve(Phi, dPhi, rec.ys)
+            step = fit._qr_step(fac, fac[0], 1, 2)
+            rel = float(np.max(np.abs(step[:2]) / w))
+            got = fit._chord(lambda v: rec.columns(v, True, derivatives=False, by_mode=True)[0], rec.ys, w, fac[0],
+                             step, fac, dPhi, 1, 2, float(fac[1] @ fac[1]), rel, float(w.max() * rec.T),
+                             fit._STEP_TAKE_SMALL)
+            assert (got is not None) == want, (off, rel)
+            if want:
+                np.testing.assert_allclose(got[0], omegas[1:], rtol=1e-11)

@@ -404,7 +404,7 @@ def _solve(Phi, y, *, lstsq=_lstsq):
 
 
 def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=False, columns=None, first=None,
-            lean_stop=False, take_small=False, qr=False, take=None):
+            lean_stop=False, take_small=False, qr=False, take=None, chord=None, values=None):
     """Gauss-Newton on the variable-projection functional over the flexible omegas.
 
     The linear parameters are the rigid-body residue (when ``rigid_col`` is
@@ -427,6 +427,11 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
     ``qr``: each evaluation's solves from one Householder QR of ``[Phi, dPhi]`` (:func:`_qr_solve`, a third of
     the two SVD-based least-squares solves' work on a few hundred samples and more) where its triangle is
     well conditioned, else the SVD-based solves as without it (the twin: the same fit to rounding, tested).
+    ``chord`` (with ``take_small`` and ``qr``; ``values(omegas)`` giving Phi alone): a step above ``take`` but
+    at most ``chord`` of every frequency is evaluated without derivatives and followed by one chord step
+    (:func:`_chord`: the next Gauss-Newton step from the first evaluation's QR factor), taken unevaluated and
+    the fit stopped there where that step is within ``take`` and the chord's error within rounding; else the
+    step is evaluated in full as without ``chord`` (the twin: the same fit to rounding, tested).
     """
     if columns is None:
         def columns(wv):
@@ -475,6 +480,13 @@ def _varpro(u, y, dt, integrator, omegas0, rigid_col, *, max_iter=30, offset=Fal
                     r = r - J @ step
                     rss = float(r @ r)
                 break
+            if chord is not None and values is not None and fac is not None and take_small and rel_step <= chord:
+                got = _chord(values, y, w, a, step, fac, dPhi, nr, k, rss, rel_step,
+                             _nanmax(wl) * y.size * dt, _STEP_TAKE if take is None else take)
+                if got is not None:
+                    w, a, r, rss = got
+                    converged = True
+                    break
         for trial in range(8):
             if lean_stop and trial == 1 and rel_step <= _STEP_FLAT:
                 break  # the full step did not descend, and it is at the level of rounding
@@ -561,7 +573,59 @@ def _qr_solve(Phi: np.ndarray, dPhi: np.ndarray, y: np.ndarray) -> tuple | None:
     R = _triu(fq[:p, :p])  # numpy.triu's own where and mask, without its wrapper (the same bits)
     c = c[:p, 0]
     a = lapack.dtrtrs(R[:n, :n], c[:n])[0]
-    return a, y - Phi @ a, R, c
+    return a, y - Phi @ a, R, c, fq, tau
+
+
+def _chord(values, y: np.ndarray, w: np.ndarray, a: np.ndarray, step: np.ndarray, fac: tuple, dPhi: np.ndarray,
+           nr: int, k: int, rss: float, rel_step: float, wT: float, take: float) -> tuple | None:
+    """A Gauss-Newton step evaluated without derivatives, then one chord step: ``(w, a, r, rss)``, or None.
+
+    The step ``step`` (``[d omegas, d linear parameters]`` at ``w``, ``a``, at most ``rel_step`` of every
+    frequency) is taken and only Phi is evaluated there (``values``: half the mode responses' recursions,
+    and no QR): the residual ``r1 = y - Phi1 a1`` at the step's own linear parameters ``a1``, which must not
+    exceed the residual before (``rss``). The next step comes from the first evaluation's factor
+    (:func:`_qr_solve`'s ``fac`` at ``w``: ``Q^T r1`` by its reflectors, the triangle scaled by ``a1``): the
+    Jacobian at ``w`` instead of at ``w + d omegas``, which differ by ~``wT rel_step`` of themselves
+    (``wT``: the largest omega times the record's length), so that step is off by that fraction of
+    itself. It is taken unevaluated, as :func:`_varpro`'s ``take_small`` takes one, where it is at most
+    ``take`` of every frequency, its second order within ``_SECOND_ORDER_MAX`` and its error
+    ``wT rel_step rel_step2`` within ``_STEP_ROUNDING`` (the precision the Gauss-Newton stop resolves);
+    else None (the caller evaluates the step in full). A step from ``rel_step`` converges as
+    ``rel_step2 ~ wT rel_step^2``, so the test holds up to ``rel_step`` ~3e-6 on two periods (wT <= ~60).
+    The linear parameters move by the chord step's increments and the residual by its linearisation
+    (``Phi1`` for the linear parameters, the first ``dPhi`` for the frequencies).
+    """
+    w1 = np.abs(w + step[:k])
+    a1 = a + step[k:]
+    try:
+        with np.errstate(all="ignore"):
+            P1 = values(w1)
+            if not np.isfinite(P1).all():
+                return None
+    except (InputError, FloatingPointError):
+        return None
+    r1 = y - P1 @ a1
+    rss1 = float(r1 @ r1)
+    if not rss1 <= rss:
+        return None  # not a descent (or not finite): the full evaluation decides, with its halving
+    _, _, R, _, fq, tau = fac
+    p = R.shape[0]
+    n = p - k
+    af = a1[nr : nr + k]
+    if not af.all():
+        return None
+    c1, _, info = lapack.dormqr("L", "T", fq, tau, r1[:, None], max(64, p))
+    if info != 0:  # pragma: no cover - only for invalid arguments
+        return None
+    Rs = R.copy()
+    Rs[:, n:] *= af
+    sol = lapack.dtrtrs(Rs, c1[:p, 0])[0]
+    da, dw = sol[:n], sol[n:]
+    rel2 = _nanmax([abs(d) / (x if (x >= 1e-300 or x != x) else 1e-300) for d, x in zip(dw.tolist(), w1.tolist())])
+    if not (rel2 <= take and (wT * rel2) ** 2 / 2 <= _SECOND_ORDER_MAX and wT * rel_step * rel2 <= _STEP_ROUNDING):
+        return None
+    r2 = r1 - P1 @ da - dPhi @ (af * dw)
+    return w1 + dw, a1 + da, r2, float(r2 @ r2)
 
 
 def _qr_step(fac: tuple, a: np.ndarray, nr: int, k: int) -> np.ndarray | None:
@@ -573,7 +637,7 @@ def _qr_step(fac: tuple, a: np.ndarray, nr: int, k: int) -> np.ndarray | None:
     (the correction form), the rest ``Q^T y``'s projection along dPhi. None where a residue is 0 (then
     its column of J is, and the SVD-based solve takes the minimum-norm step).
     """
-    _, _, R, c = fac
+    R, c = fac[2:4]
     n = R.shape[0] - k
     af = a[nr : nr + k]
     if not af.all():
@@ -619,6 +683,12 @@ _SECOND_ORDER_MAX = 0.2 * PRECISION_FLOOR
 #: Gauss-Newton evaluations per record random 1.16 -> 1.07, chirp 2.00 -> 1.80, multisine 1.68 -> 1.50
 #: (at 3e-7 omega moved by 5.7e-13, 0.76 standard errors; at 1e-6 the random and multisine maxima rose).
 _STEP_TAKE_SMALL = 1e-7
+#: The small persistent-input start's largest step evaluated without derivatives and followed by a chord
+#: step (:func:`_chord`): a chirp's start is at ~1e-7 .. 1e-6 of its frequencies (in 8-sample rows the
+#: weakest mode sits at 1e-11 .. 1e-9 of the largest singular value), one step from there must be evaluated,
+#: and its next step (~wT rel_step^2) passes the chord's tests up to ~3e-6 on two periods; above this bound
+#: the evaluation that would be wasted on a failed test is not tried.
+_STEP_CHORD = 4e-6
 #: A rejected full step below this fraction of the frequencies is not halved with ``lean_stop``.
 _STEP_FLAT = 1e-11
 
@@ -1064,14 +1134,16 @@ class _Record:
         return self.N * self.dt
 
     def fit(self, omegas0, rigid: bool, first: tuple | None = None, lean_stop: bool = False,
-            take_small: bool = False, by_mode: bool = False, qr: bool = False, take: float | None = None) -> _Fit:
+            take_small: bool = False, by_mode: bool = False, qr: bool = False, take: float | None = None,
+            chord: float | None = None) -> _Fit:
         """Variable projection from the flexible ``omegas0``, the rigid-body column in or out
         (``first``: :meth:`columns` at ``omegas0``, when already computed; ``lean_stop``: see :func:`_varpro`;
-        ``by_mode``: see :meth:`columns`; ``qr``, ``take``: see :func:`_varpro`)."""
+        ``by_mode``: see :meth:`columns`; ``qr``, ``take``, ``chord``: see :func:`_varpro`)."""
         return _varpro(
             self.us, self.ys, self.dt, self.integrator, omegas0, self.rigid_col if rigid else None, offset=self.offset,
             columns=lambda w: self.columns(w, rigid, by_mode=by_mode), first=first, lean_stop=lean_stop,
-            take_small=take_small, qr=qr, take=take,
+            take_small=take_small, qr=qr, take=take, chord=chord,
+            values=None if chord is None else (lambda w: self.columns(w, rigid, derivatives=False, by_mode=by_mode)[0]),
         )
 
     def columns(self, omegas: np.ndarray, rigid: bool, *, derivatives: bool = True, by_mode: bool = False):
@@ -1329,7 +1401,7 @@ def _lean_free(rec: _Record, rigid: bool, hi: int, starts: _Starts | None = None
 
 
 def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode: bool = True,
-                qr: bool = True, take: float | None = None, blocked: bool = True) -> _Search | None:
+                qr: bool = True, take: float | None = None, blocked: bool = True, chord: bool = True) -> _Search | None:
     """:func:`_jump` from the small persistent-input subspace (``_ROWS_SMALL`` block rows over
     ``_WINDOW_SMALL`` samples per row, ``_COLUMNS_SMALL`` columns), its ranks at ``_RANK_GAP_SMALL``
     then ``_RANK_GAP``, refined with ``lean_stop`` and ``take_small``; None where no fit reaches the
@@ -1346,16 +1418,20 @@ def _small_jump(rec: _Record, rigid: bool, hi: int, *, ls: bool = True, by_mode:
     ``take``: the largest relative step taken unevaluated (None: ``_STEP_TAKE_SMALL``, read at the call);
     ``take=_STEP_TAKE`` is the twin with the pulses' bound (the same fit to rounding, tested).
     ``blocked``: the subspace's input-lag factor by a blocked QR (:func:`~physzeros.identify.subspace.r_factor`'s
-    dgeqrt, 0.6-0.7x dgeqrf's time); ``blocked=False`` is the dgeqrf twin (the same fit to rounding, tested)."""
+    dgeqrt, 0.6-0.7x dgeqrf's time); ``blocked=False`` is the dgeqrf twin (the same fit to rounding, tested).
+    ``chord``: a step up to ``_STEP_CHORD`` of the frequencies evaluated without derivatives and followed by a
+    chord step from the first factor (:func:`_chord`: a chirp's second evaluation at half its cost);
+    ``chord=False`` is the twin that evaluates it in full (the same fit to rounding, tested)."""
     starts = _Starts(rec, 0, n_rows=_ROWS_SMALL, grow=False, window=_WINDOW_SMALL, columns=_COLUMNS_SMALL, ls=ls,
                      blocked=blocked)
     return _jump(rec, starts, rigid, hi, lean_stop=True, gaps=(_RANK_GAP_SMALL, None), take_small=True,
-                 by_mode=by_mode, qr=qr, take=_STEP_TAKE_SMALL if take is None else take)
+                 by_mode=by_mode, qr=qr, take=_STEP_TAKE_SMALL if take is None else take,
+                 chord=_STEP_CHORD if chord else None)
 
 
 def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool = False,
           gaps: tuple = (None,), take_small: bool = False, by_mode: bool = False, qr: bool = False,
-          take: float | None = None) -> _Search | None:
+          take: float | None = None, chord: float | None = None) -> _Search | None:
     """The shortcut of the order search: straight to the order the Hankel singular values show.
 
     A noise-free record's singular values drop by many decades after its rank
@@ -1369,7 +1445,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
     ``lean_stop`` (the small persistent-input start only) refines without the
     steps rounding cannot resolve (:func:`_varpro`): the same minimum to rounding.
     ``gaps``: the rank gaps tried in turn (None: ``_RANK_GAP``), each rank once,
-    until one fit reaches the precision floor.
+    until one fit reaches the precision floor. ``chord``: see :func:`_varpro`.
     """
     sv = starts.sub.sv
     tried: set[int] = set()
@@ -1378,7 +1454,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
         if q in tried:
             continue
         tried.add(q)
-        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode, qr, take)
+        search = _jump_at(rec, starts, rigid, hi, q, lean_stop, take_small, by_mode, qr, take, chord)
         if search is not None:
             return search
     return None
@@ -1386,7 +1462,7 @@ def _jump(rec: _Record, starts: _Starts, rigid: bool, hi: int, lean_stop: bool =
 
 def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_stop: bool,
              take_small: bool = False, by_mode: bool = False, qr: bool = False,
-             take: float | None = None) -> _Search | None:
+             take: float | None = None, chord: float | None = None) -> _Search | None:
     """:func:`_jump` at the rank ``q``: the fit at the order it shows, kept at the precision floor, else None."""
     sv = starts.sub.sv
     if q == sv.size:
@@ -1405,7 +1481,7 @@ def _jump_at(rec: _Record, starts: _Starts, rigid: bool, hi: int, q: int, lean_s
     if w0 is None or rec.N < _SAMPLES_PER_PARAM * rec.n_params(w0.size, rigid):
         return None
     fit = rec.fit(w0, rigid, first=starts.columns_at(w0, rigid), lean_stop=lean_stop, take_small=take_small,
-                  by_mode=by_mode, qr=qr, take=take)
+                  by_mode=by_mode, qr=qr, take=take, chord=chord)
     return _at_floor(rec, fit, rigid)
 
 
