@@ -363,6 +363,43 @@ below the rank gap to the last above it (1e-9 .. 4e-3 on chirps: the weak mode's
 (~90 us) and its SVD (~30 us), the poles (~50 us, half of it the 6 x 6 eig), each evaluation's four
 first-order recursions (~18 us each on 1,100 samples) and QR (~28 us), and ~0.3 ms of numpy and
 Python calls of a few us each.
+
+Eighth pass (issue 12 goal 2 for chirps; 2-core machine shared with other jobs, load average 1.6-2.2;
+"before" = ce3c87e, the seventh pass, interleaved record by record in the same run). Profiled first
+(cProfile over the 44 chirp records, by tottime, per record: the input-lag factor ~110 us, the
+recursions ~100 us over 7.4 lfilter calls, the 18 x 18 SVD, the evaluations' QR solves, then calls of
+a few us). One change, in the small persistent-input start only (``fit._chord``, ``_STEP_CHORD``): a
+Gauss-Newton step above ``_STEP_TAKE_SMALL`` but at most 4e-6 of the frequencies (a chirp's small start
+is 1e-7 .. 1e-6 off) is evaluated without derivatives (Phi alone: two recursions instead of four, no
+QR; 55 us against 96 + 22 us on 871 samples), the residual there at the step's own residues, and the
+next step comes from the first evaluation's QR (``Q^T r`` by its reflectors, its triangle scaled by
+the new residues): a chord step, off by ~omega T rel_step (<= ~2e-4) of itself. It is taken unevaluated
+where it is within ``_STEP_TAKE_SMALL``, its second order within ``_SECOND_ORDER_MAX`` and its error
+omega T rel_step rel_step2 within ``_STEP_ROUNDING`` (1e-13); otherwise (no descent, a larger next step)
+the step is evaluated in full as before (the twin ``_small_jump(..., chord=False)``; a refused chord
+leaves the twin's fit bit for bit, tested). On the 132 records every chord tried was taken: evaluations
+with derivatives per record random 1.02 -> 1.00, chirp 1.82 -> 1.39 (plus 0.43 without), multisine 1.50
+-> 1.18 (plus 0.32). Against the twin: omega within 7.7e-15 of itself, residues within 5.8e-14 of the
+largest; the standard errors (a noise-free record's rounding) within 1.5e-4 on chirps and 8e-3 on one
+multisine record, where the residual sum of squares at the precision floor is itself known to ~1-2 %
+(the exact residual at either path's frequencies differs from either path's linearised one by that);
+``scripts/check_identify_lean.py --persistent-only`` (4.): within 0.005 / 0.01 standard errors on 300
+random records, 0.021 / 0.035 on 500 (seed 8), the same structures. A bound of 6e-6 or 1.2e-5 takes two
+chirp records more (1.34 evaluations) and moves omega by up to 3.5e-14: not kept.
+``--stages ce3c87e`` (load 2.1, one run; mean over the 132 persistent-input records, most of which take no
+chord): the Gauss-Newton row 0.309 -> 0.290 ms, the other rows and the total (0.913 / 0.913) within their noise.
+
+Ratios to ERA, ``--speed-only --baseline ce3c87e``, seven runs (load 1.6-2.2, ERA 0.81-1.07 ms): chirp
+0.90-0.97 (before 0.95-1.00), multisine 0.84-0.94 (0.87-0.96), random 0.81-0.88 (0.76-0.85: the same
+path, the first tree timed runs ~2 % slower), pulse 0.77-0.83 (0.76-0.82, the same code); ``--baseline
+2550c41``, two runs (load 1.9-2.0): chirp 0.92 / 0.92 (2550c41: 1.22 / 1.20), multisine 0.88 / 0.85, random
+0.83 / 0.80, pulse 0.77 / 0.75. Accuracy maxima the same to the digits printed (chirp 5.19e-11 / 2.79e-10 /
+7.04e-11), 44/44 structures each; pulses bit for bit (tests/golden unchanged). What remains: a chirp
+still costs ~0.08 ms more than a random record (0.39 evaluations with derivatives more, for records
+whose small start is above 4e-6 off, and the chord's own 0.43 x ~80 us); per evaluation the four
+complex lfilter recursions (~12 us each on 871 samples, ~14 ns a sample in scipy's generic filter loop:
+one call on stacked inputs does not apply, the poles differ) and the modal form (~11 us); the
+input-lag QR (flop-bound) and the 18 x 18 SVD.
 """
 
 from __future__ import annotations

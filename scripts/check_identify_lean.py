@@ -14,6 +14,9 @@
    covariance from it, the input-lag factor by a blocked QR, the chord step) against its twin
    (``fit._small_jump(..., ls=False, by_mode=False, qr=False, blocked=False, chord=False)``: TLS
    poles, the array modal form, the SVD-based solves, dgeqrf, every step evaluated in full).
+4. The same kind of records again (issue 12, eighth pass): the chord step alone (a step of up to
+   ``_STEP_CHORD`` evaluated without derivatives, the next from the first QR) against
+   ``fit._small_jump(..., chord=False)``.
 
 Prints the records whose structures differ (with the truth), and the largest difference of the
 rest in units of the larger standard error. Run: ``python scripts/check_identify_lean.py [--n 600]
@@ -114,9 +117,12 @@ def _persistent_record(rng):
     return f"{kind}, {integrator}, {N} samples", om, u, y, dt, integrator
 
 
-def persistent_lean(n: int, rng) -> None:
+def persistent_lean(n: int, rng, twin: dict | None = None, label: str | None = None) -> None:
+    """Comparison 3 (``twin``: the keywords of ``fit._small_jump``'s twin; ``label``: the printed line)."""
     import functools
 
+    if twin is None:
+        twin = dict(ls=False, by_mode=False, qr=False, blocked=False, chord=False)
     pairs = []
     lean = fit._small_jump
     try:
@@ -124,13 +130,13 @@ def persistent_lean(n: int, rng) -> None:
             name, om, u, y, dt, integrator = _persistent_record(rng)
             fit._small_jump = lean
             a = _identify(u, y, dt, integrator)
-            fit._small_jump = functools.partial(lean, ls=False, by_mode=False, qr=False, blocked=False, chord=False)
+            fit._small_jump = functools.partial(lean, **twin)
             b = _identify(u, y, dt, integrator)
             pairs.append((name, om, a, b))
     finally:
         fit._small_jump = lean
-    print("3. persistent inputs, the small start's least-squares poles, scalar modal form, QR solves, blocked "
-          "input-lag factor and chord step against their twins:")
+    print(label or ("3. persistent inputs, the small start's least-squares poles, scalar modal form, QR solves, blocked "
+                    "input-lag factor and chord step against their twins:"))
     _compare(pairs)
 
 
@@ -164,6 +170,8 @@ def main(argv=None) -> None:
         pulses(args.n, rng, args.noisy)
     persistent(args.n // 2, rng)
     persistent_lean(args.n // 2, rng)
+    persistent_lean(args.n // 2, rng, dict(chord=False),
+                    "4. persistent inputs, the small start's chord step alone against every step evaluated in full:")
 
 
 if __name__ == "__main__":
