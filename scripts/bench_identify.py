@@ -389,17 +389,19 @@ chirp records more (1.34 evaluations) and moves omega by up to 3.5e-14: not kept
 ``--stages ce3c87e`` (load 2.1, one run; mean over the 132 persistent-input records, most of which take no
 chord): the Gauss-Newton row 0.309 -> 0.290 ms, the other rows and the total (0.913 / 0.913) within their noise.
 
-Ratios to ERA, ``--speed-only --baseline ce3c87e``, seven runs (load 1.6-2.2, ERA 0.81-1.07 ms): chirp
-0.90-0.97 (before 0.95-1.00), multisine 0.84-0.94 (0.87-0.96), random 0.81-0.88 (0.76-0.85: the same
-path, the first tree timed runs ~2 % slower), pulse 0.77-0.83 (0.76-0.82, the same code); ``--baseline
-2550c41``, two runs (load 1.9-2.0): chirp 0.92 / 0.92 (2550c41: 1.22 / 1.20), multisine 0.88 / 0.85, random
-0.83 / 0.80, pulse 0.77 / 0.75. Accuracy maxima the same to the digits printed (chirp 5.19e-11 / 2.79e-10 /
-7.04e-11), 44/44 structures each; pulses bit for bit (tests/golden unchanged). What remains: a chirp
-still costs ~0.08 ms more than a random record (0.39 evaluations with derivatives more, for records
+Ratios to ERA, ``--speed-only --baseline ce3c87e``, thirteen runs (load 0.7-2.2, ERA 0.81-1.20 ms; three
+of them with the trees' order reversed, the baseline timed first in each record): chirp 0.89-0.97
+(before 0.92-1.00; 0.91-0.92 / 0.92-0.96 reversed), multisine 0.84-0.96 (0.87-0.98), random 0.80-0.88
+(0.76-0.85: the same path, the tree timed first runs ~2 % slower), pulse 0.73-0.83 (0.74-0.82, the same
+code); ``--baseline 2550c41``, two runs (load 1.9-2.0): chirp 0.92 / 0.92 (2550c41: 1.22 / 1.20),
+multisine 0.88 / 0.85, random 0.83 / 0.80, pulse 0.77 / 0.75. Accuracy maxima the same to the digits
+printed (chirp 5.19e-11 / 2.79e-10 / 7.04e-11), 44/44 structures each; pulses bit for bit (tests/golden
+unchanged). What remains: a chirp still costs ~0.08 ms more than a random record (0.39 evaluations with derivatives more, for records
 whose small start is above 4e-6 off, and the chord's own 0.43 x ~80 us); per evaluation the four
 complex lfilter recursions (~12 us each on 871 samples, ~14 ns a sample in scipy's generic filter loop:
 one call on stacked inputs does not apply, the poles differ) and the modal form (~11 us); the
-input-lag QR (flop-bound) and the 18 x 18 SVD.
+input-lag QR (flop-bound) and the 18 x 18 SVD. Also (bit for bit, tested): each evaluation's derivative
+responses in the recursions' own memory (``discrete.responses_of_modal_form``: two complex temporaries fewer, ~2 us).
 """
 
 from __future__ import annotations
