@@ -175,17 +175,30 @@ def _sensor_adr(model: mujoco.MjModel, sel: Selection) -> int:
     return int(model.sensor_adr[sel.sensor_id])
 
 
-def _check_u(u: np.ndarray, ndim: int) -> np.ndarray:
+def _check_u(u: np.ndarray, ndim: int, name: str = "u") -> np.ndarray:
     shape = "(n_steps,)" if ndim == 1 else "(nsim, n_steps)"
     try:
         a = np.asarray(u, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"u must be a numeric array of shape {shape}, got {type(u).__name__}") from None
+        raise InputError(f"{name} must be a numeric array of shape {shape}, got {type(u).__name__}") from None
     if a.ndim != ndim or 0 in a.shape:
-        raise InputError(f"u must have shape {shape} with no empty axis, got {a.shape}")
+        raise InputError(f"{name} must have shape {shape} with no empty axis, got {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise InputError("u contains non-finite values: every force must be finite")
+        raise InputError(f"{name} contains non-finite values: every force must be finite")
     return a
+
+
+def _check_inputs(u) -> np.ndarray | list[np.ndarray]:
+    """``u`` checked: a (nsim, n_steps) float64 array, or a list of 1-D float64 rows of their own lengths.
+
+    A list or tuple of 1-D inputs whose lengths differ is kept ragged (each
+    row checked as ``u[i]``); anything else is checked as one (nsim, n_steps)
+    array, with the words it always had.
+    """
+    if (isinstance(u, (list, tuple)) and len(u) > 1 and all(np.ndim(r) == 1 for r in u)
+            and len({len(r) for r in u}) > 1):
+        return [_check_u(r, 1, name=f"u[{i}]") for i, r in enumerate(u)]
+    return _check_u(u, 2)
 
 
 def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> None:
@@ -679,23 +692,101 @@ def _check_nthread(nthread: int) -> int:
     return int(nthread)
 
 
-def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2: np.ndarray, adr: int) -> np.ndarray:
+#: What a stage of :func:`_run_batch`'s staged rollout costs beyond its steps, in simulation steps: per call
+#: (``Batch.rollout``'s and this module's Python), and per simulation it steps (loading and saving its state
+#: row). Measured on 3-mass chains, 2-core machine (scripts/bench_validate.py's notes): a step 4-5 us, a call
+#: 20-30 us, a simulation's row 1-2 us.
+STAGE_CALL_STEPS = 6.0
+STAGE_SIM_STEPS = 0.3
+
+
+def _stage_ends(lengths: np.ndarray, *, call: float = STAGE_CALL_STEPS, per_sim: float = STAGE_SIM_STEPS) -> list[int]:
+    """The last steps of a staged rollout's stages (ascending; the last is the longest length).
+
+    A stage from step ``a`` to ``b`` steps every record longer than ``a``
+    (those that end before ``b`` held at their last input, then cut), and
+    costs ``call + n (per_sim + b - a)`` steps for its ``n`` records; the
+    ends, chosen among the distinct lengths, minimise the sum (dynamic
+    programming over the lengths). ``call = per_sim = 0``: one stage per
+    distinct length, no record stepped beyond its end.
+    """
+    v, c = np.unique(lengths, return_counts=True)
+    if v.size == 1:
+        return [int(v[0])]
+    left = int(c.sum()) - np.concatenate([[0], np.cumsum(c)[:-1]])  # records longer than the end before v[i]
+    prev = np.concatenate([[0], v[:-1]])  # the step a stage starts at, after the end before v[i]
+    # cost[i, j]: the stage from prev[i] to v[j] (i <= j), its left[i] records stepped v[j] - prev[i] steps
+    cost = (call + left * (per_sim - prev))[:, None] + left[:, None] * v[None, :].astype(np.float64)
+    best = np.zeros(v.size + 1)  # best[j]: the cheapest stages up to the end v[j - 1]
+    back = [0] * (v.size + 1)
+    for j in range(v.size):
+        cand = best[: j + 1] + cost[: j + 1, j]
+        k = int(cand.argmin())
+        best[j + 1], back[j + 1] = cand[k], k
+    ends, j = [], v.size
+    while j:
+        ends.append(int(v[j - 1]))
+        j = back[j]
+    return ends[::-1]
+
+
+def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: int, *,
+               costs: tuple[float, float] | None = None, models: Sequence[mujoco.MjModel] | None = None):
+    """Each simulation's ``y`` from rest: a (nsim, n) array for a (nsim, n) ``u2``, a list of rows for ragged ones.
+
+    Ragged inputs (a list of 1-D rows of their own lengths) are stepped in
+    stages, shortest first: every simulation to the first stage's end, then
+    those that go on to the next end, and so on (``Batch.rollout(ids=...)``:
+    each simulation's state stays in its row between the calls, so a record
+    continued across calls is the bits of one call, tested against
+    :func:`simulate`). A stage may take records that end a few steps
+    before it (:func:`_stage_ends`, at ``costs = (call, per_sim)``, by default
+    :data:`STAGE_CALL_STEPS` and :data:`STAGE_SIM_STEPS`): their steps beyond
+    their own length hold their last input and are cut. Divergence (MuJoCo's bad
+    qpos/qvel/qacc warnings, or a non-finite sample of a record's own) raises
+    :func:`_diverged`, naming the first such simulation by its row (and
+    the timestep and integrator of its own model, ``models[row]``, when the
+    simulations run on models of their own).
+    """
     b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)  # qpos0 at rest, time 0, like mj_resetData
-    out = b.rollout(u2.shape[1], _control(m, sel, u2), record=("sensordata",))
+    if isinstance(u2, np.ndarray):
+        out = b.rollout(u2.shape[1], _control(m, sel, u2), record=("sensordata",))
+        raw = out["sensordata"][:, :, adr]
+        own = None
+    else:
+        lengths = np.array([r.size for r in u2])
+        n = int(lengths.max())
+        padded = np.empty((len(u2), n))
+        for i, r in enumerate(u2):
+            padded[i, : r.size] = r
+            padded[i, r.size :] = r[-1]
+        control = _control(m, sel, padded)
+        raw = np.zeros((len(u2), n))
+        start = 0
+        call, per_sim = (STAGE_CALL_STEPS, STAGE_SIM_STEPS) if costs is None else costs
+        for end in _stage_ends(lengths, call=call, per_sim=per_sim):
+            ids = np.flatnonzero(lengths > start).astype(np.int32)
+            every = ids.size == len(u2)
+            rec = b.rollout(end - start, control[:, start:end] if every else control[ids, start:end],
+                            ids=None if every else ids, record=("sensordata",))["sensordata"]
+            raw[ids, start:end] = rec[:, :, adr]
+            start = end
+        own = np.arange(n) < lengths[:, None]  # each record's own samples
     bad = np.zeros(b.nsim, dtype=bool)
     for w in _BAD_WARNINGS:
         bad |= b.warning[:, int(w), 0] > 0
-    raw = out["sensordata"][:, :, adr]
     y = raw - raw[:, :1]  # each first sample is its simulation's reading at qpos0 before any force
-    bad |= ~np.all(np.isfinite(y), axis=1)
+    bad |= ~np.all(np.isfinite(y) if own is None else np.isfinite(y) | ~own, axis=1)
     if bad.any():
-        raise _diverged(m, sel, f"{int(bad.sum())} of {b.nsim} simulations (first: {int(np.flatnonzero(bad)[0])}) ")
-    return y
+        first = int(np.flatnonzero(bad)[0])
+        raise _diverged(m if models is None else models[first], sel,
+                        f"{int(bad.sum())} of {b.nsim} simulations (first: {first}) ")
+    return y if own is None else [y[i, : r.size] for i, r in enumerate(u2)]
 
 
 def simulate_many(
     model: mujoco.MjModel,
-    u: np.ndarray,
+    u: np.ndarray | Sequence[np.ndarray],
     *,
     actuator: str | None = None,
     sensor: str | None = None,
@@ -719,8 +810,12 @@ def simulate_many(
     ----------
     model : mujoco.MjModel
         The model; never modified.
-    u : (nsim, n_steps) array_like, N
-        One input per simulation (``np.broadcast_to`` one to share it).
+    u : (nsim, n_steps) array_like, N, or a list of nsim 1-D arrays
+        One input per simulation (``np.broadcast_to`` one to share it); a
+        list of inputs of different lengths gives each response its own
+        length, the batch stepped in stages (shortest first, no record
+        stepped beyond its end but by the few steps that save a stage's
+        cost, cut back): the same bits as one :func:`simulate` each.
     actuator, sensor, integrator, timestep, input_kind
         As in :func:`simulate`, shared by all simulations.
     body_mass : (nsim, nbody) array_like, kg, optional
@@ -746,9 +841,9 @@ def simulate_many(
     m = _prepare(model, integrator, timestep)
     sel = select(m, actuator=actuator, sensor=sensor)
     adr = _sensor_adr(m, sel)
-    u2 = _check_u(u, 2)
-    nsim = u2.shape[0]
-    _check_ctrlrange(m, sel, u2.ravel())
+    u2 = _check_inputs(u)
+    nsim = len(u2)
+    _check_ctrlrange(m, sel, u2.ravel() if isinstance(u2, np.ndarray) else np.concatenate(u2))
     nthread = _check_nthread(nthread)
     fields = {
         "body_mass": _per_sim("body_mass", body_mass, nsim, m.nbody, positive=True),
@@ -767,7 +862,7 @@ def simulate_many(
 
 def simulate_models(
     models: Sequence[mujoco.MjModel],
-    u: np.ndarray,
+    u: np.ndarray | Sequence[np.ndarray],
     *,
     actuator: str | None = None,
     sensor: str | None = None,
@@ -787,8 +882,9 @@ def simulate_models(
     ----------
     models : sequence of mujoco.MjModel
         ``nsim`` models; never modified.
-    u : (nsim, n_steps) array_like, N
-        One input per model.
+    u : (nsim, n_steps) array_like, N, or a list of nsim 1-D arrays
+        One input per model; inputs of different lengths as in
+        :func:`simulate_many`.
     actuator, sensor, integrator, timestep, nthread, input_kind
         As in :func:`simulate_many`; names are looked up in every model.
     reuse : bool
@@ -810,9 +906,9 @@ def simulate_models(
         ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
               for i, m in enumerate(models)]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
-    u2 = _check_u(u, 2)
-    if u2.shape[0] != len(ms):
-        raise InputError(f"u has {u2.shape[0]} rows but there are {len(ms)} models: give one input per model")
+    u2 = _check_inputs(u)
+    if len(u2) != len(ms):
+        raise InputError(f"u has {len(u2)} rows but there are {len(ms)} models: give one input per model")
     for i, (m, s) in enumerate(zip(ms, sels)):
         if (m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != (
             ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody
@@ -831,7 +927,7 @@ def simulate_models(
         b.set_models(ms)
     except ValueError as exc:
         raise InputError(f"models do not share one data layout: {' '.join(str(exc).split())}") from None
-    y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]))
+    y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]), models=ms)
     b.set_models(None)  # the scratch models are free for the next call
     return tuple(_response(ms[i], sels[i], u2[i], y[i], input_kind) for i in range(len(ms)))
 

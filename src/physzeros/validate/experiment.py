@@ -1437,7 +1437,7 @@ def close_default_pools() -> None:
 
 #: Chunks ``validate_many`` gives each worker.
 _CHUNKS_PER_WORKER = 2
-#: Records whose lengths differ by at most this factor are simulated in one batch.
+#: :func:`simulate_grouped`'s twin (``staged=False``) batches records whose lengths differ by at most this factor.
 _BATCH_LENGTH_RATIO = 1.25
 
 
@@ -1504,23 +1504,58 @@ def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAU
 
 
 def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="custom", actuator=None,
-                     sensor=None, fields: dict[str, np.ndarray] | None = None) -> list[Response]:
-    """``simulate(m, u)`` for each pair, in MuJoCo batches of records of similar lengths.
+                     sensor=None, fields: dict[str, np.ndarray] | None = None, staged: bool = True) -> list[Response]:
+    """``simulate(m, u)`` for each pair, in one MuJoCo batch per data layout.
 
-    A batch runs as long as its longest record, each input held at its last
-    value after its end, and each response is cut back to its own input's
-    length: the samples kept are those of ``simulate`` (tested).
+    Each batch steps its records in stages, shortest first (the records of
+    different lengths given to :func:`~physzeros.physics.simulate.simulate_models`
+    or :func:`~physzeros.physics.simulate.simulate_many` as a list): every
+    record gets its own samples, the same bits as ``simulate`` (tested).
+    ``staged=False`` is the twin: batches of records whose lengths differ by
+    at most :data:`_BATCH_LENGTH_RATIO`, each run as long as its longest
+    record, every input held at its last value after its end, and each
+    response cut back to its own length.
 
     With ``fields`` (``{"body_mass" | "tendon_stiffness" | "jnt_stiffness":
     (len(inputs), width) array}``), ``mjmodels`` is one model and record ``i``
     is that of its copy with row ``i`` of each field written in (and
     ``mj_setConst`` rerun when masses are given): one
-    :func:`~physzeros.physics.simulate.simulate_many` batch per group, with
-    no model copied per record; bit-identical to the list of copies (tested).
+    :func:`~physzeros.physics.simulate.simulate_many` batch, with no model
+    copied per record; bit-identical to the list of copies (tested).
     """
     if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
         raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
                          "tendon_stiffness or jnt_stiffness, or a list of models")
+    if not staged:
+        return _simulate_grouped_padded(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind,
+                                        actuator=actuator, sensor=sensor, fields=fields)
+    if not len(inputs):
+        return []
+    if fields is not None:
+        return list(simulate_many(mjmodels, list(inputs), timestep=timestep, nthread=nthread, input_kind=input_kind,
+                                  actuator=actuator, sensor=sensor, body_mass=fields.get("body_mass"),
+                                  tendon_stiffness=fields.get("tendon_stiffness"),
+                                  joint_stiffness=fields.get("jnt_stiffness")))
+    groups: dict = {}
+    if len(mjmodels) > 1:  # one MuJoCo batch runs models of one data layout only
+        from physzeros.physics.mjcf import layout
+
+        for i, m in enumerate(mjmodels):
+            groups.setdefault(layout(m), []).append(i)
+    else:
+        groups[None] = list(range(len(mjmodels)))
+    out: list[Response | None] = [None] * len(inputs)
+    for group in groups.values():
+        rs = simulate_models([mjmodels[i] for i in group], [inputs[i] for i in group], timestep=timestep,
+                             nthread=nthread, input_kind=input_kind, actuator=actuator, sensor=sensor)
+        for i, r in zip(group, rs):
+            out[i] = r
+    return [r for r in out if r is not None]
+
+
+def _simulate_grouped_padded(mjmodels, inputs, *, timestep, nthread, input_kind, actuator, sensor,
+                             fields) -> list[Response]:
+    """:func:`simulate_grouped`'s twin: batches of records of similar lengths, each padded to its longest."""
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
     if fields is None and len(mjmodels) > 1:  # one MuJoCo batch runs models of one data layout only

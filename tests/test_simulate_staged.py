@@ -1,0 +1,224 @@
+"""Records of different lengths stepped in one MuJoCo batch, in stages: the twin tests against ``simulate``.
+
+``simulate_models`` and ``simulate_many`` take a list of inputs of their own
+lengths and step the batch shortest first: every simulation to the first
+stage's end, then those that go on, each continuing from the state its batch
+row kept (``Batch.rollout(ids=...)``). Each record must be the bits of one
+``simulate`` of its own (a single rollout call), for RK4, Euler and
+implicitfast, per-model timesteps, per-simulation fields, one stage per
+distinct length and stages that step short records a few steps beyond their
+end; ``simulate_grouped`` (one batch per data layout) must equal its twin (the
+old batches of similar lengths, padded) and ``simulate``; divergence anywhere
+in a record must still raise, naming its simulation.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+
+import mujoco
+import numpy as np
+import pytest
+
+import _verdict_models as vm
+from physzeros.errors import InputError, ModelError
+from physzeros.physics import simulate as sm
+from physzeros.physics.mjcf import MujocoWarning, load_model_string
+from physzeros.validate.experiment import simulate_grouped
+from test_linearize_scratch import _chains
+
+
+def _fields(r):
+    return (r.t, r.u, r.y, r.dt, r.integrator, r.input_kind, r.actuator, r.sensor, r.model)
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y for x, y in zip(_fields(a), _fields(b)))
+
+
+def _models(n: int, seed: int):
+    ms = [load_model_string(x) for x in _chains(n, seed)]
+    rng = np.random.default_rng(seed)
+    for m in ms:
+        m.opt.timestep = float(rng.uniform(5e-4, 3e-3))  # each its own step, as validate_many's chains
+    return ms
+
+
+def _other_layout(n: int, seed: int):
+    """5-mass grounded chains: another data layout than _models'."""
+    rng = np.random.default_rng(seed)
+    return [load_model_string(vm.chain(list(rng.uniform(0.5, 2.0, 5).round(4)), list(rng.uniform(50, 150, 4).round(2)),
+                                       ground=float(rng.uniform(20, 80)), timestep=float(rng.uniform(1e-3, 3e-3))))
+            for _ in range(n)]
+
+
+#: (call, per_sim) costs of a stage: one stage per distinct length (no step beyond any record), the default, and
+#: stages so dear that short records are stepped far beyond their ends (then cut)
+COSTS = [(0.0, 0.0), None, (500.0, 50.0)]
+
+
+@pytest.fixture(params=COSTS, ids=["per-length", "default", "padded"])
+def costs(request, monkeypatch):
+    if request.param is not None:
+        monkeypatch.setattr(sm, "STAGE_CALL_STEPS", request.param[0])
+        monkeypatch.setattr(sm, "STAGE_SIM_STEPS", request.param[1])
+    return request.param
+
+
+@pytest.mark.parametrize("integrator", [None, "Euler", "implicitfast"])  # None: the models' own RK4
+@pytest.mark.parametrize("lengths", [[37, 12, 80, 12, 55, 13, 81, 37], [1, 2, 3, 4, 5, 6], [40] * 5, [66]],
+                         ids=["mixed", "distinct", "equal", "one"])
+def test_models_of_own_lengths_equal_simulate(lengths, integrator, costs):
+    ms = _models(len(lengths), 7)
+    rng = np.random.default_rng(len(lengths))
+    inputs = [rng.standard_normal(n) for n in lengths]
+    rs = sm.simulate_models(ms, inputs, integrator=integrator, nthread=1, input_kind="probe")
+    assert [r.n_steps for r in rs] == lengths
+    for r, m, u in zip(rs, ms, inputs):
+        assert _same(r, sm.simulate(m, u, integrator=integrator, input_kind="probe"))
+
+
+@pytest.mark.parametrize("nthread", [1, 2])
+@pytest.mark.parametrize("integrator", ["RK4", "Euler", "implicitfast"])
+def test_fields_of_own_lengths_equal_copies(integrator, nthread, costs):
+    base = load_model_string(_chains(1, 3)[0])
+    lengths = [50, 9, 120, 50, 51, 10, 119]
+    rng = np.random.default_rng(5)
+    mass = np.tile(base.body_mass, (len(lengths), 1))
+    mass[:, 1:] *= rng.uniform(0.5, 2.0, (len(lengths), base.nbody - 1))
+    kt = np.tile(base.tendon_stiffness, (len(lengths), 1)) * rng.uniform(0.5, 2.0, (len(lengths), base.ntendon))
+    inputs = [rng.standard_normal(n) for n in lengths]
+    rs = sm.simulate_many(base, inputs, body_mass=mass, tendon_stiffness=kt, integrator=integrator, nthread=nthread)
+    for i, (r, u) in enumerate(zip(rs, inputs)):
+        mi = copy.copy(base)
+        mi.body_mass[:] = mass[i]
+        mi.tendon_stiffness[:] = kt[i]
+        mujoco.mj_setConst(mi, mujoco.MjData(mi))
+        assert _same(r, sm.simulate(mi, u, integrator=integrator)), f"simulation {i}"
+
+
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_grouped_mixed_layouts_equal_simulate_and_twin(nthread, costs):
+    ms = _models(6, 11) + _other_layout(4, 12)
+    order = [0, 6, 1, 7, 2, 3, 8, 4, 9, 5]  # the layouts interleaved
+    ms = [ms[i] for i in order]
+    rng = np.random.default_rng(nthread)
+    inputs = [rng.standard_normal(int(n)) for n in rng.integers(20, 90, len(ms))]
+    inputs[3] = inputs[3][:20]  # two of one length across the layouts
+    inputs[4] = rng.standard_normal(20)
+    got = simulate_grouped(ms, inputs, nthread=nthread)
+    twin = simulate_grouped(ms, inputs, nthread=nthread, staged=False)
+    for r, t, m, u in zip(got, twin, ms, inputs):
+        want = sm.simulate(m, u)
+        assert _same(r, want) and _same(t, want)
+
+
+def test_grouped_fields_equal_twin_and_copies(costs):
+    base = load_model_string(_chains(1, 4)[0])
+    rng = np.random.default_rng(9)
+    n = 9
+    fields = {"jnt_stiffness": rng.uniform(0.0, 20.0, (n, base.njnt)),
+              "tendon_stiffness": np.tile(base.tendon_stiffness, (n, 1)) * rng.uniform(0.5, 2.0, (n, base.ntendon))}
+    inputs = [rng.standard_normal(int(k)) for k in rng.integers(15, 70, n)]
+    got = simulate_grouped(base, inputs, fields=fields)
+    twin = simulate_grouped(base, inputs, fields=fields, staged=False)
+    for i, (r, t, u) in enumerate(zip(got, twin, inputs)):
+        mi = copy.copy(base)
+        mi.jnt_stiffness[:] = fields["jnt_stiffness"][i]
+        mi.tendon_stiffness[:] = fields["tendon_stiffness"][i]
+        want = sm.simulate(mi, u)
+        assert _same(r, want) and _same(t, want)
+    assert simulate_grouped(base, [], fields={k: v[:0] for k, v in fields.items()}) == []
+
+
+def _cost(lengths, ends, call, per_sim) -> float:
+    total, start = 0.0, 0
+    for end in ends:
+        k = int((lengths > start).sum())
+        total += call + k * (per_sim + end - start)
+        start = end
+    return total
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_stage_ends_are_the_cheapest_stages(seed):
+    # the dynamic programme against every choice of ends among the distinct lengths (2^(D-1) of them)
+    rng = np.random.default_rng(seed)
+    lengths = rng.integers(5, 40, int(rng.integers(2, 14)))
+    call, per_sim = float(rng.uniform(0, 20)), float(rng.uniform(0, 2))
+    v = np.unique(lengths).tolist()
+    ends = sm._stage_ends(lengths, call=call, per_sim=per_sim)
+    assert ends == sorted(set(ends)) and set(ends) <= set(v) and ends[-1] == v[-1]
+    brute = min(_cost(lengths, [*inner, v[-1]], call, per_sim)
+                for r in range(len(v)) for inner in itertools.combinations(v[:-1], r))
+    # the same sums in other orders: equal to a few ulps of the total
+    assert _cost(lengths, ends, call, per_sim) == pytest.approx(brute, rel=1e-12)
+    # free stages: one per distinct length (any merge would step a record beyond its end)
+    assert sm._stage_ends(lengths, call=0.0, per_sim=0.0) == v
+
+
+# Euler on the case's third chain at dt = 0.05 s: a record from an impulse raises from 14 steps on (MuJoCo's
+# bad-qacc warning; test_divergence_threshold_of_the_case); at dt = 0.002 s every chain here is stable
+_UNSTABLE_FROM = 14
+
+
+def _divergence_case(bad_length: int, others: list[int]):
+    ms = _models(len(others) + 1, 21)
+    for m in ms:
+        m.opt.timestep = 0.002
+    ms[2].opt.timestep = 0.05
+    ms[2].body_mass[1:] = 1.0  # all three tied at 1 kg, so that the threshold below is this model's
+    ms[2].tendon_stiffness[:2] = 300.0
+    lengths = others[:2] + [bad_length] + others[2:]
+    inputs = []
+    for n in lengths:
+        u = np.zeros(n)
+        u[0] = 1.0
+        inputs.append(u)
+    return ms, inputs
+
+
+def test_divergence_threshold_of_the_case():
+    ms, inputs = _divergence_case(_UNSTABLE_FROM - 1, [5, 30, 60])
+    sm.simulate(ms[2], inputs[2], integrator="Euler")
+    u = np.zeros(_UNSTABLE_FROM)
+    u[0] = 1.0
+    with pytest.warns(MujocoWarning), pytest.raises(ModelError, match="diverged"):
+        sm.simulate(ms[2], u, integrator="Euler")
+
+
+@pytest.mark.parametrize("bad_length,others", [(25, [5, 10, 60, 80]),  # ends after the others' first stages
+                                               (200, [5, 10, 60, 80]),  # diverges early, stepped on later
+                                               (40, [50, 60, 70, 80])],  # diverges in the first stage
+                         ids=["middle", "longest", "shortest"])
+def test_divergence_in_any_stage_is_an_error(bad_length, others, costs):
+    ms, inputs = _divergence_case(bad_length, others)
+    with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"simulation 1 of 5 simulations \(first: 2\) diverged.*timestep 0.05 s"):
+        sm.simulate_models(ms, inputs, integrator="Euler", nthread=1)
+    # the record that stops short of the threshold passes, the others beside it, unless its stage steps it on
+    # beyond its end into the divergence (then the batch raises, as the padded batches of the twin did)
+    ms, inputs = _divergence_case(_UNSTABLE_FROM - 1, others)
+    if costs == COSTS[-1]:
+        with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"\(first: 2\) diverged"):
+            sm.simulate_models(ms, inputs, integrator="Euler")
+        return
+    for r, m, u in zip(sm.simulate_models(ms, inputs, integrator="Euler"), ms, inputs):
+        assert _same(r, sm.simulate(m, u, integrator="Euler"))
+
+
+def test_inputs_of_own_lengths_are_checked():
+    ms = _models(3, 2)
+    with pytest.raises(InputError, match=r"u\[1\] contains non-finite values"):
+        sm.simulate_models(ms, [np.ones(5), np.array([1.0, np.nan]), np.ones(3)])
+    with pytest.raises(InputError, match=r"u\[2\] must have shape \(n_steps,\) with no empty axis"):
+        sm.simulate_models(ms, [np.ones(5), np.ones(4), np.ones(0)])
+    with pytest.raises(InputError, match="u has 2 rows but there are 3 models"):
+        sm.simulate_models(ms, [np.ones(5), np.ones(4)])
+    with pytest.raises(InputError, match="body_mass must have shape"):
+        sm.simulate_many(ms[0], [np.ones(5), np.ones(4)], body_mass=np.ones((3, ms[0].nbody)))
+    m = copy.copy(ms[0])
+    m.actuator_ctrllimited[0] = 1
+    m.actuator_ctrlrange[0] = (-1.0, 1.0)
+    with pytest.raises(InputError, match="ctrlrange"):
+        sm.simulate_many(m, [np.ones(5), np.full(3, 2.0)])
