@@ -1,6 +1,6 @@
 """Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
 
-Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages]
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages] [--rollout]
 
 Prints four tables (timings are medians of R repeats, in this process, after import):
 
@@ -42,7 +42,11 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     ``paper_view``, ``compare_many``, ``validation_of``, and the whole
     ``validate_many(workers=1)``), CPU ms per validation, :func:`before_lean_compare`
     ("before") against the code as shipped, interleaved round by round; then goal 1 on
-    2 workers, each setting on a kept pool of its own.
+    2 workers, each setting on a kept pool of its own;
+(f) with ``--rollout`` instead of (c) and (d): issue 12's one batch per layout, ``simulate_grouped`` on
+    (c)'s chains' designed inputs and ``validate_many(workers=1)``, :func:`before_one_batch_pass` (the
+    twin: a new batch per group of similar lengths, padded) against as shipped, interleaved round by
+    round: this process's CPU ms, and the CPU ms and calls inside ``mujoco.batch.Batch.rollout``.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -248,6 +252,40 @@ its 0.88-1.34, and against them the CPU ratio of 2 workers is 2.9-4.6. The pass 
 now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per validation
 (1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
 stepping 0.92 ms per record, the rollouts alone 0.56).
+
+Issue 12's one batch per layout (measured first: cProfile of ``validate_many(workers=1)`` on the 200
+chains gave 157 ms inside ``mujoco._batch.rollout`` in 7 batches, against ~108 ms for MuJoCo stepping
+the same records unpadded, ``stepping_time(rollout_only=True)``). ``simulate_grouped`` made a new batch
+per group of records whose lengths differ by at most 1.25x, each stepped as long as its longest record
+and cut back: 22,227 steps for the records' 19,962 (11 % padding), and 7 new batches (``new_batch``,
+``set_models``, ``reset``: 0.5-0.9 ms each). Now each data layout's records run in one batch
+(``simulate_models`` and ``simulate_many`` take a list of inputs of their own lengths): one
+``Batch.rollout(ids=...)`` call per group of similar lengths, each simulation stepped once, from rest,
+to its group's longest length. The groups minimise a cost over the distinct lengths (a dynamic
+programme, ``physics.simulate._length_groups``, 0.15 ms for 94 lengths) that prices a call at 6 steps
+and each simulation's state row at 0.3 (measured on a kept batch of the chains: a step 4-5 us, a call
+20-30 us with its Python, loading and saving a row 1-2 us): 41 calls, 20,107 steps (0.7 % padding).
+Tried first and measured out: stages (every simulation to the shortest length, then those that go on
+to the next, each continuing from the state its row kept; bit-identical too): 25 stages and 20,332
+steps, but each stage reloads every simulation still running (1,570 row loads against 200). On a kept
+batch of the 200 chains, CPU ms of the rollouts, medians of 30 interleaved rounds at load 2.8-3.1:
+groups 144.4, stages 151.0, one stage per distinct length 161.0 on one thread; 118.6 / 123.4 / 138.3
+on 2 threads. The pass (``--quick --rollout``, CPU ms, medians of 7 and of 9 interleaved rounds, load
+2.5 and 2.7, 2-core machine; the same bits, tests/test_simulate_lengths.py):
+
+==================================  ==============  ==============
+per call on the 200 chains          twin            one batch
+==================================  ==============  ==============
+simulate_grouped                    142.8 / 144.2   124.3 / 124.7
+  of which Batch.rollout            114.8 / 116.0   105.2 / 106.1
+  rollout calls                     7               41
+validate_many(workers=1), per valid 1.81 / 2.03     1.76 / 1.84
+==================================  ==============  ==============
+
+The rollouts now take what MuJoCo's stepping of the unpadded records does (stepping_time's rollouts
+alone 110-112 ms wall in the same runs). (c) in separate runs of the tree before and after, at load 3.3
+and 3.5: 1 worker "now" 2.05 -> 1.90 CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures
+are os.times' 10 ms ticks over 200 validations, 0.05 ms steps; the load moved them more than the pass).
 """
 
 from __future__ import annotations
@@ -799,7 +837,9 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "'fresh pool' = a ValidationPool forked for each call (as 'before' and 'physics twins' on 2 workers); "
           "'kept pool' = one ValidationPool kept across the calls; 'before 2-worker' = the default pool before "
           "issue 12's pass on the cost of 2 workers (before_pool_pass: a fresh MjData template per batch, a pool "
-          "forked again when a memo grew); all with the chunk's records identified in one batch")
+          "forked again when a memo grew); 'before', 'physics twins' and 'before 2-worker' also simulate in a new batch "
+          "per group of similar lengths, padded (before_one_batch_pass); all with the chunk's records identified in "
+          "one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
@@ -814,7 +854,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
             for key in settings:
                 workers, setting = key
                 with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")), \
-                        before_pool_pass(setting == "before 2-worker"):
+                        before_pool_pass(setting == "before 2-worker"), \
+                        before_one_batch_pass(setting in ("before", "physics twins", "before 2-worker")):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
@@ -929,6 +970,99 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
                   f"{amp:12.3g} {dd:>8s} {v.verdict}")
 
 
+@contextlib.contextmanager
+def before_one_batch_pass(on: bool):
+    """``simulate_grouped`` as it was before issue 12's one-batch pass, when ``on``: its twin (``one_batch=False``).
+
+    Batches of records whose lengths differ by at most 1.25x, each stepped as
+    long as its longest record and cut back, a new batch each; the same bits
+    (tests/test_simulate_lengths.py).
+    """
+    import functools
+
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    saved = ex.simulate_grouped
+    ex.simulate_grouped = functools.partial(saved, one_batch=False)
+    try:
+        yield
+    finally:
+        ex.simulate_grouped = saved
+
+
+@contextlib.contextmanager
+def rollout_meter(out: list):
+    """Adds the seconds spent in ``mujoco.batch.Batch.rollout`` (this process's CPU, all its threads) and its calls to ``out``."""
+    saved = mj_batch.Batch.rollout
+    spent = [0.0, 0]
+
+    def timed(self, *args, **kwargs):
+        t0 = time.process_time()
+        try:
+            return saved(self, *args, **kwargs)
+        finally:
+            spent[0] += time.process_time() - t0
+            spent[1] += 1
+
+    mj_batch.Batch.rollout = timed
+    try:
+        yield
+    finally:
+        mj_batch.Batch.rollout = saved
+        out.extend(spent)
+
+
+def one_batch_rollout(n: int, x: float, periods: float, repeat: int) -> None:
+    """(f) issue 12's one-batch pass: simulate_grouped and validate_many(workers=1), the twin against as shipped."""
+    import physzeros.validate.experiment as ex
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())  # (c)'s setting
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    analyses = ex.analyze_many(models, names=names)
+    designs = ex.design_many(models, analyses, [float(m.opt.timestep) for m in models], input_kind="pulse",
+                             periods=periods)
+    inputs = [d.u for d in designs]
+    lengths = np.array([u.size for u in inputs])
+    print(f"(f) issue 12's one batch per layout: {n} random 3-mass chains at dt = {x:g} / omega_max, {periods:g} periods "
+          f"({lengths.sum()} steps in all, lengths {lengths.min()}..{lengths.max()}, {np.unique(lengths).size} "
+          f"distinct); CPU ms, medians of {repeat} interleaved rounds after a warm-up round")
+    t_roll = stepping_time([(validate_mjmodel(m, name=nm, periods=periods), m) for m, nm in zip(models, names)],
+                           repeat, rollout_only=True)
+    rows = {}
+    for rnd in range(repeat + 1):
+        for before in (True, False):
+            with before_one_batch_pass(before):
+                for what in ("simulate_grouped", "validate_many"):
+                    meter: list = []
+                    with rollout_meter(meter):
+                        t0 = time.process_time()
+                        if what == "simulate_grouped":
+                            out = ex.simulate_grouped(models, inputs)
+                        else:
+                            out = validate_many(models, names=names, periods=periods, workers=1)
+                        cpu = time.process_time() - t0
+                    if rnd:
+                        rows.setdefault((what, before), []).append((cpu, meter[0], meter[1]))
+                    if what == "simulate_grouped":
+                        ok = all(np.array_equal(r.y, ex.simulate(m, u).y) for r, m, u in list(zip(out, models, inputs))[:20])
+                        assert ok, "a record differs from simulate"
+    print(f"MuJoCo stepping the same records, one batch per length made beforehand (stepping_time(rollout_only=True)): "
+          f"{t_roll * 1e3:.1f} ms wall")
+    print(f"{'call':>18s} {'setting':>22s} {'CPU ms':>8s} {'rollout ms':>10s} {'calls':>6s} {'per valid':>9s}")
+    for (what, before), vals in rows.items():
+        a = np.array(vals)
+        cpu, roll, calls = np.median(a[:, 0]), np.median(a[:, 1]), int(a[0, 2])
+        setting = "twin (padded groups)" if before else "one batch (shipped)"
+        print(f"{what:>18s} {setting:>22s} {cpu * 1e3:8.1f} {roll * 1e3:10.1f} {calls:6d} {cpu / n * 1e3:9.3f}")
+    print(f"load {os.getloadavg()[0]:.2f}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
@@ -936,6 +1070,8 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="skip (a) and (b); use x = 0.3, 2 periods")
     ap.add_argument("--stages", action="store_true",
                     help="with --quick: only (e), the analytic and comparison stages before and after their lean pass")
+    ap.add_argument("--rollout", action="store_true",
+                    help="with --quick: only (f), issue 12's one batch per layout against its twin (padded groups)")
     args = ap.parse_args(argv)
     if args.quick:
         x, periods = 0.3, 2.0
@@ -944,6 +1080,9 @@ def main(argv=None) -> None:
         x, periods = steps_vs_accuracy(max(1, args.repeat // 2))
     if args.stages:
         analytic_stages(args.chains, x, periods, args.repeat)
+        return
+    if args.rollout:
+        one_batch_rollout(args.chains, x, periods, args.repeat)
         return
     throughput(args.chains, x, periods, args.repeat)
     print()

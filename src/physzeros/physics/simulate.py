@@ -692,32 +692,31 @@ def _check_nthread(nthread: int) -> int:
     return int(nthread)
 
 
-#: What a stage of :func:`_run_batch`'s staged rollout costs beyond its steps, in simulation steps: per call
-#: (``Batch.rollout``'s and this module's Python), and per simulation it steps (loading and saving its state
-#: row). Measured on 3-mass chains, 2-core machine (scripts/bench_validate.py's notes): a step 4-5 us, a call
-#: 20-30 us, a simulation's row 1-2 us.
-STAGE_CALL_STEPS = 6.0
-STAGE_SIM_STEPS = 0.3
+#: What a call of :func:`_run_batch` on records of their own lengths costs beyond its steps, in simulation
+#: steps: per call (``Batch.rollout``'s and this module's Python), and per simulation it steps (loading and
+#: saving its state row). Measured on 3-mass chains, 2-core machine (scripts/bench_validate.py's notes): a step
+#: 4-5 us, a call 20-30 us, a simulation's row 1-2 us.
+CALL_STEPS = 6.0
+SIM_STEPS = 0.3
 
 
-def _stage_ends(lengths: np.ndarray, *, call: float = STAGE_CALL_STEPS, per_sim: float = STAGE_SIM_STEPS) -> list[int]:
-    """The last steps of a staged rollout's stages (ascending; the last is the longest length).
+def _length_groups(lengths: np.ndarray, *, call: float = CALL_STEPS, per_sim: float = SIM_STEPS) -> list[int]:
+    """The rollout calls for records of these lengths: the longest length of each call's records (ascending).
 
-    A stage from step ``a`` to ``b`` steps every record longer than ``a``
-    (those that end before ``b`` held at their last input, then cut), and
-    costs ``call + n (per_sim + b - a)`` steps for its ``n`` records; the
-    ends, chosen among the distinct lengths, minimise the sum (dynamic
-    programming over the lengths). ``call = per_sim = 0``: one stage per
-    distinct length, no record stepped beyond its end.
+    A call ending at ``b`` steps the records longer than the previous end
+    and at most ``b`` long, each for ``b`` steps (a shorter one held at its
+    last input, then cut), and costs ``call + n (per_sim + b)`` steps for
+    its ``n`` records; the ends, chosen among the distinct lengths, minimise
+    the sum (dynamic programming over the lengths). ``call = per_sim = 0``:
+    one call per distinct length, no record stepped beyond its end.
     """
     v, c = np.unique(lengths, return_counts=True)
     if v.size == 1:
         return [int(v[0])]
-    left = int(c.sum()) - np.concatenate([[0], np.cumsum(c)[:-1]])  # records longer than the end before v[i]
-    prev = np.concatenate([[0], v[:-1]])  # the step a stage starts at, after the end before v[i]
-    # cost[i, j]: the stage from prev[i] to v[j] (i <= j), its left[i] records stepped v[j] - prev[i] steps
-    cost = (call + left * (per_sim - prev))[:, None] + left[:, None] * v[None, :].astype(np.float64)
-    best = np.zeros(v.size + 1)  # best[j]: the cheapest stages up to the end v[j - 1]
+    upto = np.concatenate([[0], np.cumsum(c)])  # records shorter than v[i]: upto[i]
+    # cost[i, j]: the call of the records of lengths v[i] .. v[j] (i <= j), each stepped v[j] steps
+    cost = call + (upto[None, 1:] - upto[:-1, None]) * (per_sim + v[None, :].astype(np.float64))
+    best = np.zeros(v.size + 1)  # best[j]: the cheapest calls of the records up to v[j - 1] long
     back = [0] * (v.size + 1)
     for j in range(v.size):
         cand = best[: j + 1] + cost[: j + 1, j]
@@ -735,14 +734,13 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
     """Each simulation's ``y`` from rest: a (nsim, n) array for a (nsim, n) ``u2``, a list of rows for ragged ones.
 
     Ragged inputs (a list of 1-D rows of their own lengths) are stepped in
-    stages, shortest first: every simulation to the first stage's end, then
-    those that go on to the next end, and so on (``Batch.rollout(ids=...)``:
-    each simulation's state stays in its row between the calls, so a record
-    continued across calls is the bits of one call, tested against
-    :func:`simulate`). A stage may take records that end a few steps
-    before it (:func:`_stage_ends`, at ``costs = (call, per_sim)``, by default
-    :data:`STAGE_CALL_STEPS` and :data:`STAGE_SIM_STEPS`): their steps beyond
-    their own length hold their last input and are cut. Divergence (MuJoCo's bad
+    one rollout call per group of similar lengths, on this one batch
+    (``Batch.rollout(ids=...)``): each simulation is stepped once, from rest,
+    for its group's longest length (:func:`_length_groups`, at ``costs =
+    (call, per_sim)``, by default :data:`CALL_STEPS` and :data:`SIM_STEPS`:
+    a record is stepped beyond its end only where that costs less than a
+    call), its input held at its last value there, and cut back: the bits of
+    one :func:`simulate` each (tested). Divergence (MuJoCo's bad
     qpos/qvel/qacc warnings, or a non-finite sample of a record's own) raises
     :func:`_diverged`, naming the first such simulation by its row (and
     the timestep and integrator of its own model, ``models[row]``, when the
@@ -763,13 +761,13 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
         control = _control(m, sel, padded)
         raw = np.zeros((len(u2), n))
         start = 0
-        call, per_sim = (STAGE_CALL_STEPS, STAGE_SIM_STEPS) if costs is None else costs
-        for end in _stage_ends(lengths, call=call, per_sim=per_sim):
-            ids = np.flatnonzero(lengths > start).astype(np.int32)
+        call, per_sim = (CALL_STEPS, SIM_STEPS) if costs is None else costs
+        for end in _length_groups(lengths, call=call, per_sim=per_sim):
+            ids = np.flatnonzero((lengths > start) & (lengths <= end)).astype(np.int32)
             every = ids.size == len(u2)
-            rec = b.rollout(end - start, control[:, start:end] if every else control[ids, start:end],
+            rec = b.rollout(end, control[:, :end] if every else control[ids, :end],
                             ids=None if every else ids, record=("sensordata",))["sensordata"]
-            raw[ids, start:end] = rec[:, :, adr]
+            raw[ids, :end] = rec[:, :, adr]
             start = end
         own = np.arange(n) < lengths[:, None]  # each record's own samples
     bad = np.zeros(b.nsim, dtype=bool)
@@ -813,9 +811,9 @@ def simulate_many(
     u : (nsim, n_steps) array_like, N, or a list of nsim 1-D arrays
         One input per simulation (``np.broadcast_to`` one to share it); a
         list of inputs of different lengths gives each response its own
-        length, the batch stepped in stages (shortest first, no record
-        stepped beyond its end but by the few steps that save a stage's
-        cost, cut back): the same bits as one :func:`simulate` each.
+        length: the batch steps each group of similar lengths in one call
+        (a record stepped beyond its end only by the few steps that save a
+        call, then cut back), the same bits as one :func:`simulate` each.
     actuator, sensor, integrator, timestep, input_kind
         As in :func:`simulate`, shared by all simulations.
     body_mass : (nsim, nbody) array_like, kg, optional

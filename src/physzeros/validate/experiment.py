@@ -1437,7 +1437,7 @@ def close_default_pools() -> None:
 
 #: Chunks ``validate_many`` gives each worker.
 _CHUNKS_PER_WORKER = 2
-#: :func:`simulate_grouped`'s twin (``staged=False``) batches records whose lengths differ by at most this factor.
+#: :func:`simulate_grouped`'s twin (``one_batch=False``) batches records whose lengths differ by at most this factor.
 _BATCH_LENGTH_RATIO = 1.25
 
 
@@ -1504,17 +1504,19 @@ def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAU
 
 
 def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="custom", actuator=None,
-                     sensor=None, fields: dict[str, np.ndarray] | None = None, staged: bool = True) -> list[Response]:
+                     sensor=None, fields: dict[str, np.ndarray] | None = None, one_batch: bool = True) -> list[Response]:
     """``simulate(m, u)`` for each pair, in one MuJoCo batch per data layout.
 
-    Each batch steps its records in stages, shortest first (the records of
-    different lengths given to :func:`~physzeros.physics.simulate.simulate_models`
-    or :func:`~physzeros.physics.simulate.simulate_many` as a list): every
-    record gets its own samples, the same bits as ``simulate`` (tested).
-    ``staged=False`` is the twin: batches of records whose lengths differ by
-    at most :data:`_BATCH_LENGTH_RATIO`, each run as long as its longest
-    record, every input held at its last value after its end, and each
-    response cut back to its own length.
+    The records of different lengths go to
+    :func:`~physzeros.physics.simulate.simulate_models` or
+    :func:`~physzeros.physics.simulate.simulate_many` as a list: one batch
+    steps each group of similar lengths in one call (a record stepped beyond
+    its end only by the few steps that save a call), and every record gets
+    its own samples, the same bits as ``simulate`` (tested). ``one_batch=False``
+    is the twin: a new batch per group of records whose lengths differ by at
+    most :data:`_BATCH_LENGTH_RATIO`, each run as long as its longest record,
+    every input held at its last value after its end, and each response cut
+    back to its own length.
 
     With ``fields`` (``{"body_mass" | "tendon_stiffness" | "jnt_stiffness":
     (len(inputs), width) array}``), ``mjmodels`` is one model and record ``i``
@@ -1526,7 +1528,7 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
     if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
         raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
                          "tendon_stiffness or jnt_stiffness, or a list of models")
-    if not staged:
+    if not one_batch:
         return _simulate_grouped_padded(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind,
                                         actuator=actuator, sensor=sensor, fields=fields)
     if not len(inputs):

@@ -1,15 +1,14 @@
-"""Records of different lengths stepped in one MuJoCo batch, in stages: the twin tests against ``simulate``.
+"""Records of different lengths stepped in one MuJoCo batch: the twin tests against ``simulate``.
 
 ``simulate_models`` and ``simulate_many`` take a list of inputs of their own
-lengths and step the batch shortest first: every simulation to the first
-stage's end, then those that go on, each continuing from the state its batch
-row kept (``Batch.rollout(ids=...)``). Each record must be the bits of one
-``simulate`` of its own (a single rollout call), for RK4, Euler and
-implicitfast, per-model timesteps, per-simulation fields, one stage per
-distinct length and stages that step short records a few steps beyond their
-end; ``simulate_grouped`` (one batch per data layout) must equal its twin (the
-old batches of similar lengths, padded) and ``simulate``; divergence anywhere
-in a record must still raise, naming its simulation.
+lengths and step the batch in one rollout call per group of similar lengths
+(``Batch.rollout(ids=...)``: the other rows of the batch untouched). Each
+record must be the bits of one ``simulate`` of its own, for RK4, Euler and
+implicitfast, per-model timesteps, per-simulation fields, one call per
+distinct length and calls that step short records far beyond their end;
+``simulate_grouped`` (one batch per data layout) must equal its twin (a new
+batch per group of similar lengths, padded) and ``simulate``; divergence
+anywhere in a record must still raise, naming its simulation.
 """
 
 from __future__ import annotations
@@ -53,16 +52,16 @@ def _other_layout(n: int, seed: int):
             for _ in range(n)]
 
 
-#: (call, per_sim) costs of a stage: one stage per distinct length (no step beyond any record), the default, and
-#: stages so dear that short records are stepped far beyond their ends (then cut)
+#: (call, per_sim) costs of a rollout call: one call per distinct length (no step beyond any record), the default,
+#: and calls so dear that short records are stepped far beyond their ends (then cut)
 COSTS = [(0.0, 0.0), None, (500.0, 50.0)]
 
 
 @pytest.fixture(params=COSTS, ids=["per-length", "default", "padded"])
 def costs(request, monkeypatch):
     if request.param is not None:
-        monkeypatch.setattr(sm, "STAGE_CALL_STEPS", request.param[0])
-        monkeypatch.setattr(sm, "STAGE_SIM_STEPS", request.param[1])
+        monkeypatch.setattr(sm, "CALL_STEPS", request.param[0])
+        monkeypatch.setattr(sm, "SIM_STEPS", request.param[1])
     return request.param
 
 
@@ -108,7 +107,7 @@ def test_grouped_mixed_layouts_equal_simulate_and_twin(nthread, costs):
     inputs[3] = inputs[3][:20]  # two of one length across the layouts
     inputs[4] = rng.standard_normal(20)
     got = simulate_grouped(ms, inputs, nthread=nthread)
-    twin = simulate_grouped(ms, inputs, nthread=nthread, staged=False)
+    twin = simulate_grouped(ms, inputs, nthread=nthread, one_batch=False)
     for r, t, m, u in zip(got, twin, ms, inputs):
         want = sm.simulate(m, u)
         assert _same(r, want) and _same(t, want)
@@ -122,7 +121,7 @@ def test_grouped_fields_equal_twin_and_copies(costs):
               "tendon_stiffness": np.tile(base.tendon_stiffness, (n, 1)) * rng.uniform(0.5, 2.0, (n, base.ntendon))}
     inputs = [rng.standard_normal(int(k)) for k in rng.integers(15, 70, n)]
     got = simulate_grouped(base, inputs, fields=fields)
-    twin = simulate_grouped(base, inputs, fields=fields, staged=False)
+    twin = simulate_grouped(base, inputs, fields=fields, one_batch=False)
     for i, (r, t, u) in enumerate(zip(got, twin, inputs)):
         mi = copy.copy(base)
         mi.jnt_stiffness[:] = fields["jnt_stiffness"][i]
@@ -135,27 +134,28 @@ def test_grouped_fields_equal_twin_and_copies(costs):
 def _cost(lengths, ends, call, per_sim) -> float:
     total, start = 0.0, 0
     for end in ends:
-        k = int((lengths > start).sum())
-        total += call + k * (per_sim + end - start)
+        k = int(((lengths > start) & (lengths <= end)).sum())
+        total += call + k * (per_sim + end)
         start = end
     return total
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_stage_ends_are_the_cheapest_stages(seed):
+def test_length_groups_are_the_cheapest_calls(seed):
     # the dynamic programme against every choice of ends among the distinct lengths (2^(D-1) of them)
     rng = np.random.default_rng(seed)
     lengths = rng.integers(5, 40, int(rng.integers(2, 14)))
     call, per_sim = float(rng.uniform(0, 20)), float(rng.uniform(0, 2))
     v = np.unique(lengths).tolist()
-    ends = sm._stage_ends(lengths, call=call, per_sim=per_sim)
+    ends = sm._length_groups(lengths, call=call, per_sim=per_sim)
     assert ends == sorted(set(ends)) and set(ends) <= set(v) and ends[-1] == v[-1]
     brute = min(_cost(lengths, [*inner, v[-1]], call, per_sim)
                 for r in range(len(v)) for inner in itertools.combinations(v[:-1], r))
     # the same sums in other orders: equal to a few ulps of the total
     assert _cost(lengths, ends, call, per_sim) == pytest.approx(brute, rel=1e-12)
-    # free stages: one per distinct length (any merge would step a record beyond its end)
-    assert sm._stage_ends(lengths, call=0.0, per_sim=0.0) == v
+    # free calls: one per distinct length (any merge would step a record beyond its end)
+    assert sm._length_groups(lengths, call=0.0, per_sim=0.0) == v
+    assert sm._length_groups(np.full(4, 17)) == [17]
 
 
 # Euler on the case's third chain at dt = 0.05 s: a record from an impulse raises from 14 steps on (MuJoCo's
@@ -188,15 +188,15 @@ def test_divergence_threshold_of_the_case():
         sm.simulate(ms[2], u, integrator="Euler")
 
 
-@pytest.mark.parametrize("bad_length,others", [(25, [5, 10, 60, 80]),  # ends after the others' first stages
-                                               (200, [5, 10, 60, 80]),  # diverges early, stepped on later
-                                               (40, [50, 60, 70, 80])],  # diverges in the first stage
+@pytest.mark.parametrize("bad_length,others", [(25, [5, 10, 60, 80]),  # among shorter and longer ones
+                                               (200, [5, 10, 60, 80]),  # diverges early, the longest
+                                               (40, [50, 60, 70, 80])],  # the shortest
                          ids=["middle", "longest", "shortest"])
-def test_divergence_in_any_stage_is_an_error(bad_length, others, costs):
+def test_divergence_anywhere_is_an_error(bad_length, others, costs):
     ms, inputs = _divergence_case(bad_length, others)
     with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"simulation 1 of 5 simulations \(first: 2\) diverged.*timestep 0.05 s"):
         sm.simulate_models(ms, inputs, integrator="Euler", nthread=1)
-    # the record that stops short of the threshold passes, the others beside it, unless its stage steps it on
+    # the record that stops short of the threshold passes, the others beside it, unless its call steps it on
     # beyond its end into the divergence (then the batch raises, as the padded batches of the twin did)
     ms, inputs = _divergence_case(_UNSTABLE_FROM - 1, others)
     if costs == COSTS[-1]:
