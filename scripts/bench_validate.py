@@ -46,7 +46,8 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
 (f) with ``--rollout`` instead of (c) and (d): issue 12's one batch per layout, ``simulate_grouped`` on
     (c)'s chains' designed inputs and ``validate_many(workers=1)``, :func:`before_one_batch_pass` (the
     twin: a new batch per group of similar lengths, padded) against as shipped, interleaved round by
-    round: this process's CPU ms, and the CPU ms and calls inside ``mujoco.batch.Batch.rollout``.
+    round: this process's CPU ms, and the CPU ms and calls inside ``mujoco.batch.Batch.rollout``; and
+    the ``simulate_grouped`` calls (``fields=``) of ``bench_sweep.py``'s validate study, replayed.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -253,8 +254,8 @@ now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per va
 (1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
 stepping 0.92 ms per record, the rollouts alone 0.56).
 
-Issue 12's one batch per layout (measured first: cProfile of ``validate_many(workers=1)`` on the 200
-chains gave 157 ms inside ``mujoco._batch.rollout`` in 7 batches, against ~108 ms for MuJoCo stepping
+Issue 12's one batch per layout (the profile that started it: cProfile of ``validate_many(workers=1)``
+on the 200 chains gave 157 ms inside ``mujoco._batch.rollout`` in 7 batches, against ~108 ms for MuJoCo stepping
 the same records unpadded, ``stepping_time(rollout_only=True)``). ``simulate_grouped`` made a new batch
 per group of records whose lengths differ by at most 1.25x, each stepped as long as its longest record
 and cut back: 22,227 steps for the records' 19,962 (11 % padding), and 7 new batches (``new_batch``,
@@ -270,22 +271,31 @@ to the next, each continuing from the state its row kept; bit-identical too): 25
 steps, but each stage reloads every simulation still running (1,570 row loads against 200). On a kept
 batch of the 200 chains, CPU ms of the rollouts, medians of 30 interleaved rounds at load 2.8-3.1:
 groups 144.4, stages 151.0, one stage per distinct length 161.0 on one thread; 118.6 / 123.4 / 138.3
-on 2 threads. The pass (``--quick --rollout``, CPU ms, medians of 7 and of 9 interleaved rounds, load
-2.5 and 2.7, 2-core machine; the same bits, tests/test_simulate_lengths.py):
+on 2 threads. The pass (``--quick --rollout``, CPU ms, medians of 7-9 interleaved rounds, four runs at
+load 2.5, 2.7, 2.9 and 2.9, 2-core machine; the same bits, tests/test_simulate_lengths.py; the sweep's
+chunks in the last two runs only):
 
-==================================  ==============  ==============
-per call on the 200 chains          twin            one batch
-==================================  ==============  ==============
-simulate_grouped                    142.8 / 144.2   124.3 / 124.7
-  of which Batch.rollout            114.8 / 116.0   105.2 / 106.1
-  rollout calls                     7               41
-validate_many(workers=1), per valid 1.81 / 2.03     1.76 / 1.84
-==================================  ==============  ==============
+====================================  ===================  ===================
+per call                              twin                 one batch
+====================================  ===================  ===================
+simulate_grouped, the 200 chains      142.8 144.2 148.3    124.3 124.7 126.9
+                                      137.2                122.9
+  of which Batch.rollout              114.8 116.0 118.3    105.2 106.1 107.4
+                                      112.0                103.4
+  rollout calls                       7                    41
+validate_many(workers=1), per valid   1.81 2.03 1.92 1.73  1.76 1.84 1.91 1.64
+the sweep's chunks (1,024 configs)    441.0 330.7          400.0 315.9
+  of which Batch.rollout              360.4 265.4          330.4 254.8
+====================================  ===================  ===================
 
 The rollouts now take what MuJoCo's stepping of the unpadded records does (stepping_time's rollouts
-alone 110-112 ms wall in the same runs). (c) in separate runs of the tree before and after, at load 3.3
-and 3.5: 1 worker "now" 2.05 -> 1.90 CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures
-are os.times' 10 ms ticks over 200 validations, 0.05 ms steps; the load moved them more than the pass).
+alone 110-112 ms wall in the quieter runs). The sweep's chunks (bench_sweep.py's validate study, 64
+records of 45-51 steps a chunk, the ``fields=`` path) were one padded batch each; now 5-6 calls each. A
+whole sweep run (``run_study`` on 1 worker, 7 interleaved rounds) cannot show the 3-9 % of its
+simulation this saves: whichever setting runs second in a round pays about 10 % more CPU in all.
+(c) in separate runs of the tree before and after, at load 3.3 and 3.5: 1 worker "now" 2.05 -> 1.90
+CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures are os.times' 10 ms ticks over 200
+validations, 0.05 ms steps; the load moved them more than the pass).
 """
 
 from __future__ import annotations
@@ -1015,6 +1025,37 @@ def rollout_meter(out: list):
         out.extend(spent)
 
 
+def _sweep_simulations(n: int, chunk: int) -> list:
+    """The ``simulate_grouped`` calls (args, kwargs) of bench_sweep.py's validate study of ``n`` configurations."""
+    import math
+    import tempfile
+
+    from bench_sweep import VALIDATE
+
+    from physzeros.studies import validation as sv
+    from physzeros.studies.schema import load_study
+    from physzeros.studies.sweep import LocalExecutor, run_study
+
+    calls = []
+    plain = sv.simulate_grouped
+
+    def spy(*args, **kwargs):
+        calls.append((args, kwargs))
+        return plain(*args, **kwargs)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "validate.toml"
+        m = max(1, int(round(math.sqrt(n))))
+        f.write_text(VALIDATE.format(n1=m, n2=max(1, n // m), chunk=chunk))
+        sv.simulate_grouped = spy
+        try:
+            with LocalExecutor(workers=1) as executor:  # in this process
+                run_study(load_study(f), Path(tmp) / "out", executor=executor, overwrite=True)
+        finally:
+            sv.simulate_grouped = plain
+    return calls
+
+
 def one_batch_rollout(n: int, x: float, periods: float, repeat: int) -> None:
     """(f) issue 12's one-batch pass: simulate_grouped and validate_many(workers=1), the twin against as shipped."""
     import physzeros.validate.experiment as ex
@@ -1052,14 +1093,27 @@ def one_batch_rollout(n: int, x: float, periods: float, repeat: int) -> None:
                     if what == "simulate_grouped":
                         ok = all(np.array_equal(r.y, ex.simulate(m, u).y) for r, m, u in list(zip(out, models, inputs))[:20])
                         assert ok, "a record differs from simulate"
+    sweep_calls = _sweep_simulations(1024, 64)
+    for rnd in range(repeat + 1):
+        for before in (True, False):
+            meter = []
+            with rollout_meter(meter):
+                t0 = time.process_time()
+                for args, kwargs in sweep_calls:
+                    ex.simulate_grouped(*args, **kwargs, one_batch=not before)
+                cpu = time.process_time() - t0
+            if rnd:
+                rows.setdefault(("sweep's chunks", before), []).append((cpu, meter[0], meter[1]))
     print(f"MuJoCo stepping the same records, one batch per length made beforehand (stepping_time(rollout_only=True)): "
-          f"{t_roll * 1e3:.1f} ms wall")
-    print(f"{'call':>18s} {'setting':>22s} {'CPU ms':>8s} {'rollout ms':>10s} {'calls':>6s} {'per valid':>9s}")
+          f"{t_roll * 1e3:.1f} ms wall; \"sweep's chunks\": the simulate_grouped calls (fields=, one model) of "
+          f"bench_sweep.py's validate study, 1,024 configurations in {len(sweep_calls)} chunks of 64, replayed")
+    print(f"{'call':>18s} {'setting':>22s} {'CPU ms':>8s} {'rollout ms':>10s} {'calls':>6s} {'per record':>10s}")
     for (what, before), vals in rows.items():
         a = np.array(vals)
         cpu, roll, calls = np.median(a[:, 0]), np.median(a[:, 1]), int(a[0, 2])
         setting = "twin (padded groups)" if before else "one batch (shipped)"
-        print(f"{what:>18s} {setting:>22s} {cpu * 1e3:8.1f} {roll * 1e3:10.1f} {calls:6d} {cpu / n * 1e3:9.3f}")
+        records = sum(len(args[1]) for args, _ in sweep_calls) if what == "sweep's chunks" else n
+        print(f"{what:>18s} {setting:>22s} {cpu * 1e3:8.1f} {roll * 1e3:10.1f} {calls:6d} {cpu / records * 1e3:10.3f}")
     print(f"load {os.getloadavg()[0]:.2f}")
 
 
