@@ -72,8 +72,23 @@ def test_models_of_own_lengths_equal_simulate(lengths, integrator, costs):
     ms = _models(len(lengths), 7)
     rng = np.random.default_rng(len(lengths))
     inputs = [rng.standard_normal(n) for n in lengths]
-    rs = sm.simulate_models(ms, inputs, integrator=integrator, nthread=1, input_kind="probe")
+    calls = []
+    plain = sm.mj_batch.Batch.rollout
+
+    def counted(self, nstep, *args, **kwargs):
+        calls.append(nstep)
+        return plain(self, nstep, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sm.mj_batch.Batch, "rollout", counted)
+        rs = sm.simulate_models(ms, inputs, integrator=integrator, nthread=1, input_kind="probe")
     assert [r.n_steps for r in rs] == lengths
+    # the calls' lengths: one per distinct length when calls are free, one for all when they are dear
+    if costs == COSTS[0]:
+        assert calls == sorted(set(lengths))
+    elif costs == COSTS[-1]:
+        assert calls == [max(lengths)]
+    assert calls == sorted(set(calls)) and calls[-1] == max(lengths) and set(calls) <= set(lengths)
     for r, m, u in zip(rs, ms, inputs):
         assert _same(r, sm.simulate(m, u, integrator=integrator, input_kind="probe"))
 
