@@ -72,12 +72,14 @@ def test_models_of_own_lengths_equal_simulate(lengths, integrator, costs):
     ms = _models(len(lengths), 7)
     rng = np.random.default_rng(len(lengths))
     inputs = [rng.standard_normal(n) for n in lengths]
-    calls = []
+    calls: list = []
+    stepped: list = []
     plain = sm.mj_batch.Batch.rollout
 
-    def counted(self, nstep, *args, **kwargs):
+    def counted(self, nstep, control, *args, **kwargs):
         calls.append(nstep)
-        return plain(self, nstep, *args, **kwargs)
+        stepped.append(len(control))  # the call's own records only
+        return plain(self, nstep, control, *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(sm.mj_batch.Batch, "rollout", counted)
@@ -89,6 +91,7 @@ def test_models_of_own_lengths_equal_simulate(lengths, integrator, costs):
     elif costs == COSTS[-1]:
         assert calls == [max(lengths)]
     assert calls == sorted(set(calls)) and calls[-1] == max(lengths) and set(calls) <= set(lengths)
+    assert sum(stepped) == len(lengths)  # each record stepped in one call, from rest
     for r, m, u in zip(rs, ms, inputs):
         assert _same(r, sm.simulate(m, u, integrator=integrator, input_kind="probe"))
 

@@ -750,36 +750,39 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
     if isinstance(u2, np.ndarray):
         out = b.rollout(u2.shape[1], _control(m, sel, u2), record=("sensordata",))
         raw = out["sensordata"][:, :, adr]
-        own = None
+        y = raw - raw[:, :1]  # each first sample is its simulation's reading at qpos0 before any force
+        nonfinite = ~np.all(np.isfinite(y), axis=1)
     else:
+        # each call's arrays hold its own records only (their lengths, not the longest of all, times theirs)
         lengths = np.array([r.size for r in u2])
-        n = int(lengths.max())
-        padded = np.empty((len(u2), n))
-        for i, r in enumerate(u2):
-            padded[i, : r.size] = r
-            padded[i, r.size :] = r[-1]
-        control = _control(m, sel, padded)
-        raw = np.zeros((len(u2), n))
+        rows: list = [None] * len(u2)
+        nonfinite = np.zeros(len(u2), dtype=bool)
         start = 0
         call, per_sim = (CALL_STEPS, SIM_STEPS) if costs is None else costs
         for end in _length_groups(lengths, call=call, per_sim=per_sim):
             ids = np.flatnonzero((lengths > start) & (lengths <= end)).astype(np.int32)
-            every = ids.size == len(u2)
-            rec = b.rollout(end, control[:, :end] if every else control[ids, :end],
-                            ids=None if every else ids, record=("sensordata",))["sensordata"]
-            raw[ids, :end] = rec[:, :, adr]
             start = end
-        own = np.arange(n) < lengths[:, None]  # each record's own samples
-    bad = np.zeros(b.nsim, dtype=bool)
+            U = np.empty((ids.size, end))
+            for j, i in enumerate(ids.tolist()):
+                k = lengths[i]
+                U[j, :k] = u2[i]
+                U[j, k:] = u2[i][-1]  # held at its last value beyond its end, then cut
+            every = ids.size == len(u2)
+            rec = b.rollout(end, _control(m, sel, U), ids=None if every else ids, record=("sensordata",))
+            raw = rec["sensordata"][:, :, adr]
+            y_g = raw - raw[:, :1]  # as above
+            own = np.arange(end) < lengths[ids][:, None]  # each record's own samples
+            nonfinite[ids] = ~np.all(np.isfinite(y_g) | ~own, axis=1)
+            for j, i in enumerate(ids.tolist()):
+                rows[i] = y_g[j, : lengths[i]]
+    bad = nonfinite.copy()
     for w in _BAD_WARNINGS:
         bad |= b.warning[:, int(w), 0] > 0
-    y = raw - raw[:, :1]  # each first sample is its simulation's reading at qpos0 before any force
-    bad |= ~np.all(np.isfinite(y) if own is None else np.isfinite(y) | ~own, axis=1)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
         raise _diverged(m if models is None else models[first], sel,
                         f"{int(bad.sum())} of {b.nsim} simulations (first: {first}) ")
-    return y if own is None else [y[i, : r.size] for i, r in enumerate(u2)]
+    return y if isinstance(u2, np.ndarray) else rows
 
 
 def simulate_many(
