@@ -175,17 +175,30 @@ def _sensor_adr(model: mujoco.MjModel, sel: Selection) -> int:
     return int(model.sensor_adr[sel.sensor_id])
 
 
-def _check_u(u: np.ndarray, ndim: int) -> np.ndarray:
+def _check_u(u: np.ndarray, ndim: int, name: str = "u") -> np.ndarray:
     shape = "(n_steps,)" if ndim == 1 else "(nsim, n_steps)"
     try:
         a = np.asarray(u, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"u must be a numeric array of shape {shape}, got {type(u).__name__}") from None
+        raise InputError(f"{name} must be a numeric array of shape {shape}, got {type(u).__name__}") from None
     if a.ndim != ndim or 0 in a.shape:
-        raise InputError(f"u must have shape {shape} with no empty axis, got {a.shape}")
+        raise InputError(f"{name} must have shape {shape} with no empty axis, got {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise InputError("u contains non-finite values: every force must be finite")
+        raise InputError(f"{name} contains non-finite values: every force must be finite")
     return a
+
+
+def _check_inputs(u) -> np.ndarray | list[np.ndarray]:
+    """``u`` checked: a (nsim, n_steps) float64 array, or a list of 1-D float64 rows of their own lengths.
+
+    A list or tuple of 1-D inputs whose lengths differ is kept ragged (each
+    row checked as ``u[i]``); anything else is checked as one (nsim, n_steps)
+    array, with the words it always had.
+    """
+    if (isinstance(u, (list, tuple)) and len(u) > 1 and all(np.ndim(r) == 1 for r in u)
+            and len({len(r) for r in u}) > 1):
+        return [_check_u(r, 1, name=f"u[{i}]") for i, r in enumerate(u)]
+    return _check_u(u, 2)
 
 
 def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> None:
@@ -679,23 +692,102 @@ def _check_nthread(nthread: int) -> int:
     return int(nthread)
 
 
-def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2: np.ndarray, adr: int) -> np.ndarray:
+#: What a call of :func:`_run_batch` on records of their own lengths costs beyond its steps, in simulation
+#: steps: per call (``Batch.rollout``'s and this module's Python), and per simulation it steps (loading and
+#: saving its state row). Measured on 3-mass chains, 2-core machine (scripts/bench_validate.py's notes): a step
+#: 4-5 us, a call 20-30 us, a simulation's row 1-2 us.
+CALL_STEPS = 6.0
+SIM_STEPS = 0.3
+
+
+def _length_groups(lengths: np.ndarray, *, call: float = CALL_STEPS, per_sim: float = SIM_STEPS) -> list[int]:
+    """The rollout calls for records of these lengths: the longest length of each call's records (ascending).
+
+    A call ending at ``b`` steps the records longer than the previous end
+    and at most ``b`` long, each for ``b`` steps (a shorter one held at its
+    last input, then cut), and costs ``call + n (per_sim + b)`` steps for
+    its ``n`` records; the ends, chosen among the distinct lengths, minimise
+    the sum (dynamic programming over the lengths). ``call = per_sim = 0``:
+    one call per distinct length, no record stepped beyond its end.
+    """
+    v, c = np.unique(lengths, return_counts=True)
+    if v.size == 1:
+        return [int(v[0])]
+    upto = np.concatenate([[0], np.cumsum(c)])  # records shorter than v[i]: upto[i]
+    # cost[i, j]: the call of the records of lengths v[i] .. v[j] (i <= j), each stepped v[j] steps
+    cost = call + (upto[None, 1:] - upto[:-1, None]) * (per_sim + v[None, :].astype(np.float64))
+    best = np.zeros(v.size + 1)  # best[j]: the cheapest calls of the records up to v[j - 1] long
+    back = [0] * (v.size + 1)
+    for j in range(v.size):
+        cand = best[: j + 1] + cost[: j + 1, j]
+        k = int(cand.argmin())
+        best[j + 1], back[j + 1] = cand[k], k
+    ends, j = [], v.size
+    while j:
+        ends.append(int(v[j - 1]))
+        j = back[j]
+    return ends[::-1]
+
+
+def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: int, *,
+               costs: tuple[float, float] | None = None, models: Sequence[mujoco.MjModel] | None = None):
+    """Each simulation's ``y`` from rest: a (nsim, n) array for a (nsim, n) ``u2``, a list of rows for ragged ones.
+
+    Ragged inputs (a list of 1-D rows of their own lengths) are stepped in
+    one rollout call per group of similar lengths, on this one batch
+    (``Batch.rollout(ids=...)``): each simulation is stepped once, from rest,
+    for its group's longest length (:func:`_length_groups`, at ``costs =
+    (call, per_sim)``, by default :data:`CALL_STEPS` and :data:`SIM_STEPS`:
+    a record is stepped beyond its end only where that costs less than a
+    call), its input held at its last value there, and cut back: the bits of
+    one :func:`simulate` each (tested). Divergence (MuJoCo's bad
+    qpos/qvel/qacc warnings, or a non-finite sample of a record's own) raises
+    :func:`_diverged`, naming the first such simulation by its row (and
+    the timestep and integrator of its own model, ``models[row]``, when the
+    simulations run on models of their own).
+    """
     b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)  # qpos0 at rest, time 0, like mj_resetData
-    out = b.rollout(u2.shape[1], _control(m, sel, u2), record=("sensordata",))
-    bad = np.zeros(b.nsim, dtype=bool)
+    if isinstance(u2, np.ndarray):
+        out = b.rollout(u2.shape[1], _control(m, sel, u2), record=("sensordata",))
+        raw = out["sensordata"][:, :, adr]
+        y = raw - raw[:, :1]  # each first sample is its simulation's reading at qpos0 before any force
+        nonfinite = ~np.all(np.isfinite(y), axis=1)
+    else:
+        # each call's arrays hold its own records only (their lengths, not the longest of all, times theirs)
+        lengths = np.array([r.size for r in u2])
+        rows: list = [None] * len(u2)
+        nonfinite = np.zeros(len(u2), dtype=bool)
+        start = 0
+        call, per_sim = (CALL_STEPS, SIM_STEPS) if costs is None else costs
+        for end in _length_groups(lengths, call=call, per_sim=per_sim):
+            ids = np.flatnonzero((lengths > start) & (lengths <= end)).astype(np.int32)
+            start = end
+            U = np.empty((ids.size, end))
+            for j, i in enumerate(ids.tolist()):
+                k = lengths[i]
+                U[j, :k] = u2[i]
+                U[j, k:] = u2[i][-1]  # held at its last value beyond its end, then cut
+            every = ids.size == len(u2)
+            rec = b.rollout(end, _control(m, sel, U), ids=None if every else ids, record=("sensordata",))
+            raw = rec["sensordata"][:, :, adr]
+            y_g = raw - raw[:, :1]  # as above
+            own = np.arange(end) < lengths[ids][:, None]  # each record's own samples
+            nonfinite[ids] = ~np.all(np.isfinite(y_g) | ~own, axis=1)
+            for j, i in enumerate(ids.tolist()):
+                rows[i] = y_g[j, : lengths[i]]
+    bad = nonfinite.copy()
     for w in _BAD_WARNINGS:
         bad |= b.warning[:, int(w), 0] > 0
-    raw = out["sensordata"][:, :, adr]
-    y = raw - raw[:, :1]  # each first sample is its simulation's reading at qpos0 before any force
-    bad |= ~np.all(np.isfinite(y), axis=1)
     if bad.any():
-        raise _diverged(m, sel, f"{int(bad.sum())} of {b.nsim} simulations (first: {int(np.flatnonzero(bad)[0])}) ")
-    return y
+        first = int(np.flatnonzero(bad)[0])
+        raise _diverged(m if models is None else models[first], sel,
+                        f"{int(bad.sum())} of {b.nsim} simulations (first: {first}) ")
+    return y if isinstance(u2, np.ndarray) else rows
 
 
 def simulate_many(
     model: mujoco.MjModel,
-    u: np.ndarray,
+    u: np.ndarray | Sequence[np.ndarray],
     *,
     actuator: str | None = None,
     sensor: str | None = None,
@@ -719,8 +811,12 @@ def simulate_many(
     ----------
     model : mujoco.MjModel
         The model; never modified.
-    u : (nsim, n_steps) array_like, N
-        One input per simulation (``np.broadcast_to`` one to share it).
+    u : (nsim, n_steps) array_like, N, or a list of nsim 1-D arrays
+        One input per simulation (``np.broadcast_to`` one to share it); a
+        list of inputs of different lengths gives each response its own
+        length: the batch steps each group of similar lengths in one call
+        (a record stepped beyond its end only by the few steps that save a
+        call, then cut back), the same bits as one :func:`simulate` each.
     actuator, sensor, integrator, timestep, input_kind
         As in :func:`simulate`, shared by all simulations.
     body_mass : (nsim, nbody) array_like, kg, optional
@@ -746,9 +842,9 @@ def simulate_many(
     m = _prepare(model, integrator, timestep)
     sel = select(m, actuator=actuator, sensor=sensor)
     adr = _sensor_adr(m, sel)
-    u2 = _check_u(u, 2)
-    nsim = u2.shape[0]
-    _check_ctrlrange(m, sel, u2.ravel())
+    u2 = _check_inputs(u)
+    nsim = len(u2)
+    _check_ctrlrange(m, sel, u2.ravel() if isinstance(u2, np.ndarray) else np.concatenate(u2))
     nthread = _check_nthread(nthread)
     fields = {
         "body_mass": _per_sim("body_mass", body_mass, nsim, m.nbody, positive=True),
@@ -767,7 +863,7 @@ def simulate_many(
 
 def simulate_models(
     models: Sequence[mujoco.MjModel],
-    u: np.ndarray,
+    u: np.ndarray | Sequence[np.ndarray],
     *,
     actuator: str | None = None,
     sensor: str | None = None,
@@ -787,8 +883,9 @@ def simulate_models(
     ----------
     models : sequence of mujoco.MjModel
         ``nsim`` models; never modified.
-    u : (nsim, n_steps) array_like, N
-        One input per model.
+    u : (nsim, n_steps) array_like, N, or a list of nsim 1-D arrays
+        One input per model; inputs of different lengths as in
+        :func:`simulate_many`.
     actuator, sensor, integrator, timestep, nthread, input_kind
         As in :func:`simulate_many`; names are looked up in every model.
     reuse : bool
@@ -810,9 +907,9 @@ def simulate_models(
         ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
               for i, m in enumerate(models)]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
-    u2 = _check_u(u, 2)
-    if u2.shape[0] != len(ms):
-        raise InputError(f"u has {u2.shape[0]} rows but there are {len(ms)} models: give one input per model")
+    u2 = _check_inputs(u)
+    if len(u2) != len(ms):
+        raise InputError(f"u has {len(u2)} rows but there are {len(ms)} models: give one input per model")
     for i, (m, s) in enumerate(zip(ms, sels)):
         if (m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != (
             ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody
@@ -831,7 +928,7 @@ def simulate_models(
         b.set_models(ms)
     except ValueError as exc:
         raise InputError(f"models do not share one data layout: {' '.join(str(exc).split())}") from None
-    y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]))
+    y = _run_batch(b, ms[0], sels[0], u2, _sensor_adr(ms[0], sels[0]), models=ms)
     b.set_models(None)  # the scratch models are free for the next call
     return tuple(_response(ms[i], sels[i], u2[i], y[i], input_kind) for i in range(len(ms)))
 
