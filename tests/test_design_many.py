@@ -187,3 +187,45 @@ def test_modes_of_a_stack_equal_each_models_modes(corpus):
     for group in by_size.values():
         for lin, got in zip(group, _modes_many(group)):
             assert all(np.array_equal(a, b) for a, b in zip(got, _modes_of(lin)))
+
+
+def test_lean_design_equals_design_bit_for_bit(corpus):
+    # _design_lean is _design in Python floats (numpy sums fewer than 8 terms left to right, as a Python
+    # loop from 0 does): every field must be the twin's bits, for every input kind and at timesteps that
+    # reach the lift to the rounding floor, the actuator's force range and a stability refusal (None there)
+    from physzeros.validate.experiment import _design, _design_lean
+
+    base = [load_model_string(x) for x in _chains(6, 97)]
+    far = lambda m: m.body_pos.__setitem__(1, [3e6, 0.0, 0.0])  # coordinates of 3e6 m: the lift's floor  # noqa: E731
+    ranged = lambda m: (m.actuator_forcelimited.__setitem__(0, 1),  # noqa: E731
+                        m.actuator_forcerange.__setitem__(0, [-1e-7, 1e-7]))
+    clamped = lambda m: (m.actuator_ctrllimited.__setitem__(0, 1),  # noqa: E731
+                         m.actuator_ctrlrange.__setitem__(0, [-2e-7, 3e-7]))
+    pairs = _analysed(corpus) + _analysed([_edited(m, e) for m in base for e in (far, ranged, clamped)])
+    assert len(pairs) >= 60
+    answered = refused = 0
+    branches: set = set()
+    for m, a in pairs:
+        lin = a.linearization
+        try:
+            sel = select(m, actuator=a.actuator, sensor=a.sensor)
+            geo = sm._geometries([m], [sel.sensor_id])[0]
+            modes = _modes_of(lin)
+        except (PhyszerosError, np.linalg.LinAlgError):
+            continue
+        top = float(np.max(a.modal.omegas, initial=0.0)) or 1.0
+        for x in (0.05, 0.3, 2.7, 30.0):  # omega_max dt; 30 is beyond every integrator's stable range
+            dt = x / top
+            for kind in ("pulse", "step", "random", "chirp", "multisine"):
+                shape = (bool(sm.linear_by_construction(m)), geo, modes)
+                lean = _design_outcome(lambda: _design_lean(m, a, dt, input_kind=kind, periods=2.0, shape=shape))
+                twin = _design_outcome(lambda: _design(m, a, dt, input_kind=kind, periods=2.0, shape=shape))
+                if lean is None:  # the twin answers: a refusal, a capped record, what the lean path leaves
+                    refused += 1
+                    continue
+                answered += 1
+                assert _same_design(lean, twin), (kind, x)
+                branches.add(lean.rule.split(":")[0] if lean.rule.startswith("1 N") else lean.rule.split(" N: ")[1][:12])
+    assert answered >= 600 and refused >= 60
+    # within the band, outside it, a lift, near qpos0 only, the force range
+    assert {"1 N", "1 N would mo", "lifts the we", "predicted pe", "the actuator"} <= branches, branches

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import math
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -629,8 +630,116 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
         for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms),
                                           _geometries(ms, [s for _, s in members]), modes):
             shapes[i] = (bool(lbc), geo, mode)
-    return [_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
-            for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes)]
+    out = []
+    for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes):
+        d = None if shape is None else _design_lean(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
+        out.append(_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape) if d is None else d)
+    return out
+
+
+#: The most modes :func:`_design_lean` sums in Python floats: numpy sums fewer than 8 terms left to right
+#: (its pairwise sum unrolls by 8 from there on), so below this a Python sum is the same bits.
+_LEAN_MODES = 8
+
+
+def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, periods: float, shape) -> Design | None:
+    """:func:`_design` at its defaults (seed 0, no noise, no ``steps`` or ``amplitude``, ``MAX_STEPS``)
+    for what :func:`design_many` read (``shape``, its modes included), in Python floats; None where
+    ``_design`` must answer: a refusal (it says why), a record capped by ``max_steps`` (its limit's words),
+    an integrator without a map, more than :data:`_LEAN_MODES` DoFs or modes, a value not finite.
+
+    Each step is ``_design``'s (:func:`record_plan`, :func:`record_steps`, :func:`_peak_per_unit`, the
+    lift) on Python floats in numpy's order: the same bits (its twin, tested on every model the
+    suite has: tests/test_design_many.py). About 40 us a model, against 0.16 ms.
+    """
+    from physzeros.algebra.integrators import TABLE
+    from physzeros.physics.build import integrator_name
+
+    by_construction, geo, modes = shape
+    if modes is None:
+        return None
+    lam_a, phi_a, phib_a = modes
+    modal = analysis.minimal
+    om = modal.omegas.tolist()
+    if len(om) >= _LEAN_MODES or len(lam_a) >= _LEAN_MODES or not om:
+        return None
+    name = integrator_name(mjmodel)
+    if name is None:
+        return None
+    flexible = [w for w in om if w > 0]
+    everything = analysis.modal.omegas.tolist()
+    dt, periods = float(dt), float(periods)
+    al = modal.residues.tolist()
+    if not flexible or not all(math.isfinite(x) for x in om + everything + al) or min(om) < 0:
+        return None
+    if not (math.isfinite(dt) and dt > 0 and math.isfinite(periods) and periods > 0):
+        return None
+    # record_plan: the stability limit, then record_steps of the minimal form's frequencies
+    if max(everything) * dt > STABLE_FRACTION * TABLE[name].stable_omega_dt:
+        return None
+    slowest = min(flexible)
+    n = int(math.ceil(periods * 2.0 * math.pi / slowest / dt * (1 - 1e-12)))  # default_steps
+    w = sorted(om)
+    gaps = [b - a for a, b in zip(w, w[1:]) if b - a > 0]
+    if gaps:
+        n = max(n, int(math.ceil(BEAT_RADIANS / min(gaps) / dt * (1 - 1e-12))))
+    if 2.0 * math.pi / slowest / dt > MAX_STEPS or n > MAX_STEPS or n < 2:
+        return None
+    u1 = make_input(input_kind, n, dt, omegas=np.array(flexible),
+                    amplitude=1.0, rng=np.random.default_rng(0) if input_kind in ("random", "multisine") else None)
+    # _peak_per_unit
+    lam, phib = lam_a.tolist(), phib_a.tolist()
+    phi = np.abs(phi_a).tolist()
+    if not all(math.isfinite(x) for x in lam + phib):
+        return None
+    T = u1.size * dt
+    top = max([0.0, *lam])
+    if input_kind == "pulse" or input_kind == "step":
+        size = float(np.max(np.abs(u1)))
+    else:
+        size = float(np.sum(np.abs(u1)))
+    g = []
+    for x in lam:
+        wx = math.sqrt(x)
+        inv = 1.0 / wx if wx > 0 else math.inf
+        if input_kind == "step":
+            gx = size * min(2.0 * (inv * inv), T * T / 2.0)  # numpy's inv_w**2 is its square
+        else:
+            gx = dt * size * min(inv, T)
+        g.append(0.0 if by_construction and x <= 1e-10 * top else gx)
+    scales = geo.length_scales.tolist()
+    ratios = []
+    for row, sc in zip(phi, scales):
+        q = 0.0
+        for p_i, b_i, g_i in zip(row, phib, g):
+            q += p_i * b_i * g_i
+        ratios.append(q / sc)
+    if not all(math.isfinite(r) for r in ratios):
+        return None
+    p = max(ratios)
+    cap = _amplitude_cap(mjmodel, analysis, u1)
+    if not (p > 0):
+        a, rule = 1.0, "1 N: no displacement predicted"
+    elif by_construction:
+        lo, hi = LINEAR_BAND
+        if lo <= p <= hi:
+            a, rule = 1.0, f"1 N: predicted peak {p:.3g} of the length scale, within [{lo:g}, {hi:g}]"
+        else:
+            a = LINEAR_TARGET / p
+            rule = f"{a:.3g} N: 1 N would move {p:.3g} of the length scale, outside [{lo:g}, {hi:g}]"
+        weakest = min(abs(r) / x for r, x in zip(al, om) if x > 0) * _per_unit_gain(u1, dt, input_kind)
+        floor = LIFT * geo.coordinate_scale
+        if weakest * a < floor:
+            a_lift = min(floor / weakest, hi / p)
+            if a_lift > a:
+                a, rule = a_lift, f"{a_lift:.3g} N: lifts the weakest mode to {weakest * a_lift:.3g} m (rounding {floor:.3g})"
+    else:
+        a = NEAR_TARGET / p
+        rule = f"{a:.3g} N: predicted peak {NEAR_TARGET:g} of the length scale (linear near qpos0 only)"
+    if a > cap:
+        a, rule = cap, f"{cap:.3g} N: the actuator's force range (" + rule + ")"
+    return Design(u=u1 * a, amplitude=a, rule=rule, peak_fraction=p * a, linear_by_construction=by_construction,
+                  coordinate_scale=geo.coordinate_scale, limits=())
 
 
 def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT_INPUT, periods: float, seed: int = 0,
