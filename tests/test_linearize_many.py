@@ -238,14 +238,18 @@ def test_analyze_many_keeps_an_undecided_model_as_the_loop_does():
 
 
 @pytest.mark.parametrize("views_warn", [False, True])
-def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch, views_warn):
+@pytest.mark.parametrize("roots_warn", [False, True])
+def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch, views_warn, roots_warn):
     import warnings
 
+    import physzeros.algebra.modal as md
     import physzeros.physics.analysis as an
     from physzeros.algebra.modal import ModalModel
 
     ms = [load_model_string(x) for x in _chains(4, 22)]
-    real = ModalModel.undecided  # asked once per model by both paths (from_matrices is not: a chunk's are stacked)
+    # asked once per model by both paths (from_matrices is not: a chunk's are stacked; nor undecided itself,
+    # whose roots' test analyze_many runs for the chunk at once)
+    real = ModalModel._undecided_early
     calls = []
 
     def noisy(self, *a, **kw):  # each model's analysis warns once, numbered in the order the loop reaches it
@@ -257,9 +261,15 @@ def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch
         warnings.warn("the batch warned", UserWarning)
         return _real(models, minimals=minimals)
 
-    monkeypatch.setattr(ModalModel, "undecided", noisy)
+    def roots_warned(*a, _real=md.decided_batched, **kw):  # the chunk's roots' tests warned: each model's again
+        warnings.warn("the roots' batch warned", UserWarning)
+        return _real(*a, **kw)
+
+    monkeypatch.setattr(ModalModel, "_undecided_early", noisy)
     if views_warn:
         monkeypatch.setattr(an, "paper_views", warned)
+    if roots_warn:
+        monkeypatch.setattr(md, "decided_batched", roots_warned)
     with warnings.catch_warnings(record=True) as loop:
         warnings.simplefilter("always")
         want = [analyze_mjmodel(m, name="m") for m in ms]

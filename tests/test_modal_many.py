@@ -234,3 +234,43 @@ def test_longer_chains_stacked_are_the_loops(n):
         c = np.eye(n)[n - 1] if t % 2 == 0 else rng.standard_normal(n)
         cases.append((M, K, b, c))
     assert _compare(cases) >= 8
+
+
+def test_undecided_many_is_each_models_undecided():
+    # undecided_many clears at once the models decided_batched decides with CLEAR_MARGIN (bounds 1 + 1e-9
+    # larger than undecided_roots'), and asks undecided_roots itself for the others: the same answers, on
+    # generic chains, extreme spreads (which rounding leaves undecided) and issue 13's rules
+    from physzeros.algebra import modal as md
+
+    rng = np.random.default_rng(1216)
+    models = []
+    for n in (2, 3, 4, 6):
+        for t in range(150):
+            try:
+                models.append(ModalModel.from_matrices(*_chain(rng, n, t=t)))
+            except ModelError:
+                continue
+    for case in _issue13_cases():
+        try:
+            models.append(ModalModel.from_matrices(*case))
+        except ModelError:
+            continue
+    pairs = []
+    for m in models:
+        try:
+            pairs.append((m, m.minimal()))
+        except ModelError:
+            continue
+    want = [m.undecided(minimal=mn) for m, mn in pairs]
+    asked = []
+    real = md.undecided_roots
+    try:  # count which models the stack leaves to undecided_roots
+        md.undecided_roots = lambda om, *a: asked.append(om) or real(om, *a)
+        got = md.undecided_many([m for m, _ in pairs], [mn for _, mn in pairs])
+    finally:
+        md.undecided_roots = real
+    assert got == want
+    by_roots = [w for (m, mn), w in zip(pairs, want) if m._undecided_early(mn) is md._BY_ROOTS]
+    assert len(by_roots) >= 300 and sum(w is None for w in by_roots) >= 250  # cleared at once
+    assert sum(w is not None for w in by_roots) >= 5, sum(w is not None for w in by_roots)  # and refused by roots
+    assert len(asked) < len(by_roots) // 2  # most go without undecided_roots

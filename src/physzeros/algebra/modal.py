@@ -90,6 +90,8 @@ __all__ = [
     "undecided_roots",
     "root_rounding_bounds",
     "decided_batched",
+    "undecided_by_roots_many",
+    "undecided_many",
     "pair_deltas",
     "rigid_residue_zero",
     "structural_relative_degree",
@@ -1523,6 +1525,57 @@ def decided_batched(residues, S_roots, bounds, *, margin: float = 1.0) -> np.nda
     return ok | np.all(al > 0, axis=-1) | np.all(al < 0, axis=-1)
 
 
+#: :meth:`ModalModel._undecided_early`'s mark: the roots of N(S) decide (:func:`undecided_roots`).
+_BY_ROOTS = object()
+#: :func:`undecided_many` clears a model at once only where :func:`decided_batched` decides it with its
+#: bounds this much larger: the stacked bounds (:func:`_carried`'s arrays) are the one-model ones
+#: (:func:`_rounding_bounds_of`) to the bit, tested, and this margin keeps the clearing exact even were
+#: they a few ulp apart; a model it does not clear gets :func:`undecided_roots` itself.
+CLEAR_MARGIN = 1.0 + 1e-9
+
+
+def undecided_many(models, minimals) -> list:
+    """``[m.undecided(minimal=mm) for m, mm in zip(models, minimals)]``, the roots' rounding tests of the
+    models of one size and root count at once (:func:`undecided_by_roots_many`); the models decided before
+    their roots get :meth:`ModalModel.undecided`'s early answer (tests/test_modal_many.py)."""
+    out: list = [None] * len(models)
+    todo = []
+    for i, (model, m) in enumerate(zip(models, minimals)):
+        early = model._undecided_early(m)
+        if early is _BY_ROOTS:
+            todo.append(i)
+        else:
+            out[i] = early
+    for i, why in zip(todo, undecided_by_roots_many([models[i] for i in todo], [minimals[i] for i in todo])):
+        out[i] = why
+    return out
+
+
+def undecided_by_roots_many(models, minimals) -> list:
+    """:meth:`ModalModel.undecided` of models whose roots decide (``_undecided_early`` is :data:`_BY_ROOTS`),
+    stacked by size and root count.
+
+    Each model's :meth:`ModalModel.S_roots` is read (its memo, when computed already: the caller computes it
+    where its errors belong). The models :func:`decided_batched` decides with :data:`CLEAR_MARGIN` get None
+    (every root decided with room, so :func:`undecided_roots` says None too); the others get
+    :func:`undecided_roots` itself.
+    """
+    out: list = [None] * len(models)
+    groups: dict = {}
+    for i, (model, m) in enumerate(zip(models, minimals)):
+        S = model.S_roots()
+        groups.setdefault((m.n_modes, S.size), []).append((i, m, S))
+    for items in groups.values():
+        om = np.array([m.omegas for _, m, _ in items])
+        al = np.array([m.residues for _, m, _ in items])
+        er = np.array([m.residue_errors for _, m, _ in items])
+        S = np.array([S for *_, S in items], dtype=complex).reshape(len(items), -1)
+        ok = decided_batched(al, S, root_rounding_bounds(om, al, er, S), margin=CLEAR_MARGIN)
+        for (i, m, Si), cleared in zip(items, ok.tolist()):
+            out[i] = None if cleared else undecided_roots(m.omegas, m.residues, m.residue_errors, Si)
+    return out
+
+
 def pair_deltas(omegas, residues) -> np.ndarray:
     """:func:`_pair_delta` of every flexible mode over all the others, along the last axis (inf for a rigid-body mode).
 
@@ -2598,12 +2651,21 @@ class ModalModel:
         placement as undecided. ``S_roots``: :meth:`S_roots`, and ``minimal``:
         :meth:`minimal`, when already computed.
         """
+        m = self.minimal() if minimal is None else minimal
+        early = self._undecided_early(m)
+        if early is not _BY_ROOTS:
+            return early
+        S = self.S_roots() if S_roots is None else S_roots
+        return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
+
+    def _undecided_early(self, minimal: "ModalModel"):
+        """:meth:`undecided`'s answer before the roots (None, or the reason), or :data:`_BY_ROOTS` where
+        :func:`undecided_roots` of the minimal form decides (``minimal``: :meth:`minimal`)."""
         if self.structural_roots is not None or self.residue_errors is None:
             return None
         if self.degree_undecided is not None:
             return self.degree_undecided
-        m = self.minimal() if minimal is None else minimal
-        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not m.has_rigid_body_mode:
+        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not minimal.has_rigid_body_mode:
             rigid = self.omegas == 0.0
             a = math.fsum(self.residues[rigid].tolist())
             bound = ROUNDING_MULTIPLE * math.fsum(self.residue_errors[rigid].tolist())
@@ -2612,8 +2674,7 @@ class ModalModel:
                     "orthogonal to it (neither sums to exactly 0 over the free masses), so a zero pair near "
                     "S = 0 is open; make the weights sum to exactly 0 (binary fractions such as 0.5, -0.25) "
                     "or clearly away from it")
-        S = self.S_roots() if S_roots is None else S_roots
-        return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
+        return _BY_ROOTS
 
     def zeros(self, *, degree_rtol: float | None = None, origin_rtol: float | None = None) -> tuple[Zero, ...]:
         """Transmission zeros of the minimal form, typed (see :func:`classify_roots`); tolerances as :meth:`S_roots`."""

@@ -18,7 +18,7 @@ from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPa
 from physzeros.physics.linearize import Linearization, _linearize_batched, linearize
 from physzeros.physics.mjcf import load_model
 from physzeros.algebra.damping import DampedAnalysis, damped_analysis
-from physzeros.algebra.modal import ModalModel
+from physzeros.algebra.modal import _BY_ROOTS, ModalModel, undecided_by_roots_many, undecided_roots
 from physzeros.algebra.paper import PaperView, paper_view, paper_views
 
 __all__ = ["Analysis", "analyze", "analyze_many", "analyze_mjmodel"]
@@ -143,10 +143,28 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
             warnings.simplefilter("always")
             try:
                 got = (analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
-                       else _modal_of(lin, name=n, keep_undecided=keep_undecided, modal=modal))
+                       else _modal_of(lin, name=n, keep_undecided=keep_undecided, modal=modal, defer=True))
             except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
                 got = exc
         first.append((got, list(ws)))
+    # the roots' rounding tests of the deferred models at once (each model's undecided() answer; should they
+    # warn, each model's test again in its turn, its warnings its own, as for the views below)
+    deferred = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple) and len(got) == 3]
+    with warnings.catch_warnings(record=True) as wd:
+        warnings.simplefilter("always")
+        whys = undecided_by_roots_many([first[i][0][0] for i in deferred], [first[i][0][1] for i in deferred])
+    for k, i in enumerate(deferred):
+        (modal, minimal, _), ws = first[i]
+        with warnings.catch_warnings(record=True) as wi:
+            warnings.simplefilter("always")
+            try:
+                why = (undecided_roots(minimal.omegas, minimal.residues, minimal.residue_errors, modal.S_roots())
+                       if wd else whys[k])
+                got = _undecided_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=modal,
+                                    minimal=minimal, undecided=why)
+            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
+                got = exc
+        first[i] = (got, ws + list(wi))
     todo = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple)]
     views: dict = {}
     with warnings.catch_warnings(record=True) as ws:
@@ -204,20 +222,33 @@ def _modals_stacked(lins) -> list:
     return out
 
 
-def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel | None = None):
+def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel | None = None,
+              defer: bool = False):
     """The first part of :func:`_analysis_of`: ``(modal, minimal)`` for the paper's view, or the undecided
     model's Analysis (with ``keep_undecided``); raises what :func:`analyze_mjmodel` raises before its view.
-    ``modal``: ``ModalModel.from_matrices`` of the linearisation, when built already (:func:`_modals_stacked`)."""
+    ``modal``: ``ModalModel.from_matrices`` of the linearisation, when built already (:func:`_modals_stacked`).
+    ``defer``: where the roots' rounding test decides, ``(modal, minimal, _BY_ROOTS)`` with the roots computed
+    (their errors raised here), the test left to the caller (:func:`analyze_many`: :func:`_undecided_of` of
+    :func:`~physzeros.algebra.modal.undecided_by_roots_many`'s answer)."""
     if modal is None:
         modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
     try:
         # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
         minimal = modal.minimal()
+        if defer and modal._undecided_early(minimal) is _BY_ROOTS:
+            modal.S_roots()  # as undecided() computes them, here, before its test
+            return modal, minimal, _BY_ROOTS
         undecided = modal.undecided(minimal=minimal)  # a zero whose type rounding leaves open is not typed (issue 13)
     except ModelError as exc:  # a cancellation double precision cannot decide
         if not keep_undecided:
             raise
         undecided = str(exc)
+    return _undecided_of(lin, name=name, keep_undecided=keep_undecided, modal=modal, minimal=minimal,
+                         undecided=undecided)
+
+
+def _undecided_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel, minimal, undecided):
+    """:func:`_modal_of`'s answer once ``undecided`` (:meth:`~physzeros.algebra.modal.ModalModel.undecided`'s) is known."""
     if undecided is not None:
         if not keep_undecided:
             raise ModelError(undecided)
