@@ -1,6 +1,6 @@
 """Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
 
-Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages]
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages] [--python]
 
 Prints four tables (timings are medians of R repeats, in this process, after import):
 
@@ -929,6 +929,100 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
                   f"{amp:12.3g} {dd:>8s} {v.verdict}")
 
 
+@contextlib.contextmanager
+def before_python_pass(on: bool):
+    """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
+    (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
+    model's roots' rounding test on its own (``ModalModel.undecided``, the twin of
+    ``undecided_by_roots_many``) and ``integrator_name`` reading ``model.opt`` at each comparison."""
+    if not on:
+        yield
+        return
+    import physzeros.physics.analysis as an
+    import physzeros.physics.build as bd
+    import physzeros.validate.experiment as ex
+
+    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name)
+
+    def integrator_name(model):
+        return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
+
+    ex._design_lean = lambda *a, **k: None
+    an.undecided_by_roots_many = lambda models, minimals: [m.undecided(minimal=mm) for m, mm in zip(models, minimals)]
+    bd.integrator_name = integrator_name
+    try:
+        yield
+    finally:
+        ex._design_lean, an.undecided_by_roots_many, bd.integrator_name = saved
+
+
+def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
+    """(f) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
+    order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
+    interleaved round by round in this process; medians of the rounds after a warm-up round."""
+    import dataclasses as dc
+    import json
+
+    import physzeros.validate.experiment as ex
+    from physzeros.physics.analysis import analyze_many
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    tol = Tolerances()
+    stages = ("analyze_many", "design_many", "run_designs (simulation)", "identified_many", "compare_many",
+              "validation_of", "the six", "_validate_chunk, whole")
+    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    outs: dict = {}
+    pt = time.process_time
+    print(f"(f) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
+          "'before' = before_python_pass (medians of the rounds, interleaved)")
+    for rnd in range(repeat + 1):
+        for key in ("before", "now"):
+            with before_python_pass(key == "before"):
+                c0 = pt()
+                an = analyze_many(models, names=names)
+                c1 = pt()
+                dts = [float(m.opt.timestep) for m in models]
+                ds = ex.design_many(models, an, dts, input_kind="pulse", periods=periods)
+                c2 = pt()
+                runs = ex.run_designs(models, ds, timestep=None, nthread=1, input_kind="pulse")
+                c3 = pt()
+                ids = ex.identified_many([r[0] for r in runs], n_dofs=[a.linearization.n_dofs for a in an],
+                                         unresolved_allowed=[False] * n)
+                c4 = pt()
+                cs = compare_many([a.modal for a in an], [i for i, _ in ids], papers=[a.paper for a in an],
+                                  tolerances=tol, minimals=[a.minimal for a in an])
+                c5 = pt()
+                vs = [ex.validation_of(a, r, i, tolerances=tol, amplitude=amp, superposition=sd,
+                                       limits=d.limits + lim, coordinates=d.coordinate_scale, comparison=c)
+                      for a, (r, amp, sd, lim), (i, _), d, c in zip(an, runs, ids, ds, cs)]
+                c6 = pt()
+                whole, _ = ex._validate_chunk(models, names, input_kind="pulse", periods=periods, timestep=None,
+                                              nthread=1, tolerances=tol)
+                c7 = pt()
+            outs[key] = (an, ds, vs, whole)
+            if rnd:
+                for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, c6 - c0, c7 - c6)):
+                    times[(key, s)].append(dt / n * 1e3)
+    b, w = outs["before"], outs["now"]
+    same = (all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
+                for p, q in zip(b[0], w[0]))
+            and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
+                        else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
+            and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
+                    for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv)))
+    print(f"{'stage':28s} {'before':>8s} {'now':>8s}")
+    for s in stages:
+        bb, ww = (float(np.median(times[(k, s)])) for k in ("before", "now"))
+        print(f"{s:28s} {bb:8.3f} {ww:8.3f}")
+    print(f"results equal (analyses, designs, validations): {'yes' if same else 'NO'} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
@@ -936,6 +1030,8 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="skip (a) and (b); use x = 0.3, 2 periods")
     ap.add_argument("--stages", action="store_true",
                     help="with --quick: only (e), the analytic and comparison stages before and after their lean pass")
+    ap.add_argument("--python", action="store_true",
+                    help="with --quick: only (f), the chunk's stages before and after the Python pass outside MuJoCo")
     args = ap.parse_args(argv)
     if args.quick:
         x, periods = 0.3, 2.0
@@ -944,6 +1040,9 @@ def main(argv=None) -> None:
         x, periods = steps_vs_accuracy(max(1, args.repeat // 2))
     if args.stages:
         analytic_stages(args.chains, x, periods, args.repeat)
+        return
+    if args.python:
+        python_stages(args.chains, x, periods, args.repeat)
         return
     throughput(args.chains, x, periods, args.repeat)
     print()

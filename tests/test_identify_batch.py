@@ -282,3 +282,36 @@ def test_stacked_branches_are_each_records_bit_for_bit():
         theta = subspace._branches(mu, rough, ms.astype(float)[:, None])
         for i in range(k):
             assert subspace._branches(mu[i], rough[i], int(ms[i])).tobytes() == theta[i].tobytes()
+
+
+def test_stacked_free_responses_are_each_records_bit_for_bit():
+    # identify_many's first columns: the free tails of many records' modes in stacks of similar lengths
+    # (padded; the head's recursion elementwise, the tail a running product along each row), each
+    # record's (h, dh) the bits and memory order of discrete.responses_of_modal_form alone; a record
+    # whose force does not end (head 0 or N) is left to it (None)
+    rng = np.random.default_rng(33)
+    stacked = 0
+    for _ in range(40):
+        forms, recs, want = [], [], []
+        for _ in range(int(rng.integers(1, 30))):
+            n = int(rng.integers(1, 5))
+            N = int(rng.integers(5, 300))
+            x = rng.uniform(0.05, 1.5, n)
+            p = np.exp(1j * x) * rng.uniform(0.99, 1.0, n)
+            form = (p, 1j * p, rng.normal(size=n) + 1j * rng.normal(size=n), rng.normal(size=n) + 1j * rng.normal(size=n))
+            u = np.zeros(N)
+            head = int(rng.choice([0, 1, 2, 3, 16, 17, N]))
+            u[: min(head, N)] = rng.uniform(-2.0, 2.0, min(head, N))
+            if head and head <= N and u[head - 1] == 0.0:
+                u[head - 1] = 1.0
+            rec = fit._scale(u, rng.normal(size=N), 0.01, "RK4", None) if head else None
+            recs.append(rec if rec is not None else type("R", (), {"us": u, "head": 0})())
+            forms.append(form)
+            want.append(discrete.responses_of_modal_form(form, recs[-1].us, recs[-1].head, True))
+        got = batch._free_responses_many(forms, recs)
+        for g, w, rec in zip(got, want, recs):
+            assert (g is not None) == (0 < rec.head <= discrete._HEAD_MAX and rec.head < rec.us.size)
+            for a, b in zip(g or (), w):
+                assert a.tobytes() == b.tobytes() and a.flags["C_CONTIGUOUS"] == b.flags["C_CONTIGUOUS"]
+            stacked += g is not None
+    assert stacked >= 300, stacked

@@ -196,12 +196,80 @@ def _prefill_columns(recs: list, firsts: list, rigid: bool) -> None:
         DT = np.concatenate([np.full(w.size, recs[j].dt) for j, w in items])
         p, dp, r, dr = discrete._modal_form(W, DT, kind, kind)
         at = 0
+        forms = []
         for j, w in items:
             sl = slice(at, at + w.size)
             at += w.size
+            forms.append((p[sl], dp[sl], r[sl], dr[sl]))
+        tails = _free_responses_many([f for f in forms], [recs[j] for j, _ in items])
+        for (j, w), form, h_dh in zip(items, forms, tails):
             rec = recs[j]
-            h_dh = discrete.responses_of_modal_form((p[sl], dp[sl], r[sl], dr[sl]), rec.us, rec.head, True)
+            if h_dh is None:
+                h_dh = discrete.responses_of_modal_form(form, rec.us, rec.head, True)
             firsts[j].first[(rigid, w.tobytes())] = rec.stacked(h_dh, rigid)
+
+
+#: :func:`_free_responses_many` stacks records whose lengths are within this factor of the group's shortest.
+_STACK_LENGTH_RATIO = 1.25
+
+
+def _free_responses_many(forms: list, recs: list) -> list:
+    """``discrete.responses_of_modal_form(form, rec.us, rec.head, True)`` of each record whose force ends
+    early (the free tail's path, ``0 < head <= _HEAD_MAX < N``), the records of one head in one stack of
+    their modes (padded to the longest record; every operation elementwise or a running product along a
+    row, so each row's numbers are its record's alone: the same bits, tested); None for the others.
+
+    Each record's ``(h, dh)`` is a C-ordered copy of its rows, as the one-record path makes them.
+    """
+    out: list = [None] * len(forms)
+    by_head: dict[int, list[int]] = {}
+    for i, rec in enumerate(recs):
+        if 0 < rec.head <= discrete._HEAD_MAX and rec.us.size > rec.head and forms[i][0].size:
+            by_head.setdefault(rec.head, []).append(i)
+    stacks = []
+    for head, idx in by_head.items():  # records of similar lengths together (little padding)
+        idx.sort(key=lambda i: recs[i].us.size)
+        while idx:
+            top = _STACK_LENGTH_RATIO * recs[idx[0]].us.size
+            k = next((k for k, i in enumerate(idx) if recs[i].us.size > top), len(idx))
+            stacks.append((head, idx[:k]))
+            idx = idx[k:]
+    for head, idx in stacks:
+        p, dp, r, dr = (np.concatenate([forms[i][k] for i in idx]) for k in range(4))
+        sizes = [forms[i][0].size for i in idx]
+        U = np.concatenate([np.broadcast_to(recs[i].us[:head], (n, head)) for i, n in zip(idx, sizes)])
+        Ns = [recs[i].us.size for i in idx]
+        N = max(Ns)
+        n = p.size
+        # discrete._free_tail on the stack: the head's recursion, then the free tail's running products
+        g = np.empty((n, N), dtype=complex)
+        g2 = np.empty_like(g)
+        gk = np.zeros(n, dtype=complex)
+        g2k = np.zeros(n, dtype=complex)
+        for k in range(head):
+            g[:, k] = gk
+            g2[:, k] = g2k
+            g2k = p * g2k + gk
+            gk = p * gk + U[:, k]
+        P = np.empty((n, N - head), dtype=complex)
+        P[:, 0] = 1.0
+        P[:, 1:] = p[:, None]
+        np.cumprod(P, axis=1, out=P)
+        g[:, head:] = gk[:, None] * P
+        g2[:, head:] = g2k[:, None] * P
+        if N - head > 1:
+            jj = np.arange(1, N - head)
+            g2[:, head + 1 :] += (jj * gk[:, None]) * P[:, :-1]
+        # discrete.responses_of_modal_form's combination
+        h = np.multiply((r[:, None] * g).real, 2.0)
+        t = dr[:, None] * g
+        np.add(t, (r * dp)[:, None] * g2, out=t)
+        dh = np.multiply(t.real, 2.0)
+        at = 0
+        for i, m, Ni in zip(idx, sizes, Ns):
+            out[i] = (np.ascontiguousarray(h[at : at + m, :Ni]), np.ascontiguousarray(dh[at : at + m, :Ni]))
+            at += m
+    return out
 
 
 def _prefill_poles(recs: list, firsts: list) -> None:

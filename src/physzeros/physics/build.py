@@ -31,7 +31,8 @@ def integrator_enum(name: str) -> mujoco.mjtIntegrator:
 
 def integrator_name(model: mujoco.MjModel) -> str | None:
     """The MJCF name of ``model``'s integrator, or None when it has no closed-form map here."""
-    return next((k for k, v in MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
+    code = model.opt.integrator  # read once: each ``model.opt`` is a new wrapper
+    return next((k for k, v in MJ_INTEGRATORS.items() if v == code), None)
 
 
 def _fmt(x: float) -> str:

@@ -551,11 +551,12 @@ def _modes_many(lins) -> list:
     return [(lam[i], phi[i], np.abs(phi[i].T @ lin.b)) for i, lin in enumerate(lins)]
 
 
-def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray) -> float:
-    """The largest amplitude whose input the actuator passes unclipped (inf when unlimited)."""
+def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray, peak: float | None = None) -> float:
+    """The largest amplitude whose input the actuator passes unclipped (inf when unlimited); ``peak``:
+    ``max |u1|``, when known."""
     from physzeros.physics.simulate import force_limit
 
-    peak = float(np.max(np.abs(u1)))
+    peak = float(np.max(np.abs(u1))) if peak is None else peak
     return force_limit(mjmodel, actuator=analysis.actuator) / peak if peak > 0 else np.inf
 
 
@@ -670,7 +671,8 @@ def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, per
     everything = analysis.modal.omegas.tolist()
     dt, periods = float(dt), float(periods)
     al = modal.residues.tolist()
-    if not flexible or not all(math.isfinite(x) for x in om + everything + al) or min(om) < 0:
+    # a sum is finite only when every term is (an inf or nan propagates; an overflow only sends it to the twin)
+    if not flexible or not math.isfinite(sum(om) + sum(everything) + sum(al)) or min(om) < 0:
         return None
     if not (math.isfinite(dt) and dt > 0 and math.isfinite(periods) and periods > 0):
         return None
@@ -690,14 +692,12 @@ def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, per
     # _peak_per_unit
     lam, phib = lam_a.tolist(), phib_a.tolist()
     phi = np.abs(phi_a).tolist()
-    if not all(math.isfinite(x) for x in lam + phib):
+    if not math.isfinite(sum(lam) + sum(phib)):
         return None
     T = u1.size * dt
     top = max([0.0, *lam])
-    if input_kind == "pulse" or input_kind == "step":
-        size = float(np.max(np.abs(u1)))
-    else:
-        size = float(np.sum(np.abs(u1)))
+    peak = float(np.max(np.abs(u1)))
+    size = peak if input_kind == "pulse" or input_kind == "step" else float(np.sum(np.abs(u1)))
     g = []
     for x in lam:
         wx = math.sqrt(x)
@@ -714,10 +714,10 @@ def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, per
         for p_i, b_i, g_i in zip(row, phib, g):
             q += p_i * b_i * g_i
         ratios.append(q / sc)
-    if not all(math.isfinite(r) for r in ratios):
+    if not math.isfinite(sum(ratios)):
         return None
     p = max(ratios)
-    cap = _amplitude_cap(mjmodel, analysis, u1)
+    cap = _amplitude_cap(mjmodel, analysis, u1, peak)
     if not (p > 0):
         a, rule = 1.0, "1 N: no displacement predicted"
     elif by_construction:
