@@ -934,7 +934,8 @@ def before_python_pass(on: bool):
     """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
     (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
     model's roots' rounding test on its own (``ModalModel.undecided``, the twin of
-    ``undecided_by_roots_many``) and ``integrator_name`` reading ``model.opt`` at each comparison."""
+    ``undecided_by_roots_many``), the lean starts' first columns record by record (``_free_responses_many``
+    answers None) and ``integrator_name`` reading ``model.opt`` at each comparison."""
     if not on:
         yield
         return
@@ -942,7 +943,9 @@ def before_python_pass(on: bool):
     import physzeros.physics.build as bd
     import physzeros.validate.experiment as ex
 
-    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name)
+    import physzeros.identify.batch as ib
+
+    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many)
 
     def integrator_name(model):
         return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
@@ -950,10 +953,11 @@ def before_python_pass(on: bool):
     ex._design_lean = lambda *a, **k: None
     an.undecided_by_roots_many = lambda models, minimals: [m.undecided(minimal=mm) for m, mm in zip(models, minimals)]
     bd.integrator_name = integrator_name
+    ib._free_responses_many = lambda forms, recs: [None] * len(forms)
     try:
         yield
     finally:
-        ex._design_lean, an.undecided_by_roots_many, bd.integrator_name = saved
+        ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
@@ -963,7 +967,10 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     import dataclasses as dc
     import json
 
+    import warnings
+
     import physzeros.validate.experiment as ex
+    from physzeros.cores import one_blas_thread
     from physzeros.physics.analysis import analyze_many
     from physzeros.validate.comparison import Tolerances, compare_many
 
@@ -982,7 +989,8 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
           "'before' = before_python_pass (medians of the rounds, interleaved)")
     for rnd in range(repeat + 1):
         for key in ("before", "now"):
-            with before_python_pass(key == "before"):
+            with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
+                warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
                 c0 = pt()
                 an = analyze_many(models, names=names)
                 c1 = pt()
