@@ -280,3 +280,30 @@ def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch
     assert [str(w.message) for w in many] == [str(w.message) for w in loop] == [f"model {i}" for i in (1, 2, 3, 4)]
     for a, b in zip(got, want):
         assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
+
+
+def test_analyze_many_keeps_a_model_whose_minimal_form_is_refused_as_the_loop_does(monkeypatch):
+    # minimal() refusing (a cancellation double precision cannot decide, as close modes make it) comes
+    # before the roots: with keep_undecided the model is kept with that reason, by both paths alike
+    from physzeros.algebra.modal import ModalModel
+    from physzeros.errors import ModelError
+
+    ms = [load_model_string(x) for x in _chains(4, 23)]
+    top = float(analyze_mjmodel(ms[2], name="m").modal.omegas[-1])
+    real = ModalModel.minimal
+
+    def refusing(self, *a, **kw):
+        if self.n_modes and float(self.omegas[-1]) == top:
+            raise ModelError("double precision cannot decide whether the mode at 1 rad/s cancels (a test)")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(ModalModel, "minimal", refusing)
+    want = [analyze_mjmodel(m, name="m", keep_undecided=True) for m in ms]
+    got = analyze_many(ms, names=["m"] * len(ms), keep_undecided=True)
+    with pytest.raises(ModelError, match="a test"):
+        analyze_many(ms, names=["m"] * len(ms))
+    monkeypatch.undo()  # the JSON reads the zeros again (the refused model's too)
+    assert "(a test)" in want[2].undecided and want[2].paper is None
+    assert got[2].undecided == want[2].undecided and got[2].paper is None
+    for a, b in zip(got, want):
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)

@@ -274,3 +274,44 @@ def test_undecided_many_is_each_models_undecided():
     assert len(by_roots) >= 300 and sum(w is None for w in by_roots) >= 250  # cleared at once
     assert sum(w is not None for w in by_roots) >= 5, sum(w is not None for w in by_roots)  # and refused by roots
     assert len(asked) < len(by_roots) // 2  # most go without undecided_roots
+
+
+def test_S_roots_filled_for_a_chunk_are_each_models():
+    # fill_S_roots_many solves a chunk's N(S) in stacks (S_roots_rows with the rounding tests and the
+    # matrices' degree and leading coefficient): each memo must be the bits S_roots() computes alone,
+    # every refusal the model's own at its first call; on generic chains, extreme spreads (degree drops,
+    # origin roots) and issue 13's rules
+    from physzeros.algebra.modal import fill_S_roots_many
+
+    rng = np.random.default_rng(1217)
+    cases = [_chain(rng, n, t=t) for n in (2, 3, 4, 5) for t in range(150)] + _issue13_cases()
+
+    def built():
+        out = []
+        for case in cases:
+            try:
+                m = ModalModel.from_matrices(*case)
+                out.append((m, m.minimal()))
+            except ModelError:
+                continue
+        return out
+
+    filled, alone = built(), built()
+    got = fill_S_roots_many([m for m, _ in filled], [mn for _, mn in filled])
+    assert len(got) >= 300, len(got)
+    assert all("_S_roots_memo" in m.__dict__ for m in got)
+    degrees = set()
+
+    def answers(m, mn):
+        try:
+            return [_bits(m.S_roots()), m.undecided(minimal=mn), _state(m)]  # and the memos they leave
+        except ModelError as exc:
+            return [("refused", str(exc)), _state(m)]
+
+    stacked = {id(m) for m in got}
+    for (a, ma), (b, mb) in zip(filled, alone):
+        assert answers(a, ma) == answers(b, mb)
+        if id(a) in stacked:
+            degrees.add((ma._matrix_degree(None, None) is not None, a.S_roots().size))
+    # quadratic and linear N(S) of the matrices' degree, and rows whose rounding tests decide it (origin roots)
+    assert {(True, 2), (True, 1)} <= degrees and any(not known for known, _ in degrees), degrees

@@ -90,6 +90,7 @@ __all__ = [
     "undecided_roots",
     "root_rounding_bounds",
     "decided_batched",
+    "fill_S_roots_many",
     "undecided_by_roots_many",
     "undecided_many",
     "pair_deltas",
@@ -676,6 +677,35 @@ def S_roots_of(
     )
 
 
+def fill_S_roots_many(models, minimals) -> list:
+    """Compute :meth:`ModalModel.S_roots` of many models at once, into each model's memo: the models of one
+    minimal size through :func:`S_roots_rows` (its rounding tests and the matrices' degree, the same bits
+    as :meth:`ModalModel._S_roots`, tested). ``minimals``: each model's :meth:`ModalModel.minimal`.
+
+    A model that has its roots already, takes them from its structure, has no rounding bounds, more than
+    :data:`POLY_MAX_MODES` modes or a row the batch leaves (a coefficient not finite, a degree of 3 or more)
+    is left as it is: its own :meth:`ModalModel.S_roots` computes them at its first call (and raises what it
+    raises there). Returns the models whose memos it filled.
+    """
+    groups: dict = {}
+    for model, m in zip(models, minimals):
+        if (model.structural_roots is None and "_S_roots_memo" not in model.__dict__ and m.residue_errors is not None
+                and 0 < m.n_modes <= POLY_MAX_MODES):
+            groups.setdefault(m.n_modes, []).append((model, m))
+    filled = []
+    for items in groups.values():
+        om = np.array([m.omegas for _, m in items])
+        al = np.array([m.residues for _, m in items])
+        er = np.array([m.residue_errors for _, m in items])
+        got = S_roots_rows(om, al, residue_errors=er, degree=[m._matrix_degree(None, None) for _, m in items],
+                           leading=[m._matrix_leading(None, None) for _, m in items])
+        for (model, _), S in zip(items, got):
+            if S is not None:
+                object.__setattr__(model, "_S_roots_memo", _readonly(S, dtype=None))
+                filled.append(model)
+    return filled
+
+
 def roots_batched(coef: np.ndarray) -> np.ndarray:
     """Roots of many real polynomials of one degree at once.
 
@@ -703,22 +733,30 @@ def roots_batched(coef: np.ndarray) -> np.ndarray:
     return np.linalg.eigvals(comp).astype(complex)
 
 
-def S_roots_rows(omegas: np.ndarray, residues: np.ndarray, *, degree_rtol=None) -> list:
+def S_roots_rows(omegas: np.ndarray, residues: np.ndarray, *, degree_rtol=None, residue_errors=None,
+                 degree=None, leading=None) -> list:
     """:func:`S_roots_of` of many minimal forms of one size at once, where its coefficients' path applies.
 
     The batched twin of ``S_roots_of(omegas[r], residues[r], degree_rtol=degree_rtol)``
-    (no rounding bounds, no matrices' degree): :func:`numerator_coefficients`'
+    (without ``residue_errors``), or of ``S_roots_of(omegas[r], residues[r], residue_errors=residue_errors[r],
+    degree=degree[r], leading=leading[r])`` (with them: the rounding tests and the matrices' degree, as
+    :meth:`ModalModel.S_roots` asks): :func:`numerator_coefficients`'
     sums and tests and the quadratic formula of its roots, each operation the
     scalar path's on a column of rows, so each row's result is the same bits
     (tested). For the comparison's perturbation moves (a handful of modes,
-    dozens of moves per record).
+    dozens of moves per record) and a chunk's analytic models (:func:`fill_S_roots_many`).
 
     Parameters
     ----------
     omegas, residues : (m, n) ndarray
         Row r is a minimal form: sorted frequencies (rad/s), nonzero residues.
     degree_rtol : float, None or (m,) sequence of them
-        As in :func:`numerator_coefficients` (None: :data:`DEGREE_RTOL`), one for all rows or one per row.
+        As in :func:`numerator_coefficients` (None: :data:`DEGREE_RTOL`), one for all rows or one per row;
+        ignored with ``residue_errors``.
+    residue_errors : (m, n) ndarray or None
+        Each row's rounding bounds: the rounding tests of :func:`numerator_coefficients` (no tolerance).
+    degree, leading : (m,) sequences of int or None, float or None; only with ``residue_errors``
+        Each row's ``degree`` and ``leading`` of :func:`numerator_coefficients` (None: the tests decide).
 
     Returns
     -------
@@ -745,19 +783,37 @@ def S_roots_rows(omegas: np.ndarray, residues: np.ndarray, *, degree_rtol=None) 
             pad = np.zeros((m, n, 1))
             P = np.concatenate([P, pad], axis=2) + others[:, :, t, None] * np.concatenate([pad, P], axis=2)
         T = al[:, :, None] * P
-        W = amax[:, None, None] * np.abs(P)
+        rounding = residue_errors is not None
+        weight = np.asarray(residue_errors, dtype=float)[:, :, None] if rounding else amax[:, None, None]
+        W = weight * np.abs(P)
         aT = np.abs(T)
         C, Sc, R = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
         for i in range(n):  # the sums over the modes in the loop's order (coef[k] += t, ...)
             C, Sc, R = C + T[:, i], Sc + aT[:, i], R + W[:, i]
         finite = np.all(np.isfinite(C), axis=1) & np.all(np.isfinite(Sc), axis=1) & np.all(np.isfinite(R), axis=1)
-        rtols = degree_rtol if isinstance(degree_rtol, (list, tuple, np.ndarray)) else [degree_rtol] * m
-        d_rtol = np.array([DEGREE_RTOL if r is None else r for r in rtols], dtype=float)[:, None]
-        kept = np.abs(C) > d_rtol * Sc  # the leading coefficients at most drop_at go
+        if rounding:  # zero to rounding: ROUNDING_MULTIPLE (n eps sum|terms| + sum_i error_i |prod coefficient|)
+            bound = ROUNDING_MULTIPLE * (n * float(np.finfo(float).eps) * Sc + R)
+            drop_at, origin_at = bound, bound
+        else:
+            rtols = degree_rtol if isinstance(degree_rtol, (list, tuple, np.ndarray)) else [degree_rtol] * m
+            d_rtol = np.array([DEGREE_RTOL if r is None else r for r in rtols], dtype=float)[:, None]
+            drop_at, origin_at = d_rtol * Sc, d_rtol * R
+        kept = np.abs(C) > drop_at  # the leading coefficients at most drop_at go
         first = np.where(kept.any(axis=1), np.argmax(kept, axis=1), n)
         C = C.copy()
+        if rounding and degree is not None:  # the matrices' degree: its leading coefficient stays (see there)
+            for r, (dg, lead) in enumerate(zip(degree, leading if leading is not None else [None] * m)):
+                kd = None if dg is None else n - 1 - int(dg)
+                if kd is None or not 0 <= kd < n:
+                    continue
+                if lead is not None and lead != 0.0:
+                    finite[r] &= math.isfinite(lead)  # else the coefficients' own path (its refusal)
+                    first[r] = kd
+                    if abs(float(C[r, kd]) - lead) > TWIN_RTOL * abs(lead):
+                        C[r, kd] = lead
+                elif C[r, kd] != 0.0:
+                    first[r] = kd
         still = np.ones(m, dtype=bool)
-        origin_at = d_rtol * R
         for col in range(n - 1, 0, -1):  # trailing coefficients at most origin_at are 0: roots at S = 0
             zero = still & (col > first) & (np.abs(C[:, col]) <= origin_at[:, col])
             C[zero, col] = 0.0

@@ -18,7 +18,8 @@ from physzeros.errors import InputError, LinearizationWarning, ModelError, NotPa
 from physzeros.physics.linearize import Linearization, _linearize_batched, linearize
 from physzeros.physics.mjcf import load_model
 from physzeros.algebra.damping import DampedAnalysis, damped_analysis
-from physzeros.algebra.modal import _BY_ROOTS, ModalModel, undecided_by_roots_many, undecided_roots
+from physzeros.algebra.modal import (_BY_ROOTS, ModalModel, fill_S_roots_many, undecided_by_roots_many,
+                                     undecided_roots)
 from physzeros.algebra.paper import PaperView, paper_view, paper_views
 
 __all__ = ["Analysis", "analyze", "analyze_many", "analyze_mjmodel"]
@@ -147,13 +148,33 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
             except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
                 got = exc
         first.append((got, list(ws)))
-    # the roots' rounding tests of the deferred models at once (each model's undecided() answer; should they
-    # warn, each model's test again in its turn, its warnings its own, as for the views below)
+    # the deferred models' roots of N(S) at once (fill_S_roots_many: each one's S_roots() bits, into its memo;
+    # should that warn, each model solves its own), then each model's S_roots() in its turn (its errors its own)
     deferred = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple) and len(got) == 3]
+    with warnings.catch_warnings(record=True) as wf:
+        warnings.simplefilter("always")
+        filled = fill_S_roots_many([first[i][0][0] for i in deferred], [first[i][0][1] for i in deferred])
+    if wf:
+        for modal in filled:
+            del modal.__dict__["_S_roots_memo"]
+    ready = []
+    for i in deferred:
+        (modal, minimal, _), ws = first[i]
+        with warnings.catch_warnings(record=True) as wr:
+            warnings.simplefilter("always")
+            try:
+                got = _roots_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=modal, minimal=minimal)
+            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
+                got = exc
+        first[i] = (got, ws + list(wr))
+        if isinstance(got, tuple) and len(got) == 3:
+            ready.append(i)
+    # the roots' rounding tests of those at once (each model's undecided() answer; should they warn, each
+    # model's test again in its turn, its warnings its own, as for the views below)
     with warnings.catch_warnings(record=True) as wd:
         warnings.simplefilter("always")
-        whys = undecided_by_roots_many([first[i][0][0] for i in deferred], [first[i][0][1] for i in deferred])
-    for k, i in enumerate(deferred):
+        whys = undecided_by_roots_many([first[i][0][0] for i in ready], [first[i][0][1] for i in ready])
+    for k, i in enumerate(ready):
         (modal, minimal, _), ws = first[i]
         with warnings.catch_warnings(record=True) as wi:
             warnings.simplefilter("always")
@@ -227,16 +248,16 @@ def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: Mod
     """The first part of :func:`_analysis_of`: ``(modal, minimal)`` for the paper's view, or the undecided
     model's Analysis (with ``keep_undecided``); raises what :func:`analyze_mjmodel` raises before its view.
     ``modal``: ``ModalModel.from_matrices`` of the linearisation, when built already (:func:`_modals_stacked`).
-    ``defer``: where the roots' rounding test decides, ``(modal, minimal, _BY_ROOTS)`` with the roots computed
-    (their errors raised here), the test left to the caller (:func:`analyze_many`: :func:`_undecided_of` of
+    ``defer``: where the roots' rounding test decides, ``(modal, minimal, _BY_ROOTS)``, the roots and their
+    test left to the caller (:func:`analyze_many`: :func:`_roots_of`, then :func:`_undecided_of` of
     :func:`~physzeros.algebra.modal.undecided_by_roots_many`'s answer)."""
     if modal is None:
         modal = ModalModel.from_matrices(lin.M, lin.K, lin.b, lin.c)
+    minimal = None
     try:
         # raises where paper_view's own first reduction would, with the same message (undecided() reduces first too)
         minimal = modal.minimal()
         if defer and modal._undecided_early(minimal) is _BY_ROOTS:
-            modal.S_roots()  # as undecided() computes them, here, before its test
             return modal, minimal, _BY_ROOTS
         undecided = modal.undecided(minimal=minimal)  # a zero whose type rounding leaves open is not typed (issue 13)
     except ModelError as exc:  # a cancellation double precision cannot decide
@@ -245,6 +266,19 @@ def _modal_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: Mod
         undecided = str(exc)
     return _undecided_of(lin, name=name, keep_undecided=keep_undecided, modal=modal, minimal=minimal,
                          undecided=undecided)
+
+
+def _roots_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel, minimal):
+    """A deferred model's roots of N(S), as :meth:`~physzeros.algebra.modal.ModalModel.undecided` computes them
+    before its test: ``(modal, minimal, _BY_ROOTS)`` again, or what :func:`_modal_of` makes of their refusal."""
+    try:
+        modal.S_roots()
+    except ModelError as exc:  # as in _modal_of
+        if not keep_undecided:
+            raise
+        return _undecided_of(lin, name=name, keep_undecided=keep_undecided, modal=modal, minimal=minimal,
+                             undecided=str(exc))
+    return modal, minimal, _BY_ROOTS
 
 
 def _undecided_of(lin: Linearization, *, name: str, keep_undecided: bool, modal: ModalModel, minimal, undecided):
