@@ -933,8 +933,8 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
 def before_python_pass(on: bool):
     """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
     (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
-    model's roots' rounding test on its own (``ModalModel.undecided``, the twin of
-    ``undecided_by_roots_many``), the lean starts' first columns record by record (``_free_responses_many``
+    model's roots of N(S) and their rounding test on its own (``ModalModel.S_roots`` and ``undecided``, the
+    twins of ``fill_S_roots_many`` and ``undecided_by_roots_many``), the lean starts' first columns record by record (``_free_responses_many``
     answers None) and ``integrator_name`` reading ``model.opt`` at each comparison."""
     if not on:
         yield
@@ -945,7 +945,8 @@ def before_python_pass(on: bool):
 
     import physzeros.identify.batch as ib
 
-    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many)
+    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+             an.fill_S_roots_many)
 
     def integrator_name(model):
         return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
@@ -954,10 +955,12 @@ def before_python_pass(on: bool):
     an.undecided_by_roots_many = lambda models, minimals: [m.undecided(minimal=mm) for m, mm in zip(models, minimals)]
     bd.integrator_name = integrator_name
     ib._free_responses_many = lambda forms, recs: [None] * len(forms)
+    an.fill_S_roots_many = lambda models, minimals: []
     try:
         yield
     finally:
-        ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many = saved
+        (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+         an.fill_S_roots_many) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
@@ -965,8 +968,8 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
     interleaved round by round in this process; medians of the rounds after a warm-up round."""
     import dataclasses as dc
+    import gc
     import json
-
     import warnings
 
     import physzeros.validate.experiment as ex
@@ -986,9 +989,10 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     outs: dict = {}
     pt = time.process_time
     print(f"(f) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
-          "'before' = before_python_pass (medians of the rounds, interleaved)")
+          "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
     for rnd in range(repeat + 1):
-        for key in ("before", "now"):
+        for key in (("before", "now") if rnd % 2 else ("now", "before")):
+            gc.collect()  # each setting from the same collector's state
             with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
                 warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
                 c0 = pt()
