@@ -42,7 +42,12 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     ``paper_view``, ``compare_many``, ``validation_of``, and the whole
     ``validate_many(workers=1)``), CPU ms per validation, :func:`before_lean_compare`
     ("before") against the code as shipped, interleaved round by round; then goal 1 on
-    2 workers, each setting on a kept pool of its own.
+    2 workers, each setting on a kept pool of its own;
+(f) with ``--python`` instead of (c) and (d): each stage of ``validate_many(workers=1)``'s chunk
+    (its own calls in its order, inside its warning log and one BLAS thread), CPU ms per
+    validation, :func:`before_python_pass` ("before") against the code as shipped,
+    interleaved round by round (the order swapped each round), and whether the analyses,
+    designs and validations are equal.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -248,6 +253,62 @@ its 0.88-1.34, and against them the CPU ratio of 2 workers is 2.9-4.6. The pass 
 now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per validation
 (1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
 stepping 0.92 ms per record, the rollouts alone 0.56).
+
+Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 10``, (f): CPU ms per
+validation, 200 chains, :func:`before_python_pass` against the new path in one process,
+interleaved, the order swapped each round, medians of 10 rounds, load 2.9, 2-core machine;
+results equal):
+
+==============================  ==============  ==============
+stage                           before          now
+==============================  ==============  ==============
+analyze_many                    0.291           0.261
+design_many                     0.181           0.103
+run_designs (simulation)        0.691           0.699
+identified_many                 0.443           0.435
+compare_many                    0.157           0.154
+validation_of                   0.007           0.007
+the six                         1.79            1.68
+_validate_chunk, whole          1.76            1.62
+==============================  ==============  ==============
+
+The simulation, the comparison and the verdict are unchanged code (their swing is the
+load's). Measured alone (15 interleaved rounds, load 3.6): ``analyze_many`` 0.312 -> 0.259,
+``design_many`` 0.221 -> 0.107. The profile first (cProfile of ``_validate_chunk`` on the 200
+chains, 627 ms under the profiler, 382k calls, about 1,900 Python calls per validation): the
+design 85 ms (``_design`` 64, of which ``record_plan`` 16, ``record_steps`` 12 and
+``_peak_per_unit`` 13: numpy on 3-element arrays and 0-d values), the analysis's ``_modal_of``
+39 ms (``minimal``, then ``undecided``: ``S_roots`` 28 and ``undecided_roots`` 18 of it, per
+model), the identification's first columns 16 ms (``responses_of_modal_form`` per record);
+``integrator_name`` read ``model.opt`` (a new wrapper each time) at each of its comparisons.
+What changed, each fast path beside its twin and tested against it bit for bit:
+
+- ``design_many`` designs each model in Python floats (``_design_lean``: ``record_plan``,
+  ``record_steps``, ``_peak_per_unit`` and the lift to the rounding floor, each operation
+  numpy's in its order; numpy sums fewer than 8 terms left to right, as a Python loop from 0
+  does): 0.16 -> 0.05 ms a model. ``_design`` answers what it leaves: every refusal (its
+  words), a record capped by ``max_steps``, 8 DoFs or more, a value that is not finite
+  (tests/test_design_many.py: every input kind, the lift and the force range).
+- ``analyze_many`` solves a chunk's N(S) in stacks (``fill_S_roots_many``: ``S_roots_rows``
+  with the rounding tests, the matrices' degree and leading coefficient; each memo the bits of
+  ``S_roots`` alone) and tests their rounding at once (``undecided_by_roots_many``:
+  ``decided_batched`` with bounds 1e-9 wider than ``undecided_roots``' clears a model, which
+  keeps the clearing exact even were the stacked bounds a few ulp apart; a model it does not
+  clear gets ``undecided_roots`` itself). Each model's ``S_roots()`` still runs in its turn,
+  so its refusals and warnings are its own. The minimal form, roots and test: about 120 -> 33
+  us a model (tests/test_modal_many.py, tests/test_linearize_many.py).
+- ``identify_many``'s lean starts compute the first columns of the records of one input head
+  and of lengths within 1.25 of each other in one stack (``_free_responses_many``:
+  ``discrete._free_tail``'s steps elementwise, a running product per row): 26 -> 17 us a
+  record (tests/test_identify_batch.py).
+- ``integrator_name`` reads ``model.opt`` once.
+
+What is left of these stages, per validation: the linearisation 0.16 ms (MuJoCo's forward pass
+0.04; the stacked checks' 48 field reads of every model 0.03-0.05; each ``Linearization``, its
+note and DoF names 0.02), the modal stage 0.08 (``from_matrices_many``, ``minimal()``, the
+paper's views), the design's stacked geometry and linearity 0.04 (``physics/simulate.py``),
+the comparison 0.15 (already Python floats: the pairing, the errors, the moves' stacked roots),
+and the identifier's record-by-record fit, pruning and uncertainty (about 0.3 ms).
 """
 
 from __future__ import annotations
