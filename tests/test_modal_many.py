@@ -270,6 +270,7 @@ def test_undecided_many_is_each_models_undecided():
     finally:
         md.undecided_roots = real
     assert got == want
+    assert md.undecided_many([m for m, _ in pairs], [None] * len(pairs)) == want  # each minimal form its own
     by_roots = [w for (m, mn), w in zip(pairs, want) if m._undecided_early(mn) is md._BY_ROOTS]
     assert len(by_roots) >= 300 and sum(w is None for w in by_roots) >= 250  # cleared at once
     assert sum(w is not None for w in by_roots) >= 5, sum(w is not None for w in by_roots)  # and refused by roots
@@ -315,3 +316,22 @@ def test_S_roots_filled_for_a_chunk_are_each_models():
             degrees.add((ma._matrix_degree(None, None) is not None, a.S_roots().size))
     # quadratic and linear N(S) of the matrices' degree, and rows whose rounding tests decide it (origin roots)
     assert {(True, 2), (True, 1)} <= degrees and any(not known for known, _ in degrees), degrees
+
+
+def test_undecided_asks_the_minimal_form_only_where_it_always_did(monkeypatch):
+    # undecided() (and undecided_many) answer a model without rounding bounds, or with a structure or an
+    # undecided degree, before its minimal form; with bounds the minimal form comes first, and its refusal
+    # is theirs
+    from physzeros.algebra.modal import undecided_many
+
+    def refused(self, **kw):
+        raise ModelError("the minimal form was asked")
+
+    plain = ModalModel([1.0, 2.0], [1.0, -0.5])
+    bounded = ModalModel([0.0, 1.0, 1.1, 3.0], [1.0, 0.5, 0.2, 0.3], [1.0] * 4, [1e-16, 1e-8, 1e-8, 1e-16])
+    monkeypatch.setattr(ModalModel, "minimal", refused)
+    assert plain.undecided() is None and undecided_many([plain], [None]) == [None]
+    with pytest.raises(ModelError, match="was asked"):
+        bounded.undecided()
+    with pytest.raises(ModelError, match="was asked"):
+        undecided_many([bounded], [None])

@@ -1593,16 +1593,17 @@ CLEAR_MARGIN = 1.0 + 1e-9
 def undecided_many(models, minimals) -> list:
     """``[m.undecided(minimal=mm) for m, mm in zip(models, minimals)]``, the roots' rounding tests of the
     models of one size and root count at once (:func:`undecided_by_roots_many`); the models decided before
-    their roots get :meth:`ModalModel.undecided`'s early answer (tests/test_modal_many.py)."""
+    their roots get :meth:`ModalModel.undecided`'s early answer (tests/test_modal_many.py). An entry of
+    ``minimals`` may be None (the model's :meth:`ModalModel.minimal`, where its answer needs it)."""
     out: list = [None] * len(models)
     todo = []
     for i, (model, m) in enumerate(zip(models, minimals)):
         early = model._undecided_early(m)
         if early is _BY_ROOTS:
-            todo.append(i)
+            todo.append((i, model.minimal() if m is None else m))  # a memo: computed there already
         else:
             out[i] = early
-    for i, why in zip(todo, undecided_by_roots_many([models[i] for i in todo], [minimals[i] for i in todo])):
+    for (i, _), why in zip(todo, undecided_by_roots_many([models[i] for i, _ in todo], [m for _, m in todo])):
         out[i] = why
     return out
 
@@ -2707,21 +2708,23 @@ class ModalModel:
         placement as undecided. ``S_roots``: :meth:`S_roots`, and ``minimal``:
         :meth:`minimal`, when already computed.
         """
-        m = self.minimal() if minimal is None else minimal
-        early = self._undecided_early(m)
+        early = self._undecided_early(minimal)
         if early is not _BY_ROOTS:
             return early
+        m = self.minimal() if minimal is None else minimal  # computed there already (a memo)
         S = self.S_roots() if S_roots is None else S_roots
         return undecided_roots(m.omegas, m.residues, m.residue_errors, S)
 
-    def _undecided_early(self, minimal: "ModalModel"):
+    def _undecided_early(self, minimal: "ModalModel | None" = None):
         """:meth:`undecided`'s answer before the roots (None, or the reason), or :data:`_BY_ROOTS` where
-        :func:`undecided_roots` of the minimal form decides (``minimal``: :meth:`minimal`)."""
+        :func:`undecided_roots` of the minimal form decides (``minimal``: :meth:`minimal`, when computed
+        already; else computed here, where :meth:`undecided` needs it first)."""
         if self.structural_roots is not None or self.residue_errors is None:
             return None
         if self.degree_undecided is not None:
             return self.degree_undecided
-        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not minimal.has_rigid_body_mode:
+        m = self.minimal() if minimal is None else minimal
+        if self.rigid_residue_zero is False and self.has_rigid_body_mode and not m.has_rigid_body_mode:
             rigid = self.omegas == 0.0
             a = math.fsum(self.residues[rigid].tolist())
             bound = ROUNDING_MULTIPLE * math.fsum(self.residue_errors[rigid].tolist())
