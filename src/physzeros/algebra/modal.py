@@ -2616,11 +2616,12 @@ class ModalModel:
             # a residue within rounding of zero that carries a share of the matrices' h_r = sum alpha_i
             # omega_i^(2r) is real (a mode 1e-16 observable through a 1e-5 N/m cross spring): keep it
             r, h = int(self.relative_degree), abs(float(self.leading_markov))
-            with np.errstate(over="ignore", invalid="ignore"):
-                share = np.abs(al) * om ** (2.0 * r)
             kept = set(keep)
             gone = [i for i in range(om.size) if i not in kept and abs(al[i]) <= thr[i] and al[i] != 0.0]
-            keep = sorted(keep + [i for i in gone if math.isfinite(float(share[i])) and share[i] > MARKOV_SHARE * h])
+            if gone:  # the shares only where a mode went (most models keep every mode)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    share = np.abs(al) * om ** (2.0 * r)
+                keep = sorted(keep + [i for i in gone if math.isfinite(float(share[i])) and share[i] > MARKOV_SHARE * h])
         if er is not None and sc is not None:
             kept = set(keep)
             for i in range(om.size):
