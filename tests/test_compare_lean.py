@@ -309,19 +309,23 @@ def test_trusted_construction_equals_the_checked_one():
 
 
 def test_compare_many_with_identified_models_that_are_not_their_own_minimal_form(records):
-    """Identified models whose minimal form drops a mode (a negligible residue) interleaved with plain ones:
-    the batch solves only the plain ones' own N(S), and every record still gets its own roots (the twin's)."""
+    """Identified models whose minimal form drops a mode (a negligible residue) or merges two (frequencies
+    within OMEGA_RTOL of the largest) interleaved with minimal ones: the batch's row test leaves their own
+    N(S) to them (their minimal form is not asked first), and every record still gets its own roots (the
+    twin's)."""
     from physzeros.validate.comparison import Tolerances, compare_many
 
     mixed = []
     for k, (a, i) in enumerate(records):
-        if k % 3 == 1 and i.model.n_modes:
+        if k % 3 and i.model.n_modes:
             m = i.model
-            extra = ModalModel(np.append(m.omegas, 2.0 * float(m.omegas.max()) + 1.0),
-                               np.append(m.residues, 1e-14 * float(np.abs(m.residues).max())))
+            top = float(m.omegas.max())
+            w = 2.0 * top + 1.0 if k % 3 == 1 else top * (1.0 + 1e-13)  # a negligible residue, or a merge
+            extra = ModalModel(np.append(m.omegas, w), np.append(m.residues, 1e-14 * float(np.abs(m.residues).max())
+                                                                 if k % 3 == 1 else 0.5 * float(m.residues[-1])))
             i = dataclasses.replace(i, model=extra, omega_std=np.append(i.omega_std, 0.0),
                                     residue_std=np.append(i.residue_std, 0.0))
-            assert extra.minimal() is not extra
+            assert ModalModel(extra.omegas, extra.residues).minimal().n_modes < extra.n_modes  # its memo unset
         mixed.append((a, i))
     tol = Tolerances()
     truths, idents = [a.modal for a, _ in mixed], [i for _, i in mixed]

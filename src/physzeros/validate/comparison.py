@@ -196,11 +196,12 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         spans.append((len(rows), len(std), len(st)))
         unbounded.append(unb)
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
-    # each identified model's own N(S) in the batch too, where it is a plain minimal model (its S_roots is then
-    # the batch row's: _batched_roots' rows are ModalModel(omegas, residues).S_roots(degree_rtol=...)'s bits)
+    # each identified model's own N(S) in the batch too, where it is a plain model (its S_roots is then the batch
+    # row's: _batched_roots' rows are ModalModel(omegas, residues).S_roots(degree_rtol=...)'s bits; a row that is
+    # not its own minimal form the batch leaves, None, and the model solves its own)
     own: list = []
     for ident in identifications:
-        own.append(len(rows) if _plain_minimal(ident.model) else None)
+        own.append(len(rows) if _plain(ident.model) else None)
         if own[-1] is not None:
             rows.append((ident.model.omegas, ident.model.residues, ident.degree_rtol))
     solved = _batched_roots(rows)
@@ -329,11 +330,14 @@ def _zero_stds(roots: list, moves: list) -> list:
     return out
 
 
-def _plain_minimal(model: ModalModel) -> bool:
-    """Whether ``model`` is ``ModalModel(omegas, residues)`` with no optional field, and its own minimal form."""
+def _plain(model: ModalModel) -> bool:
+    """Whether ``model`` is ``ModalModel(omegas, residues)`` with no optional field. Whether it is its own
+    minimal form is :func:`_batched_roots`' row test (distinct frequencies beyond ``OMEGA_RTOL`` of the
+    largest, no residue at most ``RESIDUE_RTOL`` of the largest: :meth:`ModalModel.minimal`'s rule for such
+    a model); a row it does not solve is solved by the model itself."""
     return (model.residue_scales is None and model.residue_errors is None and model.structural_roots is None
             and model.structural_keep is None and model.relative_degree is None and model.leading_markov is None
-            and model.degree_undecided is None and model.rigid_residue_zero is None and model.minimal() is model)
+            and model.degree_undecided is None and model.rigid_residue_zero is None)
 
 
 def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
