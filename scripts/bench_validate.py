@@ -995,8 +995,9 @@ def before_python_pass(on: bool):
     """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
     (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
     model's roots of N(S) and their rounding test on its own (``ModalModel.S_roots`` and ``undecided``, the
-    twins of ``fill_S_roots_many`` and ``undecided_by_roots_many``), the lean starts' first columns record by record (``_free_responses_many``
-    answers None) and ``integrator_name`` reading ``model.opt`` at each comparison."""
+    twins of ``fill_S_roots_many`` and ``undecided_by_roots_many``), the lean starts' first columns record
+    by record (``_free_responses_many`` answers None), each identified model's minimal form asked before
+    the comparison's batch (``_plain``) and ``integrator_name`` reading ``model.opt`` at each comparison."""
     if not on:
         yield
         return
@@ -1005,9 +1006,11 @@ def before_python_pass(on: bool):
     import physzeros.validate.experiment as ex
 
     import physzeros.identify.batch as ib
+    import physzeros.validate.comparison as cm
 
     saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
-             an.fill_S_roots_many)
+             an.fill_S_roots_many, cm._plain)
+    plain = cm._plain
 
     def integrator_name(model):
         return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
@@ -1017,11 +1020,12 @@ def before_python_pass(on: bool):
     bd.integrator_name = integrator_name
     ib._free_responses_many = lambda forms, recs: [None] * len(forms)
     an.fill_S_roots_many = lambda models, minimals: []
+    cm._plain = lambda model: plain(model) and model.minimal() is model  # its minimal form asked first
     try:
         yield
     finally:
         (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
-         an.fill_S_roots_many) = saved
+         an.fill_S_roots_many, cm._plain) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
