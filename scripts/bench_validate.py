@@ -254,27 +254,30 @@ now / kept pool: 743 / 797 / 830 validations/s, CPU 2.55 / 2.35 / 2.35 ms per va
 (1 worker: 2.10), goal-1 wall ratio 2.92 / 2.72 / 2.61, CPU ratio 2.76 / 2.55 / 2.55 (MuJoCo's
 stepping 0.92 ms per record, the rollouts alone 0.56).
 
-Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 10``, (f): CPU ms per
+Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 12``, (f): CPU ms per
 validation, 200 chains, :func:`before_python_pass` against the new path in one process,
-interleaved, the order swapped each round, medians of 10 rounds, load 2.9, 2-core machine;
-results equal):
+interleaved, the order swapped each round, medians of 12 rounds, load 3.1 from other sessions,
+2-core machine; analyses, designs and validations equal):
 
 ==============================  ==============  ==============
 stage                           before          now
 ==============================  ==============  ==============
-analyze_many                    0.291           0.261
-design_many                     0.181           0.103
-run_designs (simulation)        0.691           0.699
-identified_many                 0.443           0.435
-compare_many                    0.157           0.154
+analyze_many                    0.269           0.239
+design_many                     0.174           0.095
+run_designs (simulation)        0.685           0.678
+identified_many                 0.414           0.411
+compare_many                    0.149           0.138
 validation_of                   0.007           0.007
-the six                         1.79            1.68
-_validate_chunk, whole          1.76            1.62
+the six                         1.71            1.58
+_validate_chunk, whole          1.71            1.55
 ==============================  ==============  ==============
 
-The simulation, the comparison and the verdict are unchanged code (their swing is the
-load's). Measured alone (15 interleaved rounds, load 3.6): ``analyze_many`` 0.312 -> 0.259,
-``design_many`` 0.221 -> 0.107. The profile first (cProfile of ``_validate_chunk`` on the 200
+The simulation and the verdict are unchanged code (their swing is the load's); two earlier runs
+at load 2.9 gave the whole chunk 1.76 -> 1.62 and 1.78 -> 1.64. Measured alone (15 interleaved
+rounds, load 3.6): ``analyze_many`` 0.312 -> 0.259, ``design_many`` 0.221 -> 0.107. In the same
+session ``--quick --repeat 5`` (load 3.0) gave 1 worker 1.70 CPU ms per validation and 2 workers
+2.15 (445/s on the default pool, 462/s on a kept one, the other sessions' jobs on the cores);
+CPU / MuJoCo's one-thread stepping 2.36 (0.91 ms per record). The profile first (cProfile of ``_validate_chunk`` on the 200
 chains, 627 ms under the profiler, 382k calls, about 1,900 Python calls per validation): the
 design 85 ms (``_design`` 64, of which ``record_plan`` 16, ``record_steps`` 12 and
 ``_peak_per_unit`` 13: numpy on 3-element arrays and 0-d values), the analysis's ``_modal_of``
@@ -301,7 +304,17 @@ What changed, each fast path beside its twin and tested against it bit for bit:
   and of lengths within 1.25 of each other in one stack (``_free_responses_many``:
   ``discrete._free_tail``'s steps elementwise, a running product per row): 26 -> 17 us a
   record (tests/test_identify_batch.py).
-- ``integrator_name`` reads ``model.opt`` once.
+- ``compare_many`` puts a plain identified model's own N(S) in its batch without asking its
+  minimal form first: the batch's row test is ``minimal()``'s rule for such a model, and a row
+  it does not solve the model solves itself (about 10 us a record; tests/test_compare_lean.py).
+- ``integrator_name`` reads ``model.opt`` once; ``ModalModel._reduced`` computes the modes'
+  Markov shares only where a mode went.
+
+``scripts/check_roots_many.py`` (6,000 adversarial draws: 2-4 masses, masses and springs spanning
+up to 1e12, dense or point weights, a cross spring half the time; seeds 0-2) runs
+``fill_S_roots_many`` and ``undecided_by_roots_many`` against each model's own ``S_roots()`` and
+``undecided()``: 4,640 decided by their roots, 3,322 solved in stacks, 151 undecided, every
+answer and memo the same.
 
 What is left of these stages, per validation: the linearisation 0.16 ms (MuJoCo's forward pass
 0.04; the stacked checks' 48 field reads of every model 0.03-0.05; each ``Linearization``, its
