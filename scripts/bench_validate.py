@@ -1,6 +1,6 @@
 """Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
 
-Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages] [--rollout]
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages] [--rollout] [--python]
 
 Prints four tables (timings are medians of R repeats, in this process, after import):
 
@@ -48,6 +48,11 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     twin: a new batch per group of similar lengths, padded) against as shipped, interleaved round by
     round: this process's CPU ms, and the CPU ms and calls inside ``mujoco.batch.Batch.rollout``; and
     the ``simulate_grouped`` calls (``fields=``) of ``bench_sweep.py``'s validate study, replayed.
+(g) with ``--python`` instead of (c) and (d): each stage of ``validate_many(workers=1)``'s chunk
+    (its own calls in its order, inside its warning log and one BLAS thread), CPU ms per
+    validation, :func:`before_python_pass` ("before") against the code as shipped,
+    interleaved round by round (the order swapped each round), and whether the analyses,
+    designs and validations are equal.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -335,6 +340,74 @@ simulation this saves: whichever setting runs second in a round pays about 10 % 
 (c) in separate runs of the tree before and after, at load 3.3 and 3.5: 1 worker "now" 2.05 -> 1.90
 CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures are os.times' 10 ms ticks over 200
 validations, 0.05 ms steps; the load moved them more than the pass).
+Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 12``, (f): CPU ms per
+validation, 200 chains, :func:`before_python_pass` against the new path in one process,
+interleaved, the order swapped each round, medians of 12 rounds, load 3.1 from other sessions,
+2-core machine; analyses, designs and validations equal):
+
+==============================  ==============  ==============
+stage                           before          now
+==============================  ==============  ==============
+analyze_many                    0.269           0.239
+design_many                     0.174           0.095
+run_designs (simulation)        0.685           0.678
+identified_many                 0.414           0.411
+compare_many                    0.149           0.138
+validation_of                   0.007           0.007
+the six                         1.71            1.58
+_validate_chunk, whole          1.71            1.55
+==============================  ==============  ==============
+
+The simulation and the verdict are unchanged code (their swing is the load's); two earlier runs
+at load 2.9 gave the whole chunk 1.76 -> 1.62 and 1.78 -> 1.64. Measured alone (15 interleaved
+rounds, load 3.6): ``analyze_many`` 0.312 -> 0.259, ``design_many`` 0.221 -> 0.107. In the same
+session ``--quick --repeat 5`` (load 3.0) gave 1 worker 1.70 CPU ms per validation and 2 workers
+2.15 (445/s on the default pool, 462/s on a kept one, the other sessions' jobs on the cores);
+CPU / MuJoCo's one-thread stepping 2.36 (0.91 ms per record). The profile first (cProfile of ``_validate_chunk`` on the 200
+chains, 627 ms under the profiler, 382k calls, about 1,900 Python calls per validation): the
+design 85 ms (``_design`` 64, of which ``record_plan`` 16, ``record_steps`` 12 and
+``_peak_per_unit`` 13: numpy on 3-element arrays and 0-d values), the analysis's ``_modal_of``
+39 ms (``minimal``, then ``undecided``: ``S_roots`` 28 and ``undecided_roots`` 18 of it, per
+model), the identification's first columns 16 ms (``responses_of_modal_form`` per record);
+``integrator_name`` read ``model.opt`` (a new wrapper each time) at each of its comparisons.
+What changed, each fast path beside its twin and tested against it bit for bit:
+
+- ``design_many`` designs each model in Python floats (``_design_lean``: ``record_plan``,
+  ``record_steps``, ``_peak_per_unit`` and the lift to the rounding floor, each operation
+  numpy's in its order; numpy sums fewer than 8 terms left to right, as a Python loop from 0
+  does): 0.16 -> 0.05 ms a model. ``_design`` answers what it leaves: every refusal (its
+  words), a record capped by ``max_steps``, 8 DoFs or more, a value that is not finite
+  (tests/test_design_many.py: every input kind, the lift and the force range).
+- ``analyze_many`` solves a chunk's N(S) in stacks (``fill_S_roots_many``: ``S_roots_rows``
+  with the rounding tests, the matrices' degree and leading coefficient; each memo the bits of
+  ``S_roots`` alone) and tests their rounding at once (``undecided_by_roots_many``:
+  ``decided_batched`` with bounds 1e-9 wider than ``undecided_roots``' clears a model, which
+  keeps the clearing exact even were the stacked bounds a few ulp apart; a model it does not
+  clear gets ``undecided_roots`` itself). Each model's ``S_roots()`` still runs in its turn,
+  so its refusals and warnings are its own. The minimal form, roots and test: about 120 -> 33
+  us a model (tests/test_modal_many.py, tests/test_linearize_many.py).
+- ``identify_many``'s lean starts compute the first columns of the records of one input head
+  and of lengths within 1.25 of each other in one stack (``_free_responses_many``:
+  ``discrete._free_tail``'s steps elementwise, a running product per row): 26 -> 17 us a
+  record (tests/test_identify_batch.py).
+- ``compare_many`` puts a plain identified model's own N(S) in its batch without asking its
+  minimal form first: the batch's row test is ``minimal()``'s rule for such a model, and a row
+  it does not solve the model solves itself (about 10 us a record; tests/test_compare_lean.py).
+- ``integrator_name`` reads ``model.opt`` once; ``ModalModel._reduced`` computes the modes'
+  Markov shares only where a mode went.
+
+``scripts/check_roots_many.py`` (6,000 adversarial draws: 2-4 masses, masses and springs spanning
+up to 1e12, dense or point weights, a cross spring half the time; seeds 0-2) runs
+``fill_S_roots_many`` and ``undecided_by_roots_many`` against each model's own ``S_roots()`` and
+``undecided()``: 4,640 decided by their roots, 3,322 solved in stacks, 151 undecided, every
+answer and memo the same.
+
+What is left of these stages, per validation: the linearisation 0.16 ms (MuJoCo's forward pass
+0.04; the stacked checks' 48 field reads of every model 0.03-0.05; each ``Linearization``, its
+note and DoF names 0.02), the modal stage 0.08 (``from_matrices_many``, ``minimal()``, the
+paper's views), the design's stacked geometry and linearity 0.04 (``physics/simulate.py``),
+the comparison 0.15 (already Python floats: the pairing, the errors, the moves' stacked roots),
+and the identifier's record-by-record fit, pruning and uncertainty (about 0.3 ms).
 """
 
 from __future__ import annotations
@@ -1249,6 +1322,116 @@ def one_batch_rollout(n: int, x: float, periods: float, repeat: int) -> None:
     print(f"load {os.getloadavg()[0]:.2f}")
 
 
+@contextlib.contextmanager
+def before_python_pass(on: bool):
+    """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
+    (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
+    model's roots of N(S) and their rounding test on its own (``ModalModel.S_roots`` and ``undecided``, the
+    twins of ``fill_S_roots_many`` and ``undecided_by_roots_many``), the lean starts' first columns record
+    by record (``_free_responses_many`` answers None), each identified model's minimal form asked before
+    the comparison's batch (``_plain``) and ``integrator_name`` reading ``model.opt`` at each comparison."""
+    if not on:
+        yield
+        return
+    import physzeros.physics.analysis as an
+    import physzeros.physics.build as bd
+    import physzeros.validate.experiment as ex
+
+    import physzeros.identify.batch as ib
+    import physzeros.validate.comparison as cm
+
+    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+             an.fill_S_roots_many, cm._plain)
+    plain = cm._plain
+
+    def integrator_name(model):
+        return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
+
+    ex._design_lean = lambda *a, **k: None
+    an.undecided_by_roots_many = lambda models, minimals: [m.undecided(minimal=mm) for m, mm in zip(models, minimals)]
+    bd.integrator_name = integrator_name
+    ib._free_responses_many = lambda forms, recs: [None] * len(forms)
+    an.fill_S_roots_many = lambda models, minimals: []
+    cm._plain = lambda model: plain(model) and model.minimal() is model  # its minimal form asked first
+    try:
+        yield
+    finally:
+        (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+         an.fill_S_roots_many, cm._plain) = saved
+
+
+def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
+    """(f) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
+    order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
+    interleaved round by round in this process; medians of the rounds after a warm-up round."""
+    import dataclasses as dc
+    import gc
+    import json
+    import warnings
+
+    import physzeros.validate.experiment as ex
+    from physzeros.cores import one_blas_thread
+    from physzeros.physics.analysis import analyze_many
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    tol = Tolerances()
+    stages = ("analyze_many", "design_many", "run_designs (simulation)", "identified_many", "compare_many",
+              "validation_of", "the six", "_validate_chunk, whole")
+    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    outs: dict = {}
+    pt = time.process_time
+    print(f"(f) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
+          "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
+    for rnd in range(repeat + 1):
+        for key in (("before", "now") if rnd % 2 else ("now", "before")):
+            gc.collect()  # each setting from the same collector's state
+            with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
+                warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
+                c0 = pt()
+                an = analyze_many(models, names=names)
+                c1 = pt()
+                dts = [float(m.opt.timestep) for m in models]
+                ds = ex.design_many(models, an, dts, input_kind="pulse", periods=periods)
+                c2 = pt()
+                runs = ex.run_designs(models, ds, timestep=None, nthread=1, input_kind="pulse")
+                c3 = pt()
+                ids = ex.identified_many([r[0] for r in runs], n_dofs=[a.linearization.n_dofs for a in an],
+                                         unresolved_allowed=[False] * n)
+                c4 = pt()
+                cs = compare_many([a.modal for a in an], [i for i, _ in ids], papers=[a.paper for a in an],
+                                  tolerances=tol, minimals=[a.minimal for a in an])
+                c5 = pt()
+                vs = [ex.validation_of(a, r, i, tolerances=tol, amplitude=amp, superposition=sd,
+                                       limits=d.limits + lim, coordinates=d.coordinate_scale, comparison=c)
+                      for a, (r, amp, sd, lim), (i, _), d, c in zip(an, runs, ids, ds, cs)]
+                c6 = pt()
+                whole, _ = ex._validate_chunk(models, names, input_kind="pulse", periods=periods, timestep=None,
+                                              nthread=1, tolerances=tol)
+                c7 = pt()
+            outs[key] = (an, ds, vs, whole)
+            if rnd:
+                for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, c6 - c0, c7 - c6)):
+                    times[(key, s)].append(dt / n * 1e3)
+    b, w = outs["before"], outs["now"]
+    same = (all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
+                for p, q in zip(b[0], w[0]))
+            and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
+                        else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
+            and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
+                    for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv)))
+    print(f"{'stage':28s} {'before':>8s} {'now':>8s}")
+    for s in stages:
+        bb, ww = (float(np.median(times[(k, s)])) for k in ("before", "now"))
+        print(f"{s:28s} {bb:8.3f} {ww:8.3f}")
+    print(f"results equal (analyses, designs, validations): {'yes' if same else 'NO'} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
@@ -1258,6 +1441,8 @@ def main(argv=None) -> None:
                     help="with --quick: only (e), the analytic and comparison stages before and after their lean pass")
     ap.add_argument("--rollout", action="store_true",
                     help="with --quick: only (f), issue 12's one batch per layout against its twin (padded groups)")
+    ap.add_argument("--python", action="store_true",
+                    help="with --quick: only (g), the chunk's stages before and after the Python pass outside MuJoCo")
     args = ap.parse_args(argv)
     if args.quick:
         x, periods = 0.3, 2.0
@@ -1269,6 +1454,9 @@ def main(argv=None) -> None:
         return
     if args.rollout:
         one_batch_rollout(args.chains, x, periods, args.repeat)
+        return
+    if args.python:
+        python_stages(args.chains, x, periods, args.repeat)
         return
     throughput(args.chains, x, periods, args.repeat)
     print()

@@ -238,14 +238,18 @@ def test_analyze_many_keeps_an_undecided_model_as_the_loop_does():
 
 
 @pytest.mark.parametrize("views_warn", [False, True])
-def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch, views_warn):
+@pytest.mark.parametrize("roots_warn", [False, True])
+def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch, views_warn, roots_warn):
     import warnings
 
+    import physzeros.algebra.modal as md
     import physzeros.physics.analysis as an
     from physzeros.algebra.modal import ModalModel
 
     ms = [load_model_string(x) for x in _chains(4, 22)]
-    real = ModalModel.undecided  # asked once per model by both paths (from_matrices is not: a chunk's are stacked)
+    # asked once per model by both paths (from_matrices is not: a chunk's are stacked; nor undecided itself,
+    # whose roots' test analyze_many runs for the chunk at once)
+    real = ModalModel._undecided_early
     calls = []
 
     def noisy(self, *a, **kw):  # each model's analysis warns once, numbered in the order the loop reaches it
@@ -257,9 +261,15 @@ def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch
         warnings.warn("the batch warned", UserWarning)
         return _real(models, minimals=minimals)
 
-    monkeypatch.setattr(ModalModel, "undecided", noisy)
+    def roots_warned(*a, _real=md.decided_batched, **kw):  # the chunk's roots' tests warned: each model's again
+        warnings.warn("the roots' batch warned", UserWarning)
+        return _real(*a, **kw)
+
+    monkeypatch.setattr(ModalModel, "_undecided_early", noisy)
     if views_warn:
         monkeypatch.setattr(an, "paper_views", warned)
+    if roots_warn:
+        monkeypatch.setattr(md, "decided_batched", roots_warned)
     with warnings.catch_warnings(record=True) as loop:
         warnings.simplefilter("always")
         want = [analyze_mjmodel(m, name="m") for m in ms]
@@ -268,5 +278,32 @@ def test_analyze_many_issues_each_models_warnings_in_the_loops_order(monkeypatch
         warnings.simplefilter("always")
         got = analyze_many(ms, names=["m"] * len(ms))
     assert [str(w.message) for w in many] == [str(w.message) for w in loop] == [f"model {i}" for i in (1, 2, 3, 4)]
+    for a, b in zip(got, want):
+        assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
+
+
+def test_analyze_many_keeps_a_model_whose_minimal_form_is_refused_as_the_loop_does(monkeypatch):
+    # minimal() refusing (a cancellation double precision cannot decide, as close modes make it) comes
+    # before the roots: with keep_undecided the model is kept with that reason, by both paths alike
+    from physzeros.algebra.modal import ModalModel
+    from physzeros.errors import ModelError
+
+    ms = [load_model_string(x) for x in _chains(4, 23)]
+    top = float(analyze_mjmodel(ms[2], name="m").modal.omegas[-1])
+    real = ModalModel.minimal
+
+    def refusing(self, *a, **kw):
+        if self.n_modes and float(self.omegas[-1]) == top:
+            raise ModelError("double precision cannot decide whether the mode at 1 rad/s cancels (a test)")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(ModalModel, "minimal", refusing)
+    want = [analyze_mjmodel(m, name="m", keep_undecided=True) for m in ms]
+    got = analyze_many(ms, names=["m"] * len(ms), keep_undecided=True)
+    with pytest.raises(ModelError, match="a test"):
+        analyze_many(ms, names=["m"] * len(ms))
+    monkeypatch.undo()  # the JSON reads the zeros again (the refused model's too)
+    assert "(a test)" in want[2].undecided and want[2].paper is None
+    assert got[2].undecided == want[2].undecided and got[2].paper is None
     for a, b in zip(got, want):
         assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
