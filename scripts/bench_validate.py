@@ -340,7 +340,7 @@ simulation this saves: whichever setting runs second in a round pays about 10 % 
 (c) in separate runs of the tree before and after, at load 3.3 and 3.5: 1 worker "now" 2.05 -> 1.90
 CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures are os.times' 10 ms ticks over 200
 validations, 0.05 ms steps; the load moved them more than the pass).
-Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 12``, (f): CPU ms per
+Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 12``, (g): CPU ms per
 validation, 200 chains, :func:`before_python_pass` against the new path in one process,
 interleaved, the order swapped each round, medians of 12 rounds, load 3.1 from other sessions,
 2-core machine; analyses, designs and validations equal):
@@ -1361,7 +1361,7 @@ def before_python_pass(on: bool):
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
-    """(f) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
+    """(g) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
     order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
     interleaved round by round in this process; medians of the rounds after a warm-up round."""
     import dataclasses as dc
@@ -1385,7 +1385,7 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
     outs: dict = {}
     pt = time.process_time
-    print(f"(f) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
+    print(f"(g) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
           "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
     for rnd in range(repeat + 1):
         for key in (("before", "now") if rnd % 2 else ("now", "before")):
