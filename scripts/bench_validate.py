@@ -1,6 +1,6 @@
 """Benchmark physzeros.validate: time, accuracy and steps per validation, and batch throughput.
 
-Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages]
+Usage: python scripts/bench_validate.py [--repeat R] [--chains N] [--quick] [--stages] [--rollout] [--python]
 
 Prints four tables (timings are medians of R repeats, in this process, after import):
 
@@ -42,7 +42,17 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     ``paper_view``, ``compare_many``, ``validation_of``, and the whole
     ``validate_many(workers=1)``), CPU ms per validation, :func:`before_lean_compare`
     ("before") against the code as shipped, interleaved round by round; then goal 1 on
-    2 workers, each setting on a kept pool of its own.
+    2 workers, each setting on a kept pool of its own;
+(f) with ``--rollout`` instead of (c) and (d): issue 12's one batch per layout, ``simulate_grouped`` on
+    (c)'s chains' designed inputs and ``validate_many(workers=1)``, :func:`before_one_batch_pass` (the
+    twin: a new batch per group of similar lengths, padded) against as shipped, interleaved round by
+    round: this process's CPU ms, and the CPU ms and calls inside ``mujoco.batch.Batch.rollout``; and
+    the ``simulate_grouped`` calls (``fields=``) of ``bench_sweep.py``'s validate study, replayed.
+(g) with ``--python`` instead of (c) and (d): each stage of ``validate_many(workers=1)``'s chunk
+    (its own calls in its order, inside its warning log and one BLAS thread), CPU ms per
+    validation, :func:`before_python_pass` ("before") against the code as shipped,
+    interleaved round by round (the order swapped each round), and whether the analyses,
+    designs and validations are equal.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -287,6 +297,117 @@ result equals the loop's. The goal-1 CPU ratio (all processes' CPU over MuJoCo's
 stepping, measured in the same run at 1.32, 1.97, 1.24 and 1.37 ms per record: the load inflates
 it) was 2.04 -> 1.89, 1.27 -> 1.14, 2.33 -> 2.01 and 1.94 -> 1.64; the wall
 ratios at these loads say more of the other sessions than of this code.
+
+Issue 12's one batch per layout (the profile that started it: cProfile of ``validate_many(workers=1)``
+on the 200 chains gave 157 ms inside ``mujoco._batch.rollout`` in 7 batches, against ~108 ms for MuJoCo stepping
+the same records unpadded, ``stepping_time(rollout_only=True)``). ``simulate_grouped`` made a new batch
+per group of records whose lengths differ by at most 1.25x, each stepped as long as its longest record
+and cut back: 22,227 steps for the records' 19,962 (11 % padding), and 7 new batches (``new_batch``,
+``set_models``, ``reset``: 0.5-0.9 ms each). Now each data layout's records run in one batch
+(``simulate_models`` and ``simulate_many`` take a list of inputs of their own lengths): one
+``Batch.rollout(ids=...)`` call per group of similar lengths, each simulation stepped once, from rest,
+to its group's longest length. The groups minimise a cost over the distinct lengths (a dynamic
+programme, ``physics.simulate._length_groups``, 0.15 ms for 94 lengths) that prices a call at 6 steps
+and each simulation's state row at 0.3 (measured on a kept batch of the chains: a step 4-5 us, a call
+20-30 us with its Python, loading and saving a row 1-2 us): 41 calls, 20,107 steps (0.7 % padding).
+Tried first and measured out: stages (every simulation to the shortest length, then those that go on
+to the next, each continuing from the state its row kept; bit-identical too): 25 stages and 20,332
+steps, but each stage reloads every simulation still running (1,570 row loads against 200). On a kept
+batch of the 200 chains, CPU ms of the rollouts, medians of 30 interleaved rounds at load 2.8-3.1:
+groups 144.4, stages 151.0, one stage per distinct length 161.0 on one thread; 118.6 / 123.4 / 138.3
+on 2 threads. The pass (``--quick --rollout``, CPU ms, medians of 7-9 interleaved rounds, four runs at
+load 2.5, 2.7, 2.9 and 2.9, 2-core machine; the same bits, tests/test_simulate_lengths.py; the sweep's
+chunks in the last two runs only):
+
+====================================  ===================  ===================
+per call                              twin                 one batch
+====================================  ===================  ===================
+simulate_grouped, the 200 chains      142.8 144.2 148.3    124.3 124.7 126.9
+                                      137.2                122.9
+  of which Batch.rollout              114.8 116.0 118.3    105.2 106.1 107.4
+                                      112.0                103.4
+  rollout calls                       7                    41
+validate_many(workers=1), per valid   1.81 2.03 1.92 1.73  1.76 1.84 1.91 1.64
+the sweep's chunks (1,024 configs)    441.0 330.7          400.0 315.9
+  of which Batch.rollout              360.4 265.4          330.4 254.8
+====================================  ===================  ===================
+
+The rollouts now take what MuJoCo's stepping of the unpadded records does (stepping_time's rollouts
+alone 110-112 ms wall in the quieter runs). The sweep's chunks (bench_sweep.py's validate study, 64
+records of 45-51 steps a chunk, the ``fields=`` path) were one padded batch each; now 5-6 calls each. A
+whole sweep run (``run_study`` on 1 worker, 7 interleaved rounds) cannot show the 3-9 % of its
+simulation this saves: whichever setting runs second in a round pays about 10 % more CPU in all.
+(c) in separate runs of the tree before and after, at load 3.3 and 3.5: 1 worker "now" 2.05 -> 1.90
+CPU ms per validation, 2 workers 2.65 -> 2.60 (these CPU figures are os.times' 10 ms ticks over 200
+validations, 0.05 ms steps; the load moved them more than the pass).
+Issue 12's Python pass outside MuJoCo (``--quick --python --repeat 12``, (g): CPU ms per
+validation, 200 chains, :func:`before_python_pass` against the new path in one process,
+interleaved, the order swapped each round, medians of 12 rounds, load 3.1 from other sessions,
+2-core machine; analyses, designs and validations equal):
+
+==============================  ==============  ==============
+stage                           before          now
+==============================  ==============  ==============
+analyze_many                    0.269           0.239
+design_many                     0.174           0.095
+run_designs (simulation)        0.685           0.678
+identified_many                 0.414           0.411
+compare_many                    0.149           0.138
+validation_of                   0.007           0.007
+the six                         1.71            1.58
+_validate_chunk, whole          1.71            1.55
+==============================  ==============  ==============
+
+The simulation and the verdict are unchanged code (their swing is the load's); two earlier runs
+at load 2.9 gave the whole chunk 1.76 -> 1.62 and 1.78 -> 1.64. Measured alone (15 interleaved
+rounds, load 3.6): ``analyze_many`` 0.312 -> 0.259, ``design_many`` 0.221 -> 0.107. In the same
+session ``--quick --repeat 5`` (load 3.0) gave 1 worker 1.70 CPU ms per validation and 2 workers
+2.15 (445/s on the default pool, 462/s on a kept one, the other sessions' jobs on the cores);
+CPU / MuJoCo's one-thread stepping 2.36 (0.91 ms per record). The profile first (cProfile of ``_validate_chunk`` on the 200
+chains, 627 ms under the profiler, 382k calls, about 1,900 Python calls per validation): the
+design 85 ms (``_design`` 64, of which ``record_plan`` 16, ``record_steps`` 12 and
+``_peak_per_unit`` 13: numpy on 3-element arrays and 0-d values), the analysis's ``_modal_of``
+39 ms (``minimal``, then ``undecided``: ``S_roots`` 28 and ``undecided_roots`` 18 of it, per
+model), the identification's first columns 16 ms (``responses_of_modal_form`` per record);
+``integrator_name`` read ``model.opt`` (a new wrapper each time) at each of its comparisons.
+What changed, each fast path beside its twin and tested against it bit for bit:
+
+- ``design_many`` designs each model in Python floats (``_design_lean``: ``record_plan``,
+  ``record_steps``, ``_peak_per_unit`` and the lift to the rounding floor, each operation
+  numpy's in its order; numpy sums fewer than 8 terms left to right, as a Python loop from 0
+  does): 0.16 -> 0.05 ms a model. ``_design`` answers what it leaves: every refusal (its
+  words), a record capped by ``max_steps``, 8 DoFs or more, a value that is not finite
+  (tests/test_design_many.py: every input kind, the lift and the force range).
+- ``analyze_many`` solves a chunk's N(S) in stacks (``fill_S_roots_many``: ``S_roots_rows``
+  with the rounding tests, the matrices' degree and leading coefficient; each memo the bits of
+  ``S_roots`` alone) and tests their rounding at once (``undecided_by_roots_many``:
+  ``decided_batched`` with bounds 1e-9 wider than ``undecided_roots``' clears a model, which
+  keeps the clearing exact even were the stacked bounds a few ulp apart; a model it does not
+  clear gets ``undecided_roots`` itself). Each model's ``S_roots()`` still runs in its turn,
+  so its refusals and warnings are its own. The minimal form, roots and test: about 120 -> 33
+  us a model (tests/test_modal_many.py, tests/test_linearize_many.py).
+- ``identify_many``'s lean starts compute the first columns of the records of one input head
+  and of lengths within 1.25 of each other in one stack (``_free_responses_many``:
+  ``discrete._free_tail``'s steps elementwise, a running product per row): 26 -> 17 us a
+  record (tests/test_identify_batch.py).
+- ``compare_many`` puts a plain identified model's own N(S) in its batch without asking its
+  minimal form first: the batch's row test is ``minimal()``'s rule for such a model, and a row
+  it does not solve the model solves itself (about 10 us a record; tests/test_compare_lean.py).
+- ``integrator_name`` reads ``model.opt`` once; ``ModalModel._reduced`` computes the modes'
+  Markov shares only where a mode went.
+
+``scripts/check_roots_many.py`` (6,000 adversarial draws: 2-4 masses, masses and springs spanning
+up to 1e12, dense or point weights, a cross spring half the time; seeds 0-2) runs
+``fill_S_roots_many`` and ``undecided_by_roots_many`` against each model's own ``S_roots()`` and
+``undecided()``: 4,640 decided by their roots, 3,322 solved in stacks, 151 undecided, every
+answer and memo the same.
+
+What is left of these stages, per validation: the linearisation 0.16 ms (MuJoCo's forward pass
+0.04; the stacked checks' 48 field reads of every model 0.03-0.05; each ``Linearization``, its
+note and DoF names 0.02), the modal stage 0.08 (``from_matrices_many``, ``minimal()``, the
+paper's views), the design's stacked geometry and linearity 0.04 (``physics/simulate.py``),
+the comparison 0.15 (already Python floats: the pairing, the errors, the moves' stacked roots),
+and the identifier's record-by-record fit, pruning and uncertainty (about 0.3 ms).
 """
 
 from __future__ import annotations
@@ -927,8 +1048,9 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "forked again when a memo grew); 'before caller' = the dispatch before issue 12's caller-as-worker pass "
           "(before_caller_pass: 2 forked workers, 2 chunks each, this process waiting); 'now, stealing' = the "
           "alternative that pass left out (this process and 1 worker, the middle chunks to whichever is free first); "
-          "every other 2-worker setting: this process and 1 forked worker, one chunk each; all with the chunk's "
-          "records identified in one batch")
+          "every other 2-worker setting: this process and 1 forked worker, one chunk each; 'before', 'physics twins' "
+          "and 'before 2-worker' also simulate in a new batch per group of similar lengths, padded "
+          "(before_one_batch_pass); all with the chunk's records identified in one batch")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
@@ -946,7 +1068,8 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                 with before_reuse_pass(setting == "before"), physics_twins(setting in ("before", "physics twins")), \
                         before_pool_pass(setting == "before 2-worker"), \
                         before_caller_pass(setting in ("before caller", "now, stealing"),
-                                           stealing=setting == "now, stealing"):
+                                           stealing=setting == "now, stealing"), \
+                        before_one_batch_pass(setting in ("before", "physics twins", "before 2-worker")):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
@@ -1062,6 +1185,253 @@ def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
                   f"{amp:12.3g} {dd:>8s} {v.verdict}")
 
 
+@contextlib.contextmanager
+def before_one_batch_pass(on: bool):
+    """``simulate_grouped`` as it was before issue 12's one-batch pass, when ``on``: its twin (``one_batch=False``).
+
+    Batches of records whose lengths differ by at most 1.25x, each stepped as
+    long as its longest record and cut back, a new batch each; the same bits
+    (tests/test_simulate_lengths.py).
+    """
+    import functools
+
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    saved = ex.simulate_grouped
+    ex.simulate_grouped = functools.partial(saved, one_batch=False)
+    try:
+        yield
+    finally:
+        ex.simulate_grouped = saved
+
+
+@contextlib.contextmanager
+def rollout_meter(out: list):
+    """Adds the seconds spent in ``mujoco.batch.Batch.rollout`` (this process's CPU, all its threads) and its calls to ``out``."""
+    saved = mj_batch.Batch.rollout
+    spent = [0.0, 0]
+
+    def timed(self, *args, **kwargs):
+        t0 = time.process_time()
+        try:
+            return saved(self, *args, **kwargs)
+        finally:
+            spent[0] += time.process_time() - t0
+            spent[1] += 1
+
+    mj_batch.Batch.rollout = timed
+    try:
+        yield
+    finally:
+        mj_batch.Batch.rollout = saved
+        out.extend(spent)
+
+
+def _sweep_simulations(n: int, chunk: int) -> list:
+    """The ``simulate_grouped`` calls (args, kwargs) of bench_sweep.py's validate study of ``n`` configurations."""
+    import math
+    import tempfile
+
+    from bench_sweep import VALIDATE
+
+    from physzeros.studies import validation as sv
+    from physzeros.studies.schema import load_study
+    from physzeros.studies.sweep import LocalExecutor, run_study
+
+    calls = []
+    plain = sv.simulate_grouped
+
+    def spy(*args, **kwargs):
+        calls.append((args, kwargs))
+        return plain(*args, **kwargs)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "validate.toml"
+        m = max(1, int(round(math.sqrt(n))))
+        f.write_text(VALIDATE.format(n1=m, n2=max(1, n // m), chunk=chunk))
+        sv.simulate_grouped = spy
+        try:
+            with LocalExecutor(workers=1) as executor:  # in this process
+                run_study(load_study(f), Path(tmp) / "out", executor=executor, overwrite=True)
+        finally:
+            sv.simulate_grouped = plain
+    return calls
+
+
+def one_batch_rollout(n: int, x: float, periods: float, repeat: int) -> None:
+    """(f) issue 12's one-batch pass: simulate_grouped and validate_many(workers=1), the twin against as shipped."""
+    import physzeros.validate.experiment as ex
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())  # (c)'s setting
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    analyses = ex.analyze_many(models, names=names)
+    designs = ex.design_many(models, analyses, [float(m.opt.timestep) for m in models], input_kind="pulse",
+                             periods=periods)
+    inputs = [d.u for d in designs]
+    lengths = np.array([u.size for u in inputs])
+    print(f"(f) issue 12's one batch per layout: {n} random 3-mass chains at dt = {x:g} / omega_max, {periods:g} periods "
+          f"({lengths.sum()} steps in all, lengths {lengths.min()}..{lengths.max()}, {np.unique(lengths).size} "
+          f"distinct); CPU ms, medians of {repeat} interleaved rounds after a warm-up round")
+    t_roll = stepping_time([(validate_mjmodel(m, name=nm, periods=periods), m) for m, nm in zip(models, names)],
+                           repeat, rollout_only=True)
+    rows = {}
+    for rnd in range(repeat + 1):
+        for before in (True, False):
+            with before_one_batch_pass(before):
+                for what in ("simulate_grouped", "validate_many"):
+                    meter: list = []
+                    with rollout_meter(meter):
+                        t0 = time.process_time()
+                        if what == "simulate_grouped":
+                            out = ex.simulate_grouped(models, inputs)
+                        else:
+                            out = validate_many(models, names=names, periods=periods, workers=1)
+                        cpu = time.process_time() - t0
+                    if rnd:
+                        rows.setdefault((what, before), []).append((cpu, meter[0], meter[1]))
+                    if what == "simulate_grouped":
+                        ok = all(np.array_equal(r.y, ex.simulate(m, u).y) for r, m, u in list(zip(out, models, inputs))[:20])
+                        assert ok, "a record differs from simulate"
+    sweep_calls = _sweep_simulations(1024, 64)
+    for rnd in range(repeat + 1):
+        for before in (True, False):
+            meter = []
+            with rollout_meter(meter):
+                t0 = time.process_time()
+                for args, kwargs in sweep_calls:
+                    ex.simulate_grouped(*args, **kwargs, one_batch=not before)
+                cpu = time.process_time() - t0
+            if rnd:
+                rows.setdefault(("sweep's chunks", before), []).append((cpu, meter[0], meter[1]))
+    print(f"MuJoCo stepping the same records, one batch per length made beforehand (stepping_time(rollout_only=True)): "
+          f"{t_roll * 1e3:.1f} ms wall; \"sweep's chunks\": the simulate_grouped calls (fields=, one model) of "
+          f"bench_sweep.py's validate study, 1,024 configurations in {len(sweep_calls)} chunks of 64, replayed")
+    print(f"{'call':>18s} {'setting':>22s} {'CPU ms':>8s} {'rollout ms':>10s} {'calls':>6s} {'per record':>10s}")
+    for (what, before), vals in rows.items():
+        a = np.array(vals)
+        cpu, roll, calls = np.median(a[:, 0]), np.median(a[:, 1]), int(a[0, 2])
+        setting = "twin (padded groups)" if before else "one batch (shipped)"
+        records = sum(len(args[1]) for args, _ in sweep_calls) if what == "sweep's chunks" else n
+        print(f"{what:>18s} {setting:>22s} {cpu * 1e3:8.1f} {roll * 1e3:10.1f} {calls:6d} {cpu / records * 1e3:10.3f}")
+    print(f"load {os.getloadavg()[0]:.2f}")
+
+
+@contextlib.contextmanager
+def before_python_pass(on: bool):
+    """Issue 12's Python pass outside MuJoCo undone while on: the design per model in numpy
+    (``_design_lean`` answers None, so ``design_many`` gives every model to ``_design``, its twin), each
+    model's roots of N(S) and their rounding test on its own (``ModalModel.S_roots`` and ``undecided``, the
+    twins of ``fill_S_roots_many`` and ``undecided_by_roots_many``), the lean starts' first columns record
+    by record (``_free_responses_many`` answers None), each identified model's minimal form asked before
+    the comparison's batch (``_plain``) and ``integrator_name`` reading ``model.opt`` at each comparison."""
+    if not on:
+        yield
+        return
+    import physzeros.physics.analysis as an
+    import physzeros.physics.build as bd
+    import physzeros.validate.experiment as ex
+
+    import physzeros.identify.batch as ib
+    import physzeros.validate.comparison as cm
+
+    saved = (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+             an.fill_S_roots_many, cm._plain)
+    plain = cm._plain
+
+    def integrator_name(model):
+        return next((k for k, v in bd.MJ_INTEGRATORS.items() if v == model.opt.integrator), None)
+
+    ex._design_lean = lambda *a, **k: None
+    an.undecided_by_roots_many = lambda models, minimals: [m.undecided(minimal=mm) for m, mm in zip(models, minimals)]
+    bd.integrator_name = integrator_name
+    ib._free_responses_many = lambda forms, recs: [None] * len(forms)
+    an.fill_S_roots_many = lambda models, minimals: []
+    cm._plain = lambda model: plain(model) and model.minimal() is model  # its minimal form asked first
+    try:
+        yield
+    finally:
+        (ex._design_lean, an.undecided_by_roots_many, bd.integrator_name, ib._free_responses_many,
+         an.fill_S_roots_many, cm._plain) = saved
+
+
+def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
+    """(g) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
+    order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
+    interleaved round by round in this process; medians of the rounds after a warm-up round."""
+    import dataclasses as dc
+    import gc
+    import json
+    import warnings
+
+    import physzeros.validate.experiment as ex
+    from physzeros.cores import one_blas_thread
+    from physzeros.physics.analysis import analyze_many
+    from physzeros.validate.comparison import Tolerances, compare_many
+
+    models = []
+    for m in random_chains(n):
+        m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+        models.append(m)
+    names = [f"chain{i}" for i in range(n)]
+    tol = Tolerances()
+    stages = ("analyze_many", "design_many", "run_designs (simulation)", "identified_many", "compare_many",
+              "validation_of", "the six", "_validate_chunk, whole")
+    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    outs: dict = {}
+    pt = time.process_time
+    print(f"(g) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
+          "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
+    for rnd in range(repeat + 1):
+        for key in (("before", "now") if rnd % 2 else ("now", "before")):
+            gc.collect()  # each setting from the same collector's state
+            with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
+                warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
+                c0 = pt()
+                an = analyze_many(models, names=names)
+                c1 = pt()
+                dts = [float(m.opt.timestep) for m in models]
+                ds = ex.design_many(models, an, dts, input_kind="pulse", periods=periods)
+                c2 = pt()
+                runs = ex.run_designs(models, ds, timestep=None, nthread=1, input_kind="pulse")
+                c3 = pt()
+                ids = ex.identified_many([r[0] for r in runs], n_dofs=[a.linearization.n_dofs for a in an],
+                                         unresolved_allowed=[False] * n)
+                c4 = pt()
+                cs = compare_many([a.modal for a in an], [i for i, _ in ids], papers=[a.paper for a in an],
+                                  tolerances=tol, minimals=[a.minimal for a in an])
+                c5 = pt()
+                vs = [ex.validation_of(a, r, i, tolerances=tol, amplitude=amp, superposition=sd,
+                                       limits=d.limits + lim, coordinates=d.coordinate_scale, comparison=c)
+                      for a, (r, amp, sd, lim), (i, _), d, c in zip(an, runs, ids, ds, cs)]
+                c6 = pt()
+                whole, _ = ex._validate_chunk(models, names, input_kind="pulse", periods=periods, timestep=None,
+                                              nthread=1, tolerances=tol)
+                c7 = pt()
+            outs[key] = (an, ds, vs, whole)
+            if rnd:
+                for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, c6 - c0, c7 - c6)):
+                    times[(key, s)].append(dt / n * 1e3)
+    b, w = outs["before"], outs["now"]
+    same = (all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
+                for p, q in zip(b[0], w[0]))
+            and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
+                        else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
+            and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
+                    for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv)))
+    print(f"{'stage':28s} {'before':>8s} {'now':>8s}")
+    for s in stages:
+        bb, ww = (float(np.median(times[(k, s)])) for k in ("before", "now"))
+        print(f"{s:28s} {bb:8.3f} {ww:8.3f}")
+    print(f"results equal (analyses, designs, validations): {'yes' if same else 'NO'} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats per measurement (median)")
@@ -1069,6 +1439,10 @@ def main(argv=None) -> None:
     ap.add_argument("--quick", action="store_true", help="skip (a) and (b); use x = 0.3, 2 periods")
     ap.add_argument("--stages", action="store_true",
                     help="with --quick: only (e), the analytic and comparison stages before and after their lean pass")
+    ap.add_argument("--rollout", action="store_true",
+                    help="with --quick: only (f), issue 12's one batch per layout against its twin (padded groups)")
+    ap.add_argument("--python", action="store_true",
+                    help="with --quick: only (g), the chunk's stages before and after the Python pass outside MuJoCo")
     args = ap.parse_args(argv)
     if args.quick:
         x, periods = 0.3, 2.0
@@ -1077,6 +1451,12 @@ def main(argv=None) -> None:
         x, periods = steps_vs_accuracy(max(1, args.repeat // 2))
     if args.stages:
         analytic_stages(args.chains, x, periods, args.repeat)
+        return
+    if args.rollout:
+        one_batch_rollout(args.chains, x, periods, args.repeat)
+        return
+    if args.python:
+        python_stages(args.chains, x, periods, args.repeat)
         return
     throughput(args.chains, x, periods, args.repeat)
     print()

@@ -234,3 +234,104 @@ def test_longer_chains_stacked_are_the_loops(n):
         c = np.eye(n)[n - 1] if t % 2 == 0 else rng.standard_normal(n)
         cases.append((M, K, b, c))
     assert _compare(cases) >= 8
+
+
+def test_undecided_many_is_each_models_undecided():
+    # undecided_many clears at once the models decided_batched decides with CLEAR_MARGIN (bounds 1 + 1e-9
+    # larger than undecided_roots'), and asks undecided_roots itself for the others: the same answers, on
+    # generic chains, extreme spreads (which rounding leaves undecided) and issue 13's rules
+    from physzeros.algebra import modal as md
+
+    rng = np.random.default_rng(1216)
+    models = []
+    for n in (2, 3, 4, 6):
+        for t in range(150):
+            try:
+                models.append(ModalModel.from_matrices(*_chain(rng, n, t=t)))
+            except ModelError:
+                continue
+    for case in _issue13_cases():
+        try:
+            models.append(ModalModel.from_matrices(*case))
+        except ModelError:
+            continue
+    pairs = []
+    for m in models:
+        try:
+            pairs.append((m, m.minimal()))
+        except ModelError:
+            continue
+    want = [m.undecided(minimal=mn) for m, mn in pairs]
+    asked = []
+    real = md.undecided_roots
+    try:  # count which models the stack leaves to undecided_roots
+        md.undecided_roots = lambda om, *a: asked.append(om) or real(om, *a)
+        got = md.undecided_many([m for m, _ in pairs], [mn for _, mn in pairs])
+    finally:
+        md.undecided_roots = real
+    assert got == want
+    assert md.undecided_many([m for m, _ in pairs], [None] * len(pairs)) == want  # each minimal form its own
+    by_roots = [w for (m, mn), w in zip(pairs, want) if m._undecided_early(mn) is md._BY_ROOTS]
+    assert len(by_roots) >= 300 and sum(w is None for w in by_roots) >= 250  # cleared at once
+    assert sum(w is not None for w in by_roots) >= 5, sum(w is not None for w in by_roots)  # and refused by roots
+    assert len(asked) < len(by_roots) // 2  # most go without undecided_roots
+
+
+def test_S_roots_filled_for_a_chunk_are_each_models():
+    # fill_S_roots_many solves a chunk's N(S) in stacks (S_roots_rows with the rounding tests and the
+    # matrices' degree and leading coefficient): each memo must be the bits S_roots() computes alone,
+    # every refusal the model's own at its first call; on generic chains, extreme spreads (degree drops,
+    # origin roots) and issue 13's rules
+    from physzeros.algebra.modal import fill_S_roots_many
+
+    rng = np.random.default_rng(1217)
+    cases = [_chain(rng, n, t=t) for n in (2, 3, 4, 5) for t in range(150)] + _issue13_cases()
+
+    def built():
+        out = []
+        for case in cases:
+            try:
+                m = ModalModel.from_matrices(*case)
+                out.append((m, m.minimal()))
+            except ModelError:
+                continue
+        return out
+
+    filled, alone = built(), built()
+    got = fill_S_roots_many([m for m, _ in filled], [mn for _, mn in filled])
+    assert len(got) >= 300, len(got)
+    assert all("_S_roots_memo" in m.__dict__ for m in got)
+    degrees = set()
+
+    def answers(m, mn):
+        try:
+            return [_bits(m.S_roots()), m.undecided(minimal=mn), _state(m)]  # and the memos they leave
+        except ModelError as exc:
+            return [("refused", str(exc)), _state(m)]
+
+    stacked = {id(m) for m in got}
+    for (a, ma), (b, mb) in zip(filled, alone):
+        assert answers(a, ma) == answers(b, mb)
+        if id(a) in stacked:
+            degrees.add((ma._matrix_degree(None, None) is not None, a.S_roots().size))
+    # quadratic and linear N(S) of the matrices' degree, and rows whose rounding tests decide it (origin roots)
+    assert {(True, 2), (True, 1)} <= degrees and any(not known for known, _ in degrees), degrees
+
+
+def test_undecided_asks_the_minimal_form_only_where_it_always_did(monkeypatch):
+    # undecided() (and undecided_many) answer a model without rounding bounds, or with a structure or an
+    # undecided degree, before its minimal form; with bounds the minimal form comes first, and its refusal
+    # is theirs
+    from physzeros.algebra.modal import undecided_many
+
+    def refused(self, **kw):
+        raise ModelError("the minimal form was asked")
+
+    plain = ModalModel([1.0, 2.0], [1.0, -0.5])
+    bounded = ModalModel([0.0, 1.0, 1.1, 3.0], [1.0, 0.5, 0.2, 0.3], [1.0] * 4, [1e-16, 1e-8, 1e-8, 1e-16])
+    monkeypatch.setattr(ModalModel, "minimal", refused)
+    assert plain.undecided() is None and undecided_many([plain], [None]) == [None]
+    with pytest.raises(ModelError, match="was asked"):
+        bounded.undecided()
+    with pytest.raises(ModelError, match="was asked"):
+        undecided_many([bounded], [None])

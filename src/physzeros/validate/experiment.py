@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import math
 import os
 import pickle
 import threading
@@ -552,11 +553,12 @@ def _modes_many(lins) -> list:
     return [(lam[i], phi[i], np.abs(phi[i].T @ lin.b)) for i, lin in enumerate(lins)]
 
 
-def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray) -> float:
-    """The largest amplitude whose input the actuator passes unclipped (inf when unlimited)."""
+def _amplitude_cap(mjmodel, analysis: Analysis, u1: np.ndarray, peak: float | None = None) -> float:
+    """The largest amplitude whose input the actuator passes unclipped (inf when unlimited); ``peak``:
+    ``max |u1|``, when known."""
     from physzeros.physics.simulate import force_limit
 
-    peak = float(np.max(np.abs(u1)))
+    peak = float(np.max(np.abs(u1))) if peak is None else peak
     return force_limit(mjmodel, actuator=analysis.actuator) / peak if peak > 0 else np.inf
 
 
@@ -631,8 +633,115 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
         for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms),
                                           _geometries(ms, [s for _, s in members]), modes):
             shapes[i] = (bool(lbc), geo, mode)
-    return [_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
-            for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes)]
+    out = []
+    for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes):
+        d = None if shape is None else _design_lean(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
+        out.append(_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape) if d is None else d)
+    return out
+
+
+#: The most modes :func:`_design_lean` sums in Python floats: numpy sums fewer than 8 terms left to right
+#: (its pairwise sum unrolls by 8 from there on), so below this a Python sum is the same bits.
+_LEAN_MODES = 8
+
+
+def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, periods: float, shape) -> Design | None:
+    """:func:`_design` at its defaults (seed 0, no noise, no ``steps`` or ``amplitude``, ``MAX_STEPS``)
+    for what :func:`design_many` read (``shape``, its modes included), in Python floats; None where
+    ``_design`` must answer: a refusal (it says why), a record capped by ``max_steps`` (its limit's words),
+    an integrator without a map, more than :data:`_LEAN_MODES` DoFs or modes, a value not finite.
+
+    Each step is ``_design``'s (:func:`record_plan`, :func:`record_steps`, :func:`_peak_per_unit`, the
+    lift) on Python floats in numpy's order: the same bits (its twin, tested on every model the
+    suite has: tests/test_design_many.py). About 40 us a model, against 0.16 ms.
+    """
+    from physzeros.algebra.integrators import TABLE
+    from physzeros.physics.build import integrator_name
+
+    by_construction, geo, modes = shape
+    if modes is None:
+        return None
+    lam_a, phi_a, phib_a = modes
+    modal = analysis.minimal
+    om = modal.omegas.tolist()
+    if len(om) >= _LEAN_MODES or len(lam_a) >= _LEAN_MODES or not om:
+        return None
+    name = integrator_name(mjmodel)
+    if name is None:
+        return None
+    flexible = [w for w in om if w > 0]
+    everything = analysis.modal.omegas.tolist()
+    dt, periods = float(dt), float(periods)
+    al = modal.residues.tolist()
+    # a sum is finite only when every term is (an inf or nan propagates; an overflow only sends it to the twin)
+    if not flexible or not math.isfinite(sum(om) + sum(everything) + sum(al)) or min(om) < 0:
+        return None
+    if not (math.isfinite(dt) and dt > 0 and math.isfinite(periods) and periods > 0):
+        return None
+    # record_plan: the stability limit, then record_steps of the minimal form's frequencies
+    if max(everything) * dt > STABLE_FRACTION * TABLE[name].stable_omega_dt:
+        return None
+    slowest = min(flexible)
+    n = int(math.ceil(periods * 2.0 * math.pi / slowest / dt * (1 - 1e-12)))  # default_steps
+    w = sorted(om)
+    gaps = [b - a for a, b in zip(w, w[1:]) if b - a > 0]
+    if gaps:
+        n = max(n, int(math.ceil(BEAT_RADIANS / min(gaps) / dt * (1 - 1e-12))))
+    if 2.0 * math.pi / slowest / dt > MAX_STEPS or n > MAX_STEPS or n < 2:
+        return None
+    u1 = make_input(input_kind, n, dt, omegas=np.array(flexible),
+                    amplitude=1.0, rng=np.random.default_rng(0) if input_kind in ("random", "multisine") else None)
+    # _peak_per_unit
+    lam, phib = lam_a.tolist(), phib_a.tolist()
+    phi = np.abs(phi_a).tolist()
+    if not math.isfinite(sum(lam) + sum(phib)):
+        return None
+    T = u1.size * dt
+    top = max([0.0, *lam])
+    peak = float(np.max(np.abs(u1)))
+    size = peak if input_kind == "pulse" or input_kind == "step" else float(np.sum(np.abs(u1)))
+    g = []
+    for x in lam:
+        wx = math.sqrt(x)
+        inv = 1.0 / wx if wx > 0 else math.inf
+        if input_kind == "step":
+            gx = size * min(2.0 * (inv * inv), T * T / 2.0)  # numpy's inv_w**2 is its square
+        else:
+            gx = dt * size * min(inv, T)
+        g.append(0.0 if by_construction and x <= 1e-10 * top else gx)
+    scales = geo.length_scales.tolist()
+    ratios = []
+    for row, sc in zip(phi, scales):
+        q = 0.0
+        for p_i, b_i, g_i in zip(row, phib, g):
+            q += p_i * b_i * g_i
+        ratios.append(q / sc)
+    if not math.isfinite(sum(ratios)):
+        return None
+    p = max(ratios)
+    cap = _amplitude_cap(mjmodel, analysis, u1, peak)
+    if not (p > 0):
+        a, rule = 1.0, "1 N: no displacement predicted"
+    elif by_construction:
+        lo, hi = LINEAR_BAND
+        if lo <= p <= hi:
+            a, rule = 1.0, f"1 N: predicted peak {p:.3g} of the length scale, within [{lo:g}, {hi:g}]"
+        else:
+            a = LINEAR_TARGET / p
+            rule = f"{a:.3g} N: 1 N would move {p:.3g} of the length scale, outside [{lo:g}, {hi:g}]"
+        weakest = min(abs(r) / x for r, x in zip(al, om) if x > 0) * _per_unit_gain(u1, dt, input_kind)
+        floor = LIFT * geo.coordinate_scale
+        if weakest * a < floor:
+            a_lift = min(floor / weakest, hi / p)
+            if a_lift > a:
+                a, rule = a_lift, f"{a_lift:.3g} N: lifts the weakest mode to {weakest * a_lift:.3g} m (rounding {floor:.3g})"
+    else:
+        a = NEAR_TARGET / p
+        rule = f"{a:.3g} N: predicted peak {NEAR_TARGET:g} of the length scale (linear near qpos0 only)"
+    if a > cap:
+        a, rule = cap, f"{cap:.3g} N: the actuator's force range (" + rule + ")"
+    return Design(u=u1 * a, amplitude=a, rule=rule, peak_fraction=p * a, linear_by_construction=by_construction,
+                  coordinate_scale=geo.coordinate_scale, limits=())
 
 
 def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT_INPUT, periods: float, seed: int = 0,
@@ -1500,7 +1609,7 @@ def close_default_pools() -> None:
 #: Chunks ``validate_many`` gives each worker when this process validates none of a call's (another thread's
 #: call is validating here: :func:`_dispatch`).
 _CHUNKS_PER_WORKER = 2
-#: Records whose lengths differ by at most this factor are simulated in one batch.
+#: :func:`simulate_grouped`'s twin (``one_batch=False``) batches records whose lengths differ by at most this factor.
 _BATCH_LENGTH_RATIO = 1.25
 
 
@@ -1574,23 +1683,60 @@ def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAU
 
 
 def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="custom", actuator=None,
-                     sensor=None, fields: dict[str, np.ndarray] | None = None) -> list[Response]:
-    """``simulate(m, u)`` for each pair, in MuJoCo batches of records of similar lengths.
+                     sensor=None, fields: dict[str, np.ndarray] | None = None, one_batch: bool = True) -> list[Response]:
+    """``simulate(m, u)`` for each pair, in one MuJoCo batch per data layout.
 
-    A batch runs as long as its longest record, each input held at its last
-    value after its end, and each response is cut back to its own input's
-    length: the samples kept are those of ``simulate`` (tested).
+    The records of different lengths go to
+    :func:`~physzeros.physics.simulate.simulate_models` or
+    :func:`~physzeros.physics.simulate.simulate_many` as a list: one batch
+    steps each group of similar lengths in one call (a record stepped beyond
+    its end only by the few steps that save a call), and every record gets
+    its own samples, the same bits as ``simulate`` (tested). ``one_batch=False``
+    is the twin: a new batch per group of records whose lengths differ by at
+    most :data:`_BATCH_LENGTH_RATIO`, each run as long as its longest record,
+    every input held at its last value after its end, and each response cut
+    back to its own length.
 
     With ``fields`` (``{"body_mass" | "tendon_stiffness" | "jnt_stiffness":
     (len(inputs), width) array}``), ``mjmodels`` is one model and record ``i``
     is that of its copy with row ``i`` of each field written in (and
     ``mj_setConst`` rerun when masses are given): one
-    :func:`~physzeros.physics.simulate.simulate_many` batch per group, with
-    no model copied per record; bit-identical to the list of copies (tested).
+    :func:`~physzeros.physics.simulate.simulate_many` batch, with no model
+    copied per record; bit-identical to the list of copies (tested).
     """
     if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
         raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
                          "tendon_stiffness or jnt_stiffness, or a list of models")
+    if not one_batch:
+        return _simulate_grouped_padded(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind,
+                                        actuator=actuator, sensor=sensor, fields=fields)
+    if not len(inputs):
+        return []
+    if fields is not None:
+        return list(simulate_many(mjmodels, list(inputs), timestep=timestep, nthread=nthread, input_kind=input_kind,
+                                  actuator=actuator, sensor=sensor, body_mass=fields.get("body_mass"),
+                                  tendon_stiffness=fields.get("tendon_stiffness"),
+                                  joint_stiffness=fields.get("jnt_stiffness")))
+    groups: dict = {}
+    if len(mjmodels) > 1:  # one MuJoCo batch runs models of one data layout only
+        from physzeros.physics.mjcf import layout
+
+        for i, m in enumerate(mjmodels):
+            groups.setdefault(layout(m), []).append(i)
+    else:
+        groups[None] = list(range(len(mjmodels)))
+    out: list[Response | None] = [None] * len(inputs)
+    for group in groups.values():
+        rs = simulate_models([mjmodels[i] for i in group], [inputs[i] for i in group], timestep=timestep,
+                             nthread=nthread, input_kind=input_kind, actuator=actuator, sensor=sensor)
+        for i, r in zip(group, rs):
+            out[i] = r
+    return [r for r in out if r is not None]
+
+
+def _simulate_grouped_padded(mjmodels, inputs, *, timestep, nthread, input_kind, actuator, sensor,
+                             fields) -> list[Response]:
+    """:func:`simulate_grouped`'s twin: batches of records of similar lengths, each padded to its longest."""
     lengths = np.array([u.size for u in inputs])
     order = np.argsort(lengths, kind="stable")
     if fields is None and len(mjmodels) > 1:  # one MuJoCo batch runs models of one data layout only
