@@ -720,24 +720,9 @@ def _design_lean(mjmodel, analysis: Analysis, dt: float, *, input_kind: str, per
         return None
     p = max(ratios)
     cap = _amplitude_cap(mjmodel, analysis, u1, peak)
-    if not (p > 0):
-        a, rule = 1.0, "1 N: no displacement predicted"
-    elif by_construction:
-        lo, hi = LINEAR_BAND
-        if lo <= p <= hi:
-            a, rule = 1.0, f"1 N: predicted peak {p:.3g} of the length scale, within [{lo:g}, {hi:g}]"
-        else:
-            a = LINEAR_TARGET / p
-            rule = f"{a:.3g} N: 1 N would move {p:.3g} of the length scale, outside [{lo:g}, {hi:g}]"
-        weakest = min(abs(r) / x for r, x in zip(al, om) if x > 0) * _per_unit_gain(u1, dt, input_kind)
-        floor = LIFT * geo.coordinate_scale
-        if weakest * a < floor:
-            a_lift = min(floor / weakest, hi / p)
-            if a_lift > a:
-                a, rule = a_lift, f"{a_lift:.3g} N: lifts the weakest mode to {weakest * a_lift:.3g} m (rounding {floor:.3g})"
-    else:
-        a = NEAR_TARGET / p
-        rule = f"{a:.3g} N: predicted peak {NEAR_TARGET:g} of the length scale (linear near qpos0 only)"
+    a, rule = _amplitude_rule(
+        p, lambda: min(abs(r) / x for r, x in zip(al, om) if x > 0) * _per_unit_gain(u1, dt, input_kind),
+        geo.coordinate_scale, by_construction)
     if a > cap:
         a, rule = cap, f"{cap:.3g} N: the actuator's force range (" + rule + ")"
     return Design(u=u1 * a, amplitude=a, rule=rule, peak_fraction=p * a, linear_by_construction=by_construction,
@@ -803,29 +788,43 @@ def _design(mjmodel, analysis: Analysis, dt: float, *, input_kind: str = DEFAULT
     cap = _amplitude_cap(mjmodel, analysis, u1)
     if amplitude is not None:
         a, rule = float(amplitude), "given"
-    elif not (np.isfinite(p) and p > 0):
-        a, rule = 1.0, "1 N: no displacement predicted"
-    elif by_construction:
-        lo, hi = LINEAR_BAND
-        if lo <= p <= hi:
-            a, rule = 1.0, f"1 N: predicted peak {p:.3g} of the length scale, within [{lo:g}, {hi:g}]"
-        else:
-            a = LINEAR_TARGET / p
-            rule = f"{a:.3g} N: 1 N would move {p:.3g} of the length scale, outside [{lo:g}, {hi:g}]"
-        flex = modal.omegas > 0
-        weakest = float(np.min(np.abs(modal.residues[flex]) / modal.omegas[flex])) * _per_unit_gain(u1, dt, input_kind)
-        floor = LIFT * geo.coordinate_scale
-        if weakest * a < floor:
-            a_lift = min(floor / weakest, hi / p)
-            if a_lift > a:
-                a, rule = a_lift, f"{a_lift:.3g} N: lifts the weakest mode to {weakest * a_lift:.3g} m (rounding {floor:.3g})"
     else:
-        a = NEAR_TARGET / p
-        rule = f"{a:.3g} N: predicted peak {NEAR_TARGET:g} of the length scale (linear near qpos0 only)"
+        flex = modal.omegas > 0
+        a, rule = _amplitude_rule(
+            p, lambda: float(np.min(np.abs(modal.residues[flex]) / modal.omegas[flex])) * _per_unit_gain(u1, dt, input_kind),
+            geo.coordinate_scale, by_construction)
     if amplitude is None and a > cap:
         a, rule = cap, f"{cap:.3g} N: the actuator's force range (" + rule + ")"
     return Design(u=u1 * a, amplitude=a, rule=rule, peak_fraction=p * a, linear_by_construction=by_construction,
                   coordinate_scale=geo.coordinate_scale, limits=tuple(limits))
+
+
+def _amplitude_rule(p: float, weakest, coordinate_scale: float, by_construction: bool) -> tuple[float, str]:
+    """The designed force amplitude (N) and its rule, before the actuator's force range caps it.
+
+    ``p``: the predicted peak displacement per newton, as a fraction of the length scale;
+    ``weakest()``: the weakest flexible mode's peak displacement per newton (m), called only where
+    the lift needs it; ``coordinate_scale``: the sensor's rounding scale (m). One home for
+    :func:`_design` and its lean path :func:`_design_lean`.
+    """
+    if not (math.isfinite(p) and p > 0):
+        return 1.0, "1 N: no displacement predicted"
+    if not by_construction:
+        a = NEAR_TARGET / p
+        return a, f"{a:.3g} N: predicted peak {NEAR_TARGET:g} of the length scale (linear near qpos0 only)"
+    lo, hi = LINEAR_BAND
+    if lo <= p <= hi:
+        a, rule = 1.0, f"1 N: predicted peak {p:.3g} of the length scale, within [{lo:g}, {hi:g}]"
+    else:
+        a = LINEAR_TARGET / p
+        rule = f"{a:.3g} N: 1 N would move {p:.3g} of the length scale, outside [{lo:g}, {hi:g}]"
+    w = weakest()
+    floor = LIFT * coordinate_scale
+    if w * a < floor:
+        a_lift = min(floor / w, hi / p)
+        if a_lift > a:
+            a, rule = a_lift, f"{a_lift:.3g} N: lifts the weakest mode to {w * a_lift:.3g} m (rounding {floor:.3g})"
+    return a, rule
 
 
 def _per_unit_gain(u1: np.ndarray, dt: float, input_kind: str) -> float:
