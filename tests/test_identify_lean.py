@@ -155,6 +155,17 @@ def _drawn_modes(rng):
     return np.array([0.0, *w]), residues, dt, np.arange(n) * dt
 
 
+
+def _persistent_u(kind: str, w, t, rng):
+    """A persistent input of ``kind`` ("random", "chirp" or "multisine") over the times ``t`` for the
+    flexible frequencies ``w`` (the chirp sweeps to 1.5 w[-1], the multisine's 9 tones reach 2 w[-1])."""
+    if kind == "random":
+        return rng.standard_normal(t.size)
+    if kind == "chirp":
+        return np.sin(0.75 * w[-1] * t**2 / t[-1])
+    return sum(np.sin(v * t + rng.uniform(0, 2 * np.pi)) for v in np.linspace(0.1, 2.0, 9) * w[-1])
+
+
 def _counting(rec):
     """(a copy of ``rec`` that counts its evaluations of the mode responses, the list it appends to)."""
     calls: list = []
@@ -506,13 +517,8 @@ def test_small_persistent_start_lean_poles_modal_form_and_qr_reach_the_twin_fit_
     rng = np.random.default_rng(33)
     for i in range(9):
         omegas, residues, dt, t = _drawn_modes(rng)
-        w, n = omegas[1:], t.size
-        if i % 3 == 0:
-            u = rng.standard_normal(n)
-        elif i % 3 == 1:
-            u = np.sin(0.75 * w[-1] * t**2 / t[-1])
-        else:
-            u = sum(np.sin(v * t + rng.uniform(0, 2 * np.pi)) for v in np.linspace(0.1, 2.0, 9) * w[-1])
+        w = omegas[1:]
+        u = _persistent_u(("random", "chirp", "multisine")[i % 3], w, t, rng)
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)
@@ -644,8 +650,7 @@ def test_small_persistent_start_takes_steps_up_to_its_wider_bound_unevaluated(mo
     saved = 0
     for _ in range(12):
         omegas, residues, dt, t = _drawn_modes(rng)
-        w, n = omegas[1:], t.size
-        u = np.sin(0.75 * w[-1] * t**2 / t[-1])
+        u = _persistent_u("chirp", omegas[1:], t, rng)
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator="RK4")
         with one_blas_thread:
             rec = fit._scale(u, y, dt, "RK4", None)
@@ -844,11 +849,8 @@ def test_chord_step_is_the_evaluated_step_to_rounding_in_fewer_evaluations(integ
     saved = chords = 0
     for i in range(12):
         omegas, residues, dt, t = _drawn_modes(rng)
-        w, n = omegas[1:], t.size
-        if i % 2 == 0:
-            u = np.sin(0.75 * w[-1] * t**2 / t[-1])
-        else:
-            u = sum(np.sin(v * t + rng.uniform(0, 2 * np.pi)) for v in np.linspace(0.1, 2.0, 9) * w[-1])
+        w = omegas[1:]
+        u = _persistent_u(("chirp", "multisine")[i % 2], w, t, rng)
         y = residues @ discrete.mode_responses(omegas, u, dt, integrator=integrator)
         with one_blas_thread:
             rec = fit._scale(u, y, dt, integrator, None)

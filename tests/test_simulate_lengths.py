@@ -26,22 +26,9 @@ from physzeros.physics import simulate as sm
 from physzeros.physics.mjcf import MujocoWarning, load_model_string
 from physzeros.validate.experiment import simulate_grouped
 from test_linearize_scratch import _chains
+from test_simulate_scratch import _group as _models, _same  # chains of their own timesteps; all fields equal
 
 
-def _fields(r):
-    return (r.t, r.u, r.y, r.dt, r.integrator, r.input_kind, r.actuator, r.sensor, r.model)
-
-
-def _same(a, b) -> bool:
-    return all(np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y for x, y in zip(_fields(a), _fields(b)))
-
-
-def _models(n: int, seed: int):
-    ms = [load_model_string(x) for x in _chains(n, seed)]
-    rng = np.random.default_rng(seed)
-    for m in ms:
-        m.opt.timestep = float(rng.uniform(5e-4, 3e-3))  # each its own step, as validate_many's chains
-    return ms
 
 
 def _other_layout(n: int, seed: int):
