@@ -40,6 +40,7 @@ from physzeros.physics.analysis import Analysis, analyze_many, analyze_mjmodel
 from physzeros.physics.mjcf import load_model
 from physzeros.physics.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.physics.simulate import DEFAULT_INPUT, default_steps, make_input, simulate, simulate_many, simulate_models
+from physzeros.physics.transfer import pack, unpack
 from physzeros.records import Response
 from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare, compare_many
 from physzeros.validate.noise import with_noise
@@ -1272,7 +1273,11 @@ def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict
     try:
         if sent:
             executor = pool._executor()
-            futures = [executor.submit(_validate_chunk_pickled, mjmodels[c], names[c], nthread=1, **job) for c in sent]
+            # each chunk's models as MJB bytes (transfer.pack), rebuilt in the worker into scratch models kept
+            # per layout (transfer.unpack, checked byte for byte), not unpickled one by one; _PACKED False: the twin
+            futures = [executor.submit(_validate_chunk_packed, pack(mjmodels[c]), names[c], nthread=1, **job)
+                       if _PACKED else
+                       executor.submit(_validate_chunk_pickled, mjmodels[c], names[c], nthread=1, **job) for c in sent]
         mine: Any = None
         if here:
             c = chunks[-1]
@@ -1660,6 +1665,18 @@ def _validate_chunk_pickled(mjmodels, names, **job) -> bytes:
     the executor then sends bytes. The same objects come back; the C pickler alone takes 9 ms for 100
     validations, where the executor's (``ForkingPickler``, protocol 4) took 20 (measured, 2-core machine)."""
     return pickle.dumps(_validate_chunk(mjmodels, names, **job), protocol=5)
+
+
+def _validate_chunk_packed(packed, names, **job) -> bytes:
+    """:func:`_validate_chunk_pickled` of the models :func:`physzeros.physics.transfer.pack` packed: rebuilt
+    here into scratch models kept per layout (about 0.04 ms a model, against 0.1-0.2 ms to unpickle one;
+    every rebuilt model's MJB bytes checked equal to those it was sent as, else it is loaded from them)."""
+    models, _ = unpack(packed)
+    return _validate_chunk_pickled(models, names, **job)
+
+
+#: Send a worker's chunk packed (:func:`_validate_chunk_packed`); False: each model pickled (the twin).
+_PACKED = True
 
 
 def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAULT_INPUT, actuator=None, sensor=None):
