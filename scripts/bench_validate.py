@@ -408,6 +408,27 @@ note and DoF names 0.02), the modal stage 0.08 (``from_matrices_many``, ``minima
 paper's views), the design's stacked geometry and linearity 0.04 (``physics/simulate.py``),
 the comparison 0.15 (already Python floats: the pairing, the errors, the moves' stacked roots),
 and the identifier's record-by-record fit, pruning and uncertainty (about 0.3 ms).
+
+Issue 12's packed transfer (section (c)'s "plain xfer" twins and its last line, "a worker's chunk"):
+the forked worker's chunk was the call's critical path, and it began by unpickling its 100 models
+(0.13-0.17 ms each with freeing them at the end: the ``MjModel`` wrapper's construction). The chunk
+now travels as each model's MJB bytes, one array per layout (``physics.transfer.pack``: 11 us a
+model in the caller, against 14 for pickling one); the worker loads the first as the template, maps
+once per layout which MJB bytes belong to which field (every byte of each expandable field and of
+``MjStatistic`` flipped in a copy), reads the bytes in which the others differ (on the random chains:
+masses, inertias, stiffnesses, the tendons' weights, and the derived ``*_invweight0``,
+``body_subtreemass``, ``dof_M0``, ``actuator_acc0``, ``stat.meanmass``/``meaninertia``) as the
+batch's per-simulation fields, and writes each model into a scratch model kept per layout
+(``Batch.get_model``), then saves it again and compares its bytes with those it came as: a model
+that differs anywhere is loaded from its bytes plainly (tests/test_transfer.py). Receipt 0.161 ->
+0.043 and 0.170 -> 0.069 CPU ms a model in two runs of ``--quick --repeat 5`` (load 3.2 and 2.7,
+other sessions' jobs; the whole chunk 175 -> 164 and 202 -> 173 ms, the same bits); the call, on
+2 workers, 483 -> 555/s and 790 -> 867/s on the default pool (CPU 2.20 -> 1.90, 2.10 -> 1.90 ms a
+validation), 560 -> 596/s and 979 -> 878/s on a kept pool (CPU 1.95 -> 1.80, 1.90 -> 1.95: at this
+load the wall and the 0.05 ms CPU ticks swing more than the 0.05 ms a validation the transfer
+saves). A focused run (the two transfers on a kept pool each and on a default pool each, 15
+interleaved rounds, order swapped each round, load 1.4): kept 948 -> 1,008/s (CPU 1.90 -> 1.70),
+default 1,004 -> 1,032/s (1.75 -> 1.70), wall median 211 -> 198 and 199 -> 194 ms a call.
 """
 
 from __future__ import annotations
@@ -1015,6 +1036,71 @@ def before_caller_pass(on: bool, *, stealing: bool = False):
         ex._dispatch, ex._DEFAULT = saved
 
 
+_PLAIN_TRANSFER: dict = {}
+
+
+@contextlib.contextmanager
+def plain_transfer(on: bool):
+    """A worker's chunk sent as its models pickled one by one, as before the packed transfer, when ``on``:
+    the twin (``experiment._PACKED`` False). The call runs on a default pool of its own (another
+    ``_DefaultPools``), so that switching settings forks neither. The same bits (tests/test_transfer.py)."""
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    if not _PLAIN_TRANSFER:
+        _PLAIN_TRANSFER.update(pools=ex._DefaultPools())
+    saved = (ex._PACKED, ex._DEFAULT)
+    ex._PACKED, ex._DEFAULT = False, _PLAIN_TRANSFER["pools"]
+    try:
+        yield
+    finally:
+        ex._PACKED, ex._DEFAULT = saved
+
+
+def worker_receipt(models, names, periods: float, repeat: int) -> None:
+    """A worker's side of a chunk of half the models, in this process: the receipt (unpickling the models and
+    freeing them, against unpickling the packed bytes and rebuilding them into the scratch models:
+    physics.transfer) and the whole chunk (receipt, validation, the results pickled, the models freed), the
+    two transfers interleaved round by round, the order swapped each round; CPU ms, medians of
+    ``2 repeat + 1`` rounds."""
+    import pickle
+
+    import physzeros.validate.experiment as ex
+    from physzeros.physics.transfer import pack, unpack
+    from physzeros.validate.comparison import Tolerances
+
+    half = len(models) // 2
+    chunk, chunk_names = models[:half], names[:half]
+    job = dict(input_kind=ex.DEFAULT_INPUT, periods=periods, timestep=None, tolerances=Tolerances(), batch=True,
+               nthread=1)
+    sent = {"pickled": pickle.dumps(chunk, protocol=4), "packed": pickle.dumps(pack(chunk), protocol=4)}
+    receive = {"pickled": pickle.loads, "packed": lambda b: unpack(pickle.loads(b))[0]}
+    times: dict = {(k, part): [] for k in sent for part in ("receipt", "chunk")}
+    repeat = 2 * repeat + 1
+    for rnd in range(repeat + 1):
+        for k in (("pickled", "packed") if rnd % 2 else ("packed", "pickled")):
+            t0 = time.process_time()  # the receipt: the models received and, at the chunk's end, freed
+            ms = receive[k](sent[k])
+            del ms
+            t1 = time.process_time()
+            ms = receive[k](sent[k])  # the whole chunk, as the worker's task runs it
+            ex._validate_chunk_pickled(ms, chunk_names, **job)
+            del ms
+            t2 = time.process_time()
+            if rnd:
+                times[(k, "receipt")].append(t1 - t0)
+                times[(k, "chunk")].append(t2 - t1)
+    med = {key: float(np.median(v)) for key, v in times.items()}
+    print(f"a worker's chunk of {half} models, in this process (CPU ms, medians of {repeat}; load "
+          f"{os.getloadavg()[0]:.2f}): receipt pickled {med[('pickled', 'receipt')] * 1e3:.2f} "
+          f"({med[('pickled', 'receipt')] / half * 1e3:.3f} per model), packed {med[('packed', 'receipt')] * 1e3:.2f} "
+          f"({med[('packed', 'receipt')] / half * 1e3:.3f} per model); whole chunk pickled "
+          f"{med[('pickled', 'chunk')] * 1e3:.1f}, packed {med[('packed', 'chunk')] * 1e3:.1f} "
+          f"({(med[('pickled', 'chunk')] - med[('packed', 'chunk')]) / half * 1e3:+.3f} ms per model saved)")
+
+
 def throughput(n: int, x: float, periods: float, repeat: int) -> None:
     from physzeros.validate import ValidationPool
 
@@ -1050,18 +1136,20 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "alternative that pass left out (this process and 1 worker, the middle chunks to whichever is free first); "
           "every other 2-worker setting: this process and 1 forked worker, one chunk each; 'before', 'physics twins' "
           "and 'before 2-worker' also simulate in a new batch per group of similar lengths, padded "
-          "(before_one_batch_pass); all with the chunk's records identified in one batch")
+          "(before_one_batch_pass); all with the chunk's records identified in one batch; 'plain xfer' and "
+          "'plain xfer, kept' = 'now' and 'now, kept pool' with the worker's chunk sent as its models pickled one "
+          "by one (plain_transfer: the twin of the packed transfer, physics.transfer)")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
                 (2, "now, fresh pool"), (2, "before 2-worker"), (2, "before caller"), (2, "now, stealing"),
-                (2, "now"), (2, "now, kept pool"))
+                (2, "now"), (2, "now, kept pool"), (2, "plain xfer"), (2, "plain xfer, kept"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
-    with ValidationPool(workers=2) as kept:
+    with ValidationPool(workers=2) as kept, ValidationPool(workers=2) as kept_plain:
         for rnd in range(repeat + 1):
             for key in settings:
                 workers, setting = key
@@ -1069,13 +1157,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                         before_pool_pass(setting == "before 2-worker"), \
                         before_caller_pass(setting in ("before caller", "now, stealing"),
                                            stealing=setting == "now, stealing"), \
-                        before_one_batch_pass(setting in ("before", "physics twins", "before 2-worker")):
+                        before_one_batch_pass(setting in ("before", "physics twins", "before 2-worker")), \
+                        plain_transfer(setting.startswith("plain xfer")):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
-                            pool = (kept if "kept" in setting else None
-                                    if setting in ("now", "before 2-worker", "before caller", "now, stealing")
+                            pool = (kept_plain if setting == "plain xfer, kept" else kept if "kept" in setting
+                                    else None if setting in ("now", "before 2-worker", "before caller",
+                                                             "now, stealing", "plain xfer")
                                     else stack.enter_context(ValidationPool(workers=workers)))
                             outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
                                                       pool=pool if workers > 1 else None)
@@ -1107,6 +1197,7 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
               f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
               f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}; against "
               f"MuJoCo's stepping measured on 2 threads at once: time {t / t_two:.2f}")
+    worker_receipt(models, names, periods, repeat)
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:

@@ -8,4 +8,5 @@ analysis    MJCF -> Analysis: modal model, zeros, paper view
 build       ChainSpec -> mujoco.MjSpec -> MJCF text
 signals     the experiment's input signals (pure numpy)
 simulate    force -> displacement records in MuJoCo
+transfer    models sent to a worker as MJB bytes, rebuilt there into scratch models
 """

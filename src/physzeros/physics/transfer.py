@@ -170,18 +170,20 @@ def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
         for name, off, size, dtype, shape in touched:
             values = np.ascontiguousarray(rows[:, off:off + size]).view(dtype).reshape((n,) + shape)
             if name.startswith("stat."):
-                stats.append((name[5:], values))
+                stats.append((name[5:], values.tolist()))
             else:
                 b.expand(name)[...] = values
         check = np.empty_like(rows)
         for i, m in enumerate(out):
             b.get_model(i, m)
-            for attr, values in stats:
-                if values.ndim > 1:
-                    getattr(m.stat, attr)[...] = values[i]
-                else:
-                    setattr(m.stat, attr, float(values[i]))
-            mjb(m, check[i])
+            if stats:
+                stat = m.stat
+                for attr, values in stats:
+                    if isinstance(values[i], list):
+                        getattr(stat, attr)[...] = values[i]
+                    else:
+                        setattr(stat, attr, values[i])
+            mujoco.mj_saveModel(m, None, check[i])
         ok &= (check == rows).all(axis=1)
     except (ValueError, TypeError):  # a field the batch would not take after all: every model plainly
         ok[:] = False
