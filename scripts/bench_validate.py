@@ -430,8 +430,9 @@ saves). A focused run (the two transfers on a kept pool each and on a default po
 interleaved rounds, order swapped each round, load 1.4): kept 948 -> 1,008/s (CPU 1.90 -> 1.70),
 default 1,004 -> 1,032/s (1.75 -> 1.70), wall median 211 -> 198 and 199 -> 194 ms a call; again at
 load 1.6: kept 1,072 -> 1,174/s, default 1,081 -> 1,113/s (CPU 1.70 -> 1.60 both), wall 187 -> 170
-and 185 -> 180 ms. The worker maps a layout's fields once (about 10 ms, 437 fields), then keeps the
-map and its scratch models (up to 64 MiB) per thread.
+and 185 -> 180 ms. The caller maps a layout's fields once per process (about 10 ms, 437 fields), and
+workers forked after it inherit the map (one forked before maps the layout once itself); each
+worker keeps its scratch models (up to 64 MiB) per thread and layout.
 """
 
 from __future__ import annotations

@@ -86,7 +86,8 @@ def test_a_wrong_field_map_is_caught_by_the_byte_check(monkeypatch):
     rng = np.random.default_rng(9)
     models = [_chain(rng) for _ in range(6)]
     tr.unpack(tr.pack(models))  # the layout's map, as computed
-    key = layout(tr.load(tr.mjb(models[0])))  # (a loaded model's signature is its own: not in the MJB)
+    key = layout(tr.load(tr.mjb(models[0])))[1:]  # (kept by the sizes: a loaded model's signature is its own)
+    assert key == layout(models[0])[1:]
     fields, owner = tr._HELD.maps[key]
     k = next(i for i, f in enumerate(fields) if f[0] == "body_mass")
     name, off, size, dtype, shape = fields[k]
@@ -120,3 +121,18 @@ def test_a_packed_chunk_validates_as_the_models_themselves():
     packed, _ = pickle.loads(ex._validate_chunk_packed(tr.pack(models), names, **job))
     plain, _ = pickle.loads(ex._validate_chunk_pickled(models, names, **job))
     assert _validations_equal(packed, plain)
+
+
+def _maps_here() -> list:
+    """The field maps this process holds (run in a worker)."""
+    return sorted(getattr(tr._HELD, "maps", {}) or {})
+
+
+def test_workers_forked_after_a_pack_have_its_field_map():
+    from physzeros.validate import ValidationPool
+
+    models = [_chain(np.random.default_rng(s)) for s in range(3)]
+    tr.pack(models)  # the caller maps the layout once
+    with ValidationPool(workers=2) as pool:
+        there = pool._executor().submit(_maps_here).result()
+    assert layout(models[0])[1:] in there

@@ -13,7 +13,8 @@ bytes as the values of the batch's per-simulation fields
 ``MjStatistic`` (written after ``get_model``), and writes each model into a
 scratch model kept per thread and layout. Where each field lies in the MJB
 is found once per layout, by flipping every byte of the field in a copy and
-seeing which bytes of its MJB change (:func:`_field_map`).
+seeing which bytes of its MJB change (:func:`_field_map`, in the caller's :func:`pack`, so that workers
+forked after it have the map).
 
 Exactness: every rebuilt model is saved again and compared with the bytes
 it was sent as, byte for byte; a model whose bytes differ (a difference no
@@ -96,6 +97,7 @@ def pack(models) -> Packed:
         rows = np.empty((len(idx), mujoco.mj_sizeModel(models[idx[0]])), np.uint8)
         for r, i in enumerate(idx):
             mjb(models[i], rows[r])
+        _map_of(models[idx[0]], rows[0])  # here once, so that workers forked from now on have it
         groups.append((np.array(idx), rows))
     return Packed(count=len(models), groups=tuple(groups), plain=tuple(plain))
 
@@ -146,12 +148,7 @@ def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
     n = len(rows)
     template = load(rows[0])
     key = layout(template)
-    maps = getattr(_HELD, "maps", None)
-    if maps is None:
-        maps = _HELD.maps = {}
-    if key not in maps:
-        maps[key] = _field_map(template, rows[0])
-    fields, owner = maps[key]
+    fields, owner = _map_of(template, rows[0])
     differ = np.flatnonzero((rows[1:] != rows[0]).any(axis=0)) if n > 1 else np.zeros(0, int)
     ok = np.ones(n, bool)
     uncovered = differ[owner[differ] < 0]
@@ -192,8 +189,22 @@ def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
     return out, ok
 
 
-def _field_map(template: mujoco.MjModel, row: np.ndarray) -> tuple[list, np.ndarray]:
-    """Where each expandable field (and each ``MjStatistic`` field) lies in ``template``'s MJB bytes ``row``.
+def _map_of(model: mujoco.MjModel, row: np.ndarray) -> tuple[list, np.ndarray]:
+    """:func:`_field_map` of ``model`` (its MJB bytes ``row``), kept per thread by the model's sizes (the MJB's
+    offsets are its sizes'; a loaded model's signature is not the original's)."""
+    from physzeros.physics.mjcf import layout
+
+    key = layout(model)[1:]
+    maps = getattr(_HELD, "maps", None)
+    if maps is None:
+        maps = _HELD.maps = {}
+    if key not in maps:
+        maps[key] = _field_map(row)
+    return maps[key]
+
+
+def _field_map(row: np.ndarray) -> tuple[list, np.ndarray]:
+    """Where each expandable field (and each ``MjStatistic`` field) lies in a model's MJB bytes ``row``.
 
     ``(fields, owner)``: ``fields[k] = (name, offset, nbytes, dtype, shape)``; ``owner[j]``, the index of the
     field byte ``j`` belongs to, or -1. Each field's bytes are flipped in a copy (and put back): the bytes
