@@ -426,7 +426,10 @@ other sessions' jobs; the whole chunk 175 -> 164 and 202 -> 173 ms, the same bit
 2 workers, 483 -> 555/s and 790 -> 867/s on the default pool (CPU 2.20 -> 1.90, 2.10 -> 1.90 ms a
 validation), 560 -> 596/s and 979 -> 878/s on a kept pool (CPU 1.95 -> 1.80, 1.90 -> 1.95: at this
 load the wall and the 0.05 ms CPU ticks swing more than the 0.05 ms a validation the transfer
-saves). A focused run (the two transfers on a kept pool each and on a default pool each, 15
+saves); a third run after the map moved to the caller (load 2.5): receipt 0.159 -> 0.043, chunk
+176 -> 165 ms, default pool 458 -> 577/s (CPU 2.20 -> 1.85), kept 574 -> 599/s (1.75 both). The
+"plain xfer" default pool costs more CPU in this table than in the focused runs below; it is not
+forked again between calls (its worker's pid stays across rounds: checked). A focused run (the two transfers on a kept pool each and on a default pool each, 15
 interleaved rounds, order swapped each round, load 1.4): kept 948 -> 1,008/s (CPU 1.90 -> 1.70),
 default 1,004 -> 1,032/s (1.75 -> 1.70), wall median 211 -> 198 and 199 -> 194 ms a call; again at
 load 1.6: kept 1,072 -> 1,174/s, default 1,081 -> 1,113/s (CPU 1.70 -> 1.60 both), wall 187 -> 170
