@@ -154,13 +154,20 @@ def _blank(path: str) -> bool:
     return True
 
 
+def model_mjb(model: mujoco.MjModel, out: np.ndarray | None = None) -> np.ndarray:
+    """:func:`model_bytes` as a uint8 array (``mj_saveModel``), written into ``out`` when given
+    (``mujoco.mj_sizeModel(model)`` bytes)."""
+    if out is None:
+        out = np.empty(mujoco.mj_sizeModel(model), np.uint8)
+    mujoco.mj_saveModel(model, None, out)
+    return out
+
+
 def model_bytes(model: mujoco.MjModel) -> bytes:
     """The compiled model in MuJoCo's binary MJB form (``mj_saveModel``): everything the
     model's behaviour depends on (every ``<include>``d file, meshes, compiler results),
     none of the XML's comments or formatting."""
-    buf = np.zeros(mujoco.mj_sizeModel(model), dtype=np.uint8)
-    mujoco.mj_saveModel(model, None, buf)
-    return buf.tobytes()
+    return model_mjb(model).tobytes()
 
 
 def model_sha256(model: mujoco.MjModel) -> str:

@@ -36,6 +36,8 @@ import numpy as np
 import mujoco
 from mujoco import batch as mj_batch
 
+from physzeros.physics.mjcf import model_mjb as mjb
+
 __all__ = ["Packed", "pack", "unpack"]
 
 #: The ``MjStatistic`` fields :func:`unpack` writes itself (``mujoco.batch`` cannot expand them).
@@ -67,14 +69,6 @@ class Packed:
 def _eligible(m) -> bool:
     """Whether ``m`` is an ``MjModel`` :func:`unpack` may rebuild (no assets or plugins the batch shares)."""
     return isinstance(m, mujoco.MjModel) and not (m.nmesh or m.ntex or m.nhfield or m.nskin or m.nflex or m.nplugin)
-
-
-def mjb(model: mujoco.MjModel, out: np.ndarray | None = None) -> np.ndarray:
-    """``model``'s MJB bytes (``mj_saveModel``) as a uint8 array, written into ``out`` when given."""
-    if out is None:
-        out = np.empty(mujoco.mj_sizeModel(model), np.uint8)
-    mujoco.mj_saveModel(model, None, out)
-    return out
 
 
 def pack(models) -> Packed:
