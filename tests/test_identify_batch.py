@@ -315,3 +315,33 @@ def test_stacked_free_responses_are_each_records_bit_for_bit():
                 assert a.tobytes() == b.tobytes() and a.flags["C_CONTIGUOUS"] == b.flags["C_CONTIGUOUS"]
             stacked += g is not None
     assert stacked >= 300, stacked
+
+
+def test_stacked_poles_are_each_subspaces_bit_for_bit():
+    # identify_many's lean poles: the shift equations' products of all records of one (rows, rank) in one
+    # matmul each (BLAS per matrix with the single product's strides), solved and eigen-decomposed in
+    # stacks; each record's (angles, |pole|) must be the bits of its own Subspace.poles(q), for real and
+    # complex eigenvalues alike, on the subspaces the batch builds (C-ordered U from the stacked SVD)
+    rng = np.random.default_rng(16)
+    recs = [fit._scale(*_chain_record(rng, x=float(rng.uniform(0.05, 0.6)))[:3], "RK4", None) for _ in range(60)]
+    groups: dict = {}
+    for rec in recs:
+        path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=fit._rows(rec, fit._ROWS_LEAN), offset=rec.offset,
+                                         lq=True, window=24)
+        groups.setdefault(R.shape, []).append((rec, path, m, r, R))
+    checked = 0
+    for group in groups.values():
+        Us, ss, _ = np.linalg.svd(np.stack([R.T for *_, R in group]))
+        for q in (2, 4, 6):  # the flexible pairs' rank, and ranks with more (or fewer) poles than modes
+            if q >= group[0][3]:
+                continue
+            subs = [subspace.Subspace.from_svd(rec.N, path, m, r, U, s, ls=True)
+                    for (rec, path, m, r, _), U, s in zip(group, Us, ss)]
+            got = batch._poles_many(subs, q)
+            for (rec, path, m, r, R), g in zip(group, got):
+                U, s, _ = np.linalg.svd(R.T)  # the record alone: its own SVD, its own poles
+                want = subspace.Subspace.from_svd(rec.N, path, m, r, U, s, ls=True).poles(q)
+                assert g is not None
+                assert all(a.tobytes() == b.tobytes() for a, b in zip(g, want))
+                checked += 1
+    assert checked >= 100, checked

@@ -193,15 +193,15 @@ def _prefill_columns(recs: list, firsts: list, rigid: bool) -> None:
         todo.setdefault(rec.kind, []).append((j, w))
     for kind, items in todo.items():
         W = np.concatenate([w for _, w in items])
-        DT = np.concatenate([np.full(w.size, recs[j].dt) for j, w in items])
+        DT = np.repeat([recs[j].dt for j, _ in items], [w.size for _, w in items])  # each mode its record's dt
         p, dp, r, dr = discrete._modal_form(W, DT, kind, kind)
         at = 0
         forms = []
         for j, w in items:
-            sl = slice(at, at + w.size)
-            at += w.size
-            forms.append((p[sl], dp[sl], r[sl], dr[sl]))
-        tails = _free_responses_many([f for f in forms], [recs[j] for j, _ in items])
+            b = at + w.size
+            forms.append((p[at:b], dp[at:b], r[at:b], dr[at:b]))
+            at = b
+        tails = _free_responses_many(forms, [recs[j] for j, _ in items])
         for (j, w), form, h_dh in zip(items, forms, tails):
             rec = recs[j]
             if h_dh is None:
@@ -237,11 +237,13 @@ def _free_responses_many(forms: list, recs: list) -> list:
     for head, idx in stacks:
         p, dp, r, dr = (np.concatenate([forms[i][k] for i in idx]) for k in range(4))
         sizes = [forms[i][0].size for i in idx]
-        U = np.concatenate([np.broadcast_to(recs[i].us[:head], (n, head)) for i, n in zip(idx, sizes)])
+        # each mode's row of its record's head (the same values as broadcasting it per record)
+        U = np.repeat(np.stack([recs[i].us[:head] for i in idx]), sizes, axis=0)
         Ns = [recs[i].us.size for i in idx]
         N = max(Ns)
         n = p.size
         # discrete._free_tail on the stack: the head's recursion, then the free tail's running products
+        # (each product with its operands in the one-record order, written into its place: no temporaries)
         g = np.empty((n, N), dtype=complex)
         g2 = np.empty_like(g)
         gk = np.zeros(n, dtype=complex)
@@ -255,15 +257,20 @@ def _free_responses_many(forms: list, recs: list) -> list:
         P[:, 0] = 1.0
         P[:, 1:] = p[:, None]
         np.cumprod(P, axis=1, out=P)
-        g[:, head:] = gk[:, None] * P
-        g2[:, head:] = g2k[:, None] * P
+        np.multiply(gk[:, None], P, out=g[:, head:])
+        np.multiply(g2k[:, None], P, out=g2[:, head:])
         if N - head > 1:
             jj = np.arange(1, N - head)
-            g2[:, head + 1 :] += (jj * gk[:, None]) * P[:, :-1]
-        # discrete.responses_of_modal_form's combination
-        h = np.multiply((r[:, None] * g).real, 2.0)
-        t = dr[:, None] * g
-        np.add(t, (r * dp)[:, None] * g2, out=t)
+            jg = np.multiply(jj, gk[:, None])
+            np.multiply(jg, P[:, :-1], out=jg)
+            np.add(g2[:, head + 1 :], jg, out=g2[:, head + 1 :])
+        # discrete.responses_of_modal_form's combination in one complex buffer: r g, then dr g + (r dp) g2
+        # (g2's own memory takes its product: it is read no more)
+        t = np.multiply(r[:, None], g)
+        h = np.multiply(t.real, 2.0)
+        np.multiply(dr[:, None], g, out=t)
+        np.multiply((r * dp)[:, None], g2, out=g2)
+        np.add(t, g2, out=t)
         dh = np.multiply(t.real, 2.0)
         at = 0
         for i, m, Ni in zip(idx, sizes, Ns):
@@ -296,12 +303,15 @@ def _prefill_poles(recs: list, firsts: list) -> None:
         firsts[j].flex[q] = w
 
 
-def _ls_many(As: list, Bs: list) -> np.ndarray | None:
-    """:func:`physzeros.identify.subspace.ls_shift` of many problems: each product as the single-record
-    way forms it (2-D matmuls, one per matrix), the normal equations solved in one stack (None when one is
-    singular: then each record computes its own, with the fallback)."""
+def _ls_many(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
+    """:func:`physzeros.identify.subspace.ls_shift` of a stack of problems ``A[i] X = B[i]``: the products
+    ``A[i].T @ A[i]`` and ``A[i].T @ B[i]`` in one ``matmul`` each (its loop calls BLAS on each matrix with
+    the pointers, strides and routine of the single-record 2-D product, syrk for the first, so the same
+    bits: tested), the normal equations solved in one stack (None when one is singular: then each record
+    computes its own, with the fallback)."""
+    At = A.transpose(0, 2, 1)
     try:
-        return np.linalg.solve(np.stack([A.T @ A for A in As]), np.stack([A.T @ B for A, B in zip(As, Bs)]))
+        return np.linalg.solve(np.matmul(At, A), np.matmul(At, B))
     except np.linalg.LinAlgError:
         return None
 
@@ -310,9 +320,11 @@ def _poles_many(subs: list, q: int) -> list:
     """``sub.poles(q)`` of least-squares subspaces with one row count, stacked; an entry is None where one solve
     of that stack is singular (then the record computes its own, with the fallbacks)."""
     r = subs[0].r
-    Gs = [s.U[:, :q] for s in subs]
-    Pm = _ls_many([G[:r] for G in Gs], [G[1 : r + 1] for G in Gs])
-    P1 = _ls_many([G[: r + 1] for G in Gs], [G[r + 1 :] for G in Gs])
+    # the records' U (each C-ordered, as one record's SVD gives it) in one C-ordered stack: each slice
+    # ``G[i]`` has the strides of ``subs[i].U[:, :q]``
+    G = np.stack([s.U for s in subs])[:, :, :q]
+    Pm = _ls_many(G[:, :r], G[:, 1 : r + 1])
+    P1 = _ls_many(G[:, : r + 1], G[:, r + 1 :])
     if Pm is None or P1 is None:
         return [None] * len(subs)
     mus, Vs = np.linalg.eig(np.swapaxes(Pm, 1, 2))  # the stack's gufunc: complex results for every matrix

@@ -1845,7 +1845,7 @@ def _pick(w: np.ndarray, want: int, rec: _Record, rigid: bool, keep: dict | None
 def _at_floor(rec: _Record, fit: _Fit, rigid: bool) -> _Search | None:
     """A one-fit search from ``fit`` where its residual is at the precision floor, else None (the lean
     starts' acceptance: :func:`_lean_free`, :func:`_jump_at`)."""
-    rel = np.sqrt(fit.rss) / rec.ynorm
+    rel = math.sqrt(fit.rss) / rec.ynorm  # numpy.sqrt's correctly rounded root, in Python floats
     if not rel <= PRECISION_FLOOR:
         return None
     nr = int(rigid)
