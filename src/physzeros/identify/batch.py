@@ -334,8 +334,8 @@ def _poles_many(subs: list, q: int) -> list:
         out[i] = subspace._angles(mus[i].real, Vs[i].real, P1[i], subs[i].m)
     idx = np.flatnonzero(~real)
     if idx.size:
-        try:  # the rough poles' solves in one stack, their products one by one (2-D matmuls, as alone)
-            X = np.linalg.solve(Vs[idx], np.stack([P1[i].T @ Vs[i] for i in idx]))
+        try:  # the rough poles' products and solves in one stack each (the matmul as _ls_many's)
+            X = np.linalg.solve(Vs[idx], np.matmul(P1[idx].transpose(0, 2, 1), Vs[idx]))
         except np.linalg.LinAlgError:
             X = None
         if X is None:
@@ -344,8 +344,16 @@ def _poles_many(subs: list, q: int) -> list:
         else:
             m = np.array([float(subs[i].m) for i in idx])[:, None]
             theta = subspace._branches(mus[idx], X.diagonal(axis1=1, axis2=2), m)
+            mods = np.abs(mus[idx])
+            roots: dict[int, np.ndarray] = {}  # the m-th roots of the records of one m in one power (a scalar
+            for mi in {subs[i].m for i in idx}:  # exponent, elementwise on each row: the bits of a row alone)
+                rows = m[:, 0] == float(mi)
+                roots[mi] = mods[rows] ** (1.0 / mi)
+            at = dict.fromkeys(roots, 0)
             for k, i in enumerate(idx):
-                out[i] = (theta[k], np.abs(mus[i]) ** (1.0 / subs[i].m))  # the root as alone
+                mi = subs[i].m
+                out[i] = (theta[k], roots[mi][at[mi]])
+                at[mi] += 1
     return out
 
 
