@@ -19,6 +19,33 @@ error and the largest residue error over the records, and the structures that
 agree.
 
 Run: ``python scripts/bench_identify_many.py [--n 200] [--repeat 9] [--baseline REV]``.
+
+Issue 12's pass on identify_many's per-record Python (2-core machine, load 1.5-2.3, other
+sessions' jobs on the cores). Where a record's time went before it, measured without a profiler
+on the 200 records (CPU us per record, medians of the rounds): ``_validate`` 11, ``_scale`` 19,
+the lean starts (``_first_starts``) 120 (the Hankel factors and their QR, record by record, 27;
+the stacked SVD of their 18 x 18 triangles 40; the poles 24; the first columns 19), then
+``fit._identify`` 175 (the lean fit about 65, its two ``dgelsd`` solves 14 of that; the pruning's
+covariance 21-25; the uncertainty 23, ``ModalModel._trusted`` 7 of it). What changed, each the
+same bits as before and as the loop of ``identify`` (tests/test_identify_batch.py):
+``_free_responses_many`` writes each product of the free tails in its place, with its operands in
+the one-record order, and the combination in one complex buffer (two complex temporaries of the
+stack fewer; the heads by one ``repeat``): 19 -> 8.4 us a record; ``_poles_many`` forms the shift
+equations' products and the rough poles' products of a (rows, rank) group in one ``matmul`` each
+(its loop calls BLAS on each matrix with the single product's strides; the records' U stacked in C
+order, as each record's own SVD gives it) and the poles' m-th roots in one power per m: the poles
+and flexible starts 21 -> 17.5 us a record for the rough products and roots alone
+(test_stacked_poles_are_each_subspaces_bit_for_bit
+compares each with its own ``Subspace.poles``); ``_at_floor`` takes its root in Python floats.
+identify_many, ``--baseline 13f8982 --repeat 21``: 0.381 -> 0.366 CPU ms per record (medians,
+ratio 0.96, load 1.8-2.3; the same records pickled and the two trees interleaved 21 rounds, the order
+swapped each round: 0.387 -> 0.371, 0.96); ``bench_validate.py --quick
+--python --repeat 7``, three runs of each tree alternated: the "now" column's ``identified_many``
+0.364-0.388 -> 0.335-0.362 ms per validation (medians 0.366 -> 0.349), the whole chunk 1.44-1.51 ->
+1.39-1.44 (load 2.3-3.3). What is left is LAPACK on small matrices (the SVD, the two QRs, the two
+``dgelsd``, the eigenproblems: about 75 us a record) and numpy calls on arrays of 3-10 values in
+the fit, the pruning and the uncertainty, record by record (each record's lengths differ, so only
+the small matrices stack).
 """
 
 from __future__ import annotations
