@@ -240,3 +240,20 @@ def test_inputs_of_own_lengths_are_checked():
     m.actuator_ctrlrange[0] = (-1.0, 1.0)
     with pytest.raises(InputError, match="ctrlrange"):
         sm.simulate_many(m, [np.ones(5), np.full(3, 2.0)])
+
+
+@pytest.mark.parametrize("one_batch", [True, False])
+def test_grouped_refuses_inputs_that_do_not_match_the_models(one_batch):
+    # one batch per layout groups the models and the twin the inputs: a count that differs dropped records
+    # silently (2 responses for 3 inputs) or raised an IndexError; both must name the mismatch
+    ms = _models(2, 3)
+    rng = np.random.default_rng(2)
+    inputs = [rng.standard_normal(n) for n in (30, 40, 50)]
+    for models, us in ((ms, inputs), (ms[:1], inputs), (ms, inputs[:1])):
+        with pytest.raises(InputError, match=f"{len(us)} inputs for {len(models)} models: give one input per model"):
+            simulate_grouped(models, us, one_batch=one_batch)
+    base = ms[0]
+    rows = {"jnt_stiffness": rng.uniform(0.0, 20.0, (3, base.njnt))}
+    for us in (inputs[:2], inputs + inputs[:1]):  # fewer and more inputs than rows
+        with pytest.raises(InputError, match=r"fields\['jnt_stiffness'\] has shape \(3, .*one row per input"):
+            simulate_grouped(base, us, fields=rows, one_batch=one_batch)

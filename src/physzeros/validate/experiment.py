@@ -1707,6 +1707,14 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
     if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
         raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
                          "tendon_stiffness or jnt_stiffness, or a list of models")
+    # (one batch per layout groups the models, the twin the inputs: a count that differs would drop records)
+    if fields is None and len(mjmodels) != len(inputs):
+        raise InputError(f"{len(inputs)} inputs for {len(mjmodels)} models: give one input per model "
+                         "(or one model and fields=, one row per input)")
+    for k, v in (fields or {}).items():
+        if np.ndim(v) != 2 or len(v) != len(inputs):
+            raise InputError(f"fields[{k!r}] has shape {np.shape(v)} for {len(inputs)} inputs: "
+                             "give a (len(inputs), width) array, one row per input")
     if not one_batch:
         return _simulate_grouped_padded(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind,
                                         actuator=actuator, sensor=sensor, fields=fields)
