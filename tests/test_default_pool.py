@@ -295,3 +295,90 @@ def test_a_call_from_another_thread_meanwhile_sends_all_its_chunks_to_the_worker
         release.set()
         assert _validations_equal(first.result(), serial)
     assert _validations_equal(second, serial[:2])
+
+
+@pytest.mark.parametrize("first", ["workers=1", "workers=2"])
+def test_a_workers_1_call_and_a_pooled_call_from_threads_never_validate_here_together(chains, monkeypatch, first):
+    # warnings.catch_warnings is process-wide: two threads validating here at once restore each other's state
+    # when their blocks end out of order, and every later warning of the process goes to a finished call's
+    # list. A workers=1 call validates here too: a pooled call meanwhile sends all its chunks to the workers,
+    # and a workers=1 call waits for a pooled call's own chunk. Each call's warnings then come once each, and
+    # a warning after both calls reaches the caller.
+    import threading
+    import warnings
+
+    models, names = chains
+    real = ex.analyze_many
+    ev = {k: threading.Event() for k in ("T1 in", "T1 go", "T2 in", "T2 go")}
+    here = os.getpid()
+
+    def held(mjmodels, *, names, keep_undecided=False):
+        who = threading.current_thread().name
+        if os.getpid() == here and who in ("T1", "T2"):
+            ev[f"{who} in"].set()
+            ev[f"{who} go"].wait(20)
+        warnings.warn(f"analysed {names[0]}..{names[-1]}", UserWarning)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    serial = validate_many(models, names=names, periods=2.0)
+    monkeypatch.setattr(ex, "analyze_many", held)
+    got: dict = {}
+    t1 = threading.Thread(name="T1", target=lambda: got.__setitem__(1, validate_many(
+        models[:2], names=names[:2], periods=2.0, workers=1)))
+    t2 = threading.Thread(name="T2", target=lambda: got.__setitem__(2, validate_many(
+        models, names=names, periods=2.0, workers=2)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if first == "workers=1":
+            t1.start()
+            assert ev["T1 in"].wait(20)
+            t2.start()
+            while not ev["T2 in"].is_set() and t2.is_alive():  # (the fault: its chunk here, beside T1's)
+                time.sleep(0.01)
+            ev["T1 go"].set()
+            t1.join(30)
+            ev["T2 go"].set()
+            t2.join(30)
+        else:
+            t2.start()
+            assert ev["T2 in"].wait(20)
+            t1.start()
+            ev["T1 in"].wait(0.5)  # (the fault: T1 validating here within this time, beside T2's chunk)
+            ev["T2 go"].set()
+            t2.join(30)
+            ev["T1 go"].set()
+            t1.join(30)
+        warnings.warn("after both calls", UserWarning)
+    told = sorted(str(w.message) for w in caught)
+    assert told == sorted(["analysed c0..c1", "analysed c0..c2", "analysed c3..c5", "after both calls"])
+    monkeypatch.undo()
+    assert _validations_equal(got[1], serial[:2]) and _validations_equal(got[2], serial)
+
+
+def test_a_forked_child_starts_with_the_here_lock_free():
+    # a workers=1 call waits for _HERE: a child forked while another thread of the parent held it (that thread
+    # does not exist in the child) would wait for ever
+    import multiprocessing as mp
+    import threading
+
+    held, done = threading.Event(), threading.Event()
+
+    def hold():
+        with ex._HERE:
+            held.set()
+            done.wait(20)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    assert held.wait(20)
+    try:
+        ctx = mp.get_context("fork")
+        q = ctx.SimpleQueue()
+        p = ctx.Process(target=lambda: q.put(ex._HERE.acquire(timeout=5)))
+        p.start()
+        free = q.get()
+        p.join(20)
+    finally:
+        done.set()
+        t.join(20)
+    assert free is True

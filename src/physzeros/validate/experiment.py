@@ -1169,7 +1169,8 @@ def validate_many(
         With ``workers=1``: threads MuJoCo steps each batch on (0: every CPU).
     workers : int
         Processes to validate on, this one included. 1 (default): this
-        process. ``n > 1``: the models are split into ``n`` contiguous chunks
+        process (after another thread's call validating here, if one is:
+        ``warnings.catch_warnings`` is process-wide). ``n > 1``: the models are split into ``n`` contiguous chunks
         of equal size, each linearised, simulated (MuJoCo on one thread),
         identified and compared in one process: ``n - 1`` forked worker
         processes (forked where the platform allows, else spawned) take the
@@ -1227,7 +1228,9 @@ def validate_many(
     workers = min(workers, len(mjmodels))
     job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances, batch=bool(batch))
     if workers == 1:
-        out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
+        # after another thread's call validating here, and none validates here beside it (_HERE)
+        with _HERE:
+            out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
     with contextlib.ExitStack() as stack:
@@ -1246,10 +1249,21 @@ def validate_many(
     return out
 
 
-#: Held while this process validates a chunk of a ``validate_many`` call beside its workers: one thread's
-#: call at a time does (``warnings.catch_warnings`` is process-wide); another thread's call meanwhile sends
-#: all its chunks to the workers.
-_HERE = threading.Lock()
+#: Held while this process validates a ``validate_many`` call's models: a chunk beside its workers, or all of
+#: a ``workers=1`` call's. One thread's call at a time does (``warnings.catch_warnings`` is process-wide: two
+#: threads' blocks would restore each other's state, and warnings would go to a finished call's list); another
+#: thread's call meanwhile sends all its chunks to the workers, or waits with ``workers=1``. Reentrant (a
+#: call nested in the same thread nests its blocks properly); a forked child starts with it free.
+_HERE = threading.RLock()
+
+
+def _free_here_in_child() -> None:
+    global _HERE
+    _HERE = threading.RLock()  # (a thread of the parent that held it does not exist here)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_free_here_in_child)
 
 
 def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict, *, here: bool) -> list:
