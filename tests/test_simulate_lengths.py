@@ -257,3 +257,30 @@ def test_grouped_refuses_inputs_that_do_not_match_the_models(one_batch):
     for us in (inputs[:2], inputs + inputs[:1]):  # fewer and more inputs than rows
         with pytest.raises(InputError, match=r"fields\['jnt_stiffness'\] has shape \(3, .*one row per input"):
             simulate_grouped(base, us, fields=rows, one_batch=one_batch)
+
+
+def test_divergence_at_the_first_dof_is_an_error_in_every_batch():
+    # Batch.warning[:, w] is (lastinfo, number): lastinfo is the DoF MuJoCo found bad, 0 for the first. Read
+    # as the count, a batch missed a divergence there: its records stop and repeat their last sample, and
+    # the frozen record passed as a response where simulate raises
+    ms = _models(2, 7)
+    bad = ms[0]
+    bad.opt.timestep = 0.4  # RK4 far beyond its stable range: bad qacc at DoF 0 within 20 steps
+    ms[1].opt.timestep = 1e-3
+    u = np.random.default_rng(0).standard_normal(20)
+    with pytest.warns(MujocoWarning), pytest.raises(ModelError, match="diverged"):
+        sm.simulate(bad, u)
+    b = sm.mj_batch.Batch(bad, 1, 1)  # the case's warning: at DoF 0 (what the batch must see as a count)
+    b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+    with pytest.warns(MujocoWarning):
+        b.rollout(u.size, u[None, :, None], record=("sensordata",))
+    assert b.warning[0, int(mujoco.mjtWarning.mjWARN_BADQACC)].tolist() == [0, 1]
+    calls = [lambda: sm.simulate_many(bad, np.stack([u, u])),
+             lambda: sm.simulate_many(bad, [u, u[:15]]),
+             lambda: sm.simulate_models(ms, [u, u]),
+             lambda: sm.simulate_models(ms, [u, u[:12]]),
+             lambda: simulate_grouped(ms, [u, u[:12]]),
+             lambda: simulate_grouped(ms, [u, u[:12]], one_batch=False)]
+    for call in calls:
+        with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"\(first: 0\) diverged"):
+            call()

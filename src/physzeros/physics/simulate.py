@@ -777,7 +777,7 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
                 rows[i] = y_g[j, : lengths[i]]
     bad = nonfinite.copy()
     for w in _BAD_WARNINGS:
-        bad |= b.warning[:, int(w), 0] > 0
+        bad |= b.warning[:, int(w), 1] > 0  # (lastinfo, number): the count; lastinfo is the DoF (0 for the first)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
         raise _diverged(m if models is None else models[first], sel,
