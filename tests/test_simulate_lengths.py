@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import warnings
 
 import mujoco
 import numpy as np
@@ -214,15 +215,37 @@ def test_divergence_anywhere_is_an_error(bad_length, others, costs):
     ms, inputs = _divergence_case(bad_length, others)
     with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"simulation 1 of 5 simulations \(first: 2\) diverged.*timestep 0.05 s"):
         sm.simulate_models(ms, inputs, integrator="Euler", nthread=1)
-    # the record that stops short of the threshold passes, the others beside it, unless its call steps it on
-    # beyond its end into the divergence (then the batch raises, as the padded batches of the twin did)
+    # the record that stops short of the threshold passes, the others beside it, also where its call steps it on
+    # beyond its end into the divergence (then it is stepped again alone, for its own length: simulate's answer;
+    # MuJoCo's warning of the steps beyond its end still shows)
     ms, inputs = _divergence_case(_UNSTABLE_FROM - 1, others)
-    if costs == COSTS[-1]:
-        with pytest.warns(MujocoWarning), pytest.raises(ModelError, match=r"\(first: 2\) diverged"):
-            sm.simulate_models(ms, inputs, integrator="Euler")
-        return
-    for r, m, u in zip(sm.simulate_models(ms, inputs, integrator="Euler"), ms, inputs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MujocoWarning)
+        rs = sm.simulate_models(ms, inputs, integrator="Euler")
+    for r, m, u in zip(rs, ms, inputs):
         assert _same(r, sm.simulate(m, u, integrator="Euler"))
+
+
+def test_a_record_diverging_only_beyond_its_end_is_simulates_answer():
+    # at the default costs a 16-step record beside a 17-step one is stepped 17 steps in one call; the model
+    # (RK4 at dt = 0.4 s) diverges at its 17th step: simulate() of its 16 steps passes, and so must the batch,
+    # with simulate's bits; the twin (padded batches, one_batch=False) still raises there, as it always did
+    ms = _models(2, 7)
+    ms[0].opt.timestep = 0.4
+    ms[1].opt.timestep = 1e-3
+    rng = np.random.default_rng(0)
+    u, v = rng.standard_normal(16), rng.standard_normal(17)
+    longer = np.concatenate([u, [u[-1]]])  # its input held at its last value for the 17th step, as in the batch
+    with pytest.warns(MujocoWarning), pytest.raises(ModelError, match="diverged"):
+        sm.simulate(ms[0], longer)
+    assert sm._length_groups(np.array([16, 17])) == [17]  # (one call: the case steps the short record beyond)
+    want = [sm.simulate(m, x) for m, x in zip(ms, (u, v))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MujocoWarning)  # (MuJoCo's, of the steps beyond its end)
+        for got in (sm.simulate_models(ms, [u, v]), simulate_grouped(ms, [u, v])):
+            assert all(_same(r, w) for r, w in zip(got, want))
+        with pytest.raises(ModelError, match=r"\(first: 0\) diverged"):
+            simulate_grouped(ms, [u, v], one_batch=False)
 
 
 def test_inputs_of_own_lengths_are_checked():

@@ -741,7 +741,10 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
     a record is stepped beyond its end only where that costs less than a
     call), its input held at its last value there, and cut back: the bits of
     one :func:`simulate` each (tested). Divergence (MuJoCo's bad
-    qpos/qvel/qacc warnings, or a non-finite sample of a record's own) raises
+    qpos/qvel/qacc warnings within a record's own steps, or a non-finite
+    sample of its own; a record that warned in a call longer than itself is
+    stepped again alone for its own length to tell, though MuJoCo's warning of
+    the steps beyond its end has shown) raises
     :func:`_diverged`, naming the first such simulation by its row (and
     the timestep and integrator of its own model, ``models[row]``, when the
     simulations run on models of their own).
@@ -757,6 +760,7 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
         lengths = np.array([r.size for r in u2])
         rows: list = [None] * len(u2)
         nonfinite = np.zeros(len(u2), dtype=bool)
+        stepped = np.zeros(len(u2), dtype=np.int64)  # each simulation's call's length (its own, or beyond it)
         start = 0
         call, per_sim = (CALL_STEPS, SIM_STEPS) if costs is None else costs
         for end in _length_groups(lengths, call=call, per_sim=per_sim):
@@ -773,11 +777,21 @@ def _run_batch(b: mj_batch.Batch, m: mujoco.MjModel, sel: Selection, u2, adr: in
             y_g = raw - raw[:, :1]  # as above
             own = np.arange(end) < lengths[ids][:, None]  # each record's own samples
             nonfinite[ids] = ~np.all(np.isfinite(y_g) | ~own, axis=1)
+            stepped[ids] = end
             for j, i in enumerate(ids.tolist()):
                 rows[i] = y_g[j, : lengths[i]]
     bad = nonfinite.copy()
     for w in _BAD_WARNINGS:
         bad |= b.warning[:, int(w), 1] > 0  # (lastinfo, number): the count; lastinfo is the DoF (0 for the first)
+    if not isinstance(u2, np.ndarray):
+        # a warning counts a whole call: a record stepped beyond its end may have diverged only there, where
+        # simulate() of it never steps. Such a one is stepped again alone, for its own length (its samples
+        # are the first run's, the same steps from rest), and its own warnings decide
+        for i in np.flatnonzero(bad & ~nonfinite & (stepped > lengths)).tolist():
+            b.reset(ids=[i], stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.rollout(int(lengths[i]), _control(m, sel, u2[i][None, :]), ids=np.array([i], dtype=np.int32),
+                      record=("sensordata",))
+            bad[i] = any(b.warning[i, int(w), 1] > 0 for w in _BAD_WARNINGS)
     if bad.any():
         first = int(np.flatnonzero(bad)[0])
         raise _diverged(m if models is None else models[first], sel,
