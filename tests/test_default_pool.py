@@ -382,3 +382,56 @@ def test_a_forked_child_starts_with_the_here_lock_free():
         done.set()
         t.join(20)
     assert free is True
+
+
+def test_a_batch_left_in_garbage_here_is_freed_before_the_workers_fork(chains, monkeypatch):
+    # a diverging batch of threads (nthread=2) whose error was kept in a frame is cyclic garbage: freed in a
+    # forked worker, its thread pool joins threads that exist only here, and the worker aborts ("thread::join
+    # failed", BrokenProcessPool) or waits for ever; the pool frees this process's garbage before it forks
+    import gc
+    import threading
+
+    from physzeros.physics import simulate as sm
+    from physzeros.physics.mjcf import MujocoWarning, load_model_string
+    from test_linearize_scratch import _chains
+
+    models, names = chains
+    real = ex.analyze_many
+    here = os.getpid()
+
+    def collects(mjmodels, *, names, keep_undecided=False):
+        if os.getpid() != here:
+            gc.collect()  # a worker's collector, at once (it would run at some allocation anyway)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    ms = [load_model_string(x) for x in _chains(2, 7)]
+    ms[0].opt.timestep = 0.4  # RK4 far beyond its stable range: diverges
+    u = np.random.default_rng(0).standard_normal(40)
+
+    def refused():
+        try:
+            sm.simulate_models(ms, [u, u], nthread=2)
+        except ModelError as exc:
+            kept = exc  # a cycle: kept -> its traceback -> this frame -> kept
+            assert kept is not None
+        return None
+
+    serial = validate_many(models[:2], names=names[:2], periods=2.0)
+    monkeypatch.setattr(ex, "analyze_many", collects)
+    pool = ex.ValidationPool(workers=2)
+    done: list = []
+    gc.disable()  # (so that no collection here frees the garbage before the fork by chance)
+    try:
+        with pytest.warns(MujocoWarning):
+            refused()
+        t = threading.Thread(target=lambda: done.append(validate_many(models[:2], names=names[:2], periods=2.0,
+                                                                      pool=pool)), daemon=True)
+        t.start()
+        t.join(60)
+    finally:
+        gc.enable()
+        if t.is_alive():
+            pool._abandon()  # (a worker hung: end it, so that the call ends)
+            t.join(20)
+        pool.close()
+    assert done and _validations_equal(done[0], serial)

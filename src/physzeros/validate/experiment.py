@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import gc
 import math
 import os
 import pickle
@@ -1394,6 +1395,10 @@ class ValidationPool:
             import concurrent.futures as cf
 
             one_blas_thread.prepare()  # built once here: the workers inherit it
+            # the workers fork at the first submit, right after: a MuJoCo batch left in cyclic garbage here (an
+            # error's traceback holds its frame) would be freed in a worker, whose collector then joins the batch's
+            # threads, which are this process's (the worker aborts or waits for ever): free it here, where they run
+            gc.collect()
             self._pool = cf.ProcessPoolExecutor(max(self.workers - 1, 1), mp_context=mp_context(),
                                                 initializer=watch_parent)
         return self._pool
