@@ -295,3 +295,143 @@ def test_a_call_from_another_thread_meanwhile_sends_all_its_chunks_to_the_worker
         release.set()
         assert _validations_equal(first.result(), serial)
     assert _validations_equal(second, serial[:2])
+
+
+@pytest.mark.parametrize("first", ["workers=1", "workers=2"])
+def test_a_workers_1_call_and_a_pooled_call_from_threads_never_validate_here_together(chains, monkeypatch, first):
+    # warnings.catch_warnings is process-wide: two threads validating here at once restore each other's state
+    # when their blocks end out of order, and every later warning of the process goes to a finished call's
+    # list. A workers=1 call validates here too: a pooled call meanwhile sends all its chunks to the workers,
+    # and a workers=1 call waits for a pooled call's own chunk. Each call's warnings then come once each, and
+    # a warning after both calls reaches the caller.
+    import threading
+    import warnings
+
+    models, names = chains
+    real = ex.analyze_many
+    ev = {k: threading.Event() for k in ("T1 in", "T1 go", "T2 in", "T2 go")}
+    here = os.getpid()
+
+    def held(mjmodels, *, names, keep_undecided=False):
+        who = threading.current_thread().name
+        if os.getpid() == here and who in ("T1", "T2"):
+            ev[f"{who} in"].set()
+            ev[f"{who} go"].wait(20)
+        warnings.warn(f"analysed {names[0]}..{names[-1]}", UserWarning)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    serial = validate_many(models, names=names, periods=2.0)
+    monkeypatch.setattr(ex, "analyze_many", held)
+    got: dict = {}
+    t1 = threading.Thread(name="T1", target=lambda: got.__setitem__(1, validate_many(
+        models[:2], names=names[:2], periods=2.0, workers=1)))
+    t2 = threading.Thread(name="T2", target=lambda: got.__setitem__(2, validate_many(
+        models, names=names, periods=2.0, workers=2)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if first == "workers=1":
+            t1.start()
+            assert ev["T1 in"].wait(20)
+            t2.start()
+            while not ev["T2 in"].is_set() and t2.is_alive():  # (the fault: its chunk here, beside T1's)
+                time.sleep(0.01)
+            ev["T1 go"].set()
+            t1.join(30)
+            ev["T2 go"].set()
+            t2.join(30)
+        else:
+            t2.start()
+            assert ev["T2 in"].wait(20)
+            t1.start()
+            ev["T1 in"].wait(0.5)  # (the fault: T1 validating here within this time, beside T2's chunk)
+            ev["T2 go"].set()
+            t2.join(30)
+            ev["T1 go"].set()
+            t1.join(30)
+        warnings.warn("after both calls", UserWarning)
+    told = sorted(str(w.message) for w in caught)
+    assert told == sorted(["analysed c0..c1", "analysed c0..c2", "analysed c3..c5", "after both calls"])
+    monkeypatch.undo()
+    assert _validations_equal(got[1], serial[:2]) and _validations_equal(got[2], serial)
+
+
+def test_a_forked_child_starts_with_the_here_lock_free():
+    # a workers=1 call waits for _HERE: a child forked while another thread of the parent held it (that thread
+    # does not exist in the child) would wait for ever
+    import multiprocessing as mp
+    import threading
+
+    held, done = threading.Event(), threading.Event()
+
+    def hold():
+        with ex._HERE:
+            held.set()
+            done.wait(20)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    assert held.wait(20)
+    try:
+        ctx = mp.get_context("fork")
+        q = ctx.SimpleQueue()
+        p = ctx.Process(target=lambda: q.put(ex._HERE.acquire(timeout=5)))
+        p.start()
+        free = q.get()
+        p.join(20)
+    finally:
+        done.set()
+        t.join(20)
+    assert free is True
+
+
+def test_a_batch_left_in_garbage_here_is_freed_before_the_workers_fork(chains, monkeypatch):
+    # a diverging batch of threads (nthread=2) whose error was kept in a frame is cyclic garbage: freed in a
+    # forked worker, its thread pool joins threads that exist only here, and the worker aborts ("thread::join
+    # failed", BrokenProcessPool) or waits for ever; the pool frees this process's garbage before it forks
+    import gc
+    import threading
+
+    from physzeros.physics import simulate as sm
+    from physzeros.physics.mjcf import MujocoWarning, load_model_string
+    from test_linearize_scratch import _chains
+
+    models, names = chains
+    real = ex.analyze_many
+    here = os.getpid()
+
+    def collects(mjmodels, *, names, keep_undecided=False):
+        if os.getpid() != here:
+            gc.collect()  # a worker's collector, at once (it would run at some allocation anyway)
+        return real(mjmodels, names=names, keep_undecided=keep_undecided)
+
+    ms = [load_model_string(x) for x in _chains(2, 7)]
+    ms[0].opt.timestep = 0.4  # RK4 far beyond its stable range: diverges
+    u = np.random.default_rng(0).standard_normal(40)
+
+    def refused():
+        try:
+            sm.simulate_models(ms, [u, u], nthread=2)
+        except ModelError as exc:
+            kept = exc  # a cycle: kept -> its traceback -> this frame -> kept
+            assert kept is not None
+        return None
+
+    serial = validate_many(models[:2], names=names[:2], periods=2.0)
+    monkeypatch.setattr(ex, "analyze_many", collects)
+    pool = ex.ValidationPool(workers=2)
+    done: list = []
+    gc.disable()  # (so that no collection here frees the garbage before the fork by chance)
+    try:
+        with pytest.warns(MujocoWarning):
+            refused()
+        t = threading.Thread(target=lambda: done.append(validate_many(models[:2], names=names[:2], periods=2.0,
+                                                                      pool=pool)), daemon=True)
+        t.start()
+        t.join(60)
+    finally:
+        gc.enable()
+        if t.is_alive():
+            pool._abandon()  # (a worker hung: end it, so that the call ends)
+            t.join(20)
+        pool.close()
+    assert done and _validations_equal(done[0], serial)

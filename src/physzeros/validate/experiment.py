@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import gc
 import math
 import os
 import pickle
@@ -1169,7 +1170,8 @@ def validate_many(
         With ``workers=1``: threads MuJoCo steps each batch on (0: every CPU).
     workers : int
         Processes to validate on, this one included. 1 (default): this
-        process. ``n > 1``: the models are split into ``n`` contiguous chunks
+        process (after another thread's call validating here, if one is:
+        ``warnings.catch_warnings`` is process-wide). ``n > 1``: the models are split into ``n`` contiguous chunks
         of equal size, each linearised, simulated (MuJoCo on one thread),
         identified and compared in one process: ``n - 1`` forked worker
         processes (forked where the platform allows, else spawned) take the
@@ -1227,7 +1229,9 @@ def validate_many(
     workers = min(workers, len(mjmodels))
     job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances, batch=bool(batch))
     if workers == 1:
-        out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
+        # after another thread's call validating here, and none validates here beside it (_HERE)
+        with _HERE:
+            out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
     with contextlib.ExitStack() as stack:
@@ -1246,10 +1250,21 @@ def validate_many(
     return out
 
 
-#: Held while this process validates a chunk of a ``validate_many`` call beside its workers: one thread's
-#: call at a time does (``warnings.catch_warnings`` is process-wide); another thread's call meanwhile sends
-#: all its chunks to the workers.
-_HERE = threading.Lock()
+#: Held while this process validates a ``validate_many`` call's models: a chunk beside its workers, or all of
+#: a ``workers=1`` call's. One thread's call at a time does (``warnings.catch_warnings`` is process-wide: two
+#: threads' blocks would restore each other's state, and warnings would go to a finished call's list); another
+#: thread's call meanwhile sends all its chunks to the workers, or waits with ``workers=1``. Reentrant (a
+#: call nested in the same thread nests its blocks properly); a forked child starts with it free.
+_HERE = threading.RLock()
+
+
+def _free_here_in_child() -> None:
+    global _HERE
+    _HERE = threading.RLock()  # (a thread of the parent that held it does not exist here)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_free_here_in_child)
 
 
 def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict, *, here: bool) -> list:
@@ -1384,6 +1399,10 @@ class ValidationPool:
             import concurrent.futures as cf
 
             one_blas_thread.prepare()  # built once here: the workers inherit it
+            # the workers fork at the first submit, right after: a MuJoCo batch left in cyclic garbage here (an
+            # error's traceback holds its frame) would be freed in a worker, whose collector then joins the batch's
+            # threads, which are this process's (the worker aborts or waits for ever): free it here, where they run
+            gc.collect()
             self._pool = cf.ProcessPoolExecutor(max(self.workers - 1, 1), mp_context=mp_context(),
                                                 initializer=watch_parent)
         return self._pool
@@ -1723,6 +1742,14 @@ def simulate_grouped(mjmodels, inputs, *, timestep=None, nthread=1, input_kind="
     if fields is not None and not set(fields) <= {"body_mass", "tendon_stiffness", "jnt_stiffness"}:
         raise InputError(f"fields {sorted(fields)} are not per-simulation fields of a batch: give body_mass, "
                          "tendon_stiffness or jnt_stiffness, or a list of models")
+    # (one batch per layout groups the models, the twin the inputs: a count that differs would drop records)
+    if fields is None and len(mjmodels) != len(inputs):
+        raise InputError(f"{len(inputs)} inputs for {len(mjmodels)} models: give one input per model "
+                         "(or one model and fields=, one row per input)")
+    for k, v in (fields or {}).items():
+        if np.ndim(v) != 2 or len(v) != len(inputs):
+            raise InputError(f"fields[{k!r}] has shape {np.shape(v)} for {len(inputs)} inputs: "
+                             "give a (len(inputs), width) array, one row per input")
     if not one_batch:
         return _simulate_grouped_padded(mjmodels, inputs, timestep=timestep, nthread=nthread, input_kind=input_kind,
                                         actuator=actuator, sensor=sensor, fields=fields)
