@@ -435,3 +435,21 @@ def test_a_batch_left_in_garbage_here_is_freed_before_the_workers_fork(chains, m
             t.join(20)
         pool.close()
     assert done and _validations_equal(done[0], serial)
+
+
+def test_chunks_cover_the_models_once_and_this_process_takes_its_weighted_share():
+    # contiguous, in order, none empty, for every size; from 10 models a chunk up this process's (the last)
+    # is _CALLER_WEIGHT times a worker's, to the nearest model
+    for n in range(1, 120):
+        for count in range(1, min(n, 5) + 1):
+            for here in (False, True):
+                cs = ex._chunks(n, count, here=here)
+                assert [c.start for c in cs] == [0] + [c.stop for c in cs[:-1]] and cs[-1].stop == n
+                assert all(c.stop > c.start for c in cs), (n, count, here)
+                sizes = [c.stop - c.start for c in cs]
+                if here and n >= 10 * count:
+                    share = n * ex._CALLER_WEIGHT / (count - 1 + ex._CALLER_WEIGHT)
+                    assert abs(sizes[-1] - share) <= 1.0, (n, count, sizes)
+                else:
+                    assert max(sizes) - min(sizes) <= 1, (n, count, here, sizes)
+    assert [c.stop - c.start for c in ex._chunks(200, 2, here=True)] == [95, 105]

@@ -1271,7 +1271,8 @@ def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict
     """The chunks' ``(validations, warnings)`` in the models' order, validated on ``processes`` processes of
     ``pool``: ``processes - 1`` forked workers and, when ``here``, this process (the last chunk).
 
-    One contiguous chunk per process, of equal sizes: a chunk costs about 8 ms of its own (measured:
+    One contiguous chunk per process, of equal sizes but for this process's, :data:`_CALLER_WEIGHT`
+    times a worker's (from 10 models per process up): a chunk costs about 8 ms of its own (measured:
     4 and 8 chunks of 200 models cost 0.1 and 0.3 ms per validation more than 1 or 2), and the chunk
     validated here is neither sent nor sent back. Without ``here`` (another thread's call validates
     here) the workers get :data:`_CHUNKS_PER_WORKER` chunks each. The first error in the models' order
@@ -1280,8 +1281,7 @@ def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict
     """
     forks = min(pool.workers, processes) - 1
     count = processes if here else min(_CHUNKS_PER_WORKER * forks, len(mjmodels))
-    bounds = np.linspace(0, len(mjmodels), count + 1).round().astype(int)
-    chunks = [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    chunks = _chunks(len(mjmodels), count, here=here)
     sent = chunks[:-1] if here else chunks
     futures: list = []
     try:
@@ -1307,6 +1307,17 @@ def _dispatch(mjmodels, names, pool: "ValidationPool", processes: int, job: dict
             pool._abandon()
         raise
     return parts + ([mine] if here else [])
+
+
+def _chunks(n: int, count: int, *, here: bool) -> list[slice]:
+    """``count`` contiguous slices of ``n`` models, none empty (``1 <= count <= n``): of equal sizes, but
+    for the last's (this process's, when ``here``), :data:`_CALLER_WEIGHT` times the others' from 10
+    models per chunk up."""
+    weights = np.ones(count)
+    if here and n >= 10 * count:
+        weights[-1] = _CALLER_WEIGHT
+    bounds = (np.concatenate([[0.0], np.cumsum(weights)]) * (n / weights.sum())).round().astype(int)
+    return [slice(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
 
 
 class ValidationPool:
@@ -1629,6 +1640,12 @@ def close_default_pools() -> None:
     _DEFAULT.close()
 
 
+#: The share of a ``validate_many`` call's models this process validates, over a forked worker's
+#: (:func:`_dispatch`): a worker's chunk also waits for its models' bytes and rebuilds them (about 0.05 ms
+#: a model), pickles its results (0.09 ms) and this process unpickles them after its own chunk (0.065 ms).
+#: Measured with equal chunks (200 chains, 2 processes, 15 calls, 2-core machine, load 1.4): a call took
+#: 174 ms, this process's own chunk 156 ms of it, the wait for the worker and its results 15 ms.
+_CALLER_WEIGHT = 1.1
 #: Chunks ``validate_many`` gives each worker when this process validates none of a call's (another thread's
 #: call is validating here: :func:`_dispatch`).
 _CHUNKS_PER_WORKER = 2
