@@ -452,4 +452,4 @@ def test_chunks_cover_the_models_once_and_this_process_takes_its_weighted_share(
                     assert abs(sizes[-1] - share) <= 1.0, (n, count, sizes)
                 else:
                     assert max(sizes) - min(sizes) <= 1, (n, count, here, sizes)
-    assert [c.stop - c.start for c in ex._chunks(200, 2, here=True)] == [95, 105]
+    assert [c.stop - c.start for c in ex._chunks(200, 2, here=True)] == [98, 102]  # 200 x 1.04 / 2.04 = 102.0

@@ -1642,10 +1642,12 @@ def close_default_pools() -> None:
 
 #: The share of a ``validate_many`` call's models this process validates, over a forked worker's
 #: (:func:`_dispatch`): a worker's chunk also waits for its models' bytes and rebuilds them (about 0.05 ms
-#: a model), pickles its results (0.09 ms) and this process unpickles them after its own chunk (0.065 ms).
-#: Measured with equal chunks (200 chains, 2 processes, 15 calls, 2-core machine, load 1.4): a call took
-#: 174 ms, this process's own chunk 156 ms of it, the wait for the worker and its results 15 ms.
-_CALLER_WEIGHT = 1.1
+#: a model) and pickles its results (0.09 ms). Measured with equal chunks (200 chains, 2 processes, 15
+#: calls, 2-core machine, load 1.0): a call took 160 ms, this process's own chunk 145 ms of it, then it
+#: waited 8.5 ms for the worker and unpickled its results in 4.4: about 3 models of ~1.5 ms to move
+#: here. (Whole calls, 20 interleaved rounds at weights 1.0 / 1.04 / 1.08: medians 162.6 / 162.7 /
+#: 160.7 ms, within the noise.)
+_CALLER_WEIGHT = 1.04
 #: Chunks ``validate_many`` gives each worker when this process validates none of a call's (another thread's
 #: call is validating here: :func:`_dispatch`).
 _CHUNKS_PER_WORKER = 2
