@@ -136,3 +136,42 @@ def test_workers_forked_after_a_pack_have_its_field_map():
     with ValidationPool(workers=2) as pool:
         there = pool._executor().submit(_maps_here).result()
     assert layout(models[0])[1:] in there
+
+
+def _nested(parents, masses):
+    """Three sliding masses, each body's parent given (0: the world): equal sizes for ``(0, 1, 0)`` and
+    ``(0, 0, 2)`` (one body nested in another), different structures and compilation signatures."""
+    def body(i):
+        kids = "".join(body(j) for j in (1, 2, 3) if parents[j - 1] == i)
+        return (f"<body name='mass{i}' pos='{i - 1} 0 0'><inertial pos='0 0 0' mass='{masses[i - 1]}' "
+                f"diaginertia='0.001 0.001 0.001'/><joint name='x{i}' type='slide' axis='1 0 0'/>{kids}</body>")
+    return load_model_string(
+        "<mujoco><option timestep='0.001' gravity='0 0 0' integrator='RK4'/><worldbody>"
+        + "".join(body(j) for j in (1, 2, 3) if parents[j - 1] == 0) + "</worldbody><tendon>"
+        "<fixed name='s12' stiffness='100' springlength='0'><joint joint='x1' coef='-1'/><joint joint='x2' coef='1'/></fixed>"
+        "<fixed name='s23' stiffness='100' springlength='0'><joint joint='x2' coef='-1'/><joint joint='x3' coef='1'/></fixed>"
+        "<fixed name='d' springlength='0'><joint joint='x1' coef='1'/></fixed>"
+        "<fixed name='p' springlength='0'><joint joint='x1' coef='2'/><joint joint='x2' coef='-0.3333'/>"
+        "<joint joint='x3' coef='1'/></fixed></tendon><actuator><motor name='drive' tendon='d'/></actuator>"
+        "<sensor><tendonpos tendon='p' name='pickup'/></sensor></mujoco>")
+
+
+def test_two_layouts_of_equal_sizes_in_one_chunk_keep_their_own_models():
+    a = [_nested((0, 1, 0), (1.0, 0.5 + i, 1.0)) for i in range(2)]
+    b = [_nested((0, 0, 2), (2.0, 1.0, 0.5 + i)) for i in range(2)]
+    models = a + b
+    assert layout(a[0]) != layout(b[0]) and layout(a[0])[1:] == layout(b[0])[1:]  # the sizes alone are equal
+    packed = tr.pack(models)
+    assert len(packed.groups) == 2
+    out, rebuilt = _sent(models)
+    # the first group's scratch models must not be the second's (a loaded model's signature is 0, so the two
+    # layouts loaded share one key): each model keeps its own bytes, its own parents and masses
+    assert rebuilt[:2].all()
+    assert _same_bytes(out, models)
+    assert all(o is not p for o in out[:2] for p in out[2:])
+    job = dict(input_kind=ex.DEFAULT_INPUT, periods=2.0, timestep=None, tolerances=ex.Tolerances(), batch=True,
+               nthread=1)
+    names = [f"n{i}" for i in range(4)]
+    got, _ = pickle.loads(ex._validate_chunk_packed(tr.pack(models), names, **job))
+    want, _ = pickle.loads(ex._validate_chunk_pickled(models, names, **job))
+    assert _validations_equal(got, want)

@@ -122,8 +122,9 @@ def unpack(packed: Packed, *, rebuild: bool = True) -> tuple[list, np.ndarray]:
     rebuilt = np.zeros(packed.count, bool)
     for i, m in packed.plain:
         out[i] = m
+    taken: set = set()  # the scratch keys this call's groups have written into
     for idx, rows in packed.groups:
-        ms, ok = _rebuilt(rows) if rebuild else ([load(r) for r in rows], np.zeros(len(rows), bool))
+        ms, ok = _rebuilt(rows, taken) if rebuild else ([load(r) for r in rows], np.zeros(len(rows), bool))
         for r, i in enumerate(idx):
             out[int(i)] = ms[r]
         rebuilt[idx] = ok
@@ -134,9 +135,15 @@ def unpack(packed: Packed, *, rebuild: bool = True) -> tuple[list, np.ndarray]:
 _HELD = threading.local()
 
 
-def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
+def _rebuilt(rows: np.ndarray, taken: set) -> tuple[list, np.ndarray]:
     """One layout's models from their MJB rows: rebuilt into scratch models where the bytes say they can be,
-    checked byte for byte, else loaded plainly; and which were rebuilt."""
+    checked byte for byte, else loaded plainly; and which were rebuilt.
+
+    ``taken``: the scratch keys of the groups of this :func:`unpack` before this one (this group's is added).
+    A loaded model's signature is 0, so two layouts of equal sizes (one body nested in another instead of
+    a sibling's) share a key: the second group takes fresh scratch models, not the first's, which are
+    the caller's.
+    """
     from physzeros.physics.mjcf import layout
 
     n = len(rows)
@@ -150,7 +157,8 @@ def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
         ok &= ~(rows[:, uncovered] != rows[0, uncovered]).any(axis=1)
     touched = [fields[k] for k in np.unique(owner[differ[owner[differ] >= 0]])]
     held = getattr(_HELD, "scratch", None)
-    scratch = held[1] if held is not None and held[0] == key else []
+    scratch = held[1] if held is not None and held[0] == key and key not in taken else []
+    taken.add(key)
     while len(scratch) < n:
         scratch.append(load(rows[0]))
     _HELD.scratch = (key, scratch) if len(scratch) * int(template.nbuffer) <= SCRATCH_BYTES else None
