@@ -175,3 +175,28 @@ def test_two_layouts_of_equal_sizes_in_one_chunk_keep_their_own_models():
     got, _ = pickle.loads(ex._validate_chunk_packed(tr.pack(models), names, **job))
     want, _ = pickle.loads(ex._validate_chunk_pickled(models, names, **job))
     assert _validations_equal(got, want)
+
+
+def test_a_held_scratch_of_other_statistics_or_visuals_still_rebuilds():
+    def chain(masses=(1.0, 2.0, 3.0), k12=100.0, fovy=45.0):
+        m = load_model_string(to_xml(ChainSpec(masses=masses, k12=k12, k23=150.0, b=(1.0, 0.0, 0.0),
+                                               c=(0.0, 0.0, 1.0))))
+        m.vis.global_.fovy = fovy
+        return m
+
+    # the first call's masses differ (so do its MjStatistic fields), the second's models share theirs (and
+    # their statistics), other than the first's: get_model writes no statistic, so the held scratch models
+    # must have them written all the same
+    tr.unpack(tr.pack([chain(masses=(1.0, 2.0 + i, 3.0)) for i in range(3)]))
+    second = [chain(masses=(1.5, 1.5, 1.5), k12=100.0 + i) for i in range(3)]
+    out, rebuilt = tr.unpack(tr.pack(second))
+    assert rebuilt.all() and _same_bytes(out, second)
+    # the same again after a call whose statistics differed model by model: the template's are the held
+    # template's, the held models' are not
+    tr.unpack(tr.pack([chain(masses=(1.5, 1.5 + i, 1.5)) for i in range(3)]))
+    out, rebuilt = tr.unpack(tr.pack(second))
+    assert rebuilt.all() and _same_bytes(out, second)
+    # an MjVisual no field covers, other than the held scratch models' template's: fresh scratch models
+    third = [chain(k12=100.0 + i, fovy=30.0) for i in range(3)]
+    out, rebuilt = tr.unpack(tr.pack(third))
+    assert rebuilt.all() and _same_bytes(out, third)

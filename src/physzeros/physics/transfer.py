@@ -131,7 +131,8 @@ def unpack(packed: Packed, *, rebuild: bool = True) -> tuple[list, np.ndarray]:
     return out, rebuilt
 
 
-#: One thread's field maps (by layout) and scratch models (the layout and its models).
+#: One thread's field maps (by sizes) and scratch models (the layout, its template's MJB bytes, its models,
+#: whether their MjStatistic fields were written).
 _HELD = threading.local()
 
 
@@ -155,13 +156,29 @@ def _rebuilt(rows: np.ndarray, taken: set) -> tuple[list, np.ndarray]:
     uncovered = differ[owner[differ] < 0]
     if uncovered.size:  # a difference no field covers: those models are loaded plainly
         ok &= ~(rows[:, uncovered] != rows[0, uncovered]).any(axis=1)
-    touched = [fields[k] for k in np.unique(owner[differ[owner[differ] >= 0]])]
+    ks = set(owner[differ[owner[differ] >= 0]].tolist())
     held = getattr(_HELD, "scratch", None)
-    scratch = held[1] if held is not None and held[0] == key and key not in taken else []
+    # a held scratch serves where its template's bytes equal this one's outside the fields written below
+    # (else, an MjVisual say, every rebuilt model would miss the byte check, in this call and the next)
+    free = owner < 0
+    scratch = (held[2] if held is not None and held[0] == key and key not in taken
+               and np.array_equal(held[1][free], rows[0][free]) else [])
     taken.add(key)
+    # get_model writes no MjStatistic field: a held model has the values last written into it, its template's
+    # unless the held flag says otherwise; written again where they may not be this template's
+    stat = {k for k, f in enumerate(fields) if f[0].startswith("stat.")}
+    differs = bool(ks & stat)
+    at_stat = np.isin(owner, list(stat))
+    if scratch and held is not None and (held[3] or not np.array_equal(held[1][at_stat], rows[0][at_stat])):
+        ks |= stat
+    touched = [fields[k] for k in sorted(ks)]
+    # the flag: whether a held model's statistics may not be its template's (written, and either differing
+    # or some held model, beyond this call's, not written)
+    dirty = bool(ks & stat) and (differs or len(scratch) > n)
     while len(scratch) < n:
         scratch.append(load(rows[0]))
-    _HELD.scratch = (key, scratch) if len(scratch) * int(template.nbuffer) <= SCRATCH_BYTES else None
+    _HELD.scratch = ((key, rows[0].copy(), scratch, dirty)
+                     if len(scratch) * int(template.nbuffer) <= SCRATCH_BYTES else None)
     out: list = list(scratch[:n])
     try:
         b = mj_batch.Batch(template, n, 1)
