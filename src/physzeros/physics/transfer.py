@@ -160,16 +160,15 @@ def _rebuilt(rows: np.ndarray, taken: set) -> tuple[list, np.ndarray]:
     held = getattr(_HELD, "scratch", None)
     # a held scratch serves where its template's bytes equal this one's outside the fields written below
     # (else, an MjVisual say, every rebuilt model would miss the byte check, in this call and the next)
-    free = owner < 0
     scratch = (held[2] if held is not None and held[0] == key and key not in taken
-               and np.array_equal(held[1][free], rows[0][free]) else [])
+               and (owner[np.flatnonzero(held[1] != rows[0])] >= 0).all() else [])
     taken.add(key)
     # get_model writes no MjStatistic field: a held model has the values last written into it, its template's
     # unless the held flag says otherwise; written again where they may not be this template's
     stat = {k for k, f in enumerate(fields) if f[0].startswith("stat.")}
     differs = bool(ks & stat)
-    at_stat = np.isin(owner, list(stat))
-    if scratch and held is not None and (held[3] or not np.array_equal(held[1][at_stat], rows[0][at_stat])):
+    if scratch and held is not None and (held[3] or any(
+            not np.array_equal(held[1][f[1]:f[1] + f[2]], rows[0][f[1]:f[1] + f[2]]) for f in map(fields.__getitem__, stat))):
         ks |= stat
     touched = [fields[k] for k in sorted(ks)]
     # the flag: whether a held model's statistics may not be its template's (written, and either differing
