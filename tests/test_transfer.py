@@ -200,3 +200,18 @@ def test_a_held_scratch_of_other_statistics_or_visuals_still_rebuilds():
     third = [chain(k12=100.0 + i, fovy=30.0) for i in range(3)]
     out, rebuilt = tr.unpack(tr.pack(third))
     assert rebuilt.all() and _same_bytes(out, third)
+
+
+@pytest.mark.parametrize("bad", [lambda: 0, "not a model"], ids=["unpicklable", "str"])
+def test_an_entry_that_is_not_a_model_is_refused_as_with_one_worker(bad):
+    # a worker's chunk holding an entry that cannot be pickled raised PicklingError with workers=2, where
+    # workers=1 names the entry: the list is refused here, in the same words, whatever workers is
+    models = [random_chain(np.random.default_rng(s)) for s in range(3)]
+    models.insert(1, bad)
+    names = [f"c{i}" for i in range(4)]
+    with pytest.raises(ex.ModelError) as one:
+        ex.validate_many(models, names=names, workers=1)
+    assert type(bad).__name__ in str(one.value)
+    with pytest.raises(ex.ModelError) as two:
+        ex.validate_many(models, names=names, workers=2)
+    assert str(two.value) == str(one.value)

@@ -38,7 +38,7 @@ from mujoco import batch as mj_batch
 
 from physzeros.physics.mjcf import model_mjb as mjb
 
-__all__ = ["Packed", "pack", "unpack"]
+__all__ = ["Packed", "all_models", "pack", "unpack"]
 
 #: The ``MjStatistic`` fields :func:`unpack` writes itself (``mujoco.batch`` cannot expand them).
 _STAT_FIELDS = ("meaninertia", "meanmass", "meansize", "extent", "center")
@@ -64,6 +64,12 @@ class Packed:
     count: int
     groups: tuple
     plain: tuple
+
+
+def all_models(models) -> bool:
+    """Whether every entry of ``models`` is an ``MjModel`` (anything else need not pickle: a caller refuses it
+    in its own process)."""
+    return all(isinstance(m, mujoco.MjModel) for m in models)
 
 
 def _eligible(m) -> bool:

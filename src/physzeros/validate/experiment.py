@@ -40,7 +40,7 @@ from physzeros.physics.analysis import Analysis, analyze_many, analyze_mjmodel
 from physzeros.physics.mjcf import load_model
 from physzeros.physics.signals import NOISY_VALIDATION_PERIODS, VALIDATION_PERIODS
 from physzeros.physics.simulate import DEFAULT_INPUT, default_steps, make_input, simulate, simulate_many, simulate_models
-from physzeros.physics.transfer import pack, unpack
+from physzeros.physics.transfer import all_models, pack, unpack
 from physzeros.records import Response
 from physzeros.validate.comparison import Comparison, Tolerances, ValidationErrors, compare, compare_many
 from physzeros.validate.noise import with_noise
@@ -1177,7 +1177,8 @@ def validate_many(
         (its models and results are never pickled), unless another thread's
         call is validating here already: then every chunk goes to the
         workers. Warnings are re-raised here, once each, in the models'
-        order; 0: one per CPU. An error is raised after the chunks before it;
+        order; 0: one per CPU. An error is raised after the chunks before it
+        (a list with an entry that is not an ``MjModel`` raises as ``workers=1`` does, in this process);
         an interrupt or an error ends the workers' chunks still running. BLAS
         runs on one thread throughout (its matrices are small: threads only contend).
     tolerances : Tolerances
@@ -1226,7 +1227,9 @@ def validate_many(
     workers = pool.workers if pool is not None else int(workers) or (os.cpu_count() or 1)
     workers = min(workers, len(mjmodels))
     job = dict(input_kind=input_kind, periods=periods, timestep=timestep, tolerances=tolerances, batch=bool(batch))
-    if workers == 1:
+    # an entry that is not a model: refused here, as workers=1 refuses it (its analysis raises the first
+    # refusal in the models' order before any record is made); sent to a worker it need not even pickle
+    if workers == 1 or not all_models(mjmodels):
         out, caught = _validate_chunk(mjmodels, names, nthread=nthread, **job)
         _reissue(caught)
         return out
