@@ -38,7 +38,7 @@ from mujoco import batch as mj_batch
 
 from physzeros.physics.mjcf import model_mjb as mjb
 
-__all__ = ["Packed", "pack", "unpack"]
+__all__ = ["Packed", "all_models", "pack", "unpack"]
 
 #: The ``MjStatistic`` fields :func:`unpack` writes itself (``mujoco.batch`` cannot expand them).
 _STAT_FIELDS = ("meaninertia", "meanmass", "meansize", "extent", "center")
@@ -64,6 +64,12 @@ class Packed:
     count: int
     groups: tuple
     plain: tuple
+
+
+def all_models(models) -> bool:
+    """Whether every entry of ``models`` is an ``MjModel`` (anything else need not pickle: a caller refuses it
+    in its own process)."""
+    return all(isinstance(m, mujoco.MjModel) for m in models)
 
 
 def _eligible(m) -> bool:
@@ -122,21 +128,29 @@ def unpack(packed: Packed, *, rebuild: bool = True) -> tuple[list, np.ndarray]:
     rebuilt = np.zeros(packed.count, bool)
     for i, m in packed.plain:
         out[i] = m
+    taken: set = set()  # the scratch keys this call's groups have written into
     for idx, rows in packed.groups:
-        ms, ok = _rebuilt(rows) if rebuild else ([load(r) for r in rows], np.zeros(len(rows), bool))
+        ms, ok = _rebuilt(rows, taken) if rebuild else ([load(r) for r in rows], np.zeros(len(rows), bool))
         for r, i in enumerate(idx):
             out[int(i)] = ms[r]
         rebuilt[idx] = ok
     return out, rebuilt
 
 
-#: One thread's field maps (by layout) and scratch models (the layout and its models).
+#: One thread's field maps (by sizes) and scratch models (the layout, its template's MJB bytes, its models,
+#: whether their MjStatistic fields were written).
 _HELD = threading.local()
 
 
-def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
+def _rebuilt(rows: np.ndarray, taken: set) -> tuple[list, np.ndarray]:
     """One layout's models from their MJB rows: rebuilt into scratch models where the bytes say they can be,
-    checked byte for byte, else loaded plainly; and which were rebuilt."""
+    checked byte for byte, else loaded plainly; and which were rebuilt.
+
+    ``taken``: the scratch keys of the groups of this :func:`unpack` before this one (this group's is added).
+    A loaded model's signature is 0, so two layouts of equal sizes (one body nested in another instead of
+    a sibling's) share a key: the second group takes fresh scratch models, not the first's, which are
+    the caller's.
+    """
     from physzeros.physics.mjcf import layout
 
     n = len(rows)
@@ -148,12 +162,28 @@ def _rebuilt(rows: np.ndarray) -> tuple[list, np.ndarray]:
     uncovered = differ[owner[differ] < 0]
     if uncovered.size:  # a difference no field covers: those models are loaded plainly
         ok &= ~(rows[:, uncovered] != rows[0, uncovered]).any(axis=1)
-    touched = [fields[k] for k in np.unique(owner[differ[owner[differ] >= 0]])]
+    ks = set(owner[differ[owner[differ] >= 0]].tolist())
     held = getattr(_HELD, "scratch", None)
-    scratch = held[1] if held is not None and held[0] == key else []
+    # a held scratch serves where its template's bytes equal this one's outside the fields written below
+    # (else, an MjVisual say, every rebuilt model would miss the byte check, in this call and the next)
+    scratch = (held[2] if held is not None and held[0] == key and key not in taken
+               and (owner[np.flatnonzero(held[1] != rows[0])] >= 0).all() else [])
+    taken.add(key)
+    # get_model writes no MjStatistic field: a held model has the values last written into it, its template's
+    # unless the held flag says otherwise; written again where they may not be this template's
+    stat = {k for k, f in enumerate(fields) if f[0].startswith("stat.")}
+    differs = bool(ks & stat)
+    if scratch and held is not None and (held[3] or any(
+            not np.array_equal(held[1][f[1]:f[1] + f[2]], rows[0][f[1]:f[1] + f[2]]) for f in map(fields.__getitem__, stat))):
+        ks |= stat
+    touched = [fields[k] for k in sorted(ks)]
+    # the flag: whether a held model's statistics may not be its template's (written, and either differing
+    # or some held model, beyond this call's, not written)
+    dirty = bool(ks & stat) and (differs or len(scratch) > n)
     while len(scratch) < n:
         scratch.append(load(rows[0]))
-    _HELD.scratch = (key, scratch) if len(scratch) * int(template.nbuffer) <= SCRATCH_BYTES else None
+    _HELD.scratch = ((key, rows[0].copy(), scratch, dirty)
+                     if len(scratch) * int(template.nbuffer) <= SCRATCH_BYTES else None)
     out: list = list(scratch[:n])
     try:
         b = mj_batch.Batch(template, n, 1)
