@@ -436,6 +436,18 @@ load 1.6: kept 1,072 -> 1,174/s, default 1,081 -> 1,113/s (CPU 1.70 -> 1.60 both
 and 185 -> 180 ms. The caller maps a layout's fields once per process (about 10 ms, 437 fields), and
 workers forked after it inherit the map (one forked before maps the layout once itself); each
 worker keeps its scratch models (up to 64 MiB) per thread and layout.
+
+The lead's last readings (issue 12's end of session, 2-core machine, no other jobs, load 1.9):
+``goal1_alone`` times the shipped call (``validate_many(workers=2)`` on its default pool) interleaved
+round by round with MuJoCo's one-thread stepping of the same records, nothing else between them, so
+that both meet the same load; the table's goal-1 lines measure the baseline once before the settings,
+and each call there follows another setting (a fresh pool's fork, a twin's patched modules). Two
+runs: the table's default pool 1.98 and 2.02 (1,207 and 1,165/s), kept pool 1.85 and 1.90; alone
+2.05 and 2.09 (1,083 and 1,129/s; 1.67-2.97 per round, 7 of 20 rounds <= 2). This process's share is
+1.04 times a worker's (``experiment._CALLER_WEIGHT``): with equal chunks the worker finished 8.5 ms
+after this process's own 145 ms chunk (then 4.4 ms to unpickle its results), about 3 models; whole
+calls at 1.0 / 1.04 / 1.08 were within the noise (medians 162.6 / 162.7 / 160.7 ms, 20 interleaved
+rounds, load 1.0).
 """
 
 from __future__ import annotations
@@ -1204,7 +1216,35 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
               f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
               f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}; against "
               f"MuJoCo's stepping measured on 2 threads at once: time {t / t_two:.2f}")
+    goal1_alone(models, names, periods, loop, repeat)
     worker_receipt(models, names, periods, repeat)
+
+
+def goal1_alone(models, names, periods: float, loop, repeat: int) -> None:
+    """Issue 12's goal 1 for the shipped call alone: ``validate_many(workers=2)`` on its default pool and
+    MuJoCo's one-thread stepping of the same records (:func:`stepping_time`), interleaved round by round
+    with nothing else between them, so that both meet the same load (in the table above, the baseline is
+    measured once before the settings, and each call follows another setting: a fresh pool's fork, a
+    twin's patched modules). Medians of ``2 * repeat`` rounds after a warm-up round, and each round's
+    own ratio."""
+    n = len(models)
+    walls, steps = [], []
+    for rnd in range(2 * repeat + 1):
+        t0 = time.perf_counter()
+        validate_many(models, names=names, periods=periods, workers=2)
+        wall = time.perf_counter() - t0
+        step = stepping_time(list(zip(loop, models)), 1)
+        if rnd:
+            walls.append(wall)
+            steps.append(step)
+    t, s = float(np.median(walls)), float(np.median(steps))
+    ratio = t / (s / 2)
+    rounds = sorted(w / (x / 2) for w, x in zip(walls, steps))
+    print(f"issue 12 goal 1, the shipped call alone (validate_many(workers=2), its default pool, interleaved with "
+          f"MuJoCo's one-thread stepping of the same records, medians of {len(walls)} rounds): {n / t:.0f}/s, "
+          f"MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = {ratio:.2f} (target <= 2: "
+          f"{'met' if ratio <= 2 else 'NOT met'}); per round {rounds[0]:.2f}..{rounds[-1]:.2f}, "
+          f"{sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2 (load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
