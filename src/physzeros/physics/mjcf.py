@@ -228,6 +228,13 @@ _SIZE_FIELDS: list[str] = []
 _SIZES_AT_ONCE: list[bool] = []
 
 
+def shares_assets(model: mujoco.MjModel) -> bool:
+    """Whether ``model`` has meshes, textures, height fields, skins, flexes or plugins: parts a
+    ``mujoco.batch.Batch`` shares between the models it writes out (``get_model``), so that a scratch
+    model of its layout cannot stand for it."""
+    return bool(model.nmesh or model.ntex or model.nhfield or model.nskin or model.nflex or model.nplugin)
+
+
 def layout(model: mujoco.MjModel) -> tuple:
     """What fixes an ``MjData``'s layout: MuJoCo's compilation signature and every size of the model.
 

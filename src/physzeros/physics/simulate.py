@@ -965,7 +965,7 @@ def _copier(models, nthread: int):
     meshes, textures, height fields, skins, flexes or plugins, and models of
     several layouts, are copied as before.
     """
-    from physzeros.physics.mjcf import layout
+    from physzeros.physics.mjcf import layout, shares_assets
 
     if isinstance(nthread, bool) or not isinstance(nthread, (int, np.integer)) or nthread < 0:
         return None  # simulate_models refuses it, after the checks it makes first
@@ -973,7 +973,7 @@ def _copier(models, nthread: int):
         return None  # _prepare says which is not
     key = layout(models[0])
     m0 = models[0]
-    if m0.nmesh or m0.ntex or m0.nhfield or m0.nskin or m0.nflex or m0.nplugin:
+    if shares_assets(m0):
         return None
     if any(layout(m) != key for m in models[1:]):
         return None

@@ -36,7 +36,7 @@ import numpy as np
 import mujoco
 from mujoco import batch as mj_batch
 
-from physzeros.physics.mjcf import model_mjb as mjb
+from physzeros.physics.mjcf import model_mjb as mjb, shares_assets
 
 __all__ = ["Packed", "all_models", "pack", "unpack"]
 
@@ -74,7 +74,7 @@ def all_models(models) -> bool:
 
 def _eligible(m) -> bool:
     """Whether ``m`` is an ``MjModel`` :func:`unpack` may rebuild (no assets or plugins the batch shares)."""
-    return isinstance(m, mujoco.MjModel) and not (m.nmesh or m.ntex or m.nhfield or m.nskin or m.nflex or m.nplugin)
+    return isinstance(m, mujoco.MjModel) and not shares_assets(m)
 
 
 def pack(models) -> Packed:
@@ -198,12 +198,12 @@ def _rebuilt(rows: np.ndarray, taken: set) -> tuple[list, np.ndarray]:
         for i, m in enumerate(out):
             b.get_model(i, m)
             if stats:
-                stat = m.stat
+                m_stat = m.stat
                 for attr, values in stats:
                     if isinstance(values[i], list):
-                        getattr(stat, attr)[...] = values[i]
+                        getattr(m_stat, attr)[...] = values[i]
                     else:
-                        setattr(stat, attr, values[i])
+                        setattr(m_stat, attr, values[i])
             mujoco.mj_saveModel(m, None, check[i])
         ok &= (check == rows).all(axis=1)
     except (ValueError, TypeError):  # a field the batch would not take after all: every model plainly
