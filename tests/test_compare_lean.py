@@ -335,22 +335,30 @@ def test_compare_many_with_identified_models_that_are_not_their_own_minimal_form
         assert _comparison_bits(c) == _twin(t, i, p, tol, m)
 
 
+def _error_bar_cases(seed: int, decades: float, rtol, count: int = 300) -> list:
+    """``count`` random modal models of 2-4 modes (one rigid) with error bars ``(m, sigma_omega,
+    sigma_residue, degree_rtol)``: the bars 10**uniform(decades, 0) of the values (times 0.1-1 each), from
+    noise-free to ones that flip zero types; ``rtol(rng)`` draws each case's degree tolerance."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(count):
+        n = int(rng.integers(2, 5))
+        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
+        m = ModalModel(om, rng.normal(size=n))
+        k = 10.0 ** rng.uniform(decades, 0)
+        sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
+        sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
+        cases.append((m, sw, sa, rtol(rng)))
+    return cases
+
+
 def test_zero_stds_batched_equal_the_twin_wherever_they_decide():
     """_zero_stds (a chunk's zeros' standard errors at once) against _zero_std with models built for every
     move (_model_roots), on random models with error bars from noise-free to ones that flip types."""
     from physzeros.validate.comparison import (_batched_roots, _model_roots, _std_moves, _zero_std, _zero_stds,
                                                _zero_values)
 
-    rng = np.random.default_rng(78)
-    cases = []
-    for _ in range(300):
-        n = int(rng.integers(2, 5))
-        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
-        m = ModalModel(om, rng.normal(size=n))
-        k = 10.0 ** rng.uniform(-12, 0)
-        sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
-        sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
-        cases.append((m, sw, sa, 1e-9))
+    cases = _error_bar_cases(78, -12, lambda rng: 1e-9)
     rows, spans = [], []
     for m, sw, sa, rtol in cases:
         mv, _ = _std_moves(m, sw, sa)
@@ -388,16 +396,7 @@ def test_structures_moved_batched_equal_the_per_move_check():
     from physzeros.validate.comparison import (_batched_roots, _model_roots, _structure_moves, _structure_uncertain,
                                                _structures_moved)
 
-    rng = np.random.default_rng(79)
-    cases = []
-    for _ in range(300):
-        n = int(rng.integers(2, 5))
-        om = np.concatenate([[0.0], np.sort(rng.uniform(1, 30, n - 1))])
-        m = ModalModel(om, rng.normal(size=n))
-        k = 10.0 ** rng.uniform(-9, 0)
-        sw = np.concatenate([[0.0], k * om[1:] * rng.uniform(0.1, 1, n - 1)])
-        sa = k * np.abs(m.residues) * rng.uniform(0.1, 1, n)
-        cases.append((m, sw, sa, 1e-9 if rng.uniform() < 0.5 else 1e-6))
+    cases = _error_bar_cases(79, -9, lambda rng: 1e-9 if rng.uniform() < 0.5 else 1e-6)
     rows, spans = [], []
     for m, sw, sa, rtol in cases:
         mv = _structure_moves(m, sw, sa, 6.0)
