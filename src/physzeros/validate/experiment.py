@@ -18,9 +18,11 @@ type flip.
 from __future__ import annotations
 
 import contextlib
+import copyreg
 import dataclasses
 import functools
 import gc
+import io
 import math
 import os
 import pickle
@@ -1701,10 +1703,41 @@ def _validate_chunk(mjmodels, names, *, input_kind, periods, timestep, nthread, 
 
 
 def _validate_chunk_pickled(mjmodels, names, **job) -> bytes:
-    """:func:`_validate_chunk` in a worker, its result pickled here by ``pickle.dumps`` (protocol 5):
-    the executor then sends bytes. The same objects come back; the C pickler alone takes 9 ms for 100
-    validations, where the executor's (``ForkingPickler``, protocol 4) took 20 (measured, 2-core machine)."""
-    return pickle.dumps(_validate_chunk(mjmodels, names, **job), protocol=5)
+    """:func:`_validate_chunk` in a worker, its result pickled here (protocol 5, :func:`_dumps`): the
+    executor then sends bytes, which the caller's ``pickle.loads`` turns back into the same objects. The C
+    pickler alone takes 9 ms for 100 validations, where the executor's (``ForkingPickler``, protocol 4)
+    took 20 (measured, 2-core machine)."""
+    return _dumps(_validate_chunk(mjmodels, names, **job))
+
+
+def _dumps(obj) -> bytes:
+    """``pickle.dumps(obj, protocol=5)``, with each read-only C-contiguous array (every array of a
+    validation: they are frozen) reduced by :func:`_reduce_frozen_array`; ``_LEAN_RESULTS`` False: plain
+    ``pickle.dumps`` (the twin). Either comes back by ``pickle.loads`` as equal arrays of the same dtype,
+    shape, strides and flags (read-only, not owning their data: a view of the pickle's bytes)."""
+    if not _LEAN_RESULTS:
+        return pickle.dumps(obj, protocol=5)
+    f = io.BytesIO()
+    p = pickle.Pickler(f, protocol=5)
+    p.dispatch_table = {**copyreg.dispatch_table, np.ndarray: _reduce_frozen_array}
+    p.dump(obj)
+    return f.getvalue()
+
+
+def _reduce_frozen_array(a: np.ndarray):
+    """An array's reduction for :func:`_dumps`: a read-only C-contiguous array of numbers (bool, integer,
+    float, complex) as ``np.ndarray(shape, dtype, its bytes)``; any other as numpy pickles it.
+
+    Unpickling calls that C constructor directly, where numpy's own reduction calls a Python function
+    (``numpy.core.numeric._frombuffer``, then ``reshape``) per array, and pickling needs no ``PickleBuffer``:
+    a chunk of 96 validations has 1,824 arrays of 3 to a few hundred values. Pickle and unpickle
+    5.0 + 3.4 -> 3.1 + 2.4 CPU ms (2-core machine). What comes back is what numpy's in-band pickle
+    gives a read-only array: a read-only view of bytes, aligned, C-contiguous.
+    """
+    f = a.flags
+    if f.writeable or not f.c_contiguous or not a.size or a.dtype.kind not in "biufc":
+        return a.__reduce_ex__(5)
+    return np.ndarray, (a.shape, a.dtype, a.tobytes())
 
 
 def _validate_chunk_packed(packed, names, **job) -> bytes:
@@ -1717,6 +1750,8 @@ def _validate_chunk_packed(packed, names, **job) -> bytes:
 
 #: Send a worker's chunk packed (:func:`_validate_chunk_packed`); False: each model pickled (the twin).
 _PACKED = True
+#: Pickle a worker's results with :func:`_reduce_frozen_array` (:func:`_dumps`); False: plain ``pickle.dumps`` (the twin).
+_LEAN_RESULTS = True
 
 
 def run_designs(mjmodels, designs, *, timestep=None, nthread=1, input_kind=DEFAULT_INPUT, actuator=None, sensor=None):
