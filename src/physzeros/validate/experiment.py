@@ -1420,7 +1420,7 @@ class ValidationPool:
             # threads, which are this process's (the worker aborts or waits for ever): free it here, where they run
             gc.collect()
             self._pool = cf.ProcessPoolExecutor(max(self.workers - 1, 1), mp_context=mp_context(),
-                                                initializer=watch_parent)
+                                                initializer=_worker_init)
         return self._pool
 
 
@@ -1748,6 +1748,25 @@ def _validate_chunk_packed(packed, names, **job) -> bytes:
     return _validate_chunk_pickled(models, names, **job)
 
 
+def _worker_init() -> None:
+    """A pool worker's initializer: :func:`physzeros.cores.watch_parent`, and every object it inherited
+    from this process moved out of the cyclic collector's reach (``gc.freeze``) unless ``_FREEZE_INHERITED``
+    is False (the twin).
+
+    A forked worker inherits this process's tracked objects (about 65,000: modules, numpy, scipy, MuJoCo)
+    in its oldest generation, and a chunk's validations, kept alive through it, fill that generation
+    until a full collection: in the worker one call in about 11, each walking all of them and copying the
+    pages it writes their headers in (31 ms; 4 ms frozen, measured on 200 chains, 2-core machine). What the
+    worker makes itself is collected as before; an inherited object it drops is freed when its count falls
+    to 0 (one in a reference cycle stays until the worker ends).
+    """
+    if _FREEZE_INHERITED:
+        gc.freeze()
+    watch_parent()
+
+
+#: A pool worker freezes what it inherited (:func:`_worker_init`); False: it does not (the twin).
+_FREEZE_INHERITED = True
 #: Send a worker's chunk packed (:func:`_validate_chunk_packed`); False: each model pickled (the twin).
 _PACKED = True
 #: Pickle a worker's results with :func:`_reduce_frozen_array` (:func:`_dumps`); False: plain ``pickle.dumps`` (the twin).
