@@ -1749,9 +1749,10 @@ def _validate_chunk_packed(packed, names, **job) -> bytes:
 
 
 def _worker_init() -> None:
-    """A pool worker's initializer: :func:`physzeros.cores.watch_parent`, and every object it inherited
-    from this process moved out of the cyclic collector's reach (``gc.freeze``) unless ``_FREEZE_INHERITED``
-    is False (the twin).
+    """A pool worker's initializer: :func:`physzeros.cores.watch_parent`; every object it inherited from
+    this process moved out of the cyclic collector's reach (``gc.freeze``) unless ``_FREEZE_INHERITED``
+    is False (the twin); its youngest generation's threshold :data:`_WORKER_GEN0`. Both are the worker's
+    own collector's settings: this process's are left as they are.
 
     A forked worker inherits this process's tracked objects (about 65,000: modules, numpy, scipy, MuJoCo)
     in its oldest generation, and a chunk's validations, kept alive through it, fill that generation
@@ -1762,11 +1763,17 @@ def _worker_init() -> None:
     """
     if _FREEZE_INHERITED:
         gc.freeze()
+    if _WORKER_GEN0 is not None:
+        gc.set_threshold(_WORKER_GEN0, *gc.get_threshold()[1:])
     watch_parent()
 
 
 #: A pool worker freezes what it inherited (:func:`_worker_init`); False: it does not (the twin).
 _FREEZE_INHERITED = True
+#: A pool worker's threshold of its youngest generation (:func:`_worker_init`; Python's default 700 when None,
+#: the twin). A chunk of 96 validations allocates containers that mostly die young; at 700 the collector ran
+#: 12 times in it (2.6 ms), at 5,000 once (0.95 ms; 2-core machine).
+_WORKER_GEN0: int | None = 5000
 #: Send a worker's chunk packed (:func:`_validate_chunk_packed`); False: each model pickled (the twin).
 _PACKED = True
 #: Pickle a worker's results with :func:`_reduce_frozen_array` (:func:`_dumps`); False: plain ``pickle.dumps`` (the twin).
