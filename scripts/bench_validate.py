@@ -448,6 +448,46 @@ runs: the table's default pool 1.98 and 2.02 (1,207 and 1,165/s), kept pool 1.85
 after this process's own 145 ms chunk (then 4.4 ms to unpickle its results), about 3 models; whole
 calls at 1.0 / 1.04 / 1.08 were within the noise (medians 162.6 / 162.7 / 160.7 ms, 20 interleaved
 rounds, load 1.0).
+
+Issue 12's pass on the critical path outside the chunks (the "before way back" row:
+:func:`before_way_back_pass`). Profile first: a worker's 96 validations came back as 424 KB of
+pickle, 1,824 arrays (19 a validation: the linearisation's 6, the analytic model's 4, the record's
+3, the identification's 5, its order trial's 1) and about 1,060 dataclass objects; numpy's own
+reduction makes unpickling call a Python function per array (``_frombuffer``, then ``reshape``).
+``experiment._dumps`` pickles each read-only C-contiguous array as ``np.ndarray(shape, dtype,
+bytes)``, a C call: pickle + unpickle 5.0 + 3.4 -> 3.1 + 2.4 CPU ms in a warm loop; in the call
+(kept pools forked with each setting, 20 interleaved calls, load 2.0-2.1) the worker's pickle
+6.3 -> 5.2 ms and this process's unpickle 4.2 -> 3.2 ms, each validation equal to the loop's field
+by field, its arrays of the same dtype, strides and flags (tests/test_results_pickle.py). The
+workers' collector: a forked worker inherits this process's ~65,000 tracked objects in its oldest
+generation, and a full collection there (about one call in 11) took 31-57 ms; ``gc.freeze()`` in
+the worker's initializer makes it 4-6 ms (over 40 calls: 170 -> 19 ms in 3 collections each). Its
+youngest generation at 5,000 new containers instead of 700: 12 -> 1 collections in a chunk (2.6 ->
+0.95 ms), the worker's chunk CPU 151.4 -> 150.3 ms median over 30 interleaved calls (load 1.4-2.3;
+tests/test_worker_init.py). Both are the worker's own settings; this process's are left alone.
+Whole calls could not show these few ms at the loads of this pass (2-3.8, other sessions' jobs:
+300 ms a call, twice a quiet one): 30 interleaved rounds of "now" against "before way back", wall
+medians 329 / 335 ms, paired median -4 ms, 13 of 30 rounds slower before.
+
+Measured and left out: (1) this process waiting, asleep, until the worker has begun its chunk (a
+shared slot the worker marks) before beginning its own, so that the executor's manager and feeder
+threads get the interpreter's lock at once: with an empty payload the worker began 8.9 ms after the
+submit with this thread busy and 0.5 ms with it idle, but in the call it began 2.4 ms after the
+submit without the wait and 2.0 ms with it (the 626 KB of packed models are pickled and piped
+either way), while this process began its own chunk 2 ms later: paired median +5 ms a call over
+30 rounds. (2) The results unpickled by the executor's manager thread as they arrive (a reduction
+that calls ``pickle.loads``): the lock serialises that with this process's chunk, so it stays on
+the critical path (paired median -0.9 ms over 40 rounds, 22 lower: noise). (3) A 1 MiB pipe for
+the executor's queues (``F_SETPIPE_SZ``): the way back 6.4 ms either way. (4) The packed models as
+the first one's bytes and the 309 bytes in which the others differ (626 -> 40 KB): the executor
+pickles the 626 KB in 0.06 ms, and 1 MB comes back in 0.5 ms when this process is idle. The "post"
+2 ms after the unpickle: the lease's exit, 0.6-0.9 ms (``_DefaultPools.lease`` starts a
+``threading.Timer`` thread each call and waits for it to start), and 1.3-1.9 ms of freeing the 200
+validations that ``goal1_alone``'s statement drops inside its timing (0.02 ms with them kept); both
+left as they are (the lease is another pass's; the baseline's timing frees its batches too).
+Noticed: this process's own full collections cost 35-47 ms one call in about 8 (its tracked objects
+and the results kept), and each ``ModalModel`` that is its own minimal form holds itself in its
+``_minimal_memo``, a reference cycle (96 per chunk of 96, 672 objects) only the cyclic collector frees.
 """
 
 from __future__ import annotations
@@ -1078,6 +1118,35 @@ def plain_transfer(on: bool):
         ex._PACKED, ex._DEFAULT = saved
 
 
+_BEFORE_WAY_BACK: dict = {}
+
+
+@contextlib.contextmanager
+def before_way_back_pass(on: bool):
+    """The way back and the workers' collector as before issue 12's pass on the critical path outside the
+    chunks, when ``on``: each worker's validations pickled by plain ``pickle.dumps`` (``experiment._LEAN_RESULTS``
+    False: numpy's reduction, a Python function per array on unpickling), its inherited objects not frozen
+    (``_FREEZE_INHERITED`` False) and its youngest generation at Python's 700 (``_WORKER_GEN0`` None). The
+    call runs on a default pool of its own, forked with these settings, so that switching forks neither.
+    The same bits (tests/test_results_pickle.py, tests/test_worker_init.py)."""
+    import physzeros.validate.experiment as ex
+
+    if not on:
+        yield
+        return
+    if not _BEFORE_WAY_BACK:
+        _BEFORE_WAY_BACK.update(pools=ex._DefaultPools())
+    names = ("_LEAN_RESULTS", "_FREEZE_INHERITED", "_WORKER_GEN0", "_DEFAULT")
+    saved = tuple(getattr(ex, k) for k in names)
+    for k, v in zip(names, (False, False, None, _BEFORE_WAY_BACK["pools"])):
+        setattr(ex, k, v)
+    try:
+        yield
+    finally:
+        for k, v in zip(names, saved):
+            setattr(ex, k, v)
+
+
 def worker_receipt(models, names, periods: float, repeat: int) -> None:
     """A worker's side of a chunk of half the models, in this process: the receipt (unpickling the models and
     freeing them, against unpickling the packed bytes and rebuilding them into the scratch models:
@@ -1157,14 +1226,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
           "and 'before 2-worker' also simulate in a new batch per group of similar lengths, padded "
           "(before_one_batch_pass); all with the chunk's records identified in one batch; 'plain xfer' and "
           "'plain xfer, kept' = 'now' and 'now, kept pool' with the worker's chunk sent as its models pickled one "
-          "by one (plain_transfer: the twin of the packed transfer, physics.transfer)")
+          "by one (plain_transfer: the twin of the packed transfer, physics.transfer); 'before way back' = 'now' with "
+          "the workers' results pickled plainly and their collector as Python sets it (before_way_back_pass)")
     print(f"{'workers':>7s} {'setting':>16s} {'valid/s':>8s} {'ms/valid':>8s} {'in MuJoCo':>9s} {'agree':>8s} "
           f"{'vs loop':>8s} {'== loop':>8s} {'CPU ms':>8s} {'load':>5s}")
     # the settings interleaved, one call each per round (the first round a warm-up, not counted, which also forks
     # the kept pool), so that the other processes' load falls on all of them alike; medians over the rounds
     settings = ((1, "before"), (1, "physics twins"), (1, "now"), (2, "before"), (2, "physics twins"),
                 (2, "now, fresh pool"), (2, "before 2-worker"), (2, "before caller"), (2, "now, stealing"),
-                (2, "now"), (2, "now, kept pool"), (2, "plain xfer"), (2, "plain xfer, kept"))
+                (2, "now"), (2, "now, kept pool"), (2, "plain xfer"), (2, "plain xfer, kept"), (2, "before way back"))
     walls: dict = {k: [] for k in settings}
     cpus: dict = {k: [] for k in settings}
     outs: dict = {}
@@ -1177,14 +1247,15 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
                         before_caller_pass(setting in ("before caller", "now, stealing"),
                                            stealing=setting == "now, stealing"), \
                         before_one_batch_pass(setting in ("before", "physics twins", "before 2-worker")), \
-                        plain_transfer(setting.startswith("plain xfer")):
+                        plain_transfer(setting.startswith("plain xfer")), \
+                        before_way_back_pass(setting == "before way back"):
                     cpu: list[float] = []
                     with cpu_meter(cpu):
                         t0 = time.perf_counter()
                         with contextlib.ExitStack() as stack:
                             pool = (kept_plain if setting == "plain xfer, kept" else kept if "kept" in setting
                                     else None if setting in ("now", "before 2-worker", "before caller",
-                                                             "now, stealing", "plain xfer")
+                                                             "now, stealing", "plain xfer", "before way back")
                                     else stack.enter_context(ValidationPool(workers=workers)))
                             outs[key] = validate_many(models, names=names, periods=periods, workers=workers,
                                                       pool=pool if workers > 1 else None)
