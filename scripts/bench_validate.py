@@ -478,7 +478,8 @@ either way), while this process began its own chunk 2 ms later: paired median +5
 30 rounds. (2) The results unpickled by the executor's manager thread as they arrive (a reduction
 that calls ``pickle.loads``): the lock serialises that with this process's chunk, so it stays on
 the critical path (paired median -0.9 ms over 40 rounds, 22 lower: noise). (3) A 1 MiB pipe for
-the executor's queues (``F_SETPIPE_SZ``): the way back 6.4 ms either way. (4) The packed models as
+the executor's queues (``F_SETPIPE_SZ``; with (2)): 6.4 ms from the worker's end to its results
+here either way. (4) The packed models as
 the first one's bytes and the 309 bytes in which the others differ (626 -> 40 KB): the executor
 pickles the 626 KB in 0.06 ms, and 1 MB comes back in 0.5 ms when this process is idle. The "post"
 2 ms after the unpickle: the lease's exit, 0.6-0.9 ms (``_DefaultPools.lease`` starts a
