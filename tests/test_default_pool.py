@@ -80,7 +80,7 @@ def test_a_patched_module_is_what_the_next_call_runs(chains, monkeypatch):
 
 @pytest.mark.parametrize("patch", ["class attribute", "constant", "array written into", "environment",
                                    "module imported", "memo entry rebound", "LAPACK routine", "MuJoCo callback",
-                                   "builtin bound"])
+                                   "builtin bound", "keyword defaults", "list item"])
 def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch):
     import physzeros.physics.linearize as lz
 
@@ -88,6 +88,7 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
     import physzeros.identify.fit as fit
 
     monkeypatch.setattr(lz, "_PROBE", np.zeros(3), raising=False)
+    monkeypatch.setattr(lz, "__all__", list(lz.__all__))  # (a copy, for the "list item" patch to write into)
     monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))  # a memo's entry, there when the workers fork
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     pids = ex._DEFAULT.pids
@@ -110,6 +111,10 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
         import builtins
 
         monkeypatch.setattr(builtins, "_physzeros_probe", 1, raising=False)
+    elif patch == "keyword defaults":  # a function's defaults, the function itself bound as it was
+        monkeypatch.setattr(lz.linearize_many, "__kwdefaults__", dict(lz.linearize_many.__kwdefaults__))
+    elif patch == "list item":  # an item of a module's list (the copy bound below), the list bound as it was
+        lz.__all__[0] = "".join(lz.__all__[0])  # an equal string, another object
     elif patch == "memo entry rebound":  # an entry the workers were forked with, another object now
         monkeypatch.setitem(fit._EYES, 10_000, np.eye(2))
     elif patch == "LAPACK routine":  # looked up in scipy.linalg.lapack at each call (the identifier's, the modal's)
@@ -137,6 +142,27 @@ def test_each_kind_of_change_forks_the_workers_again(chains, monkeypatch, patch)
         monkeypatch.setitem(sys.modules, "physzeros._probe", types.ModuleType("physzeros._probe"))
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
     assert ex._DEFAULT.pids and not set(ex._DEFAULT.pids) & set(pids)
+
+
+def test_a_glance_tells_an_unchanged_state_without_the_walk_and_agrees_with_it(chains, monkeypatch):
+    """The lease reads the glance (``_Glance``: the places the state's walk read, compared in C) and walks
+    only when it sees a change: a call with nothing changed walks not at all, and whenever the glance says
+    nothing changed, a walk finds the same state."""
+    import physzeros.physics.linearize as lz
+
+    models, names = chains
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)  # (the fork's imports: glanced anew)
+    values, objects, _, glance = ex._DEFAULT._held[2]
+    assert glance.unchanged() and ex._same_state((values, objects), ex._code_state())
+    pids = ex._DEFAULT.pids
+    for _ in range(3):
+        validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    # a walk in the lease would have held a new glance (the same code: glanced anew; another: forked again)
+    assert ex._DEFAULT._held[2][3] is glance and ex._DEFAULT.pids == pids
+    # each change the walk sees, the glance sees too (the parametrised kinds above fork again through it)
+    monkeypatch.setattr(lz, "LINEARITY_RTOL", lz.LINEARITY_RTOL * 2)
+    assert not glance.unchanged() and not ex._same_state((values, objects), ex._code_state())
 
 
 def test_idle_workers_end_and_a_dead_worker_is_replaced(chains, monkeypatch):

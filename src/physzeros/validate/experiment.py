@@ -21,7 +21,9 @@ import contextlib
 import dataclasses
 import functools
 import gc
+import itertools
 import math
+import operator
 import os
 import pickle
 import threading
@@ -1432,7 +1434,7 @@ _MJCB = ("control", "passive", "act_bias", "act_dyn", "act_gain", "sensor", "tim
 DEFAULT_POOL_IDLE = 30.0
 
 
-def _code_state() -> tuple[tuple, list]:
+def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
     """What a forked worker must share with this process to run its code: ``(values, objects)``.
 
     ``values`` (compared by ``==``): the process id, the environment,
@@ -1454,6 +1456,10 @@ def _code_state() -> tuple[tuple, list]:
     as itself and its entries, but not in ``values``: :func:`_same_state`
     lets it grow (a worker without the new entry computes the same value)
     and forks again when an entry it had is rebound or dropped.
+
+    ``glance``: an empty :class:`_Glance`, filled with every place this
+    walk reads, so that it can tell at a fraction of the walk's cost
+    whether any of them changed since.
     """
     import sys
     import types
@@ -1464,14 +1470,20 @@ def _code_state() -> tuple[tuple, list]:
     objects: list = [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]
     memos: list = []
     opened: set = set()  # ids of the values whose contents are in the state (each is held in objects)
-    for name, mod in sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
-                            and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES)):
+    modules = sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
+                     and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES))
+    if glance is not None:
+        glance.begin(values, objects, modules)
+    for name, mod in modules:
         # (a module's __warningregistry__ is which warnings it issued, not code)
         # (copied at once: another thread may bind a name meanwhile)
         # (sorted by name: the names are unique, so the pairs' comparison never reaches the values)
-        items = sorted((k, v) for k, v in list(vars(mod).items()) if k != "__warningregistry__")
+        space = vars(mod)
+        items = sorted((k, v) for k, v in list(space.items()) if k != "__warningregistry__")
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
+        if glance is not None:
+            glance.mapping(space)
         for k, v in items:
             objects.append(v)
             if id(v) in opened:  # its contents are in the state already (every module's __builtins__: one dict)
@@ -1481,25 +1493,122 @@ def _code_state() -> tuple[tuple, list]:
                 memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
             elif isinstance(v, type) and getattr(v, "__module__", None) == name:  # (in its own module only)
                 opened.add(id(v))
-                attrs = [(a, x) for a, x in list(vars(v).items()) if a != "__slotnames__"]  # (pickle's cache)
+                space = vars(v)
+                attrs = [(a, x) for a, x in list(space.items()) if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
                 objects.extend(x for _, x in attrs)
+                if glance is not None:
+                    glance.mapping(space)
             elif isinstance(v, types.FunctionType):
                 opened.add(id(v))
                 objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
+                if glance is not None:
+                    glance.functions.append(v)
             elif isinstance(v, dict) and len(v) <= 1000:
                 opened.add(id(v))
                 entries = list(v.items())
                 values.append(len(entries))
                 objects.extend(x for entry in entries for x in entry)
+                if glance is not None:
+                    glance.mapping(v)
             elif isinstance(v, list) and len(v) <= 1000:
                 opened.add(id(v))
                 values.append(len(v))
                 objects.extend(v)
+                if glance is not None:
+                    glance.lists.append(v)
             elif isinstance(v, np.ndarray) and v.size <= 10_000:
                 opened.add(id(v))
                 values.append(v.tobytes())
+                if glance is not None:
+                    glance.arrays.append(v)
+            elif glance is not None and isinstance(v, type):  # (whether it is in its own module is read above)
+                glance.types.append(v)
+    if glance is not None:
+        glance.end(memos)
     return tuple(values), objects + memos
+
+
+class _Glance:
+    """Every place a :func:`_code_state` walk read, to tell cheaply whether any changed (:meth:`unchanged`).
+
+    It holds the walk's watched modules, each mapping it listed (the
+    modules' namespaces, their own classes' ``vars``, the dicts bound in
+    them), the functions, lists and small arrays it opened, the classes it
+    did not open (whose ``__module__`` decided that), the memos' entries
+    and the process-wide values (pid, environment, numpy's error state,
+    MuJoCo's callbacks), and the contents of each as they were. When
+    :meth:`unchanged` is true, a walk now would read the same keys and the
+    same objects in the same places, so it would return the same state;
+    when false, something may differ (a warning's first registry, pickle's
+    ``__slotnames__``, a memo that grew, or a real change: the caller walks
+    again, and decides). It compares in C (``map`` of ``operator.is_`` over
+    the flattened contents): about a tenth of the walk's time.
+    """
+
+    def __init__(self):
+        self.functions: list = []
+        self.lists: list = []
+        self.arrays: list = []
+        self.types: list = []
+        self._mappings: list = []
+        self._then: tuple = ()
+
+    def begin(self, values: list, objects: list, modules: list) -> None:
+        import sys
+
+        self._pid, self._environ, self._geterr = values[:3]
+        self._callbacks = list(objects)
+        self._module_names = frozenset(sys.modules)  # (any import since: walk again)
+        self._modules = modules
+
+    def mapping(self, m) -> None:
+        self._mappings.append(m)
+
+    def end(self, memos: list) -> None:
+        self._memos = [(memo.memo, memo.entries) for memo in memos]
+        self._then = tuple(x if isinstance(x, list) else list(x) for x in self._contents())
+
+    def _contents(self) -> tuple:
+        """The places' contents: (the mappings' lengths, their keys, their values, the functions' code and
+        defaults, the lists' lengths, their items, the arrays' bytes, the unopened classes' modules)."""
+        chain, of = itertools.chain.from_iterable, operator
+        return (list(map(len, self._mappings)), list(chain(self._mappings)),
+                chain(map(of.methodcaller("values"), self._mappings)),
+                chain(map(of.attrgetter("__code__", "__defaults__", "__kwdefaults__"), self.functions)),
+                list(map(len, self.lists)), chain(self.lists),
+                list(map(of.methodcaller("tobytes"), self.arrays)), [getattr(t, "__module__", None) for t in self.types])
+
+    def unchanged(self) -> bool:
+        """Whether every place the walk read holds what it held then (False: walk again to decide)."""
+        import sys
+
+        import mujoco
+
+        if (os.getpid() != self._pid or sys.modules.keys() != self._module_names
+                or tuple(sorted(os.environ.items())) != self._environ
+                or tuple(sorted(np.geterr().items())) != self._geterr
+                or not all(map(operator.is_, self._callbacks,
+                               [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]))
+                or not all(sys.modules.get(name) is mod for name, mod in self._modules)):
+            return False
+        try:  # (a mapping changed size meanwhile, in another thread: RuntimeError)
+            lens, keys, vals, funcs, list_lens, items, arrays, modules = self._then
+            n_lens, n_keys, n_vals, n_funcs, n_list_lens, n_items, n_arrays, n_modules = self._contents()
+            # the lengths first (the identities' maps stop at the shorter); the identities streamed, in C
+            if (lens != n_lens or list_lens != n_list_lens or keys != n_keys or arrays != n_arrays
+                    or modules != n_modules or not all(map(operator.is_, vals, n_vals))
+                    or not all(map(operator.is_, funcs, n_funcs)) or not all(map(operator.is_, items, n_items))):
+                return False
+        except RuntimeError:
+            return False
+        for memo, entries in self._memos:  # each entry it held is there, the same object (a memo may grow)
+            if isinstance(memo, dict):
+                if any(memo.get(k, _MISSING) is not v for k, v in entries):
+                    return False
+            elif len(memo) < len(entries) or any(memo[i] is not v for i, v in entries):
+                return False
+        return True
 
 
 def _same_state(held: tuple[tuple, list], now: tuple[tuple, list]) -> bool:
@@ -1557,23 +1666,28 @@ class _DefaultPools:
     def __init__(self):
 
         self._lock = threading.Lock()
-        self._held: dict = {}  # workers -> (state values, state objects, ValidationPool)
+        self._held: dict = {}  # workers -> (state values, state objects, ValidationPool, its _Glance)
         self._leases: dict = {}  # id(pool) -> [pool, calls running on it]
         self._timer: Any = None
 
     @contextlib.contextmanager
     def lease(self, workers: int):
-        values, objects = _code_state()
         with self._lock:
             held = self._held.get(workers)
-            if held is not None and not _same_state((held[0], held[1]), (values, objects)):
-                self._retire(held[2])  # forked from other code: never serve it again
-                held = None
+            if held is None or not held[3].unchanged():  # (the glance: the walk's places, each as it was)
+                glance = _Glance()
+                values, objects = _code_state(glance)
+                if held is not None and not _same_state((held[0], held[1]), (values, objects)):
+                    self._retire(held[2])  # forked from other code: never serve it again
+                    held = None
+                if held is not None:  # the same code (a memo grew, a warning's registry, pickle's cache): glance anew
+                    held = self._held[workers] = (held[0], held[1], held[2], glance)
             if held is None:
                 pool = ValidationPool(workers=workers)
                 pool._executor()  # what it prepares before its workers fork (at the first submit) is in the state
-                values, objects = _code_state()
-                held = (values, objects, pool)
+                glance = _Glance()
+                values, objects = _code_state(glance)
+                held = (values, objects, pool, glance)
                 self._held[workers] = held
             pool = held[2]
             self._leases.setdefault(id(pool), [pool, 0])[1] += 1
@@ -1610,7 +1724,7 @@ class _DefaultPools:
                 self._close()
 
     def _close(self) -> None:
-        for _, _, pool in list(self._held.values()):
+        for _, _, pool, _ in list(self._held.values()):
             self._retire(pool)
         if self._timer is not None:
             self._timer.cancel()
@@ -1623,7 +1737,7 @@ class _DefaultPools:
     @property
     def pids(self) -> tuple[int, ...]:
         with self._lock:
-            return tuple(sorted(pid for _, _, pool in self._held.values() for pid in pool.pids))
+            return tuple(sorted(pid for _, _, pool, _ in self._held.values() for pid in pool.pids))
 
 
 def _threading_timer(seconds: float, fn):
