@@ -1493,12 +1493,11 @@ def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
                 memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
             elif isinstance(v, type) and getattr(v, "__module__", None) == name:  # (in its own module only)
                 opened.add(id(v))
-                space = vars(v)
-                attrs = [(a, x) for a, x in list(space.items()) if a != "__slotnames__"]  # (pickle's cache)
+                attrs = [(a, x) for a, x in list(vars(v).items()) if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
                 objects.extend(x for _, x in attrs)
                 if glance is not None:
-                    glance.mapping(space)
+                    glance.mapping(vars(v))
             elif isinstance(v, types.FunctionType):
                 opened.add(id(v))
                 objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
