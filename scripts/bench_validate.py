@@ -465,9 +465,11 @@ the worker's initializer makes it 4-6 ms (over 40 calls: 170 -> 19 ms in 3 colle
 youngest generation at 5,000 new containers instead of 700: 12 -> 1 collections in a chunk (2.6 ->
 0.95 ms), the worker's chunk CPU 151.4 -> 150.3 ms median over 30 interleaved calls (load 1.4-2.3;
 tests/test_worker_init.py). Both are the worker's own settings; this process's are left alone.
-Whole calls could not show these few ms at the loads of this pass (2-3.8, other sessions' jobs:
-300 ms a call, twice a quiet one): 30 interleaved rounds of "now" against "before way back", wall
-medians 329 / 335 ms, paired median -4 ms, 13 of 30 rounds slower before.
+Whole calls at the loads of this pass (2-4, other sessions' jobs: 300-490 ms a call, two to three
+times a quiet one's), 40 rounds of "now" and "before way back" interleaved (the order swapped each
+round), the CPU of all processes read from ``/proc/*/task/*/schedstat`` (ns): 3.1 ms a call less
+(paired median; 25 of 40 rounds less), means 328.8 -> 320.7 ms (the workers' full collections);
+the wall's paired median 7.9 ms less, at that load no more than a sign.
 
 Measured and left out: (1) this process waiting, asleep, until the worker has begun its chunk (a
 shared slot the worker marks) before beginning its own, so that the executor's manager and feeder
