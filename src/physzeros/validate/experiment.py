@@ -1883,9 +1883,9 @@ def _worker_init() -> None:
 
 #: A pool worker freezes what it inherited (:func:`_worker_init`); False: it does not (the twin).
 _FREEZE_INHERITED = True
-#: A pool worker's threshold of its youngest generation (:func:`_worker_init`; Python's default 700 when None,
-#: the twin). A chunk of 96 validations allocates containers that mostly die young; at 700 the collector ran
-#: 12 times in it (2.6 ms), at 5,000 once (0.95 ms; 2-core machine).
+#: A pool worker's threshold of its youngest generation (:func:`_worker_init`); None: this process's, inherited
+#: (Python's default is 700), the twin. A chunk of 96 validations allocates containers that mostly die
+#: young; at 700 the collector ran 12 times in it (2.6 ms), at 5,000 once (0.95 ms; 2-core machine).
 _WORKER_GEN0: int | None = 5000
 #: Send a worker's chunk packed (:func:`_validate_chunk_packed`); False: each model pickled (the twin).
 _PACKED = True
