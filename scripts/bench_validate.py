@@ -485,7 +485,8 @@ here either way. (4) The packed models as
 the first one's bytes and the 309 bytes in which the others differ (626 -> 40 KB): the executor
 pickles the 626 KB in 0.06 ms, and 1 MB comes back in 0.5 ms when this process is idle. The "post"
 2 ms after the unpickle: the lease's exit, 0.6-0.9 ms (``_DefaultPools.lease`` starts a
-``threading.Timer`` thread each call and waits for it to start), and 1.3-1.9 ms of freeing the 200
+``threading.Timer`` thread each call, and ``start()`` waits for the new thread to run: alone 0.16 ms
+median, 4 ms at the 90th percentile at load 3.4), and 1.3-1.9 ms of freeing the 200
 validations that ``goal1_alone``'s statement drops inside its timing (0.02 ms with them kept); both
 left as they are (the lease is another pass's; the baseline's timing frees its batches too).
 Noticed: this process's own full collections cost 35-47 ms one call in about 8 (its tracked objects
