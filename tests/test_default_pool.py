@@ -185,6 +185,33 @@ def test_idle_workers_end_and_a_dead_worker_is_replaced(chains, monkeypatch):
     assert ex._DEFAULT.pids == () and not any(_alive(p) for p in idle)
 
 
+def test_one_watcher_thread_ends_idle_workers_and_calls_start_no_thread(chains, monkeypatch):
+    """A call's end moves the idle deadline of one watcher thread (a thread started at each call's end cost
+    its start on the call's critical path); the watcher ends the workers at the deadline, and itself."""
+    import threading
+
+    models, names = chains
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    watcher = ex._DEFAULT._watcher
+    assert watcher is not None and watcher.is_alive()
+    started = []
+    real_start = threading.Thread.start
+    monkeypatch.setattr(threading.Thread, "start", lambda self: started.append(self) or real_start(self))
+    for _ in range(3):
+        validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    assert started == [] and ex._DEFAULT._watcher is watcher
+    monkeypatch.undo()
+    pids = ex._DEFAULT.pids
+    monkeypatch.setattr(ex, "DEFAULT_POOL_IDLE", 0.2)  # (the code changed: forked again; the sooner deadline wakes it)
+    validate_many(models[:2], names=names[:2], periods=2.0, workers=2)
+    idle = ex._DEFAULT.pids
+    assert idle and not set(idle) & set(pids)
+    deadline = time.monotonic() + 10
+    while (ex._DEFAULT.pids or watcher.is_alive() or any(_alive(p) for p in idle)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert ex._DEFAULT.pids == () and not watcher.is_alive() and not any(_alive(p) for p in idle + pids)
+
+
 def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
     # another thread's call forks the pool again (a patch in between): the call already on the old workers
     # finishes there, with the serial results, and the old workers end after it

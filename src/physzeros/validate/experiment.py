@@ -29,6 +29,7 @@ import operator
 import os
 import pickle
 import threading
+import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1661,7 +1662,11 @@ class _DefaultPools:
     workers always run the code this process would run; the old one ends
     when its last call does. The workers end after :data:`DEFAULT_POOL_IDLE`
     seconds without a call, at :func:`close_default_pools`, and with this
-    process (:func:`physzeros.cores.watch_parent`).
+    process (:func:`physzeros.cores.watch_parent`). One daemon thread watches
+    for that idleness (:meth:`_watch`), started at the first call after none
+    was running, and a call's end only moves its deadline: a thread started
+    at each call's end (a ``threading.Timer``) cost 0.2 ms alone and up to 4
+    under load, on the call's critical path.
     """
 
     def __init__(self):
@@ -1669,7 +1674,10 @@ class _DefaultPools:
         self._lock = threading.Lock()
         self._held: dict = {}  # workers -> (state values, state objects, ValidationPool, its _Glance)
         self._leases: dict = {}  # id(pool) -> [pool, calls running on it]
-        self._timer: Any = None
+        self._deadline = 0.0  # (time.monotonic) when the held pools end, unless a call comes first
+        self._wake_at = math.inf  # when the watcher wakes next
+        self._wake = threading.Event()  # set: the watcher wakes now (an earlier deadline, a close)
+        self._watcher: threading.Thread | None = None
 
     @contextlib.contextmanager
     def lease(self, workers: int):
@@ -1692,9 +1700,6 @@ class _DefaultPools:
                 self._held[workers] = held
             pool = held[2]
             self._leases.setdefault(id(pool), [pool, 0])[1] += 1
-            if self._timer is not None:
-                self._timer.cancel()
-                self._timer = None
         try:
             yield pool
         finally:
@@ -1706,7 +1711,34 @@ class _DefaultPools:
                     if all(h[2] is not pool for h in self._held.values()):
                         pool.close()  # retired while this call ran on it
                 if not self._leases and self._held:
-                    self._timer = _threading_timer(DEFAULT_POOL_IDLE, self._idle)
+                    self._arm()
+
+    def _arm(self) -> None:
+        """The held pools end :data:`DEFAULT_POOL_IDLE` s from now unless a call comes first (under the lock)."""
+        self._deadline = time.monotonic() + DEFAULT_POOL_IDLE
+        if self._watcher is None or not self._watcher.is_alive():  # (a forked child has none of its parent's)
+            self._wake_at = self._deadline
+            self._wake.clear()
+            self._watcher = threading.Thread(target=self._watch, name="physzeros-default-pool-idle", daemon=True)
+            self._watcher.start()
+        elif self._deadline < self._wake_at:  # sooner than it will wake (DEFAULT_POOL_IDLE was lowered)
+            self._wake.set()
+
+    def _watch(self) -> None:
+        """The watcher: sleeps until the deadline, ends the held pools if no call came meanwhile, then ends."""
+        while True:
+            with self._lock:
+                now = time.monotonic()
+                if self._watcher is not threading.current_thread():
+                    return  # (another took its place: this one was woken by a close, too late)
+                if not self._held or (not self._leases and now >= self._deadline):
+                    self._close()
+                    self._watcher = None
+                    return
+                self._wake_at = self._deadline if not self._leases and self._deadline > now else now + DEFAULT_POOL_IDLE
+                self._wake.clear()
+                wait = self._wake_at - now
+            self._wake.wait(wait)
 
     def forget(self, pool: "ValidationPool") -> None:
         """Never lease ``pool`` again (its workers were ended mid-call: :meth:`ValidationPool._abandon`)."""
@@ -1719,17 +1751,10 @@ class _DefaultPools:
         if id(pool) not in self._leases:
             pool.close()
 
-    def _idle(self) -> None:
-        with self._lock:
-            if not self._leases:
-                self._close()
-
     def _close(self) -> None:
         for _, _, pool, _ in list(self._held.values()):
             self._retire(pool)
-        if self._timer is not None:
-            self._timer.cancel()
-            self._timer = None
+        self._wake.set()  # (the watcher, if any, finds nothing held and ends)
 
     def close(self) -> None:
         with self._lock:
@@ -1739,15 +1764,6 @@ class _DefaultPools:
     def pids(self) -> tuple[int, ...]:
         with self._lock:
             return tuple(sorted(pid for _, _, pool, _ in self._held.values() for pid in pool.pids))
-
-
-def _threading_timer(seconds: float, fn):
-    """A started daemon ``threading.Timer`` (it never holds the interpreter's exit)."""
-
-    t = threading.Timer(seconds, fn)
-    t.daemon = True
-    t.start()
-    return t
 
 
 _DEFAULT = _DefaultPools()
