@@ -153,11 +153,11 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
     parts: dict[tuple, list] = {}
     for j, rec in enumerate(recs):
         _, _, n0 = fit._orders(rec, n_modes, max_modes)
-        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)))[0] == "MOESP":
+        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)), head=rec.head)[0] == "MOESP":
             continue  # a persistent input tries its small subspace first
         try:
             path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=fit._rows(rec, fit._ROWS_LEAN), offset=rec.offset,
-                                             lq=True, window=24)
+                                             lq=True, window=24, head=rec.head)
         except (np.linalg.LinAlgError, IdentificationError):
             continue  # the loop's way raises what it raises
         if path == "MOESP":

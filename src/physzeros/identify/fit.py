@@ -993,7 +993,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     search = None
     if jump and not given and small:
         # (a lean start given by the batch is a free response's: the batch decided as this line does)
-        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)), head=rec.head)[0] == "MOESP":
             # a persistent input's noise-free record of a small system jumps from a subspace of few
             # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
             # no fit at the precision floor, all runs as before
@@ -1093,6 +1093,9 @@ class _Record:
         derived from ``integrator`` when not given).
     head : int
         :func:`~physzeros.identify.discrete.input_head` of ``us`` (derived with ``kind``).
+    quiet : bool or None
+        :func:`_quiet_start` of the unscaled record (:func:`_scale` decides it; None: not known,
+        :func:`_diagnose` decides it again).
     """
 
     us: np.ndarray
@@ -1108,6 +1111,7 @@ class _Record:
     offset: bool = False
     kind: str = ""
     head: int = 0
+    quiet: bool | None = None
 
     def __post_init__(self):
         if not self.kind:  # a record made without them: derived here, as _scale does
@@ -1216,7 +1220,9 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         head=discrete.input_head(us),
     )
     # the noise hint only where y[0] is beyond the thresholds that do not depend on it (_from_rest)
-    if not _quiet_start(y, noise_floor) and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
+    quiet = _quiet_start(y, noise_floor)
+    object.__setattr__(rec, "quiet", quiet)
+    if not quiet and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
         object.__setattr__(rec, "offset", True)
     return rec
 
@@ -1307,7 +1313,7 @@ def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | Non
     n_rows = _rows(rec, n_rows)
     try:
         return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls,
-                        blocked=blocked)
+                        blocked=blocked, head=rec.head)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1367,7 +1373,9 @@ _ROWS_LEAN = 8
 def _lean_rank(sub: Subspace) -> int | None:
     """The rank :func:`_lean_free` takes its start at: the flexible modes' pairs below ``_RANK_GAP``, when
     there is such a gap inside the rows (None where there is none, or the rank is odd: no free response)."""
-    q = int(np.count_nonzero(sub.sv > _RANK_GAP * sub.sv[0]))
+    sv = sub.sv.tolist()  # numpy.count_nonzero(sv > _RANK_GAP * sv[0]): the same product and comparisons
+    cut = _RANK_GAP * sv[0]
+    q = sum(x > cut for x in sv)
     return None if (q == 0 or q % 2 or q >= sub.r) else q
 
 
@@ -1786,7 +1794,8 @@ def _diagnose(rec: _Record, y: np.ndarray, fit: _Fit, unc: _Uncertainty, still_d
             f"y[0] = {y[0]:.6g} is not 0: the record does not start from rest; fitted a constant output offset "
             f"{unc.offset:.6g} +- {unc.offset_std:.2g} (subtract it, or start the record before the force, to avoid it)"
         )
-    elif not _quiet_start(y, noise_floor):  # (else at rest whatever the noise: no hint needed)
+    elif not (rec.quiet if rec.quiet is not None else _quiet_start(y, noise_floor)):
+        # (else at rest whatever the noise: no hint needed; _scale decided it on the same y)
         # judged against the noise seen in the data itself (sigma_hint), not the fit's residual:
         # an offset inflates the residual and would hide itself
         noise_seen = min(noise_std, float(rec.sigma_hint) * rec.yscale)

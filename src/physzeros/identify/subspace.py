@@ -86,7 +86,8 @@ class Subspace:
     """Observability subspace of a record; poles at any rank from one SVD."""
 
     def __init__(self, u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool = False, lq: bool = True,
-                 window: int = 24, columns: int | None = None, ls: bool = False, blocked: bool = False):
+                 window: int = 24, columns: int | None = None, ls: bool = False, blocked: bool = False,
+                 head: int | None = None):
         """Subspace of the record ``(u, y)`` with ``n_rows`` block rows (fewer when the record is short).
 
         With a persistent input the output rows span at most ``window`` samples
@@ -114,9 +115,11 @@ class Subspace:
 
         ``blocked``: the MOESP factor by :func:`r_factor`'s ``blocked`` QR (dgeqrt; the same subspace to
         rounding, the small persistent-input start's; dgeqrf is the twin).
+
+        ``head``: :func:`~physzeros.identify.discrete.input_head` of ``u`` when known (:func:`tail_plan`).
         """
         path, m, r, R = _factor(u, y, n_rows=n_rows, offset=offset, lq=lq, window=window, columns=columns,
-                                blocked=blocked)
+                                blocked=blocked, head=head)
         Us, s, _ = _svd(R.T)
         self._set(y.size, path, m, r, Us, s, ls)
 
@@ -177,11 +180,12 @@ def _branches(mu: np.ndarray, rough: np.ndarray, m) -> np.ndarray:
 
 
 def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool, window: int,
-            columns: int | None = None, blocked: bool = False):
+            columns: int | None = None, blocked: bool = False, head: int | None = None):
     """``(path, m, r, R)``: the subspace's plan and the small triangular factor whose SVD it takes
-    (see :class:`Subspace`; split out so that a batch of records can stack the SVDs)."""
+    (see :class:`Subspace`; split out so that a batch of records can stack the SVDs; ``head``: see
+    :func:`tail_plan`)."""
     N = y.size
-    path, k0, r = tail_plan(u, n_rows=n_rows)
+    path, k0, r = tail_plan(u, n_rows=n_rows, head=head)
     L = N - k0
     if path != "MOESP":
         z = y[k0:]
@@ -253,13 +257,14 @@ def _factor(u: np.ndarray, y: np.ndarray, *, n_rows: int, offset: bool, lq: bool
     return path, m, r, R
 
 
-def tail_plan(u: np.ndarray, *, n_rows: int) -> tuple[str, int, int]:
+def tail_plan(u: np.ndarray, *, n_rows: int, head: int | None = None) -> tuple[str, int, int]:
     """Which subspace :class:`Subspace` builds for the input ``u`` with ``n_rows`` block rows.
 
     Returns ``(path, k0, r)``: ``"free response"`` or ``"constant force"``
     when the force is constant from sample ``k0`` on for long enough (a third
     of the record and ~4 samples per row), else ``"MOESP"``; ``r`` the block
-    rows it uses.
+    rows it uses. ``head``: :func:`~physzeros.identify.discrete.input_head` of ``u``, when the
+    caller knows it (a force that ends at 0: its tail starts there, without the scan).
     """
     N = u.size
     # the longest tail over which the force is constant: there the windows of the
@@ -267,6 +272,8 @@ def tail_plan(u: np.ndarray, *, n_rows: int) -> tuple[str, int, int]:
     c = u[-1]
     if N >= 2 and u[-2] != c:  # the force changes at its last step (a persistent input): no scan
         k0 = N - 1
+    elif head is not None and c == 0.0:  # the last sample that differs from 0 is the head's last
+        k0 = head
     else:
         nz = np.flatnonzero(u != c)
         k0 = int(nz[-1]) + 1 if nz.size else 0
