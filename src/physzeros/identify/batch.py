@@ -119,26 +119,108 @@ def identify_many(
         stack.enter_context(one_blas_thread)
         recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
-        log = stack.enter_context(warnings.catch_warnings(record=True)) if caught is not None else None
-        if caught is not None:
+        if caught is None:
+            for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+                if errors == "raise" and i > first_bad:
+                    raise out[first_bad]
+                try:
+                    out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
+                                           lean=first)
+                except IdentificationError as exc:
+                    if errors == "raise":
+                        raise
+                    out[i] = exc
+        else:
+            log = stack.enter_context(warnings.catch_warnings(record=True))
             warnings.simplefilter("always")
-        for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
-            if errors == "raise" and i > first_bad:
-                raise out[first_bad]
-            start = len(log) if log is not None else 0
-            try:
-                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
-                                       lean=first)
-            except IdentificationError as exc:
-                if errors == "raise":
-                    raise
-                out[i] = exc
-            if log is not None and len(log) > start:
-                per[i] = log[start:]
+            _two_halves(todo, recs, firsts, out, per, log, first_bad, errors, n_modes, rigid_body, max_modes)
     if errors == "raise" and first_bad < len(records):
         raise out[first_bad]
     if caught is not None:
         caught.extend(per.get(i, []) for i in range(len(records)))
+    return out
+
+
+def _two_halves(todo: list, recs: list, firsts: list, out: list, per: dict, log: list, first_bad: int, errors: str,
+                n_modes, rigid_body, max_modes) -> None:
+    """:func:`physzeros.identify.fit._identify` of each record in ``todo`` into ``out``, its two halves apart: every
+    record's search (:func:`~physzeros.identify.fit._searched`), then the chosen fits' covariances in stacks
+    (:func:`_covariances_many`), then every record's pruning and checks (:func:`~physzeros.identify.fit._finished`).
+
+    Each record's warnings (both halves, in that order) go from ``log`` into ``per``; whatever a record's
+    search raises is raised (or, an IdentificationError with ``errors="return"``, stands in its place) at
+    its turn in the second pass, as the loop raises it: the records before it finished, none after it.
+    """
+    states: dict[int, fit._Searched] = {}
+    raised: dict[int, Exception] = {}
+    for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+        if errors == "raise" and i > first_bad:
+            break  # the loop raises there
+        start = len(log)
+        try:
+            states[i] = fit._searched(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, lean=first)
+        except Exception as exc:  # noqa: BLE001 - raised again at its record's turn below
+            raised[i] = exc
+        if len(log) > start:
+            per[i] = log[start:]
+    covs = _covariances_many(states)
+    for i, u, y, dt, integrator, nf in todo:
+        if errors == "raise" and i > first_bad:
+            raise out[first_bad]
+        if i in raised:
+            exc = raised[i]
+            if errors == "raise" or not isinstance(exc, IdentificationError):
+                raise exc
+            out[i] = exc
+            continue
+        start = len(log)
+        try:
+            out[i] = fit._finished(states[i], y, dt, integrator, max_modes, nf, covs.get(i))
+        except IdentificationError as exc:
+            if errors == "raise":
+                raise
+            out[i] = exc
+        if len(log) > start:
+            per.setdefault(i, []).extend(log[start:])
+
+
+def _covariances_many(states: dict) -> dict:
+    """:func:`physzeros.identify.fit._covariance` of each state's chosen fit (by the state's key), the small
+    algebra of the fits with one parameter count in stacks: each fit's Jacobian, its column scaling and the
+    QR triangle of the scaled Jacobian as there, record by record (their lengths differ); then ``R^-1`` of
+    every triangle in one stacked solve (numpy's gufunc runs LAPACK's dgesv on each matrix, as for one),
+    ``R^-1 R^-T`` in one ``matmul`` (its loop calls BLAS on each matrix with the single product's operands,
+    syrk), the scaling and ``s^2`` elementwise: the same bits (tested). A fit with its own QR factor, a
+    failed factor or a singular stack is left out (the record computes its own, with the fallbacks)."""
+    out: dict = {}
+    groups: dict[int, list] = {}
+    for i, st in states.items():
+        f = st.chosen
+        if f.fac is not None:
+            continue  # the covariance from the fit's own factor, record by record
+        n = st.rec.N
+        p = f.n_cols
+        s2 = f.rss / max(n - p, 1) + (fit._ROUNDING * np.sqrt(n) * fit._EPS) ** 2  # fit._covariance's
+        J = f.J
+        sc = fit._column_norms(J)
+        try:
+            R = fit._r_of(J / sc)
+        except np.linalg.LinAlgError:
+            continue
+        groups.setdefault(p, []).append((i, f, n, s2, sc, R))
+    for p, items in groups.items():
+        try:
+            Ri = np.linalg.solve(np.stack([R for *_, R in items]), fit._eye(p))
+        except np.linalg.LinAlgError:  # a singular triangle: record by record (its fallback, the pseudo-inverse)
+            continue
+        S = np.matmul(Ri, Ri.transpose(0, 2, 1))
+        sc = np.stack([it[4] for it in items])
+        s2 = np.array([it[3] for it in items])
+        C = S / (sc[:, :, None] * sc[:, None, :]) * s2[:, None, None]
+        for (i, f, n, s2i, _, _), cov in zip(items, C):
+            if f.rss <= (fit._ROUNDING_REGIME**2) * float(f.scale2):
+                cov = cov * n  # a residual at rounding level counts as ~1 sample (fit._covariance's)
+            out[i] = (cov, s2i)
     return out
 
 

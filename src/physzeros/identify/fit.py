@@ -982,8 +982,27 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
 
     ``rec`` (:func:`_scale` of the record) and ``lean`` (the free response's
     lean ``_Starts`` that :func:`_lean_free` would build) come already made
-    from the batched identifier (:mod:`physzeros.identify.batch`).
+    from the batched identifier (:mod:`physzeros.identify.batch`), which also
+    runs the two halves, :func:`_searched` and :func:`_finished`, apart.
     """
+    state = _searched(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump, small, rec=rec, lean=lean)
+    return _finished(state, y, dt, integrator, max_modes, noise_floor, stacklevel=4)
+
+
+@dataclass(frozen=True)
+class _Searched:
+    """What :func:`_identify` knows before the pruning: the record, the order search and its choice."""
+
+    rec: _Record
+    search: _Search
+    chosen: _Fit
+    rule: str
+    still_drops: bool
+
+
+def _searched(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True, small=True, *,
+              rec: _Record | None = None, lean: _Starts | None = None) -> _Searched:
+    """:func:`_identify`'s first half: scale, subspace start, order search and choice."""
     rec = _scale(u, y, dt, integrator, noise_floor) if rec is None else rec
     given = n_modes is not None
     lo, hi, n_modes0 = _orders(rec, n_modes, max_modes)
@@ -1015,8 +1034,17 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         if search is None:
             search = _search_order(rec, starts, lo, hi, rigid, given)
     chosen, rule, still_drops = _choose(rec, search, given)
+    return _Searched(rec, search, chosen, rule, still_drops)
+
+
+def _finished(state: _Searched, y, dt, integrator, max_modes, noise_floor, cov_s2: tuple | None = None, *,
+              stacklevel: int = 3) -> Identification:
+    """:func:`_identify`'s second half: pruning, checks, uncertainty, diagnosis (``cov_s2``: :func:`_covariance`
+    of ``state.chosen``, when already computed: the batched identifier's, stacked; ``stacklevel``: the
+    warnings' frame, the caller of :func:`identify` or of the batch)."""
+    rec, search, chosen, rule, still_drops = state.rec, state.search, state.chosen, state.rule, state.still_drops
     n_selected = chosen.n_modes
-    fit, rejected, cov_s2 = _prune(rec, chosen)
+    fit, rejected, cov_s2 = _prune(rec, chosen, cov_s2)
     _check_resolvable(rec, fit)
     unc = _uncertainty(rec, fit, cov_s2)
     _check_significant(rec, fit, unc)
@@ -1027,7 +1055,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         status = 0
     msg = "; ".join(warns) if warns else f"identified {n} modes; {rule}"
     for w in warns:
-        warnings.warn(w, IdentificationWarning, stacklevel=3)  # the caller of identify()
+        warnings.warn(w, IdentificationWarning, stacklevel=stacklevel)  # the caller of identify()
     return Identification(
         model=unc.model,
         omega_std=_readonly(unc.omega_std),
@@ -1638,17 +1666,19 @@ def _none_weak(fit: _Fit, cov: np.ndarray) -> bool:
     return True
 
 
-def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | None]:
+def _prune(rec: _Record, fit: _Fit, first: tuple | None = None) -> tuple[_Fit, list[RejectedMode], tuple | None]:
     """Drop the least significant mode (:math:`|\\alpha| < 3\\sigma_\\alpha`, or below 1e-12 of the largest)
     and refit, until every mode left is significant or none would be.
 
     Returns the final fit, the rejected modes, and the final fit's
-    :func:`_covariance` when it was computed here (else None).
+    :func:`_covariance` when it was computed here (else None). ``first``: :func:`_covariance` of ``fit``,
+    when already computed.
     """
     rejected: list[RejectedMode] = []
     cov_s2 = None
     for _ in range(fit.n_modes):
-        cov_s2 = _covariance(fit, rec.N)
+        cov_s2 = _covariance(fit, rec.N) if first is None else first
+        first = None
         cov = cov_s2[0]
         if _none_weak(fit, cov):
             return fit, rejected, cov_s2
