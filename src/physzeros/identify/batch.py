@@ -44,6 +44,7 @@ from physzeros.cores import one_blas_thread
 from physzeros.errors import IdentificationError, InputError
 from physzeros.identify import discrete, fit, subspace
 from physzeros.identify.fit import Identification
+from physzeros.algebra.modal import ModalModel
 from physzeros.algebra.integrators import canonical_integrator
 
 __all__ = ["identify_many"]
@@ -143,45 +144,59 @@ def identify_many(
 
 def _two_halves(todo: list, recs: list, firsts: list, out: list, per: dict, log: list, first_bad: int, errors: str,
                 n_modes, rigid_body, max_modes) -> None:
-    """:func:`physzeros.identify.fit._identify` of each record in ``todo`` into ``out``, its two halves apart: every
-    record's search (:func:`~physzeros.identify.fit._searched`), then the chosen fits' covariances in stacks
-    (:func:`_covariances_many`), then every record's pruning and checks (:func:`~physzeros.identify.fit._finished`).
+    """:func:`physzeros.identify.fit._identify` of each record in ``todo`` into ``out``, its stages apart: every
+    record's search (:func:`~physzeros.identify.fit._searched`), the chosen fits' covariances in stacks
+    (:func:`_covariances_many`), every record's pruning (:func:`~physzeros.identify.fit._pruned`), the
+    uncertainties in stacks (:func:`_uncertainties_many`), then every record's checks, diagnosis and result
+    (:func:`~physzeros.identify.fit._concluded`).
 
-    Each record's warnings (both halves, in that order) go from ``log`` into ``per``; whatever a record's
-    search raises is raised (or, an IdentificationError with ``errors="return"``, stands in its place) at
-    its turn in the second pass, as the loop raises it: the records before it finished, none after it.
+    Each record's warnings (its stages', in that order) go from ``log`` into ``per``; whatever a record's
+    stage raises is raised (or, an IdentificationError with ``errors="return"``, stands in its place) at
+    its turn in the last pass, as the loop raises it: the records before it finished, none after it.
     """
     states: dict[int, fit._Searched] = {}
+    pruned: dict[int, fit._Pruned] = {}
     raised: dict[int, Exception] = {}
+
+    def run(i: int, step, *args, **kwargs):
+        """One record's stage: its value (None where it raised: kept for the record's turn), its warnings logged."""
+        start = len(log)
+        try:
+            return step(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - raised again at its record's turn below
+            raised[i] = exc
+            return None
+        finally:
+            if len(log) > start:
+                per.setdefault(i, []).extend(log[start:])
+
     for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
         if errors == "raise" and i > first_bad:
             break  # the loop raises there
-        start = len(log)
-        try:
-            states[i] = fit._searched(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, lean=first)
-        except Exception as exc:  # noqa: BLE001 - raised again at its record's turn below
-            raised[i] = exc
-        if len(log) > start:
-            per[i] = log[start:]
+        st = run(i, fit._searched, u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, lean=first)
+        if st is not None:
+            states[i] = st
     covs = _covariances_many(states)
+    for i, st in states.items():
+        pr = run(i, fit._pruned, st, covs.get(i))
+        if pr is not None:
+            pruned[i] = pr
+    uncs = _uncertainties_many(pruned, states)
     for i, u, y, dt, integrator, nf in todo:
         if errors == "raise" and i > first_bad:
             raise out[first_bad]
+        if i not in raised:
+            st, pr = states[i], pruned[i]
+            unc = uncs.get(i)
+            if unc is None:
+                unc = run(i, fit._uncertainty, st.rec, pr.fit, pr.cov_s2)
+            if i not in raised:
+                out[i] = run(i, fit._concluded, st, pr, unc, y, dt, integrator, max_modes, nf, stacklevel=5)
         if i in raised:
             exc = raised[i]
             if errors == "raise" or not isinstance(exc, IdentificationError):
                 raise exc
             out[i] = exc
-            continue
-        start = len(log)
-        try:
-            out[i] = fit._finished(states[i], y, dt, integrator, max_modes, nf, covs.get(i))
-        except IdentificationError as exc:
-            if errors == "raise":
-                raise
-            out[i] = exc
-        if len(log) > start:
-            per.setdefault(i, []).extend(log[start:])
 
 
 def _covariances_many(states: dict) -> dict:
@@ -190,37 +205,86 @@ def _covariances_many(states: dict) -> dict:
     QR triangle of the scaled Jacobian as there, record by record (their lengths differ); then ``R^-1`` of
     every triangle in one stacked solve (numpy's gufunc runs LAPACK's dgesv on each matrix, as for one),
     ``R^-1 R^-T`` in one ``matmul`` (its loop calls BLAS on each matrix with the single product's operands,
-    syrk), the scaling and ``s^2`` elementwise: the same bits (tested). A fit with its own QR factor, a
-    failed factor or a singular stack is left out (the record computes its own, with the fallbacks)."""
+    syrk), the scaling and ``s^2`` elementwise: the same bits (tested).
+
+    Left out (the record computes its own at its turn, with the fallbacks and warnings): a fit with its own
+    QR factor, a failed factor, a stack with a singular triangle, and any floating-point exception on the
+    way (here they raise: nothing warns outside a record's turn).
+    """
     out: dict = {}
     groups: dict[int, list] = {}
-    for i, st in states.items():
-        f = st.chosen
-        if f.fac is not None:
-            continue  # the covariance from the fit's own factor, record by record
-        n = st.rec.N
-        p = f.n_cols
-        s2 = f.rss / max(n - p, 1) + (fit._ROUNDING * np.sqrt(n) * fit._EPS) ** 2  # fit._covariance's
-        J = f.J
-        sc = fit._column_norms(J)
+    with np.errstate(all="raise"):
+        for i, st in states.items():
+            f = st.chosen
+            if f.fac is not None:
+                continue  # the covariance from the fit's own factor, record by record
+            n = st.rec.N
+            p = f.n_cols
+            try:
+                s2 = f.rss / max(n - p, 1) + (fit._ROUNDING * np.sqrt(n) * fit._EPS) ** 2  # fit._covariance's
+                J = f.J
+                sc = fit._column_norms(J)
+                R = fit._r_of(J / sc)
+            except (np.linalg.LinAlgError, FloatingPointError):
+                continue
+            groups.setdefault(p, []).append((i, f, n, s2, sc, R))
+        for p, items in groups.items():
+            try:
+                Ri = np.linalg.solve(np.stack([R for *_, R in items]), fit._eye(p))
+                S = np.matmul(Ri, Ri.transpose(0, 2, 1))
+                sc = np.stack([it[4] for it in items])
+                s2 = np.array([it[3] for it in items])
+                C = S / (sc[:, :, None] * sc[:, None, :]) * s2[:, None, None]
+                for (i, f, n, s2i, _, _), cov in zip(items, C):
+                    if f.rss <= (fit._ROUNDING_REGIME**2) * float(f.scale2):
+                        cov = cov * n  # a residual at rounding level counts as ~1 sample (fit._covariance's)
+                    out[i] = (cov, s2i)
+            except (np.linalg.LinAlgError, FloatingPointError):  # a singular triangle: record by record
+                for it in items:
+                    out.pop(it[0], None)
+    return out
+
+
+def _uncertainties_many(pruned: dict, states: dict) -> dict:
+    """:func:`physzeros.identify.fit._uncertainty` of each pruned fit with its covariance (by key), the fits of
+    one shape (flexible modes, rigid-body mode, no offset) in stacks: every operation elementwise, or a sum
+    over each record's own rows whose order numpy keeps in a stack (the same bits, tested); the model of each
+    record made as there. Left out (computed at its turn): a fit with an offset or without its covariance,
+    and a group where a floating-point exception occurs."""
+    out: dict = {}
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, pr in pruned.items():
+        if pr.cov_s2 is not None and not pr.fit.offset:
+            groups.setdefault((pr.fit.omegas.size, int(pr.fit.rigid)), []).append(i)
+    for (k, nr), idx in groups.items():
+        n = nr + k
+        K = len(idx)
+        fits = [pruned[i].fit for i in idx]
         try:
-            R = fit._r_of(J / sc)
-        except np.linalg.LinAlgError:
-            continue
-        groups.setdefault(p, []).append((i, f, n, s2, sc, R))
-    for p, items in groups.items():
-        try:
-            Ri = np.linalg.solve(np.stack([R for *_, R in items]), fit._eye(p))
-        except np.linalg.LinAlgError:  # a singular triangle: record by record (its fallback, the pseudo-inverse)
-            continue
-        S = np.matmul(Ri, Ri.transpose(0, 2, 1))
-        sc = np.stack([it[4] for it in items])
-        s2 = np.array([it[3] for it in items])
-        C = S / (sc[:, :, None] * sc[:, None, :]) * s2[:, None, None]
-        for (i, f, n, s2i, _, _), cov in zip(items, C):
-            if f.rss <= (fit._ROUNDING_REGIME**2) * float(f.scale2):
-                cov = cov * n  # a residual at rounding level counts as ~1 sample (fit._covariance's)
-            out[i] = (cov, s2i)
+            with np.errstate(all="raise"):
+                ratio = np.array([states[i].rec.yscale / states[i].rec.uscale for i in idx])
+                om = np.zeros((K, n))
+                if k:
+                    om[:, nr:] = np.stack([f.omegas for f in fits])
+                res = np.stack([f.alpha[:n] for f in fits]) * ratio[:, None]
+                scale = np.ones((K, k + n))  # ones for the omegas, each record's unit ratio for the residues
+                scale[:, k:] = ratio[:, None]
+                C = np.zeros((K, 2 * n, 2 * n))
+                C[:, nr:, nr:] = np.stack([pruned[i].cov_s2[0] for i in idx]) * (scale[:, :, None] * scale[:, None, :])
+                d = C.diagonal(axis1=1, axis2=2)
+                omega_std = np.sqrt(np.maximum(d[:, :n], 0.0))
+                residue_std = np.sqrt(np.maximum(d[:, n:], 0.0))
+                sums = C[:, n:, n:].sum(axis=(1, 2))
+                denoms = np.abs(res).sum(axis=1)
+                for j, i in enumerate(idx):
+                    sum_std = float(np.sqrt(max(sums[j], 0.0)))
+                    denom = float(denoms[j]) or 1.0
+                    degree_rtol = max(fit._Z_DEGREE * sum_std / denom, 100 * fit._EPS)
+                    out[i] = fit._Uncertainty(ModalModel._trusted(om[j], res[j]), C[j], omega_std[j], residue_std[j],
+                                              float(degree_rtol), float(pruned[i].cov_s2[1]), None, None)
+        except FloatingPointError:
+            for i in idx:
+                out.pop(i, None)
     return out
 
 

@@ -1042,11 +1042,35 @@ def _finished(state: _Searched, y, dt, integrator, max_modes, noise_floor, cov_s
     """:func:`_identify`'s second half: pruning, checks, uncertainty, diagnosis (``cov_s2``: :func:`_covariance`
     of ``state.chosen``, when already computed: the batched identifier's, stacked; ``stacklevel``: the
     warnings' frame, the caller of :func:`identify` or of the batch)."""
+    pruned = _pruned(state, cov_s2)
+    return _concluded(state, pruned, _uncertainty(state.rec, pruned.fit, pruned.cov_s2), y, dt, integrator, max_modes,
+                      noise_floor, stacklevel=stacklevel + 1)
+
+
+@dataclass(frozen=True)
+class _Pruned:
+    """:func:`_prune`'s final fit (resolvable: :func:`_check_resolvable` passed), its rejected modes and its
+    :func:`_covariance` (None: not computed yet)."""
+
+    fit: _Fit
+    rejected: list
+    cov_s2: tuple | None
+
+
+def _pruned(state: _Searched, cov_s2: tuple | None = None) -> _Pruned:
+    """:func:`_finished`'s pruning and resolution check (``cov_s2``: see :func:`_finished`)."""
+    fit, rejected, cov_s2 = _prune(state.rec, state.chosen, cov_s2)
+    _check_resolvable(state.rec, fit)
+    return _Pruned(fit, rejected, cov_s2)
+
+
+def _concluded(state: _Searched, pruned: _Pruned, unc: _Uncertainty, y, dt, integrator, max_modes, noise_floor, *,
+               stacklevel: int = 3) -> Identification:
+    """:func:`_finished` after :func:`_pruned`: ``unc`` (:func:`_uncertainty` of the pruned fit), the significance
+    check, the diagnosis and its warnings, the :class:`Identification` (``stacklevel``: see :func:`_finished`)."""
     rec, search, chosen, rule, still_drops = state.rec, state.search, state.chosen, state.rule, state.still_drops
     n_selected = chosen.n_modes
-    fit, rejected, cov_s2 = _prune(rec, chosen, cov_s2)
-    _check_resolvable(rec, fit)
-    unc = _uncertainty(rec, fit, cov_s2)
+    fit, rejected = pruned.fit, pruned.rejected
     _check_significant(rec, fit, unc)
     warns = _diagnose(rec, y, fit, unc, still_drops and search.last, max_modes, noise_floor)
     n = unc.model.n_modes
