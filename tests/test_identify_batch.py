@@ -345,3 +345,90 @@ def test_stacked_poles_are_each_subspaces_bit_for_bit():
                 assert all(a.tobytes() == b.tobytes() for a, b in zip(g, want))
                 checked += 1
     assert checked >= 100, checked
+
+
+def _searched_states(records, **opts):
+    """``fit._searched`` of each record that passes the checks on the data (the batch's first stage, alone)."""
+    states = {}
+    for i, (u, y, dt, ig) in enumerate(records):
+        try:
+            u, y, dt, nf = fit._validate(u, y, dt, ig, None, None, None, 6)
+            states[i] = fit._searched(u, y, dt, ig, None, None, nf, 6)
+        except IdentificationError:
+            continue
+    return states
+
+
+def test_stacked_covariances_are_each_fits_bit_for_bit(mixture):
+    # identify_many's covariances of the chosen fits: each fit's Jacobian, scaling and QR triangle record by
+    # record, then R^-1 of all triangles of one parameter count in one stacked solve and R^-1 R^-T in one
+    # matmul: each must be the bits fit._covariance gives that fit alone (cov and s2)
+    states = _searched_states(mixture)
+    got = batch._covariances_many(states)
+    assert len(got) >= 48, len(got)  # the clean pulses at least (a fit with its own QR factor is left out)
+    for i, (cov, s2) in got.items():
+        c1, s1 = fit._covariance(states[i].chosen, states[i].rec.N)
+        assert cov.tobytes() == c1.tobytes() and cov.shape == c1.shape and cov.flags["C_CONTIGUOUS"] == c1.flags["C_CONTIGUOUS"]
+        assert s2 == s1
+    # a singular triangle (a Jacobian with a zero column) leaves its whole stack to the records' own way,
+    # which takes the pseudo-inverse; the others' stacks are unaffected
+    some = dict(list(states.items())[:6])
+    j0 = next(iter(some))
+    f = some[j0].chosen
+    J = np.array(f.J, order="F")
+    J[:, 0] = 0.0
+    some[j0] = dataclasses.replace(some[j0], chosen=dataclasses.replace(f, J_=J, fac=None))
+    assert not batch._covariances_many(some).keys() & {j for j in some if some[j].chosen.n_cols == f.n_cols}
+    assert np.isfinite(fit._covariance(some[j0].chosen, some[j0].rec.N)[0]).all()
+
+
+def test_stacked_uncertainties_are_each_fits_bit_for_bit(mixture):
+    # identify_many's uncertainties of the pruned fits, the fits of one shape in stacks (elementwise, and
+    # sums over each record's own rows): every field the bits fit._uncertainty gives alone, the model too
+    states = _searched_states(mixture)
+    covs = batch._covariances_many(states)
+    pruned = {}
+    for i, st in states.items():
+        try:
+            pruned[i] = fit._pruned(st, covs.get(i))
+        except IdentificationError:
+            continue
+    got = batch._uncertainties_many(pruned, states)
+    assert len(got) >= 48, len(got)
+    assert any(pruned[i].fit.offset for i in pruned) and not any(pruned[i].fit.offset for i in got)  # offsets alone
+    for i, unc in got.items():
+        want = fit._uncertainty(states[i].rec, pruned[i].fit, pruned[i].cov_s2)
+        assert _same(unc, want), i
+        assert unc.model.omegas.tobytes() == want.model.omegas.tobytes()
+        assert unc.covariance.tobytes() == want.covariance.tobytes()
+
+
+def test_identify_many_with_caught_raises_as_the_loop(mixture, monkeypatch):
+    # with caught= the records' stages run apart (every search, then every pruning, then the rest): what a
+    # record raises must still come at its turn, the first in record order, whichever stage raised it
+    clean = [r for r in mixture if r[1].size > 30 and np.any(r[1]) and r[3] == "RK4"][:6]
+    short = clean[0][0][:20], clean[0][1][:20], clean[0][2], "RK4"
+    zero = clean[0][0], np.zeros_like(clean[0][1]), clean[0][2], "RK4"
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, zero], caught=[])
+    with pytest.raises(IdentificationError, match="zero throughout"):
+        identify_many([clean[1], zero, short], caught=[])
+    # an error other than a refusal propagates at its record's turn, even with errors="return", and a refusal
+    # before it is raised first with errors="raise"
+    bad_n = clean[2][1].size
+    searched = fit._searched
+
+    def failing(u, y, *args, **kwargs):
+        if y.size == bad_n:
+            raise ArithmeticError("a stage failed")
+        return searched(u, y, *args, **kwargs)
+
+    monkeypatch.setattr(fit, "_searched", failing)
+    assert len({r[1].size for r in clean}) == len(clean)  # (the failing record is the one of that length)
+    with pytest.raises(ArithmeticError):
+        identify_many([clean[1], clean[2], short], caught=[], errors="return")
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, clean[2]], caught=[])
+    caught: list = []
+    out = identify_many([clean[1], short, clean[3]], caught=caught, errors="return")
+    assert isinstance(out[1], IdentificationError) and not isinstance(out[2], Exception) and len(caught) == 3

@@ -11,8 +11,13 @@ in one call, with the same LAPACK routine on each matrix as for one matrix,
 so the results are the same bits. The RK4 angle inversion (Newton's method)
 runs on all records' angles at once, each record stopping where it would
 alone. The Gauss-Newton fit, the order choice, the pruning and the checks
-then run record by record, from those starts, in :func:`physzeros.identify.fit._identify`
-itself.
+then run record by record, from those starts, in the stages of
+:func:`physzeros.identify.fit._identify` itself; where the warnings are
+recorded (``caught``), its stages run apart, each over all records, so that
+the small matrices between them stack too: the chosen fits' covariances (the
+inverse of each scaled Jacobian's ``(p, p)`` triangle and its product with its
+transpose, per parameter count ``p``) and the pruned fits' uncertainties (per
+shape).
 
 What runs batched, per group of records with equal factor sizes:
 
@@ -21,7 +26,11 @@ What runs batched, per group of records with equal factor sizes:
    :func:`physzeros.identify.fit._lean_free`);
 2. the poles at that rank (two TLS SVDs, two solves, one eigen-decomposition
    per record, stacked);
-3. the RK4 inversion of the flexible pole angles to frequencies.
+3. the RK4 inversion of the flexible pole angles to frequencies;
+4. with ``caught``, after every record's search: ``R^-1`` of each chosen fit's
+   QR triangle (one dgesv stack), ``R^-1 R^-T`` (one matmul, syrk per matrix),
+   the scaling (:func:`_covariances_many`); after every record's pruning, the
+   unscaling of the covariances and the standard errors (:func:`_uncertainties_many`).
 
 Whatever leaves that common path goes the single-record way with nothing
 precomputed, inside the same call: a persistent input (its small subspace
