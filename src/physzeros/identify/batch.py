@@ -514,7 +514,9 @@ def _poles_many(subs: list, q: int) -> list:
 
 def _omegas_many(items: list) -> list[np.ndarray]:
     """``omegas_from_angles(theta, dt, integrator=...)`` for each ``(theta, dt, integrator)``: the RK4
-    records' Newton iterations all at once (:func:`_newton_rk4_many`), the others one by one."""
+    records' Newton iterations all at once (:func:`_newton_rk4_flat`), their caps and their division by
+    each record's dt elementwise on the concatenation (each record's slice of it: the same bits as alone);
+    the others one by one."""
     out: list = [None] * len(items)
     rk4 = []
     for k, (th, dt, integrator) in enumerate(items):
@@ -525,15 +527,28 @@ def _omegas_many(items: list) -> list[np.ndarray]:
     if rk4:
         x_hi = discrete._X_MAX_RK4
         cap = discrete._angle_rk4(np.array([x_hi]))[0]
-        ths = [np.minimum(np.abs(np.asarray(items[k][0], dtype=float)), cap) for k in rk4]
-        xs = _newton_rk4_many(ths, x_hi)
-        for k, x in zip(rk4, xs):
-            out[k] = np.abs(x) / float(items[k][1])
+        sizes = [items[k][0].size for k in rk4]
+        th = np.minimum(np.abs(np.concatenate([np.asarray(items[k][0], dtype=float) for k in rk4])), cap)
+        w = np.abs(_newton_rk4_flat(th, sizes, x_hi)) / np.repeat([float(items[k][1]) for k in rk4], sizes)
+        at = 0
+        for k, m in zip(rk4, sizes):
+            out[k] = w[at : at + m]
+            at += m
     return out
 
 
 def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
-    """``discrete._newton_rk4(th, x_hi)`` for each (non-empty) ``th``, on one concatenated array.
+    """``discrete._newton_rk4(th, x_hi)`` for each (non-empty) ``th``: :func:`_newton_rk4_flat` of their
+    concatenation, cut into records."""
+    sizes = [t.size for t in ths]
+    x = _newton_rk4_flat(np.concatenate(ths), sizes, x_hi)
+    cuts = np.cumsum(sizes)[:-1]
+    return [part.copy() for part in np.split(x, cuts)]
+
+
+def _newton_rk4_flat(th: np.ndarray, sizes: list, x_hi: float) -> np.ndarray:
+    """``discrete._newton_rk4`` of each record's (non-empty) angles, the records' ``sizes`` consecutive in ``th``,
+    on the one array: the results in the same places.
 
     Each record keeps its own stopping rule: it stops at the first iteration
     where all its iterates are fixed (or their steps below 1e-16 of them), or
@@ -541,13 +556,13 @@ def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
     iteration decides), else after ``_NEWTON_RK4`` iterations; the iterates
     of the others do not matter to it (every operation is elementwise).
     """
-    sizes = np.array([t.size for t in ths])
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    th = np.concatenate(ths)
+    n_rec = len(sizes)
+    ends = np.cumsum(sizes)
+    starts = ends - np.asarray(sizes)
     x = th.copy()
     prev = None
-    res: list = [None] * len(ths)
-    active = np.ones(len(ths), dtype=bool)
+    res = np.empty_like(th)
+    active = np.ones(n_rec, dtype=bool)
     n_iter = discrete._NEWTON_RK4
     for it in range(n_iter):
         x2 = x * x
@@ -558,18 +573,15 @@ def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
         x_new = np.clip(x - step, 0.0, x_hi)
         fixed = np.logical_and.reduceat(x_new == x, starts) | np.logical_and.reduceat(
             np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300), starts)
-        cyc = np.logical_and.reduceat(x_new == prev, starts) if prev is not None else np.zeros(len(ths), dtype=bool)
+        cyc = np.logical_and.reduceat(x_new == prev, starts) if prev is not None else np.zeros(n_rec, dtype=bool)
         for k in np.flatnonzero(active & (fixed | cyc)):
-            a, b = starts[k], starts[k] + sizes[k]
-            if fixed[k] or (n_iter - 1 - it) % 2 == 0:
-                res[k] = x_new[a:b].copy()
-            else:
-                res[k] = x[a:b].copy()
+            a, b = starts[k], ends[k]
+            res[a:b] = x_new[a:b] if fixed[k] or (n_iter - 1 - it) % 2 == 0 else x[a:b]
             active[k] = False
         if not active.any():
             break
         prev, x = x, x_new
     for k in np.flatnonzero(active):
-        res[k] = x[starts[k] : starts[k] + sizes[k]].copy()
+        res[starts[k] : ends[k]] = x[starts[k] : ends[k]]
     return res
 

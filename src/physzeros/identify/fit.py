@@ -383,7 +383,7 @@ def _column_norms(A: np.ndarray) -> np.ndarray:
     root) without its wrapper; bit-identical to it (tested).
     """
     sc = np.sqrt(np.add.reduce(A * A, axis=0))
-    if not sc.all():
+    if 0.0 in sc.tolist():  # (numpy's all(): a NaN counts as nonzero, and is no 0.0 here either)
         sc[sc == 0] = 1.0
     return sc
 
