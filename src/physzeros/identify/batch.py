@@ -233,24 +233,50 @@ def _covariances_many(states: dict) -> dict:
                 s2 = f.rss / max(n - p, 1) + (fit._ROUNDING * np.sqrt(n) * fit._EPS) ** 2  # fit._covariance's
                 J = f.J
                 sc = fit._column_norms(J)
-                R = fit._r_of(J / sc)
-            except (np.linalg.LinAlgError, FloatingPointError):
+                A = J / sc
+            except FloatingPointError:
                 continue
-            groups.setdefault(p, []).append((i, f, n, s2, sc, R))
+            groups.setdefault(p, []).append((i, f, n, s2, sc, A))
         for p, items in groups.items():
+            tops = _r_tops([it[5] for it in items])  # each R's rows, in place (fit._r_of's factorisation)
+            kept = [(it, t) for it, t in zip(items, tops) if t is not None]
+            if not kept:
+                continue
             try:
-                Ri = np.linalg.solve(np.stack([R for *_, R in items]), fit._eye(p))
+                R = np.stack([t for _, t in kept])
+                R = np.where(fit._tri_mask(p, p), np.zeros(1), R)  # fit._r_of's triangle, every matrix at once
+                Ri = np.linalg.solve(R, fit._eye(p))
                 S = np.matmul(Ri, Ri.transpose(0, 2, 1))
-                sc = np.stack([it[4] for it in items])
-                s2 = np.array([it[3] for it in items])
+                sc = np.stack([it[4] for it, _ in kept])
+                s2 = np.array([it[3] for it, _ in kept])
                 C = S / (sc[:, :, None] * sc[:, None, :]) * s2[:, None, None]
-                for (i, f, n, s2i, _, _), cov in zip(items, C):
+                for ((i, f, n, s2i, _, _), _), cov in zip(kept, C):
                     if f.rss <= (fit._ROUNDING_REGIME**2) * float(f.scale2):
                         cov = cov * n  # a residual at rounding level counts as ~1 sample (fit._covariance's)
                     out[i] = (cov, s2i)
             except (np.linalg.LinAlgError, FloatingPointError):  # a singular triangle: record by record
-                for it in items:
+                for it, _ in kept:
                     out.pop(it[0], None)
+    return out
+
+
+def _r_tops(As: list) -> list:
+    """The first ``n`` rows of each (m, n) float array after :func:`physzeros.identify.fit._r_of`'s factorisation
+    of it in place (numpy's geqrf gufunc, under its floating-point policy, once for all), the triangle and the
+    reflectors' rows above it (None where the factorisation failed, or m < n: fit._r_of itself then)."""
+    out: list = [None] * len(As)
+    if not fit._QR_GUFUNC:
+        return out
+    with subspace._linalg_errstate():
+        for j, A in enumerate(As):
+            m, n = A.shape
+            if A.dtype != np.float64 or m < n:
+                continue
+            try:
+                fit._gufuncs.qr_r_raw(A, signature="d->d")
+            except FloatingPointError:
+                continue
+            out[j] = A[:n, :]
     return out
 
 

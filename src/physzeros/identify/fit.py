@@ -760,11 +760,16 @@ def _r_of(A: np.ndarray) -> np.ndarray:
             _gufuncs.qr_r_raw(A, signature="d->d")
         except FloatingPointError:
             raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization") from None
-    mask = _TRIU.get((mn, n))
+    return np.where(_tri_mask(mn, n), np.zeros(1, A.dtype), A[:mn, :])
+
+
+def _tri_mask(m: int, n: int) -> np.ndarray:
+    """numpy.triu's mask of an (m, n) array, where it puts zeros (read-only, made once per shape)."""
+    mask = _TRIU.get((m, n))
     if mask is None:
-        mask = _TRIU[(mn, n)] = np.tri(mn, n, k=-1, dtype=bool)  # numpy.triu's mask: where it puts zeros
+        mask = _TRIU[(m, n)] = np.tri(m, n, k=-1, dtype=bool)
         mask.flags.writeable = False
-    return np.where(mask, np.zeros(1, A.dtype), A[:mn, :])
+    return mask
 
 
 def _eye(p: int) -> np.ndarray:
