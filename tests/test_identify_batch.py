@@ -432,3 +432,37 @@ def test_identify_many_with_caught_raises_as_the_loop(mixture, monkeypatch):
     caught: list = []
     out = identify_many([clean[1], short, clean[3]], caught=caught, errors="return")
     assert isinstance(out[1], IdentificationError) and not isinstance(out[2], Exception) and len(caught) == 3
+
+
+def test_stacked_extremes_are_each_records(mixture):
+    # identify_many takes every record's min and max of u and y from one reduceat over the records'
+    # concatenation (exact in any order): the values (NaN and infinities, the signs of zeros, the types)
+    # of u.min() and the others, and the refusals they decide are the loop's
+    recs = [r for r in mixture if r[0].size > 16]
+    u, y, dt, ig = recs[0]
+    odd = []
+    for bad in ("nan_u", "inf_y", "clip", "neg_zero"):
+        uu, yy = u.copy(), y.copy()
+        if bad == "nan_u":
+            uu[5] = np.nan
+        elif bad == "inf_y":
+            yy[7] = -np.inf
+        elif bad == "clip":
+            yy[10:14] = yy.max() * 1.5
+        else:
+            uu[uu == 0] = -0.0
+        odd.append((uu, yy, dt, ig))
+    recs = recs + odd + [(list(u), y, dt, ig), (u[:0], y[:0], dt, ig)]
+    ext = batch._extremes(recs)
+    assert ext[-1] is None and ext[-2] is None  # a list, an empty record: fit._validate decides alone
+    for r, e in zip(recs[:-2], ext):
+        want = (r[0].min(), r[0].max(), r[1].min(), r[1].max())
+        assert all(type(a) is type(b) and (a == b or (np.isnan(a) and np.isnan(b))) and np.signbit(a) == np.signbit(b)
+                   for a, b in zip(e, want))
+    for opts in (dict(), dict(caught=[])):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (the offset record warns; the loop's twin records its warnings)
+            got = identify_many(recs[:-1], errors="return", **opts)
+        ref, _ = _loop(recs[:-1])
+        assert all(_same(a, b) for a, b in zip(got, ref))
+        assert sum(isinstance(g, IdentificationError) for g in got[-5:]) == 3  # NaN, infinity, clipped

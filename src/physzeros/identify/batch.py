@@ -110,16 +110,20 @@ def identify_many(
     records = list(records)
     out: list = [None] * len(records)
     todo: list[tuple[int, np.ndarray, np.ndarray, float, str, float | None]] = []
+    extremes = _extremes(records)
+    ext: list = []
     for i, r in enumerate(records):
         if not (isinstance(r, (tuple, list)) and len(r) == 4):
             raise InputError(f"record {i} must be a tuple (u, y, dt, integrator), got {type(r).__name__}")
         u, y, dt, integrator = r
         try:
-            u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+            u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
+                                         extremes=extremes[i])
         except IdentificationError as exc:
             out[i] = exc  # raised at its turn below with errors="raise", as the loop would
             continue
         todo.append((i, u, y, dt, integrator, nf))
+        ext.append(extremes[i])
     first_bad = next((i for i, e in enumerate(out) if e is not None), len(records))  # refused before any stage
     per: dict[int, list] = {}
     # without ``caught`` no catch_warnings at all: entering one resets the registry that shows a
@@ -127,7 +131,7 @@ def identify_many(
     # record's share of the log cut out after it (what a catch per record would hold)
     with contextlib.ExitStack() as stack:
         stack.enter_context(one_blas_thread)
-        recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
+        recs = [fit._scale(u, y, dt, integrator, nf, extremes=e) for (_, u, y, dt, integrator, nf), e in zip(todo, ext)]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
         if caught is None:
             for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
@@ -148,6 +152,29 @@ def identify_many(
         raise out[first_bad]
     if caught is not None:
         caught.extend(per.get(i, []) for i in range(len(records)))
+    return out
+
+
+def _extremes(records: list) -> list:
+    """``(u.min(), u.max(), y.min(), y.max())`` of each record whose ``u`` and ``y`` are float 1-D arrays of one
+    nonzero length (None for the others: :func:`~physzeros.identify.fit._validate` finds them), by one
+    ``reduceat`` per extreme over the records' concatenation: a minimum or maximum is exact in any order,
+    NaN propagating as in ``u.min()``, so each is the same value (tested)."""
+    out: list = [None] * len(records)
+    idx = [i for i, r in enumerate(records)
+           if isinstance(r, (tuple, list)) and len(r) == 4 and type(r[0]) is np.ndarray and type(r[1]) is np.ndarray
+           and r[0].dtype == np.float64 and r[1].dtype == np.float64 and r[0].ndim == 1 and r[0].shape == r[1].shape
+           and r[0].size]
+    if not idx:
+        return out
+    sizes = [records[i][0].size for i in idx]
+    starts = np.cumsum(sizes) - sizes
+    U = np.concatenate([records[i][0] for i in idx])
+    Y = np.concatenate([records[i][1] for i in idx])
+    cols = (np.minimum.reduceat(U, starts), np.maximum.reduceat(U, starts), np.minimum.reduceat(Y, starts),
+            np.maximum.reduceat(Y, starts))
+    for j, i in enumerate(idx):
+        out[i] = tuple(c[j] for c in cols)
     return out
 
 

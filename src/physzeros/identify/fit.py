@@ -792,7 +792,10 @@ _EYES: dict[int, np.ndarray] = {}
 
 
 # ------------------------------------------------------------- validation
-def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes):
+def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, *, extremes: tuple | None = None):
+    """The checks of :func:`identify` on its arguments: ``(u, y, dt, noise_floor)`` as the stages take them, or
+    :class:`InputError` / :class:`IdentificationError` (``extremes``: ``(u.min(), u.max(), y.min(), y.max())``
+    when the caller has them, the batch's)."""
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
@@ -816,7 +819,10 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     N = y.size
     # each array's extremes once: a NaN propagates through max and min and an infinity is one of them,
     # so an array is finite where both are; and it is zero throughout where both are 0
-    ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
+    if extremes is not None:
+        ulo, uhi, ylo, yhi = extremes
+    else:
+        ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
     finite_u = bool(np.isfinite(ulo) and np.isfinite(uhi))
     if not (finite_u and np.isfinite(ylo) and np.isfinite(yhi)):
         bad = "u" if not finite_u else "y"
@@ -1254,9 +1260,16 @@ class _Record:
         return f > float(fdtri(dp, dof, 1 - _F_ALPHA / N)), f
 
 
-def _scale(u, y, dt, integrator, noise_floor) -> _Record:
-    """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not)."""
-    uscale = float(np.abs(u).max())
+def _scale(u, y, dt, integrator, noise_floor, *, extremes: tuple | None = None) -> _Record:
+    """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not). ``extremes``:
+    ``(u.min(), u.max(), y.min(), y.max())`` when known (then max|u| and max|y| are the larger of their
+    magnitudes: the same values)."""
+    if extremes is None:
+        uscale = float(np.abs(u).max())
+        ymax = None
+    else:
+        uscale = float(max(abs(extremes[0]), abs(extremes[1])))
+        ymax = max(abs(extremes[2]), abs(extremes[3]))
     yscale = float(np.sqrt(np.add.reduce(y * y) / y.size))  # numpy.mean's sum and division
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
@@ -1277,7 +1290,7 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         head=discrete.input_head(us),
     )
     # the noise hint only where y[0] is beyond the thresholds that do not depend on it (_from_rest)
-    quiet = _quiet_start(y, noise_floor)
+    quiet = _quiet_start(y, noise_floor, ymax)
     object.__setattr__(rec, "quiet", quiet)
     if not quiet and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
         object.__setattr__(rec, "offset", True)
@@ -1293,10 +1306,11 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
-def _quiet_start(y: np.ndarray, noise_floor: float | None) -> bool:
+def _quiet_start(y: np.ndarray, noise_floor: float | None, ymax=None) -> bool:
     """Whether y[0] is 0 within :func:`_from_rest`'s thresholds that do not depend on the noise seen
-    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise."""
-    return not abs(y[0]) > max(1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
+    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise
+    (``ymax``: max|y|, when known)."""
+    return not abs(y[0]) > max(1e-6 * (np.abs(y).max() if ymax is None else ymax), 5 * (noise_floor or 0.0))
 
 
 class _Starts:
