@@ -88,6 +88,7 @@ def validation_records(n: int):
     designs = [design(m, a, float(m.opt.timestep), periods=2.0) for m, a in zip(models, analyses)]
     runs = run_designs(models, designs, timestep=None, nthread=1, input_kind="pulse")
     recs = [(r[0].u, r[0].y, r[0].dt, r[0].integrator) for r in runs]
+    validation_records.responses = [r[0] for r in runs]  # the Response objects, for --identified
     return recs, [a.modal for a in analyses], [a.linearization.n_dofs for a in analyses]
 
 
@@ -111,6 +112,17 @@ def baseline_package(rev: str, where: Path):
     return importlib.import_module("pz_baseline.identify.batch")
 
 
+def identified_call(batch_module):
+    """``validate.experiment.identified_many`` of the tree ``batch_module`` (``physzeros.identify.batch`` or the
+    baseline copy's) belongs to, called as validate_many's chunk calls it on the records' Responses."""
+    experiment = importlib.import_module(batch_module.__name__.rsplit(".", 2)[0] + ".validate.experiment")
+
+    def call(recs, n_dofs):
+        return experiment.identified_many(validation_records.responses, n_dofs=n_dofs,
+                                          unresolved_allowed=[False] * len(recs))
+    return call
+
+
 def accuracy(truths, out) -> str:
     e_om, e_al, same = 0.0, 0.0, 0
     for t, g in zip(truths, out):
@@ -129,7 +141,10 @@ def main(argv=None) -> None:
     ap.add_argument("--n", type=int, default=200, help="number of chains")
     ap.add_argument("--repeat", type=int, default=9, help="timed rounds (each: baseline, then this tree)")
     ap.add_argument("--baseline", default="3862afa", help="git revision timed beside this tree ('' for none)")
+    ap.add_argument("--identified", action="store_true",
+                    help="time validate.experiment.identified_many (validate_many's call, on the Responses) instead")
     args = ap.parse_args(argv)
+    import physzeros.identify.batch as this_batch
     from physzeros.identify.batch import identify_many
     from physzeros.validate.experiment import _search
 
@@ -144,16 +159,24 @@ def main(argv=None) -> None:
         calls = {"this tree": identify_many}
         if old is not None:
             calls = {f"baseline {args.baseline}": old.identify_many, **calls}
+        if args.identified:
+            calls = {k: identified_call(this_batch if k == "this tree" else old) for k in calls}
         cpu: dict = {k: [] for k in calls}
         outs: dict = {}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for rnd in range(args.repeat + 1):  # the first round warms up, not counted
-                for name, fn in calls.items():
+                for name in (list(calls) if rnd % 2 else list(calls)[::-1]):  # the order swapped each round
+                    fn = calls[name]
                     c0 = time.process_time()
-                    outs[name] = fn(recs, errors="return", caught=[], **opts)
+                    if args.identified:
+                        outs[name] = [i for i, _ in fn(recs, n_dofs)]
+                    else:
+                        outs[name] = fn(recs, errors="return", caught=[], **opts)
                     if rnd:
                         cpu[name].append(time.process_time() - c0)
+    if args.identified:
+        print("validate.experiment.identified_many (one record a validation: ms/rec = ms per validation)")
     print(f"{'code':>22s} {'best ms/rec':>11s} {'median':>7s}  accuracy against the analyses")
     for name in calls:
         t = np.array(cpu[name]) / len(recs) * 1e3
@@ -161,7 +184,29 @@ def main(argv=None) -> None:
     if old is not None:
         names = list(calls)
         ratio = np.median(cpu[names[1]]) / np.median(cpu[names[0]])
-        print(f"this tree / baseline (medians): {ratio:.2f}; load average after {os.getloadavg()[0]:.2f}")
+        per_round = np.median(np.array(cpu[names[1]]) / np.array(cpu[names[0]]))
+        same = all(_same(a, b) for a, b in zip(outs[names[0]], outs[names[1]]))
+        print(f"this tree / baseline (medians): {ratio:.2f} (median of the rounds' ratios {per_round:.2f}); "
+              f"results the same bits: {'yes' if same else 'NO'}; load average after {os.getloadavg()[0]:.2f}")
+
+
+def _same(a, b) -> bool:
+    """Two identifications (or refusals) equal field by field, arrays bit for bit (the trees' own classes)."""
+    import dataclasses
+
+    if type(a).__name__ != type(b).__name__:
+        return False
+    if isinstance(a, Exception):
+        return str(a) == str(b)
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    if dataclasses.is_dataclass(a):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float):
+        return a == b or (a != a and b != b)
+    return a == b
 
 
 if __name__ == "__main__":
