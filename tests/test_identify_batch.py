@@ -457,8 +457,12 @@ def test_stacked_extremes_are_each_records(mixture):
     assert ext[-1] is None and ext[-2] is None  # a list, an empty record: fit._validate decides alone
     for r, e in zip(recs[:-2], ext):
         want = (r[0].min(), r[0].max(), r[1].min(), r[1].max())
+        assert len(e) == 6
         assert all(type(a) is type(b) and (a == b or (np.isnan(a) and np.isnan(b))) and np.signbit(a) == np.signbit(b)
                    for a, b in zip(e, want))
+        if np.isfinite(r[1]).all():  # the samples at the maximum and the minimum (the clipped record: 4 at its top)
+            assert e[4:] == (np.count_nonzero(r[1] == want[3]), np.count_nonzero(r[1] == want[2]))
+    assert ext[len(recs) - 4][4] == 4
     for opts in (dict(), dict(caught=[])):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # (the offset record warns; the loop's twin records its warnings)

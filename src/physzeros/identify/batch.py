@@ -156,10 +156,11 @@ def identify_many(
 
 
 def _extremes(records: list) -> list:
-    """``(u.min(), u.max(), y.min(), y.max())`` of each record whose ``u`` and ``y`` are float 1-D arrays of one
-    nonzero length (None for the others: :func:`~physzeros.identify.fit._validate` finds them), by one
-    ``reduceat`` per extreme over the records' concatenation: a minimum or maximum is exact in any order,
-    NaN propagating as in ``u.min()``, so each is the same value (tested)."""
+    """``(u.min(), u.max(), y.min(), y.max(), count_nonzero(y == y.max()), count_nonzero(y == y.min()))`` of each
+    record whose ``u`` and ``y`` are float 1-D arrays of one nonzero length (None for the others:
+    :func:`~physzeros.identify.fit._validate` finds them), by one ``reduceat`` each over the records'
+    concatenation: a minimum or maximum is exact in any order, NaN propagating as in ``u.min()``, so each is
+    the same value (tested), and a count is a count."""
     out: list = [None] * len(records)
     idx = [i for i, r in enumerate(records)
            if isinstance(r, (tuple, list)) and len(r) == 4 and type(r[0]) is np.ndarray and type(r[1]) is np.ndarray
@@ -171,8 +172,11 @@ def _extremes(records: list) -> list:
     starts = np.cumsum(sizes) - sizes
     U = np.concatenate([records[i][0] for i in idx])
     Y = np.concatenate([records[i][1] for i in idx])
-    cols = (np.minimum.reduceat(U, starts), np.maximum.reduceat(U, starts), np.minimum.reduceat(Y, starts),
-            np.maximum.reduceat(Y, starts))
+    ylo, yhi = np.minimum.reduceat(Y, starts), np.maximum.reduceat(Y, starts)
+    # how many samples sit at each record's maximum and minimum (fit._validate's first test of clipping)
+    at_hi = np.add.reduceat(Y == np.repeat(yhi, sizes), starts)
+    at_lo = np.add.reduceat(Y == np.repeat(ylo, sizes), starts)
+    cols = (np.minimum.reduceat(U, starts), np.maximum.reduceat(U, starts), ylo, yhi, at_hi.tolist(), at_lo.tolist())
     for j, i in enumerate(idx):
         out[i] = tuple(c[j] for c in cols)
     return out

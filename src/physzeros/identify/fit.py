@@ -820,11 +820,13 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     # each array's extremes once: a NaN propagates through max and min and an infinity is one of them,
     # so an array is finite where both are; and it is zero throughout where both are 0
     if extremes is not None:
-        ulo, uhi, ylo, yhi = extremes
+        ulo, uhi, ylo, yhi = extremes[:4]
+        counts = extremes[4:]  # how many samples sit at the maximum and at the minimum, when given
     else:
         ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
-    finite_u = bool(np.isfinite(ulo) and np.isfinite(uhi))
-    if not (finite_u and np.isfinite(ylo) and np.isfinite(yhi)):
+        counts = ()
+    finite_u = math.isfinite(ulo) and math.isfinite(uhi)
+    if not (finite_u and math.isfinite(ylo) and math.isfinite(yhi)):
         bad = "u" if not finite_u else "y"
         raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     if N < 16:
@@ -833,9 +835,11 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
     if yhi == 0 and ylo == 0:
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
-    for name, v in (("maximum", yhi), ("minimum", ylo)):
+    for j, (name, v) in enumerate((("maximum", yhi), ("minimum", ylo))):
         if v == 0.0:
             continue
+        if counts and counts[j] < 3:
+            continue  # (the count below, given)
         at = y == v
         if np.count_nonzero(at) < 3:
             continue  # no run of three: the usual case, decided by one count
