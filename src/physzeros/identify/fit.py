@@ -1450,7 +1450,7 @@ def _lean_rank(sub: Subspace) -> int | None:
     there is such a gap inside the rows (None where there is none, or the rank is odd: no free response)."""
     sv = sub.sv.tolist()  # numpy.count_nonzero(sv > _RANK_GAP * sv[0]): the same product and comparisons
     cut = _RANK_GAP * sv[0]
-    q = sum(x > cut for x in sv)
+    q = len([x for x in sv if x > cut])
     return None if (q == 0 or q % 2 or q >= sub.r) else q
 
 
