@@ -46,6 +46,34 @@ swapped each round: 0.387 -> 0.371, 0.96); ``bench_validate.py --quick
 ``dgelsd``, the eigenproblems: about 75 us a record) and numpy calls on arrays of 3-10 values in
 the fit, the pruning and the uncertainty, record by record (each record's lengths differ, so only
 the small matrices stack).
+
+Issue 12's staged pass (goal 1's identification share; ``--identified`` times
+``validate.experiment.identified_many``, validate_many's own call, one record per validation). The
+profile first: cProfile of 10 calls on these records gave ``_identify`` 1.07 s of 1.78 (``_lean_free``
+0.43, its ``_varpro`` 0.32 with two ``dgelsd`` 0.11; ``_prune`` 0.30, its ``_covariance`` 0.25;
+``_uncertainty`` 0.19, ``ModalModel._trusted`` 0.10 of it), ``_first_starts`` 0.51 (the stacked SVD
+0.12). Timers (CPU) around the stages, the tree before (ad4cbaa) and this one copied side by side
+and interleaved 15 rounds in one process (load 1.5, us per record, the timers' own cost in them):
+``_first_starts`` 168 -> 153, ``_validate`` 18 -> 4 (+ 6 for the batch's extremes), ``_scale`` 27 ->
+23, the record's fit (``_lean_free``) 134 -> 107, the covariance (with ``_prune``) 81 -> 30 + 8, the
+uncertainty 49 -> 20, the rest of the checks and the result 18; in all 527 -> 402. What changed, each
+the same bits as before and as the loop of ``identify`` (tests/test_identify_batch.py; a
+side-by-side check of both trees on these records and 300 others, noisy, offset, persistent, other
+integrators, given orders: every field and warning equal):
+``identify_many`` with ``caught`` (validate_many's call) runs ``fit._identify``'s stages apart, each
+over all records (``fit._searched``, ``fit._pruned``, ``fit._concluded``), each record's warnings
+and exceptions kept for its turn; between them the chosen fits' covariances stack
+(``_covariances_many``: each record's Jacobian and its QR as before, then every ``(p, p)`` triangle's
+inverse in one ``dgesv`` stack, ``R^-1 R^-T`` in one syrk ``matmul``, the scaling elementwise) and the
+pruned fits' uncertainties (``_uncertainties_many``, elementwise and per-record row sums); running
+one stage over all records also runs the fit itself faster (the same code back to back: 134 -> 107
+above, the same function). The records' min and max of u and y (and the counts at them) come from
+one ``reduceat`` each over their concatenation (``_extremes``, exact in any order); ``tail_plan`` takes
+the record's input head instead of scanning the force again; ``_lean_rank``, ``_column_norms``' zero
+test and the finiteness tests in Python floats; ``_diagnose`` reads ``_scale``'s quiet-start test;
+the RK4 angles' caps and division by dt on the concatenation. What is left: the stacked 18 x 18
+SVDs (about 40 us a record), each record's two ``dgelsd`` and two QRs (about 35 us), and numpy calls
+on arrays of 3-10 values in the fit and the starts.
 """
 
 from __future__ import annotations
