@@ -147,7 +147,7 @@ def identify_many(
         else:
             log = stack.enter_context(warnings.catch_warnings(record=True))
             warnings.simplefilter("always")
-            _two_halves(todo, recs, firsts, out, per, log, first_bad, errors, n_modes, rigid_body, max_modes)
+            _staged(todo, recs, firsts, out, per, log, first_bad, errors, n_modes, rigid_body, max_modes)
     if errors == "raise" and first_bad < len(records):
         raise out[first_bad]
     if caught is not None:
@@ -182,8 +182,8 @@ def _extremes(records: list) -> list:
     return out
 
 
-def _two_halves(todo: list, recs: list, firsts: list, out: list, per: dict, log: list, first_bad: int, errors: str,
-                n_modes, rigid_body, max_modes) -> None:
+def _staged(todo: list, recs: list, firsts: list, out: list, per: dict, log: list, first_bad: int, errors: str,
+            n_modes, rigid_body, max_modes) -> None:
     """:func:`physzeros.identify.fit._identify` of each record in ``todo`` into ``out``, its stages apart: every
     record's search (:func:`~physzeros.identify.fit._searched`), the chosen fits' covariances in stacks
     (:func:`_covariances_many`), every record's pruning (:func:`~physzeros.identify.fit._pruned`), the
@@ -203,7 +203,7 @@ def _two_halves(todo: list, recs: list, firsts: list, out: list, per: dict, log:
         start = len(log)
         try:
             return step(*args, **kwargs)
-        except Exception as exc:  # noqa: BLE001 - raised again at its record's turn below
+        except Exception as exc:  # any error: raised again at its record's turn below
             raised[i] = exc
             return None
         finally:
