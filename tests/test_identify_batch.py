@@ -120,6 +120,12 @@ def test_identify_many_takes_the_batched_start_where_it_can(mixture):
     assert all(f is None for f, p in zip(firsts, persistent) if p)  # persistent inputs fall back
     filled = sum(1 for f in firsts if f is not None and f.flex)
     assert filled >= 48, filled  # the 48 clean RK4 pulses at least (noisy ones may or may not)
+    # the flexible starts from the stacked poles and angles: what the record's own subspace gives
+    for rec, f in zip(recs, firsts):
+        for q, w in (f.flex.items() if f is not None else ()):
+            alone = subspace.Subspace.from_svd(f.sub.N, f.sub.path, f.sub.m, f.sub.r, f.sub.U, f.sub.sv, ls=f.sub.ls)
+            want = fit._flexible_start(rec, alone, q)
+            assert w.tobytes() == want.tobytes() and w.dtype == want.dtype
     # and the columns at their starts, from the stacked modal forms: what the fit would compute, bit for bit
     prefilled = 0
     for rec, f in zip(recs, firsts):

@@ -505,12 +505,20 @@ def _prefill_poles(recs: list, firsts: list) -> None:
     for (_, q), js in groups.items():
         subs = [firsts[j].sub for j in js]
         poles = _poles_many(subs, q)
-        for j, sub, pq in zip(js, subs, poles):
-            if pq is None:
-                continue  # the loop's way (a singular solve takes its fallback there)
+        ok = [(j, sub, pq) for j, sub, pq in zip(js, subs, poles) if pq is not None]  # (None: the loop's way,
+        for j, sub, pq in ok:  # a singular solve takes its fallback there)
             sub._poles[q] = pq
-            _, flex = fit._modes_from_poles(pq[0], recs[j].N)
-            flex_todo.append((j, q, flex[flex < 1.5]))
+        if not ok:
+            continue
+        # fit._flexible_start's angles of every record at once: fit._modes_from_poles's flexible angles
+        # (not within the rigid-body turn, in (0, pi)), ascending, those below 1.5; the same comparisons
+        # on the same values, each record's kept angles sorted within its own row (the others to its end)
+        theta = np.stack([pq[0] for _, _, pq in ok])
+        N = np.array([float(recs[j].N) for j, _, _ in ok])
+        keep = ~(np.abs(theta) * N[:, None] < fit._RIGID_TURN) & (theta > 0) & (theta < np.pi)
+        rows = np.sort(np.where(keep, theta, np.inf), axis=1)
+        for (j, _, _), row, n in zip(ok, rows, (rows < 1.5).sum(axis=1).tolist()):
+            flex_todo.append((j, q, row[:n]))
     for (j, q, _), w in zip(flex_todo, _omegas_many([(f, recs[j].dt, recs[j].integrator) for j, q, f in flex_todo])):
         firsts[j].flex[q] = w
 
