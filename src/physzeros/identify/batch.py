@@ -261,7 +261,7 @@ def _covariances_many(states: dict) -> dict:
             n = st.rec.N
             p = f.n_cols
             try:
-                s2 = f.rss / max(n - p, 1) + (fit._ROUNDING * np.sqrt(n) * fit._EPS) ** 2  # fit._covariance's
+                s2 = f.rss / max(n - p, 1) + fit._rounding_floor2(n)  # fit._covariance's
                 J = f.J
                 sc = fit._column_norms(J)
                 A = J / sc

@@ -699,7 +699,7 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # rounding floor: the record and the recursions each carry ~eps per step,
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
-    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * _EPS) ** 2
+    s2 = fit.rss / max(n - p, 1) + _rounding_floor2(n)
     cov = _covariance_of_factor(fit, s2)
     if cov is None:
         J = fit.J
@@ -715,6 +715,21 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
         # correlated over the whole record, so it counts as ~1 sample, not N
         cov = cov * n
     return cov, s2
+
+
+def _rounding_floor2(n: int):
+    """``(_ROUNDING * numpy.sqrt(n) * _EPS) ** 2``, :func:`_covariance`'s rounding floor of s^2 for ``n`` samples
+    (the same numpy scalar, made once per record length)."""
+    v = _FLOOR2.get(n)
+    if v is None:
+        v = (_ROUNDING * np.sqrt(n) * _EPS) ** 2
+        if len(_FLOOR2) >= 4096:  # records come in a few thousand lengths at most; bound the cache all the same
+            _FLOOR2.clear()
+        _FLOOR2[n] = v
+    return v
+
+
+_FLOOR2: dict[int, float] = {}
 
 
 def _covariance_of_factor(fit: _Fit, s2: float) -> np.ndarray | None:
