@@ -383,7 +383,7 @@ def test_stacked_covariances_are_each_fits_bit_for_bit(mixture):
     f = some[j0].chosen
     J = np.array(f.J, order="F")
     J[:, 0] = 0.0
-    some[j0] = dataclasses.replace(some[j0], chosen=dataclasses.replace(f, J_=J, fac=None))
+    some[j0] = some[j0]._replace(chosen=dataclasses.replace(f, J_=J, fac=None))
     assert not batch._covariances_many(some).keys() & {j for j in some if some[j].chosen.n_cols == f.n_cols}
     assert np.isfinite(fit._covariance(some[j0].chosen, some[j0].rec.N)[0]).all()
 

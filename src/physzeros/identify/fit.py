@@ -73,7 +73,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -1019,9 +1019,9 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     return _finished(state, y, dt, integrator, max_modes, noise_floor, stacklevel=4)
 
 
-@dataclass(frozen=True)
-class _Searched:
-    """What :func:`_identify` knows before the pruning: the record, the order search and its choice."""
+class _Searched(NamedTuple):
+    """What :func:`_identify` knows before the pruning: the record, the order search and its choice (a tuple:
+    made once per record, at a tenth of a frozen dataclass's cost)."""
 
     rec: _Record
     search: _Search
@@ -1077,8 +1077,7 @@ def _finished(state: _Searched, y, dt, integrator, max_modes, noise_floor, cov_s
                       noise_floor, stacklevel=stacklevel + 1)
 
 
-@dataclass(frozen=True)
-class _Pruned:
+class _Pruned(NamedTuple):
     """:func:`_prune`'s final fit (resolvable: :func:`_check_resolvable` passed), its rejected modes and its
     :func:`_covariance` (None: not computed yet)."""
 
@@ -1949,6 +1948,6 @@ def _at_floor(rec: _Record, fit: _Fit, rigid: bool) -> _Search | None:
     rel = math.sqrt(fit.rss) / rec.ynorm  # numpy.sqrt's correctly rounded root, in Python floats
     if not rel <= PRECISION_FLOOR:
         return None
-    nr = int(rigid)
-    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
+    # (the omegas, the rigid-body mode's 0 first: from a list, the same values as concatenating)
+    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly([0.0] * int(rigid) + fit.omegas.tolist()))
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
