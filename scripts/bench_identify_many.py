@@ -71,9 +71,19 @@ above, the same function). The records' min and max of u and y (and the counts a
 one ``reduceat`` each over their concatenation (``_extremes``, exact in any order); ``tail_plan`` takes
 the record's input head instead of scanning the force again; ``_lean_rank``, ``_column_norms``' zero
 test and the finiteness tests in Python floats; ``_diagnose`` reads ``_scale``'s quiet-start test;
-the RK4 angles' caps and division by dt on the concatenation. What is left: the stacked 18 x 18
-SVDs (about 40 us a record), each record's two ``dgelsd`` and two QRs (about 35 us), and numpy calls
-on arrays of 3-10 values in the fit and the starts.
+the RK4 angles' caps and division by dt on the concatenation, and the lean starts' flexible angles
+(``_modes_from_poles``' tests and sort) of each rank's records in one stack; ``_covariance``'s rounding
+floor of s^2 once per record length; the stages' hand-offs as named tuples. Result, ``--baseline
+ad4cbaa --repeat 21`` (the order swapped each round, load 2.6-2.7 from other sessions, 2-core
+machine): identify_many 0.321 -> 0.245 CPU ms per record (0.76; best rounds 0.309 -> 0.226), and with
+``--identified`` validate_many's ``identified_many`` 0.322 -> 0.244 ms per validation (0.76); earlier
+runs of the finished pass 0.78-0.79 at load 1.9-2.7; every result the same bits. The whole chunk
+(``_validate_chunk`` of the 200 chains, the two trees interleaved 15 rounds): 1.53 -> 1.44 and 1.38
+-> 1.34 CPU ms per validation in two runs (load 2.6). ``bench_identify.py --speed-only --baseline
+ad4cbaa`` (goal 2's records) gave each input the same time as before (pulse 0.63 against 0.64 ms).
+What is left: the stacked 18 x 18 SVDs (about 40 us a record, LAPACK's own), each record's two
+``dgelsd`` and two QRs (about 35 us), ``ModalModel._trusted`` (about 7), and numpy calls on arrays of
+3-10 values in the fit and the starts.
 """
 
 from __future__ import annotations
