@@ -476,3 +476,28 @@ def test_stacked_extremes_are_each_records(mixture):
         ref, _ = _loop(recs[:-1])
         assert all(_same(a, b) for a, b in zip(got, ref))
         assert sum(isinstance(g, IdentificationError) for g in got[-5:]) == 3  # NaN, infinity, clipped
+
+
+def test_a_stacked_stage_that_warns_is_left_to_the_records(mixture, monkeypatch):
+    # a warning inside a stacked stage (between the records' turns) belongs to no record: the stage's results
+    # are dropped and each record computes its own, so the results and each record's warnings stay the loop's
+    def warning(real):
+        def stage(*args):
+            warnings.warn("a stacked stage warned", RuntimeWarning)
+            return real(*args)
+        return stage
+
+    ref, ref_w = _loop(mixture, max_modes=6)
+    for name, single in (("_covariances_many", "_covariance"), ("_uncertainties_many", "_uncertainty")):
+        for warns in (False, True):
+            calls = []
+            with monkeypatch.context() as m:
+                real = getattr(fit, single)
+                m.setattr(fit, single, lambda *a, _real=real: calls.append(1) or _real(*a))
+                if warns:
+                    m.setattr(batch, name, warning(getattr(batch, name)))
+                got, got_w = _batched(mixture, max_modes=6)
+            assert all(_same(a, b) for a, b in zip(ref, got)), name
+            assert got_w == ref_w, name
+            # the records' own computations: a few without the warning (fits the stacks leave out), all with it
+            assert (len(calls) >= 48) == warns, (name, warns, len(calls))

@@ -216,12 +216,12 @@ def _staged(todo: list, recs: list, firsts: list, out: list, per: dict, log: lis
         st = run(i, fit._searched, u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, lean=first)
         if st is not None:
             states[i] = st
-    covs = _covariances_many(states)
+    covs = _stacked(log, _covariances_many, states)
     for i, st in states.items():
         pr = run(i, fit._pruned, st, covs.get(i))
         if pr is not None:
             pruned[i] = pr
-    uncs = _uncertainties_many(pruned, states)
+    uncs = _stacked(log, _uncertainties_many, pruned, states)
     for i, u, y, dt, integrator, nf in todo:
         if errors == "raise" and i > first_bad:
             raise out[first_bad]
@@ -237,6 +237,17 @@ def _staged(todo: list, recs: list, firsts: list, out: list, per: dict, log: lis
             if errors == "raise" or not isinstance(exc, IdentificationError):
                 raise exc
             out[i] = exc
+
+
+def _stacked(log: list, step, *args) -> dict:
+    """``step(*args)``, a stage stacked over the records (a dict by record); empty where it warned: a warning
+    there belongs to no record's turn, so none is kept and each record computes its own, warning in its turn."""
+    start = len(log)
+    got = step(*args)
+    if len(log) > start:
+        del log[start:]
+        return {}
+    return got
 
 
 def _covariances_many(states: dict) -> dict:
