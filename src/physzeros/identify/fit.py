@@ -810,7 +810,8 @@ _EYES: dict[int, np.ndarray] = {}
 def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, *, extremes: tuple | None = None):
     """The checks of :func:`identify` on its arguments: ``(u, y, dt, noise_floor)`` as the stages take them, or
     :class:`InputError` / :class:`IdentificationError` (``extremes``: ``(u.min(), u.max(), y.min(), y.max())``
-    when the caller has them, the batch's)."""
+    when the caller has them, the batch's, optionally followed by how many samples equal ``y.max()`` and
+    ``y.min()``)."""
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
@@ -1013,7 +1014,9 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     ``rec`` (:func:`_scale` of the record) and ``lean`` (the free response's
     lean ``_Starts`` that :func:`_lean_free` would build) come already made
     from the batched identifier (:mod:`physzeros.identify.batch`), which also
-    runs the two halves, :func:`_searched` and :func:`_finished`, apart.
+    runs the stages apart (:func:`_searched`, then :func:`_finished`'s
+    :func:`_pruned`, :func:`_uncertainty` and :func:`_concluded`), each over
+    all its records.
     """
     state = _searched(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump, small, rec=rec, lean=lean)
     return _finished(state, y, dt, integrator, max_modes, noise_floor, stacklevel=4)
