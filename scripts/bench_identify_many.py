@@ -76,8 +76,9 @@ the RK4 angles' caps and division by dt on the concatenation, and the lean start
 floor of s^2 once per record length; the stages' hand-offs as named tuples. Result, ``--baseline
 ad4cbaa --repeat 21`` (the order swapped each round, load 2.6-2.7 from other sessions, 2-core
 machine): identify_many 0.321 -> 0.245 CPU ms per record (0.76; best rounds 0.309 -> 0.226), and with
-``--identified`` validate_many's ``identified_many`` 0.322 -> 0.244 ms per validation (0.76); earlier
-runs of the finished pass 0.78-0.79 at load 1.9-2.7; every result the same bits. The whole chunk
+``--identified`` validate_many's ``identified_many`` 0.322 -> 0.244 ms per validation (0.76); after
+merging main, 0.338 -> 0.246 (0.73, load 3.4); earlier runs of the pass 0.78-0.79 at load 1.9-2.7;
+every result the same bits. The whole chunk
 (``_validate_chunk`` of the 200 chains, the two trees interleaved 15 rounds): 1.53 -> 1.44 and 1.38
 -> 1.34 CPU ms per validation in two runs (load 2.6). ``bench_identify.py --speed-only --baseline
 ad4cbaa`` (goal 2's records) gave each input the same time as before (pulse 0.63 against 0.64 ms).
