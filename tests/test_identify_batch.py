@@ -120,6 +120,12 @@ def test_identify_many_takes_the_batched_start_where_it_can(mixture):
     assert all(f is None for f, p in zip(firsts, persistent) if p)  # persistent inputs fall back
     filled = sum(1 for f in firsts if f is not None and f.flex)
     assert filled >= 48, filled  # the 48 clean RK4 pulses at least (noisy ones may or may not)
+    # the flexible starts from the stacked poles and angles: what the record's own subspace gives
+    for rec, f in zip(recs, firsts):
+        for q, w in (f.flex.items() if f is not None else ()):
+            alone = subspace.Subspace.from_svd(f.sub.N, f.sub.path, f.sub.m, f.sub.r, f.sub.U, f.sub.sv, ls=f.sub.ls)
+            want = fit._flexible_start(rec, alone, q)
+            assert w.tobytes() == want.tobytes() and w.dtype == want.dtype
     # and the columns at their starts, from the stacked modal forms: what the fit would compute, bit for bit
     prefilled = 0
     for rec, f in zip(recs, firsts):
@@ -345,3 +351,153 @@ def test_stacked_poles_are_each_subspaces_bit_for_bit():
                 assert all(a.tobytes() == b.tobytes() for a, b in zip(g, want))
                 checked += 1
     assert checked >= 100, checked
+
+
+def _searched_states(records, **opts):
+    """``fit._searched`` of each record that passes the checks on the data (the batch's first stage, alone)."""
+    states = {}
+    for i, (u, y, dt, ig) in enumerate(records):
+        try:
+            u, y, dt, nf = fit._validate(u, y, dt, ig, None, None, None, 6)
+            states[i] = fit._searched(u, y, dt, ig, None, None, nf, 6)
+        except IdentificationError:
+            continue
+    return states
+
+
+def test_stacked_covariances_are_each_fits_bit_for_bit(mixture):
+    # identify_many's covariances of the chosen fits: each fit's Jacobian, scaling and QR triangle record by
+    # record, then R^-1 of all triangles of one parameter count in one stacked solve and R^-1 R^-T in one
+    # matmul: each must be the bits fit._covariance gives that fit alone (cov and s2)
+    states = _searched_states(mixture)
+    got = batch._covariances_many(states)
+    assert len(got) >= 48, len(got)  # the clean pulses at least (a fit with its own QR factor is left out)
+    for i, (cov, s2) in got.items():
+        c1, s1 = fit._covariance(states[i].chosen, states[i].rec.N)
+        assert cov.tobytes() == c1.tobytes() and cov.shape == c1.shape and cov.flags["C_CONTIGUOUS"] == c1.flags["C_CONTIGUOUS"]
+        assert s2 == s1
+    # a singular triangle (a Jacobian with a zero column) leaves its whole stack to the records' own way,
+    # which takes the pseudo-inverse; the others' stacks are unaffected
+    some = dict(list(states.items())[:6])
+    j0 = next(iter(some))
+    f = some[j0].chosen
+    J = np.array(f.J, order="F")
+    J[:, 0] = 0.0
+    some[j0] = some[j0]._replace(chosen=dataclasses.replace(f, J_=J, fac=None))
+    assert not batch._covariances_many(some).keys() & {j for j in some if some[j].chosen.n_cols == f.n_cols}
+    assert np.isfinite(fit._covariance(some[j0].chosen, some[j0].rec.N)[0]).all()
+
+
+def test_stacked_uncertainties_are_each_fits_bit_for_bit(mixture):
+    # identify_many's uncertainties of the pruned fits, the fits of one shape in stacks (elementwise, and
+    # sums over each record's own rows): every field the bits fit._uncertainty gives alone, the model too
+    states = _searched_states(mixture)
+    covs = batch._covariances_many(states)
+    pruned = {}
+    for i, st in states.items():
+        try:
+            pruned[i] = fit._pruned(st, covs.get(i))
+        except IdentificationError:
+            continue
+    got = batch._uncertainties_many(pruned, states)
+    assert len(got) >= 48, len(got)
+    assert any(pruned[i].fit.offset for i in pruned) and not any(pruned[i].fit.offset for i in got)  # offsets alone
+    for i, unc in got.items():
+        want = fit._uncertainty(states[i].rec, pruned[i].fit, pruned[i].cov_s2)
+        assert _same(unc, want), i
+        assert unc.model.omegas.tobytes() == want.model.omegas.tobytes()
+        assert unc.covariance.tobytes() == want.covariance.tobytes()
+
+
+def test_identify_many_with_caught_raises_as_the_loop(mixture, monkeypatch):
+    # with caught= the records' stages run apart (every search, then every pruning, then the rest): what a
+    # record raises must still come at its turn, the first in record order, whichever stage raised it
+    clean = [r for r in mixture if r[1].size > 30 and np.any(r[1]) and r[3] == "RK4"][:6]
+    short = clean[0][0][:20], clean[0][1][:20], clean[0][2], "RK4"
+    zero = clean[0][0], np.zeros_like(clean[0][1]), clean[0][2], "RK4"
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, zero], caught=[])
+    with pytest.raises(IdentificationError, match="zero throughout"):
+        identify_many([clean[1], zero, short], caught=[])
+    # an error other than a refusal propagates at its record's turn, even with errors="return", and a refusal
+    # before it is raised first with errors="raise"
+    bad_n = clean[2][1].size
+    searched = fit._searched
+
+    def failing(u, y, *args, **kwargs):
+        if y.size == bad_n:
+            raise ArithmeticError("a stage failed")
+        return searched(u, y, *args, **kwargs)
+
+    monkeypatch.setattr(fit, "_searched", failing)
+    assert len({r[1].size for r in clean}) == len(clean)  # (the failing record is the one of that length)
+    with pytest.raises(ArithmeticError):
+        identify_many([clean[1], clean[2], short], caught=[], errors="return")
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_many([clean[1], short, clean[2]], caught=[])
+    caught: list = []
+    out = identify_many([clean[1], short, clean[3]], caught=caught, errors="return")
+    assert isinstance(out[1], IdentificationError) and not isinstance(out[2], Exception) and len(caught) == 3
+
+
+def test_stacked_extremes_are_each_records(mixture):
+    # identify_many takes every record's min and max of u and y from one reduceat over the records'
+    # concatenation (exact in any order): the values (NaN and infinities, the signs of zeros, the types)
+    # of u.min() and the others, and the refusals they decide are the loop's
+    recs = [r for r in mixture if r[0].size > 16]
+    u, y, dt, ig = recs[0]
+    odd = []
+    for bad in ("nan_u", "inf_y", "clip", "neg_zero"):
+        uu, yy = u.copy(), y.copy()
+        if bad == "nan_u":
+            uu[5] = np.nan
+        elif bad == "inf_y":
+            yy[7] = -np.inf
+        elif bad == "clip":
+            yy[10:14] = yy.max() * 1.5
+        else:
+            uu[uu == 0] = -0.0
+        odd.append((uu, yy, dt, ig))
+    recs = recs + odd + [(list(u), y, dt, ig), (u[:0], y[:0], dt, ig)]
+    ext = batch._extremes(recs)
+    assert ext[-1] is None and ext[-2] is None  # a list, an empty record: fit._validate decides alone
+    for r, e in zip(recs[:-2], ext):
+        want = (r[0].min(), r[0].max(), r[1].min(), r[1].max())
+        assert len(e) == 6
+        assert all(type(a) is type(b) and (a == b or (np.isnan(a) and np.isnan(b))) and np.signbit(a) == np.signbit(b)
+                   for a, b in zip(e, want))
+        if np.isfinite(r[1]).all():  # the samples at the maximum and the minimum (the clipped record: 4 at its top)
+            assert e[4:] == (np.count_nonzero(r[1] == want[3]), np.count_nonzero(r[1] == want[2]))
+    assert ext[len(recs) - 4][4] == 4
+    for opts in (dict(), dict(caught=[])):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # (the offset record warns; the loop's twin records its warnings)
+            got = identify_many(recs[:-1], errors="return", **opts)
+        ref, _ = _loop(recs[:-1])
+        assert all(_same(a, b) for a, b in zip(got, ref))
+        assert sum(isinstance(g, IdentificationError) for g in got[-5:]) == 3  # NaN, infinity, clipped
+
+
+def test_a_stacked_stage_that_warns_is_left_to_the_records(mixture, monkeypatch):
+    # a warning inside a stacked stage (between the records' turns) belongs to no record: the stage's results
+    # are dropped and each record computes its own, so the results and each record's warnings stay the loop's
+    def warning(real):
+        def stage(*args):
+            warnings.warn("a stacked stage warned", RuntimeWarning)
+            return real(*args)
+        return stage
+
+    ref, ref_w = _loop(mixture, max_modes=6)
+    for name, single in (("_covariances_many", "_covariance"), ("_uncertainties_many", "_uncertainty")):
+        for warns in (False, True):
+            calls = []
+            with monkeypatch.context() as m:
+                real = getattr(fit, single)
+                m.setattr(fit, single, lambda *a, _real=real: calls.append(1) or _real(*a))
+                if warns:
+                    m.setattr(batch, name, warning(getattr(batch, name)))
+                got, got_w = _batched(mixture, max_modes=6)
+            assert all(_same(a, b) for a, b in zip(ref, got)), name
+            assert got_w == ref_w, name
+            # the records' own computations: a few without the warning (fits the stacks leave out), all with it
+            assert (len(calls) >= 48) == warns, (name, warns, len(calls))

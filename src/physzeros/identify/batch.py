@@ -11,8 +11,13 @@ in one call, with the same LAPACK routine on each matrix as for one matrix,
 so the results are the same bits. The RK4 angle inversion (Newton's method)
 runs on all records' angles at once, each record stopping where it would
 alone. The Gauss-Newton fit, the order choice, the pruning and the checks
-then run record by record, from those starts, in :func:`physzeros.identify.fit._identify`
-itself.
+then run record by record, from those starts, in the stages of
+:func:`physzeros.identify.fit._identify` itself; where the warnings are
+recorded (``caught``), its stages run apart, each over all records, so that
+the small matrices between them stack too: the chosen fits' covariances (the
+inverse of each scaled Jacobian's ``(p, p)`` triangle and its product with its
+transpose, per parameter count ``p``) and the pruned fits' uncertainties (per
+shape).
 
 What runs batched, per group of records with equal factor sizes:
 
@@ -21,7 +26,11 @@ What runs batched, per group of records with equal factor sizes:
    :func:`physzeros.identify.fit._lean_free`);
 2. the poles at that rank (two TLS SVDs, two solves, one eigen-decomposition
    per record, stacked);
-3. the RK4 inversion of the flexible pole angles to frequencies.
+3. the RK4 inversion of the flexible pole angles to frequencies;
+4. with ``caught``, after every record's search: ``R^-1`` of each chosen fit's
+   QR triangle (one dgesv stack), ``R^-1 R^-T`` (one matmul, syrk per matrix),
+   the scaling (:func:`_covariances_many`); after every record's pruning, the
+   unscaling of the covariances and the standard errors (:func:`_uncertainties_many`).
 
 Whatever leaves that common path goes the single-record way with nothing
 precomputed, inside the same call: a persistent input (its small subspace
@@ -44,6 +53,7 @@ from physzeros.cores import one_blas_thread
 from physzeros.errors import IdentificationError, InputError
 from physzeros.identify import discrete, fit, subspace
 from physzeros.identify.fit import Identification
+from physzeros.algebra.modal import ModalModel
 from physzeros.algebra.integrators import canonical_integrator
 
 __all__ = ["identify_many"]
@@ -100,16 +110,20 @@ def identify_many(
     records = list(records)
     out: list = [None] * len(records)
     todo: list[tuple[int, np.ndarray, np.ndarray, float, str, float | None]] = []
+    extremes = _extremes(records)
+    ext: list = []
     for i, r in enumerate(records):
         if not (isinstance(r, (tuple, list)) and len(r) == 4):
             raise InputError(f"record {i} must be a tuple (u, y, dt, integrator), got {type(r).__name__}")
         u, y, dt, integrator = r
         try:
-            u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
+            u, y, dt, nf = fit._validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
+                                         extremes=extremes[i])
         except IdentificationError as exc:
             out[i] = exc  # raised at its turn below with errors="raise", as the loop would
             continue
         todo.append((i, u, y, dt, integrator, nf))
+        ext.append(extremes[i])
     first_bad = next((i for i, e in enumerate(out) if e is not None), len(records))  # refused before any stage
     per: dict[int, list] = {}
     # without ``caught`` no catch_warnings at all: entering one resets the registry that shows a
@@ -117,28 +131,237 @@ def identify_many(
     # record's share of the log cut out after it (what a catch per record would hold)
     with contextlib.ExitStack() as stack:
         stack.enter_context(one_blas_thread)
-        recs = [fit._scale(u, y, dt, integrator, nf) for _, u, y, dt, integrator, nf in todo]
+        recs = [fit._scale(u, y, dt, integrator, nf, extremes=e) for (_, u, y, dt, integrator, nf), e in zip(todo, ext)]
         firsts = _first_starts(recs, n_modes, rigid_body, max_modes)
-        log = stack.enter_context(warnings.catch_warnings(record=True)) if caught is not None else None
-        if caught is not None:
+        if caught is None:
+            for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+                if errors == "raise" and i > first_bad:
+                    raise out[first_bad]
+                try:
+                    out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
+                                           lean=first)
+                except IdentificationError as exc:
+                    if errors == "raise":
+                        raise
+                    out[i] = exc
+        else:
+            log = stack.enter_context(warnings.catch_warnings(record=True))
             warnings.simplefilter("always")
-        for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
-            if errors == "raise" and i > first_bad:
-                raise out[first_bad]
-            start = len(log) if log is not None else 0
-            try:
-                out[i] = fit._identify(u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec,
-                                       lean=first)
-            except IdentificationError as exc:
-                if errors == "raise":
-                    raise
-                out[i] = exc
-            if log is not None and len(log) > start:
-                per[i] = log[start:]
+            _staged(todo, recs, firsts, out, per, log, first_bad, errors, n_modes, rigid_body, max_modes)
     if errors == "raise" and first_bad < len(records):
         raise out[first_bad]
     if caught is not None:
         caught.extend(per.get(i, []) for i in range(len(records)))
+    return out
+
+
+def _extremes(records: list) -> list:
+    """``(u.min(), u.max(), y.min(), y.max(), count_nonzero(y == y.max()), count_nonzero(y == y.min()))`` of each
+    record whose ``u`` and ``y`` are float 1-D arrays of one nonzero length (None for the others:
+    :func:`~physzeros.identify.fit._validate` finds them), by one ``reduceat`` each over the records'
+    concatenation: a minimum or maximum is exact in any order, NaN propagating as in ``u.min()``, so each is
+    the same value (tested), and a count is a count."""
+    out: list = [None] * len(records)
+    idx = [i for i, r in enumerate(records)
+           if isinstance(r, (tuple, list)) and len(r) == 4 and type(r[0]) is np.ndarray and type(r[1]) is np.ndarray
+           and r[0].dtype == np.float64 and r[1].dtype == np.float64 and r[0].ndim == 1 and r[0].shape == r[1].shape
+           and r[0].size]
+    if not idx:
+        return out
+    sizes = [records[i][0].size for i in idx]
+    starts = np.cumsum(sizes) - sizes
+    U = np.concatenate([records[i][0] for i in idx])
+    Y = np.concatenate([records[i][1] for i in idx])
+    ylo, yhi = np.minimum.reduceat(Y, starts), np.maximum.reduceat(Y, starts)
+    # how many samples sit at each record's maximum and minimum (fit._validate's first test of clipping)
+    at_hi = np.add.reduceat(Y == np.repeat(yhi, sizes), starts)
+    at_lo = np.add.reduceat(Y == np.repeat(ylo, sizes), starts)
+    cols = (np.minimum.reduceat(U, starts), np.maximum.reduceat(U, starts), ylo, yhi, at_hi.tolist(), at_lo.tolist())
+    for j, i in enumerate(idx):
+        out[i] = tuple(c[j] for c in cols)
+    return out
+
+
+def _staged(todo: list, recs: list, firsts: list, out: list, per: dict, log: list, first_bad: int, errors: str,
+            n_modes, rigid_body, max_modes) -> None:
+    """:func:`physzeros.identify.fit._identify` of each record in ``todo`` into ``out``, its stages apart: every
+    record's search (:func:`~physzeros.identify.fit._searched`), the chosen fits' covariances in stacks
+    (:func:`_covariances_many`), every record's pruning (:func:`~physzeros.identify.fit._pruned`), the
+    uncertainties in stacks (:func:`_uncertainties_many`), then every record's checks, diagnosis and result
+    (:func:`~physzeros.identify.fit._concluded`).
+
+    Each record's warnings (its stages', in that order) go from ``log`` into ``per``; whatever a record's
+    stage raises is raised (or, an IdentificationError with ``errors="return"``, stands in its place) at
+    its turn in the last pass, as the loop raises it: the records before it finished, none after it.
+    """
+    states: dict[int, fit._Searched] = {}
+    pruned: dict[int, fit._Pruned] = {}
+    raised: dict[int, Exception] = {}
+
+    def run(i: int, step, *args, **kwargs):
+        """One record's stage: its value (None where it raised: kept for the record's turn), its warnings logged."""
+        start = len(log)
+        try:
+            return step(*args, **kwargs)
+        except Exception as exc:  # any error: raised again at its record's turn below
+            raised[i] = exc
+            return None
+        finally:
+            if len(log) > start:
+                per.setdefault(i, []).extend(log[start:])
+
+    for (i, u, y, dt, integrator, nf), rec, first in zip(todo, recs, firsts):
+        if errors == "raise" and i > first_bad:
+            break  # the loop raises there
+        st = run(i, fit._searched, u, y, dt, integrator, n_modes, rigid_body, nf, max_modes, rec=rec, lean=first)
+        if st is not None:
+            states[i] = st
+    covs = _stacked(log, _covariances_many, states)
+    for i, st in states.items():
+        pr = run(i, fit._pruned, st, covs.get(i))
+        if pr is not None:
+            pruned[i] = pr
+    uncs = _stacked(log, _uncertainties_many, pruned, states)
+    for i, u, y, dt, integrator, nf in todo:
+        if errors == "raise" and i > first_bad:
+            raise out[first_bad]
+        if i not in raised:
+            st, pr = states[i], pruned[i]
+            unc = uncs.get(i)
+            if unc is None:
+                unc = run(i, fit._uncertainty, st.rec, pr.fit, pr.cov_s2)
+            if i not in raised:
+                out[i] = run(i, fit._concluded, st, pr, unc, y, dt, integrator, max_modes, nf, stacklevel=5)
+        if i in raised:
+            exc = raised[i]
+            if errors == "raise" or not isinstance(exc, IdentificationError):
+                raise exc
+            out[i] = exc
+
+
+def _stacked(log: list, step, *args) -> dict:
+    """``step(*args)``, a stage stacked over the records (a dict by record); empty where it warned: a warning
+    there belongs to no record's turn, so none is kept and each record computes its own, warning in its turn."""
+    start = len(log)
+    got = step(*args)
+    if len(log) > start:
+        del log[start:]
+        return {}
+    return got
+
+
+def _covariances_many(states: dict) -> dict:
+    """:func:`physzeros.identify.fit._covariance` of each state's chosen fit (by the state's key), the small
+    algebra of the fits with one parameter count in stacks: each fit's Jacobian, its column scaling and the
+    QR triangle of the scaled Jacobian as there, record by record (their lengths differ); then ``R^-1`` of
+    every triangle in one stacked solve (numpy's gufunc runs LAPACK's dgesv on each matrix, as for one),
+    ``R^-1 R^-T`` in one ``matmul`` (its loop calls BLAS on each matrix with the single product's operands,
+    syrk), the scaling and ``s^2`` elementwise: the same bits (tested).
+
+    Left out (the record computes its own at its turn, with the fallbacks and warnings): a fit with its own
+    QR factor, a failed factor, a stack with a singular triangle, and any floating-point exception on the
+    way (here they raise: nothing warns outside a record's turn).
+    """
+    out: dict = {}
+    groups: dict[int, list] = {}
+    with np.errstate(all="raise"):
+        for i, st in states.items():
+            f = st.chosen
+            if f.fac is not None:
+                continue  # the covariance from the fit's own factor, record by record
+            n = st.rec.N
+            p = f.n_cols
+            try:
+                s2 = f.rss / max(n - p, 1) + fit._rounding_floor2(n)  # fit._covariance's
+                J = f.J
+                sc = fit._column_norms(J)
+                A = J / sc
+            except FloatingPointError:
+                continue
+            groups.setdefault(p, []).append((i, f, n, s2, sc, A))
+        for p, items in groups.items():
+            tops = _r_tops([it[5] for it in items])  # each R's rows, in place (fit._r_of's factorisation)
+            kept = [(it, t) for it, t in zip(items, tops) if t is not None]
+            if not kept:
+                continue
+            try:
+                R = np.stack([t for _, t in kept])
+                R = np.where(fit._tri_mask(p, p), np.zeros(1), R)  # fit._r_of's triangle, every matrix at once
+                Ri = np.linalg.solve(R, fit._eye(p))
+                S = np.matmul(Ri, Ri.transpose(0, 2, 1))
+                sc = np.stack([it[4] for it, _ in kept])
+                s2 = np.array([it[3] for it, _ in kept])
+                C = S / (sc[:, :, None] * sc[:, None, :]) * s2[:, None, None]
+                for ((i, f, n, s2i, _, _), _), cov in zip(kept, C):
+                    if f.rss <= (fit._ROUNDING_REGIME**2) * float(f.scale2):
+                        cov = cov * n  # a residual at rounding level counts as ~1 sample (fit._covariance's)
+                    out[i] = (cov, s2i)
+            except (np.linalg.LinAlgError, FloatingPointError):  # a singular triangle: record by record
+                for it, _ in kept:
+                    out.pop(it[0], None)
+    return out
+
+
+def _r_tops(As: list) -> list:
+    """The first ``n`` rows of each (m, n) float array after :func:`physzeros.identify.fit._r_of`'s factorisation
+    of it in place (numpy's geqrf gufunc, under its floating-point policy, once for all), the triangle and the
+    reflectors' rows above it (None where the factorisation failed, or m < n: fit._r_of itself then)."""
+    out: list = [None] * len(As)
+    if not fit._QR_GUFUNC:
+        return out
+    with subspace._linalg_errstate():
+        for j, A in enumerate(As):
+            m, n = A.shape
+            if A.dtype != np.float64 or m < n:
+                continue
+            try:
+                fit._gufuncs.qr_r_raw(A, signature="d->d")
+            except FloatingPointError:
+                continue
+            out[j] = A[:n, :]
+    return out
+
+
+def _uncertainties_many(pruned: dict, states: dict) -> dict:
+    """:func:`physzeros.identify.fit._uncertainty` of each pruned fit with its covariance (by key), the fits of
+    one shape (flexible modes, rigid-body mode, no offset) in stacks: every operation elementwise, or a sum
+    over each record's own rows whose order numpy keeps in a stack (the same bits, tested); the model of each
+    record made as there. Left out (computed at its turn): a fit with an offset or without its covariance,
+    and a group where a floating-point exception occurs."""
+    out: dict = {}
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, pr in pruned.items():
+        if pr.cov_s2 is not None and not pr.fit.offset:
+            groups.setdefault((pr.fit.omegas.size, int(pr.fit.rigid)), []).append(i)
+    for (k, nr), idx in groups.items():
+        n = nr + k
+        K = len(idx)
+        fits = [pruned[i].fit for i in idx]
+        try:
+            with np.errstate(all="raise"):
+                ratio = np.array([states[i].rec.yscale / states[i].rec.uscale for i in idx])
+                om = np.zeros((K, n))
+                if k:
+                    om[:, nr:] = np.stack([f.omegas for f in fits])
+                res = np.stack([f.alpha[:n] for f in fits]) * ratio[:, None]
+                scale = np.ones((K, k + n))  # ones for the omegas, each record's unit ratio for the residues
+                scale[:, k:] = ratio[:, None]
+                C = np.zeros((K, 2 * n, 2 * n))
+                C[:, nr:, nr:] = np.stack([pruned[i].cov_s2[0] for i in idx]) * (scale[:, :, None] * scale[:, None, :])
+                d = C.diagonal(axis1=1, axis2=2)
+                omega_std = np.sqrt(np.maximum(d[:, :n], 0.0))
+                residue_std = np.sqrt(np.maximum(d[:, n:], 0.0))
+                sums = C[:, n:, n:].sum(axis=(1, 2))
+                denoms = np.abs(res).sum(axis=1)
+                for j, i in enumerate(idx):
+                    sum_std = float(np.sqrt(max(sums[j], 0.0)))
+                    denom = float(denoms[j]) or 1.0
+                    degree_rtol = max(fit._Z_DEGREE * sum_std / denom, 100 * fit._EPS)
+                    out[i] = fit._Uncertainty(ModalModel._trusted(om[j], res[j]), C[j], omega_std[j], residue_std[j],
+                                              float(degree_rtol), float(pruned[i].cov_s2[1]), None, None)
+        except FloatingPointError:
+            for i in idx:
+                out.pop(i, None)
     return out
 
 
@@ -153,11 +376,11 @@ def _first_starts(recs: list, n_modes, rigid_body, max_modes) -> list:
     parts: dict[tuple, list] = {}
     for j, rec in enumerate(recs):
         _, _, n0 = fit._orders(rec, n_modes, max_modes)
-        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)))[0] == "MOESP":
+        if subspace.tail_plan(rec.us, n_rows=fit._rows(rec, fit._Starts.rows_for(n0)), head=rec.head)[0] == "MOESP":
             continue  # a persistent input tries its small subspace first
         try:
             path, m, r, R = subspace._factor(rec.us, rec.ys, n_rows=fit._rows(rec, fit._ROWS_LEAN), offset=rec.offset,
-                                             lq=True, window=24)
+                                             lq=True, window=24, head=rec.head)
         except (np.linalg.LinAlgError, IdentificationError):
             continue  # the loop's way raises what it raises
         if path == "MOESP":
@@ -293,12 +516,20 @@ def _prefill_poles(recs: list, firsts: list) -> None:
     for (_, q), js in groups.items():
         subs = [firsts[j].sub for j in js]
         poles = _poles_many(subs, q)
-        for j, sub, pq in zip(js, subs, poles):
-            if pq is None:
-                continue  # the loop's way (a singular solve takes its fallback there)
+        ok = [(j, sub, pq) for j, sub, pq in zip(js, subs, poles) if pq is not None]  # (None: the loop's way,
+        for j, sub, pq in ok:  # a singular solve takes its fallback there)
             sub._poles[q] = pq
-            _, flex = fit._modes_from_poles(pq[0], recs[j].N)
-            flex_todo.append((j, q, flex[flex < 1.5]))
+        if not ok:
+            continue
+        # fit._flexible_start's angles of every record at once: fit._modes_from_poles's flexible angles
+        # (not within the rigid-body turn, in (0, pi)), ascending, those below 1.5; the same comparisons
+        # on the same values, each record's kept angles sorted within its own row (the others to its end)
+        theta = np.stack([pq[0] for _, _, pq in ok])
+        N = np.array([float(recs[j].N) for j, _, _ in ok])
+        keep = ~(np.abs(theta) * N[:, None] < fit._RIGID_TURN) & (theta > 0) & (theta < np.pi)
+        rows = np.sort(np.where(keep, theta, np.inf), axis=1)
+        for (j, _, _), row, n in zip(ok, rows, (rows < 1.5).sum(axis=1).tolist()):
+            flex_todo.append((j, q, row[:n]))
     for (j, q, _), w in zip(flex_todo, _omegas_many([(f, recs[j].dt, recs[j].integrator) for j, q, f in flex_todo])):
         firsts[j].flex[q] = w
 
@@ -359,7 +590,9 @@ def _poles_many(subs: list, q: int) -> list:
 
 def _omegas_many(items: list) -> list[np.ndarray]:
     """``omegas_from_angles(theta, dt, integrator=...)`` for each ``(theta, dt, integrator)``: the RK4
-    records' Newton iterations all at once (:func:`_newton_rk4_many`), the others one by one."""
+    records' Newton iterations all at once (:func:`_newton_rk4_flat`), their caps and their division by
+    each record's dt elementwise on the concatenation (each record's slice of it: the same bits as alone);
+    the others one by one."""
     out: list = [None] * len(items)
     rk4 = []
     for k, (th, dt, integrator) in enumerate(items):
@@ -370,15 +603,28 @@ def _omegas_many(items: list) -> list[np.ndarray]:
     if rk4:
         x_hi = discrete._X_MAX_RK4
         cap = discrete._angle_rk4(np.array([x_hi]))[0]
-        ths = [np.minimum(np.abs(np.asarray(items[k][0], dtype=float)), cap) for k in rk4]
-        xs = _newton_rk4_many(ths, x_hi)
-        for k, x in zip(rk4, xs):
-            out[k] = np.abs(x) / float(items[k][1])
+        sizes = [items[k][0].size for k in rk4]
+        th = np.minimum(np.abs(np.concatenate([np.asarray(items[k][0], dtype=float) for k in rk4])), cap)
+        w = np.abs(_newton_rk4_flat(th, sizes, x_hi)) / np.repeat([float(items[k][1]) for k in rk4], sizes)
+        at = 0
+        for k, m in zip(rk4, sizes):
+            out[k] = w[at : at + m]
+            at += m
     return out
 
 
 def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
-    """``discrete._newton_rk4(th, x_hi)`` for each (non-empty) ``th``, on one concatenated array.
+    """``discrete._newton_rk4(th, x_hi)`` for each (non-empty) ``th``: :func:`_newton_rk4_flat` of their
+    concatenation, cut into records."""
+    sizes = [t.size for t in ths]
+    x = _newton_rk4_flat(np.concatenate(ths), sizes, x_hi)
+    cuts = np.cumsum(sizes)[:-1]
+    return [part.copy() for part in np.split(x, cuts)]
+
+
+def _newton_rk4_flat(th: np.ndarray, sizes: list, x_hi: float) -> np.ndarray:
+    """``discrete._newton_rk4`` of each record's (non-empty) angles, the records' ``sizes`` consecutive in ``th``,
+    on the one array: the results in the same places.
 
     Each record keeps its own stopping rule: it stops at the first iteration
     where all its iterates are fixed (or their steps below 1e-16 of them), or
@@ -386,13 +632,13 @@ def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
     iteration decides), else after ``_NEWTON_RK4`` iterations; the iterates
     of the others do not matter to it (every operation is elementwise).
     """
-    sizes = np.array([t.size for t in ths])
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    th = np.concatenate(ths)
+    n_rec = len(sizes)
+    ends = np.cumsum(sizes)
+    starts = ends - np.asarray(sizes)
     x = th.copy()
     prev = None
-    res: list = [None] * len(ths)
-    active = np.ones(len(ths), dtype=bool)
+    res = np.empty_like(th)
+    active = np.ones(n_rec, dtype=bool)
     n_iter = discrete._NEWTON_RK4
     for it in range(n_iter):
         x2 = x * x
@@ -403,18 +649,15 @@ def _newton_rk4_many(ths: list[np.ndarray], x_hi: float) -> list[np.ndarray]:
         x_new = np.clip(x - step, 0.0, x_hi)
         fixed = np.logical_and.reduceat(x_new == x, starts) | np.logical_and.reduceat(
             np.abs(step) <= 1e-16 * np.maximum(np.abs(x_new), 1e-300), starts)
-        cyc = np.logical_and.reduceat(x_new == prev, starts) if prev is not None else np.zeros(len(ths), dtype=bool)
+        cyc = np.logical_and.reduceat(x_new == prev, starts) if prev is not None else np.zeros(n_rec, dtype=bool)
         for k in np.flatnonzero(active & (fixed | cyc)):
-            a, b = starts[k], starts[k] + sizes[k]
-            if fixed[k] or (n_iter - 1 - it) % 2 == 0:
-                res[k] = x_new[a:b].copy()
-            else:
-                res[k] = x[a:b].copy()
+            a, b = starts[k], ends[k]
+            res[a:b] = x_new[a:b] if fixed[k] or (n_iter - 1 - it) % 2 == 0 else x[a:b]
             active[k] = False
         if not active.any():
             break
         prev, x = x, x_new
     for k in np.flatnonzero(active):
-        res[k] = x[starts[k] : starts[k] + sizes[k]].copy()
+        res[starts[k] : ends[k]] = x[starts[k] : ends[k]]
     return res
 

@@ -73,7 +73,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -383,7 +383,7 @@ def _column_norms(A: np.ndarray) -> np.ndarray:
     root) without its wrapper; bit-identical to it (tested).
     """
     sc = np.sqrt(np.add.reduce(A * A, axis=0))
-    if not sc.all():
+    if 0.0 in sc.tolist():  # (numpy's all(): a NaN counts as nonzero, and is no 0.0 here either)
         sc[sc == 0] = 1.0
     return sc
 
@@ -699,7 +699,7 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
     # rounding floor: the record and the recursions each carry ~eps per step,
     # accumulated like a random walk and far from white; without it a fit at
     # machine precision would claim error bars below its actual error
-    s2 = fit.rss / max(n - p, 1) + (_ROUNDING * np.sqrt(n) * _EPS) ** 2
+    s2 = fit.rss / max(n - p, 1) + _rounding_floor2(n)
     cov = _covariance_of_factor(fit, s2)
     if cov is None:
         J = fit.J
@@ -715,6 +715,21 @@ def _covariance(fit: _Fit, n: int) -> tuple[np.ndarray, float]:
         # correlated over the whole record, so it counts as ~1 sample, not N
         cov = cov * n
     return cov, s2
+
+
+def _rounding_floor2(n: int):
+    """``(_ROUNDING * numpy.sqrt(n) * _EPS) ** 2``, :func:`_covariance`'s rounding floor of s^2 for ``n`` samples
+    (the same numpy scalar, made once per record length)."""
+    v = _FLOOR2.get(n)
+    if v is None:
+        v = (_ROUNDING * np.sqrt(n) * _EPS) ** 2
+        if len(_FLOOR2) >= 4096:  # records come in a few thousand lengths at most; bound the cache all the same
+            _FLOOR2.clear()
+        _FLOOR2[n] = v
+    return v
+
+
+_FLOOR2: dict[int, float] = {}
 
 
 def _covariance_of_factor(fit: _Fit, s2: float) -> np.ndarray | None:
@@ -760,11 +775,16 @@ def _r_of(A: np.ndarray) -> np.ndarray:
             _gufuncs.qr_r_raw(A, signature="d->d")
         except FloatingPointError:
             raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization") from None
-    mask = _TRIU.get((mn, n))
+    return np.where(_tri_mask(mn, n), np.zeros(1, A.dtype), A[:mn, :])
+
+
+def _tri_mask(m: int, n: int) -> np.ndarray:
+    """numpy.triu's mask of an (m, n) array, where it puts zeros (read-only, made once per shape)."""
+    mask = _TRIU.get((m, n))
     if mask is None:
-        mask = _TRIU[(mn, n)] = np.tri(mn, n, k=-1, dtype=bool)  # numpy.triu's mask: where it puts zeros
+        mask = _TRIU[(m, n)] = np.tri(m, n, k=-1, dtype=bool)
         mask.flags.writeable = False
-    return np.where(mask, np.zeros(1, A.dtype), A[:mn, :])
+    return mask
 
 
 def _eye(p: int) -> np.ndarray:
@@ -787,7 +807,11 @@ _EYES: dict[int, np.ndarray] = {}
 
 
 # ------------------------------------------------------------- validation
-def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes):
+def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, *, extremes: tuple | None = None):
+    """The checks of :func:`identify` on its arguments: ``(u, y, dt, noise_floor)`` as the stages take them, or
+    :class:`InputError` / :class:`IdentificationError` (``extremes``: ``(u.min(), u.max(), y.min(), y.max())``
+    when the caller has them, the batch's, optionally followed by how many samples equal ``y.max()`` and
+    ``y.min()``)."""
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     if u.ndim != 1 or y.ndim != 1 or u.shape != y.shape:
@@ -811,9 +835,14 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
     N = y.size
     # each array's extremes once: a NaN propagates through max and min and an infinity is one of them,
     # so an array is finite where both are; and it is zero throughout where both are 0
-    ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
-    finite_u = bool(np.isfinite(ulo) and np.isfinite(uhi))
-    if not (finite_u and np.isfinite(ylo) and np.isfinite(yhi)):
+    if extremes is not None:
+        ulo, uhi, ylo, yhi = extremes[:4]
+        counts = extremes[4:]  # how many samples sit at the maximum and at the minimum, when given
+    else:
+        ulo, uhi, ylo, yhi = (u.min(), u.max(), y.min(), y.max()) if N else (0.0, 0.0, 0.0, 0.0)
+        counts = ()
+    finite_u = math.isfinite(ulo) and math.isfinite(uhi)
+    if not (finite_u and math.isfinite(ylo) and math.isfinite(yhi)):
         bad = "u" if not finite_u else "y"
         raise IdentificationError(f"the record's {bad} has non-finite values (NaN or infinity)")
     if N < 16:
@@ -822,9 +851,11 @@ def _validate(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes)
         raise IdentificationError("the input u is zero throughout: the record holds no response to identify")
     if yhi == 0 and ylo == 0:
         raise IdentificationError("the output y is zero throughout: nothing observable to identify")
-    for name, v in (("maximum", yhi), ("minimum", ylo)):
+    for j, (name, v) in enumerate((("maximum", yhi), ("minimum", ylo))):
         if v == 0.0:
             continue
+        if counts and counts[j] < 3:
+            continue  # (the count below, given)
         at = y == v
         if np.count_nonzero(at) < 3:
             continue  # no run of three: the usual case, decided by one count
@@ -982,8 +1013,29 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
 
     ``rec`` (:func:`_scale` of the record) and ``lean`` (the free response's
     lean ``_Starts`` that :func:`_lean_free` would build) come already made
-    from the batched identifier (:mod:`physzeros.identify.batch`).
+    from the batched identifier (:mod:`physzeros.identify.batch`), which also
+    runs the stages apart (:func:`_searched`, then :func:`_finished`'s
+    :func:`_pruned`, :func:`_uncertainty` and :func:`_concluded`), each over
+    all its records.
     """
+    state = _searched(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump, small, rec=rec, lean=lean)
+    return _finished(state, y, dt, integrator, max_modes, noise_floor, stacklevel=4)
+
+
+class _Searched(NamedTuple):
+    """What :func:`_identify` knows before the pruning: the record, the order search and its choice (a tuple:
+    made once per record, at a tenth of a frozen dataclass's cost)."""
+
+    rec: _Record
+    search: _Search
+    chosen: _Fit
+    rule: str
+    still_drops: bool
+
+
+def _searched(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes, jump=True, small=True, *,
+              rec: _Record | None = None, lean: _Starts | None = None) -> _Searched:
+    """:func:`_identify`'s first half: scale, subspace start, order search and choice."""
     rec = _scale(u, y, dt, integrator, noise_floor) if rec is None else rec
     given = n_modes is not None
     lo, hi, n_modes0 = _orders(rec, n_modes, max_modes)
@@ -993,7 +1045,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
     search = None
     if jump and not given and small:
         # (a lean start given by the batch is a free response's: the batch decided as this line does)
-        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)))[0] == "MOESP":
+        if lean is None and tail_plan(rec.us, n_rows=_rows(rec, _Starts.rows_for(n_modes0)), head=rec.head)[0] == "MOESP":
             # a persistent input's noise-free record of a small system jumps from a subspace of few
             # rows over a short window (a tenth of the LQ factor's work); when that finds no rank or
             # no fit at the precision floor, all runs as before
@@ -1015,10 +1067,42 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         if search is None:
             search = _search_order(rec, starts, lo, hi, rigid, given)
     chosen, rule, still_drops = _choose(rec, search, given)
+    return _Searched(rec, search, chosen, rule, still_drops)
+
+
+def _finished(state: _Searched, y, dt, integrator, max_modes, noise_floor, cov_s2: tuple | None = None, *,
+              stacklevel: int = 3) -> Identification:
+    """:func:`_identify`'s second half: pruning, checks, uncertainty, diagnosis (``cov_s2``: :func:`_covariance`
+    of ``state.chosen``, when already computed: the batched identifier's, stacked; ``stacklevel``: the
+    warnings' frame, the caller of :func:`identify` or of the batch)."""
+    pruned = _pruned(state, cov_s2)
+    return _concluded(state, pruned, _uncertainty(state.rec, pruned.fit, pruned.cov_s2), y, dt, integrator, max_modes,
+                      noise_floor, stacklevel=stacklevel + 1)
+
+
+class _Pruned(NamedTuple):
+    """:func:`_prune`'s final fit (resolvable: :func:`_check_resolvable` passed), its rejected modes and its
+    :func:`_covariance` (None: not computed yet)."""
+
+    fit: _Fit
+    rejected: list
+    cov_s2: tuple | None
+
+
+def _pruned(state: _Searched, cov_s2: tuple | None = None) -> _Pruned:
+    """:func:`_finished`'s pruning and resolution check (``cov_s2``: see :func:`_finished`)."""
+    fit, rejected, cov_s2 = _prune(state.rec, state.chosen, cov_s2)
+    _check_resolvable(state.rec, fit)
+    return _Pruned(fit, rejected, cov_s2)
+
+
+def _concluded(state: _Searched, pruned: _Pruned, unc: _Uncertainty, y, dt, integrator, max_modes, noise_floor, *,
+               stacklevel: int = 3) -> Identification:
+    """:func:`_finished` after :func:`_pruned`: ``unc`` (:func:`_uncertainty` of the pruned fit), the significance
+    check, the diagnosis and its warnings, the :class:`Identification` (``stacklevel``: see :func:`_finished`)."""
+    rec, search, chosen, rule, still_drops = state.rec, state.search, state.chosen, state.rule, state.still_drops
     n_selected = chosen.n_modes
-    fit, rejected, cov_s2 = _prune(rec, chosen)
-    _check_resolvable(rec, fit)
-    unc = _uncertainty(rec, fit, cov_s2)
+    fit, rejected = pruned.fit, pruned.rejected
     _check_significant(rec, fit, unc)
     warns = _diagnose(rec, y, fit, unc, still_drops and search.last, max_modes, noise_floor)
     n = unc.model.n_modes
@@ -1027,7 +1111,7 @@ def _identify(u, y, dt, integrator, n_modes, rigid_body, noise_floor, max_modes,
         status = 0
     msg = "; ".join(warns) if warns else f"identified {n} modes; {rule}"
     for w in warns:
-        warnings.warn(w, IdentificationWarning, stacklevel=3)  # the caller of identify()
+        warnings.warn(w, IdentificationWarning, stacklevel=stacklevel)  # the caller of identify()
     return Identification(
         model=unc.model,
         omega_std=_readonly(unc.omega_std),
@@ -1093,6 +1177,9 @@ class _Record:
         derived from ``integrator`` when not given).
     head : int
         :func:`~physzeros.identify.discrete.input_head` of ``us`` (derived with ``kind``).
+    quiet : bool or None
+        :func:`_quiet_start` of the unscaled record (:func:`_scale` decides it; None: not known,
+        :func:`_diagnose` decides it again).
     """
 
     us: np.ndarray
@@ -1108,6 +1195,7 @@ class _Record:
     offset: bool = False
     kind: str = ""
     head: int = 0
+    quiet: bool | None = None
 
     def __post_init__(self):
         if not self.kind:  # a record made without them: derived here, as _scale does
@@ -1193,9 +1281,16 @@ class _Record:
         return f > float(fdtri(dp, dof, 1 - _F_ALPHA / N)), f
 
 
-def _scale(u, y, dt, integrator, noise_floor) -> _Record:
-    """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not)."""
-    uscale = float(np.abs(u).max())
+def _scale(u, y, dt, integrator, noise_floor, *, extremes: tuple | None = None) -> _Record:
+    """The stages' view of the record (scaled; noise hint; rigid-body column; offset or not). ``extremes``:
+    ``(u.min(), u.max(), y.min(), y.max())`` when known (then max|u| and max|y| are the larger of their
+    magnitudes: the same values)."""
+    if extremes is None:
+        uscale = float(np.abs(u).max())
+        ymax = None
+    else:
+        uscale = float(max(abs(extremes[0]), abs(extremes[1])))
+        ymax = max(abs(extremes[2]), abs(extremes[3]))
     yscale = float(np.sqrt(np.add.reduce(y * y) / y.size))  # numpy.mean's sum and division
     us, ys = u / uscale, y / yscale
     sigma_known = None if noise_floor is None else noise_floor / yscale
@@ -1216,7 +1311,9 @@ def _scale(u, y, dt, integrator, noise_floor) -> _Record:
         head=discrete.input_head(us),
     )
     # the noise hint only where y[0] is beyond the thresholds that do not depend on it (_from_rest)
-    if not _quiet_start(y, noise_floor) and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
+    quiet = _quiet_start(y, noise_floor, ymax)
+    object.__setattr__(rec, "quiet", quiet)
+    if not quiet and not _from_rest(y, float(rec.sigma_hint) * yscale, noise_floor):
         object.__setattr__(rec, "offset", True)
     return rec
 
@@ -1230,10 +1327,11 @@ def _from_rest(y: np.ndarray, noise: float, noise_floor: float | None) -> bool:
     return not abs(y[0]) > max(5 * noise, 1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
 
 
-def _quiet_start(y: np.ndarray, noise_floor: float | None) -> bool:
+def _quiet_start(y: np.ndarray, noise_floor: float | None, ymax=None) -> bool:
     """Whether y[0] is 0 within :func:`_from_rest`'s thresholds that do not depend on the noise seen
-    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise."""
-    return not abs(y[0]) > max(1e-6 * np.abs(y).max(), 5 * (noise_floor or 0.0))
+    (1e-6 of max|y|, 5 of the given noise floor): then :func:`_from_rest` holds whatever the noise
+    (``ymax``: max|y|, when known)."""
+    return not abs(y[0]) > max(1e-6 * (np.abs(y).max() if ymax is None else ymax), 5 * (noise_floor or 0.0))
 
 
 class _Starts:
@@ -1307,7 +1405,7 @@ def _subspace(rec: _Record, *, n_rows: int, window: int = 24, columns: int | Non
     n_rows = _rows(rec, n_rows)
     try:
         return Subspace(rec.us, rec.ys, n_rows=n_rows, offset=rec.offset, window=window, columns=columns, ls=ls,
-                        blocked=blocked)
+                        blocked=blocked, head=rec.head)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - SVD failure on finite data is rare
         raise IdentificationError(f"the subspace start failed: {exc}") from None
 
@@ -1367,7 +1465,9 @@ _ROWS_LEAN = 8
 def _lean_rank(sub: Subspace) -> int | None:
     """The rank :func:`_lean_free` takes its start at: the flexible modes' pairs below ``_RANK_GAP``, when
     there is such a gap inside the rows (None where there is none, or the rank is odd: no free response)."""
-    q = int(np.count_nonzero(sub.sv > _RANK_GAP * sub.sv[0]))
+    sv = sub.sv.tolist()  # numpy.count_nonzero(sv > _RANK_GAP * sv[0]): the same product and comparisons
+    cut = _RANK_GAP * sv[0]
+    q = len([x for x in sv if x > cut])
     return None if (q == 0 or q % 2 or q >= sub.r) else q
 
 
@@ -1630,17 +1730,19 @@ def _none_weak(fit: _Fit, cov: np.ndarray) -> bool:
     return True
 
 
-def _prune(rec: _Record, fit: _Fit) -> tuple[_Fit, list[RejectedMode], tuple | None]:
+def _prune(rec: _Record, fit: _Fit, first: tuple | None = None) -> tuple[_Fit, list[RejectedMode], tuple | None]:
     """Drop the least significant mode (:math:`|\\alpha| < 3\\sigma_\\alpha`, or below 1e-12 of the largest)
     and refit, until every mode left is significant or none would be.
 
     Returns the final fit, the rejected modes, and the final fit's
-    :func:`_covariance` when it was computed here (else None).
+    :func:`_covariance` when it was computed here (else None). ``first``: :func:`_covariance` of ``fit``,
+    when already computed.
     """
     rejected: list[RejectedMode] = []
     cov_s2 = None
     for _ in range(fit.n_modes):
-        cov_s2 = _covariance(fit, rec.N)
+        cov_s2 = _covariance(fit, rec.N) if first is None else first
+        first = None
         cov = cov_s2[0]
         if _none_weak(fit, cov):
             return fit, rejected, cov_s2
@@ -1786,7 +1888,8 @@ def _diagnose(rec: _Record, y: np.ndarray, fit: _Fit, unc: _Uncertainty, still_d
             f"y[0] = {y[0]:.6g} is not 0: the record does not start from rest; fitted a constant output offset "
             f"{unc.offset:.6g} +- {unc.offset_std:.2g} (subtract it, or start the record before the force, to avoid it)"
         )
-    elif not _quiet_start(y, noise_floor):  # (else at rest whatever the noise: no hint needed)
+    elif not (rec.quiet if rec.quiet is not None else _quiet_start(y, noise_floor)):
+        # (else at rest whatever the noise: no hint needed; _scale decided it on the same y)
         # judged against the noise seen in the data itself (sigma_hint), not the fit's residual:
         # an offset inflates the residual and would hide itself
         noise_seen = min(noise_std, float(rec.sigma_hint) * rec.yscale)
@@ -1848,6 +1951,6 @@ def _at_floor(rec: _Record, fit: _Fit, rigid: bool) -> _Search | None:
     rel = math.sqrt(fit.rss) / rec.ynorm  # numpy.sqrt's correctly rounded root, in Python floats
     if not rel <= PRECISION_FLOOR:
         return None
-    nr = int(rigid)
-    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly(np.concatenate([[0.0] * nr, fit.omegas])))
+    # (the omegas, the rigid-body mode's 0 first: from a list, the same values as concatenating)
+    trial = OrderTrial(fit.n_modes, rigid, float(rel), np.nan, _readonly([0.0] * int(rigid) + fit.omegas.tolist()))
     return _Search([fit], [trial], f"residual {rel:.2g} at the precision floor {PRECISION_FLOOR:g}")
