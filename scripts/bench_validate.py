@@ -1498,6 +1498,25 @@ def before_python_pass(on: bool):
          an.fill_S_roots_many, cm._plain) = saved
 
 
+@contextlib.contextmanager
+def before_second_python_pass(on: bool):
+    """Issue 12's second Python pass outside the identifier and MuJoCo undone while on: each linearisation's
+    arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``), a warnings log per model in
+    ``analyze_many``'s loops (``analysis._each_recorded_apart``)."""
+    if not on:
+        yield
+        return
+    import physzeros.physics.analysis as an
+    import physzeros.physics.linearize as lz
+
+    saved = (lz.TRUSTED_ROWS, an._each_recorded)
+    lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
+    try:
+        yield
+    finally:
+        lz.TRUSTED_ROWS, an._each_recorded = saved
+
+
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     """(g) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
     order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),

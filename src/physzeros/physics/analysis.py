@@ -138,16 +138,11 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
         raise InputError(f"names has {len(names)} entries for {len(mjmodels)} models: give one name per model")
     lins = _linearize_batched(mjmodels, None, None)
     modals = _modals_stacked(lins)
-    first: list = []  # per model: (Analysis, exception or (modal, minimal) to view, its warnings)
-    for m, n, lin, modal in zip(mjmodels, names, lins, modals):
-        with warnings.catch_warnings(record=True) as ws:
-            warnings.simplefilter("always")
-            try:
-                got = (analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
-                       else _modal_of(lin, name=n, keep_undecided=keep_undecided, modal=modal, defer=True))
-            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
-                got = exc
-        first.append((got, list(ws)))
+    # per model: (Analysis, exception or (modal, minimal) to view, its warnings)
+    first = _each_recorded(lambda m, n, lin, modal: (
+        analyze_mjmodel(m, name=n, keep_undecided=keep_undecided) if lin is None
+        else _modal_of(lin, name=n, keep_undecided=keep_undecided, modal=modal, defer=True)),
+        zip(mjmodels, names, lins, modals))
     # the deferred models' roots of N(S) at once (fill_S_roots_many: each one's S_roots() bits, into its memo;
     # should that warn, each model solves its own), then each model's S_roots() in its turn (its errors its own)
     deferred = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple) and len(got) == 3]
@@ -158,15 +153,10 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
         for modal in filled:
             del modal.__dict__["_S_roots_memo"]
     ready = []
-    for i in deferred:
-        (modal, minimal, _), ws = first[i]
-        with warnings.catch_warnings(record=True) as wr:
-            warnings.simplefilter("always")
-            try:
-                got = _roots_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=modal, minimal=minimal)
-            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
-                got = exc
-        first[i] = (got, ws + list(wr))
+    for i, (got, wr) in zip(deferred, _each_recorded(
+            lambda i: _roots_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=first[i][0][0],
+                                minimal=first[i][0][1]), ((i,) for i in deferred))):
+        first[i] = (got, first[i][1] + wr)
         if isinstance(got, tuple) and len(got) == 3:
             ready.append(i)
     # the roots' rounding tests of those at once (each model's undecided() answer; should they warn, each
@@ -174,18 +164,15 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
     with warnings.catch_warnings(record=True) as wd:
         warnings.simplefilter("always")
         whys = undecided_by_roots_many([first[i][0][0] for i in ready], [first[i][0][1] for i in ready])
-    for k, i in enumerate(ready):
-        (modal, minimal, _), ws = first[i]
-        with warnings.catch_warnings(record=True) as wi:
-            warnings.simplefilter("always")
-            try:
-                why = (undecided_roots(minimal.omegas, minimal.residues, minimal.residue_errors, modal.S_roots())
-                       if wd else whys[k])
-                got = _undecided_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=modal,
-                                    minimal=minimal, undecided=why)
-            except Exception as exc:  # noqa: BLE001 - raised in its turn below, as the loop raises it
-                got = exc
-        first[i] = (got, ws + list(wi))
+    def undecided_of(k, i):
+        modal, minimal, _ = first[i][0]
+        why = (undecided_roots(minimal.omegas, minimal.residues, minimal.residue_errors, modal.S_roots())
+               if wd else whys[k])
+        return _undecided_of(lins[i], name=names[i], keep_undecided=keep_undecided, modal=modal, minimal=minimal,
+                             undecided=why)
+
+    for i, (got, wi) in zip(ready, _each_recorded(undecided_of, enumerate(ready))):
+        first[i] = (got, first[i][1] + wi)
     todo = [i for i, (got, _) in enumerate(first) if isinstance(got, tuple)]
     views: dict = {}
     with warnings.catch_warnings(record=True) as ws:
@@ -214,6 +201,38 @@ def analyze_many(mjmodels, *, names, keep_undecided: bool = False) -> list[Analy
         view, ws2 = views[i]
         _reissue(ws2)
         out.append(_analysis_of(lin, name=n, keep_undecided=keep_undecided, first=got, view=view))
+    return out
+
+
+def _each_recorded(fn, argses) -> list:
+    """``[(fn(*args), its warnings) for args in argses]``, in order, where ``fn(*args)`` may be the exception it
+    raised (the caller raises it in its turn, as the loop would), and its warnings are every one it issued
+    (``"always"``). One log records them all, each call's warnings the part recorded in its turn;
+    :func:`_each_recorded_apart` (the twin, tested) gives each call a log of its own."""
+    out = []
+    with warnings.catch_warnings(record=True) as log:
+        warnings.simplefilter("always")
+        for args in argses:
+            at = len(log)
+            try:
+                got = fn(*args)
+            except Exception as exc:  # noqa: BLE001 - raised in its turn by the caller, as the loop raises it
+                got = exc
+            out.append((got, log[at:]))
+    return out
+
+
+def _each_recorded_apart(fn, argses) -> list:
+    """:func:`_each_recorded` with a warnings log per call (its twin)."""
+    out = []
+    for args in argses:
+        with warnings.catch_warnings(record=True) as ws:
+            warnings.simplefilter("always")
+            try:
+                got = fn(*args)
+            except Exception as exc:  # noqa: BLE001 - as there
+                got = exc
+        out.append((got, list(ws)))
     return out
 
 

@@ -48,6 +48,7 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import warnings
 from dataclasses import dataclass, field
@@ -135,8 +136,21 @@ class Linearization:
     def __post_init__(self):
         if self.C is None:
             object.__setattr__(self, "C", np.zeros_like(np.asarray(self.M, dtype=float)))
-        for name in ("M", "K", "b", "c", "qpos0", "C"):
+        for name in _ARRAYS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
+
+    @classmethod
+    def _trusted(cls, **fields) -> "Linearization":
+        """``cls(**fields)`` for the arrays :func:`linearize_many`'s batch made: where each of ``M, K, b, c, qpos0,
+        C`` is a float64 row of a stack made read-only (``a.base`` owns its data and is not writeable: nobody
+        can change it), it is stored as it is instead of copied again, the values and flags of
+        :meth:`__post_init__`'s read-only copy (tested); anything else goes through ``cls(**fields)``."""
+        if not all(_frozen_row(fields.get(name)) for name in _ARRAYS):
+            return cls(**fields)
+        out = object.__new__(cls)
+        for f in _FIELDS:
+            object.__setattr__(out, f.name, fields[f.name] if f.name in fields else f.default)
+        return out
 
     @property
     def damped(self) -> bool:
@@ -147,6 +161,19 @@ class Linearization:
     def n_dofs(self) -> int:
         """Number of degrees of freedom n."""
         return int(self.b.size)
+
+
+#: :class:`Linearization`'s array fields (read-only copies of what it is given).
+_ARRAYS = ("M", "K", "b", "c", "qpos0", "C")
+#: :class:`Linearization`'s fields in order.
+_FIELDS = dataclasses.fields(Linearization)
+
+
+def _frozen_row(a) -> bool:
+    """Whether ``a`` is a float64 view of a read-only array that owns its data (:meth:`Linearization._trusted`)."""
+    base = getattr(a, "base", None)
+    return (type(a) is np.ndarray and a.dtype == np.float64 and not a.flags.writeable
+            and type(base) is np.ndarray and base.base is None and not base.flags.writeable)
 
 
 def _name(model: mujoco.MjModel, objtype: mujoco.mjtObj, i: int, stem: str) -> str:
@@ -954,19 +981,28 @@ def _linearize_group(ms, actuator, sensor) -> list:
                       for m, row, s in zip(ms, rows, sels)])
         Cs = np.array([_sensor_row(m, row, s.sensor_id) for m, row, s in zip(ms, rows, sels)])
     keep &= np.any(B != 0, axis=1) & np.any(Cs != 0, axis=1)  # else the refusal of a zero b or c
+    stacks = (M, K, B, Cs, Q0, Cm)
+    if all(type(a) is np.ndarray and a.base is None and a.dtype == np.float64 for a in stacks):
+        for a in stacks:  # each model's rows are then stored as they are (Linearization._trusted)
+            a.flags.writeable = False
+    make = Linearization._trusted if TRUSTED_ROWS else Linearization
+    linear_rows, asym_rows, spring_rows = linear_fd.tolist(), asym.tolist(), springs.tolist()
     for i in np.flatnonzero(keep).tolist():
         m, sel = ms[i], sels[i]
-        b_vec, c_vec = B[i], Cs[i]
-        reasons = _structural_nonlinearities(m) if springs[i] else []
-        if not linear_fd[i]:
+        reasons = _structural_nonlinearities(m) if spring_rows[i] else []
+        if not linear_rows[i]:
             reasons.append("the passive forces are not linear in q")
         note = _note(m, reasons)
-        out[int(idx[i])] = Linearization(
-            M=M[i], K=K[i], b=b_vec, c=c_vec, actuator=sel.actuator, sensor=sel.sensor, linear=not reasons,
-            note=note, qpos0=Q0[i],
-            dofs=tuple(_joint_name(m, int(m.dof_jntid[d])) for d in range(n)), stiffness_asymmetry=float(asym[i]),
-            C=Cm[i])
+        out[int(idx[i])] = make(
+            M=M[i], K=K[i], b=B[i], c=Cs[i], actuator=sel.actuator, sensor=sel.sensor, linear=not reasons,
+            note=note, qpos0=Q0[i], dofs=tuple([_joint_name(m, j) for j in m.dof_jntid.tolist()]),
+            stiffness_asymmetry=asym_rows[i], C=Cm[i])
     return out
+
+
+#: Whether :func:`linearize_many`'s batch stores its stacks' rows as they are (:meth:`Linearization._trusted`);
+#: False: each through the constructor's read-only copy, the twin.
+TRUSTED_ROWS = True
 
 
 def linearize(model: mujoco.MjModel, *, actuator: str | None = None, sensor: str | None = None) -> Linearization:

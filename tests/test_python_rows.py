@@ -1,0 +1,122 @@
+"""Issue 12's second Python pass outside the identifier and MuJoCo, each fast path against its twin.
+
+- ``linearize_many`` stores each model's rows of its read-only stacks as they are
+  (``Linearization._trusted``); the twin (``TRUSTED_ROWS = False``) copies each through
+  the constructor. Every field must be the same bits, every array read-only, and a
+  row that is not of a frozen stack must still be copied.
+- ``analyze_many``'s loops record every model's warnings in one log
+  (``analysis._each_recorded``); the twin gives each call a log of its own. The
+  answers, the exceptions and each call's warnings (category, text, order) must be
+  the same.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+from physzeros.errors import LinearizationWarning, ModelError
+from physzeros.physics import analysis as an
+from physzeros.physics import linearize as lz
+from physzeros.physics.mjcf import load_model_string
+from test_linearize_scratch import _chains, _same, _xmls
+
+
+def _fields(lin) -> dict:
+    return {f.name: getattr(lin, f.name) for f in dataclasses.fields(lin)}
+
+
+@pytest.fixture(scope="module")
+def models():
+    return [load_model_string(xml) for xml in _xmls() + _chains(30, 20261217)]
+
+
+def test_trusted_rows_are_the_constructors_copies(models, monkeypatch):
+    now = lz.linearize_many(models)
+    monkeypatch.setattr(lz, "TRUSTED_ROWS", False)
+    twin = lz.linearize_many(models)
+    answered = 0
+    for i, (a, b) in enumerate(zip(now, twin)):
+        if isinstance(b, Exception):
+            assert type(a) is type(b) and str(a) == str(b), f"model {i}: another refusal"
+            continue
+        answered += 1
+        assert _same(_fields(a), _fields(b)), f"model {i} differs from the constructor's copy"
+        for name in lz._ARRAYS:
+            assert not getattr(a, name).flags.writeable, f"model {i}: {name} is writeable"
+    assert answered >= 40  # the shipped models, samples and chains: the fast path is taken, not only refused
+
+
+def test_a_row_that_is_not_of_a_frozen_stack_is_copied():
+    rng = np.random.default_rng(5)
+    stack = rng.normal(size=(4, 3, 3))
+    rows = dict(M=stack[0], K=stack[1], b=stack[2, 0], c=stack[2, 1], qpos0=stack[2, 2], C=stack[3])
+    kw = dict(actuator="a", sensor="s", linear=True, note=None)
+    lin = lz.Linearization._trusted(**rows, **kw)  # a writeable stack: the constructor's copies
+    assert all(getattr(lin, k).base is None and not getattr(lin, k).flags.writeable for k in rows)
+    assert _same(_fields(lin), _fields(lz.Linearization(**rows, **kw)))
+    stack[0, 0, 0] = 99.0  # the copy does not see it
+    assert lin.M[0, 0] != 99.0
+    stack.flags.writeable = False  # (rows sliced before keep their own writeable flag: still copied)
+    assert lz.Linearization._trusted(**rows, **kw).M.base is None
+    rows = dict(M=stack[0], K=stack[1], b=stack[2, 0], c=stack[2, 1], qpos0=stack[2, 2], C=stack[3])
+    frozen = lz.Linearization._trusted(**rows, **kw)  # now stored as they are, the same values and defaults
+    assert frozen.M.base is stack and _same(_fields(frozen), _fields(lz.Linearization(**rows, **kw)))
+    assert frozen.dofs == () and frozen.stiffness_asymmetry == 0.0
+    ints = dict(rows, qpos0=np.zeros(3, dtype=int))  # another dtype: the constructor converts it
+    assert lz.Linearization._trusted(**ints, **kw).qpos0.dtype == np.float64
+
+
+def _calls():
+    """Calls that return, warn (twice, of two kinds), raise after a warning, and quiet a warning in a context of
+    their own."""
+    def fn(k):
+        if k % 4 == 1:
+            warnings.warn(f"call {k}", LinearizationWarning)
+            warnings.warn(f"call {k} again", UserWarning)
+        if k % 4 == 2:
+            warnings.warn(f"call {k} before raising", LinearizationWarning)
+            raise ModelError(f"call {k} refused")
+        if k % 4 == 3:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", LinearizationWarning)
+                warnings.warn("quiet", LinearizationWarning)
+            warnings.warn(f"call {k} after its context", LinearizationWarning)
+        return k * k
+    return fn, [(k,) for k in range(12)]
+
+
+def test_one_log_records_each_calls_warnings_as_a_log_each():
+    fn, argses = _calls()
+    got, twin = an._each_recorded(fn, argses), an._each_recorded_apart(fn, argses)
+    assert len(got) == len(twin) == 12
+    for (g, wg), (t, wt) in zip(got, twin):
+        if isinstance(t, Exception):
+            assert type(g) is type(t) and str(g) == str(t)
+        else:
+            assert g == t
+        assert [(w.category, str(w.message)) for w in wg] == [(w.category, str(w.message)) for w in wt]
+    assert sum(len(w) for _, w in got) == 3 * 2 + 3 + 3  # the warnings are there: the test could fail
+
+
+def test_analyze_many_warns_as_its_twin(models, monkeypatch):
+    def one(m):
+        try:
+            an.analyze_mjmodel(m, name="m")
+        except Exception:  # noqa: BLE001 - a model analyze refuses (several actuators, ...): left out
+            return False
+        return True
+    ok = [m for m in models if one(m)]
+    assert len(ok) >= 40
+
+    def run():
+        with warnings.catch_warnings(record=True) as ws:
+            warnings.simplefilter("always")
+            out = an.analyze_many(ok, names=[f"m{i}" for i in range(len(ok))], keep_undecided=True)
+        return [a.to_dict() for a in out], [(w.category, str(w.message)) for w in ws]
+    now = run()  # (these warn nothing: the warnings' bookkeeping is test_one_log_records_each_calls_warnings_as_a_log_each's)
+    monkeypatch.setattr(an, "_each_recorded", an._each_recorded_apart)
+    assert run() == now
