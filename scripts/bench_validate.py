@@ -1502,19 +1502,23 @@ def before_python_pass(on: bool):
 def before_second_python_pass(on: bool):
     """Issue 12's second Python pass outside the identifier and MuJoCo undone while on: each linearisation's
     arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``), a warnings log per model in
-    ``analyze_many``'s loops (``analysis._each_recorded_apart``)."""
+    ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
+    by degree record by record (``comparison._structures_moved_by_degree``)."""
     if not on:
         yield
         return
     import physzeros.physics.analysis as an
     import physzeros.physics.linearize as lz
 
-    saved = (lz.TRUSTED_ROWS, an._each_recorded)
+    import physzeros.validate.comparison as cm
+
+    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
+    cm._structures_moved = cm._structures_moved_by_degree
     try:
         yield
     finally:
-        lz.TRUSTED_ROWS, an._each_recorded = saved
+        lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

@@ -120,3 +120,32 @@ def test_analyze_many_warns_as_its_twin(models, monkeypatch):
     now = run()  # (these warn nothing: the warnings' bookkeeping is test_one_log_records_each_calls_warnings_as_a_log_each's)
     monkeypatch.setattr(an, "_each_recorded", an._each_recorded_apart)
     assert run() == now
+
+
+def test_structures_moved_in_one_list_equals_by_degree():
+    """_structures_moved (every root array of the chunk in one list) against its twin grouped record by record,
+    on random models whose error bars flip types or not, with records left (own roots or a move not solved)."""
+    from physzeros.validate.comparison import (_batched_roots, _structure_moves, _structures_moved,
+                                               _structures_moved_by_degree)
+    from test_compare_lean import _error_bar_cases
+
+    cases = _error_bar_cases(83, -9, lambda rng: 1e-9 if rng.uniform() < 0.5 else 1e-6)
+    rows, spans = [], []
+    for m, sw, sa, rtol in cases:
+        mv = _structure_moves(m, sw, sa, 6.0)
+        spans.append((len(rows), len(mv)))
+        rows += [(o, a, rtol) for o, a in mv] + [(m.omegas, m.residues, rtol)]
+    solved = _batched_roots(rows)
+    roots = [solved[at + k] for at, k in spans]
+    moves = [solved[at:at + k] for at, k in spans]
+    rng = np.random.default_rng(3)
+    for r in rng.choice(len(cases), 20, replace=False).tolist():  # left: no own roots, or a move not solved
+        if r % 2:
+            roots[r] = None
+        elif moves[r]:
+            moves[r] = moves[r][:-1] + [None]
+    roots[0], moves[0] = np.zeros(0, dtype=complex), []  # a root-free N(S), no move
+    got, twin = _structures_moved(roots, moves), _structures_moved_by_degree(roots, moves)
+    assert got == twin
+    assert {True, False, None} <= set(got) and got[0] is False
+    assert len({len(R) for R in roots if R is not None}) >= 2  # several degrees in one chunk

@@ -239,7 +239,36 @@ def _structures_moved(roots: list, moves: list) -> list:
     (:func:`_structure_moves`' order; a record with one not solved is left: solving it may raise, in the
     twin's order). True where a move's structure differs from the record's own (the twin's ``any``: with
     every move solved nothing raises, so the order does not matter).
+
+    Every root array of the chunk in one list, their structure codes (:func:`_kind_code`) one stack per degree;
+    :func:`_structures_moved_by_degree` (the twin, tested) groups them by degree record by record.
     """
+    out: list = [None] * len(roots)
+    flat: list = []  # each kept record's own roots, then its moves'
+    spans: list = []  # (record, where its own roots are, how many arrays)
+    for r, (S, mv) in enumerate(zip(roots, moves)):
+        if S is None or len(S) > 15 or any(m is None for m in mv):
+            continue
+        spans.append((r, len(flat), 1 + len(mv)))
+        flat.append(S)
+        flat += mv
+    if not spans:
+        return out
+    degree = np.fromiter(map(len, flat), dtype=int, count=len(flat))
+    codes = np.zeros(len(flat), dtype=np.int64)  # a root-free N(S) (degree 0): code 0
+    for d in np.unique(degree).tolist():
+        if d:
+            at = np.flatnonzero(degree == d)
+            codes[at] = _kind_code(np.array([flat[j] for j in at.tolist()], dtype=complex).reshape(len(at), d))
+    code = codes.tolist()
+    for r, at, k in spans:
+        ref = code[at]
+        out[r] = any(c != ref for c in code[at + 1:at + k])
+    return out
+
+
+def _structures_moved_by_degree(roots: list, moves: list) -> list:
+    """:func:`_structures_moved` grouped by degree record by record (its twin)."""
     out: list = [None] * len(roots)
     by_d: dict[int, list] = {}  # roots of degree d: [(record, move roots)]
     for r, (S, mv) in enumerate(zip(roots, moves)):
