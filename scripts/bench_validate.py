@@ -1503,7 +1503,8 @@ def before_second_python_pass(on: bool):
     """Issue 12's second Python pass outside the identifier and MuJoCo undone while on: each linearisation's
     arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``), a warnings log per model in
     ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
-    by degree record by record (``comparison._structures_moved_by_degree``)."""
+    by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
+    record (``comparison._moves_solved_listed``)."""
     if not on:
         yield
         return
@@ -1512,13 +1513,13 @@ def before_second_python_pass(on: bool):
 
     import physzeros.validate.comparison as cm
 
-    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved)
+    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
-    cm._structures_moved = cm._structures_moved_by_degree
+    cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
     try:
         yield
     finally:
-        lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved = saved
+        lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

@@ -149,3 +149,57 @@ def test_structures_moved_in_one_list_equals_by_degree():
     assert got == twin
     assert {True, False, None} <= set(got) and got[0] is False
     assert len({len(R) for R in roots if R is not None}) >= 2  # several degrees in one chunk
+
+
+def _records(seed: int, count: int = 400) -> list:
+    """Identification-like records (model, omega_std, residue_std, degree_rtol) of 1-4 modes: error bars from
+    noise-free to ones that flip zero types, some zero, infinite or nan; rigid modes; models with a field beyond
+    omegas and residues (not plain); standard errors of another shape (left to the twin)."""
+    from types import SimpleNamespace
+
+    from physzeros.algebra.modal import ModalModel
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        n = int(rng.integers(1, 5))
+        om = np.sort(rng.uniform(1, 30, n))
+        if rng.uniform() < 0.4:
+            om[0] = 0.0
+        al = rng.normal(size=n)
+        extra = {"residue_errors": np.abs(al) * 1e-12} if rng.uniform() < 0.15 else {}
+        m = ModalModel(om, al, **extra)
+        scale = 10.0 ** rng.uniform(-12, 0)
+        sw = scale * om * rng.uniform(0.1, 1, n)
+        sa = scale * np.abs(al) * rng.uniform(0.1, 1, n)
+        for sd in (sw, sa):
+            u = rng.uniform(size=n)
+            sd[u < 0.1] = 0.0
+            sd[(u > 0.95)] = np.inf
+            sd[(u > 0.9) & (u <= 0.95)] = np.nan
+        if k % 97 == 5:
+            sw = sw[:-1]  # another shape: the twin's
+        out.append(SimpleNamespace(model=m, omega_std=sw, residue_std=sa,
+                                   degree_rtol=[None, 1e-9, 1e-6][k % 3]))
+    return out
+
+
+def _same_roots(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+
+
+@pytest.mark.parametrize("sigmas", [6.0, 3, 1e300])
+def test_moves_stacked_equal_the_listed_moves(sigmas):
+    from physzeros.validate.comparison import _moves_solved, _moves_solved_listed
+
+    records = _records(int(sigmas) % 1000 + 7)
+    got, twin = _moves_solved(records, sigmas), _moves_solved_listed(records, sigmas)
+    assert got[3] == twin[3] and True in got[3] and False in got[3]  # some standard errors not finite
+    for part in range(2):
+        for r, (a, b) in enumerate(zip(got[part], twin[part])):
+            assert len(a) == len(b) and all(_same_roots(x, y) for x, y in zip(a, b)), (part, r)
+    assert all(_same_roots(a, b) for a, b in zip(got[2], twin[2]))
+    solved = sum(x is not None for moves in got[0] + got[1] for x in moves)
+    assert solved > 1000 and sum(x is None for x in got[2]) > 30  # solved moves; models left (not plain, ...)

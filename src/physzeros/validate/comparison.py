@@ -186,13 +186,31 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
 
     identifications = list(identifications)
     minimals = [None] * len(identifications) if minimals is None else list(minimals)
+    std_roots, st_roots, own_roots, unbounded = _moves_solved(identifications, tolerances.sigmas)
+    # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
+    stds = _zero_stds([None if S is None or unb else S for S, unb in zip(own_roots, unbounded)], std_roots)
+    moved = _structures_moved(own_roots, st_roots)
+    out: list = []
+    for truth, ident, paper, minimal, sd, st, own, zstd, flip in zip(
+            truths, identifications, papers, minimals, std_roots, st_roots, own_roots, stds, moved):
+        try:
+            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, sd, st, own, zstd, flip))
+        except PhyszerosError as exc:
+            out.append(exc)
+    return out
+
+
+def _moves_solved_listed(identifications, sigmas) -> tuple[list, list, list, list]:
+    """Per record: the roots of its zeros' moves (:func:`_std_moves`), of its structure moves
+    (:func:`_structure_moves`) and its own (``None`` each where the batch leaves it), and whether a standard
+    error was not finite; every record's rows in one :func:`_batched_roots` (the twin of :func:`_moves_solved`)."""
     rows: list = []
     spans = []
     unbounded = []
     for ident in identifications:
         got = ident.model
         std, unb = _std_moves(got, ident.omega_std, ident.residue_std)
-        st = _structure_moves(got, ident.omega_std, ident.residue_std, tolerances.sigmas)
+        st = _structure_moves(got, ident.omega_std, ident.residue_std, sigmas)
         spans.append((len(rows), len(std), len(st)))
         unbounded.append(unb)
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
@@ -205,21 +223,73 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         if own[-1] is not None:
             rows.append((ident.model.omegas, ident.model.residues, ident.degree_rtol))
     solved = _batched_roots(rows)
-    # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
-    stds = _zero_stds([None if k is None or unb else solved[k] for k, unb in zip(own, unbounded)],
-                      [solved[at:at + n_std] for at, n_std, _ in spans])
-    moved = _structures_moved([None if k is None else solved[k] for k in own],
-                              [solved[at + n_std:at + n_std + n_st] for at, n_std, n_st in spans])
-    out: list = []
-    for truth, ident, paper, minimal, (at, n_std, n_st), k, zstd, flip in zip(
-            truths, identifications, papers, minimals, spans, own, stds, moved):
-        try:
-            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
-                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k], zstd,
-                                     flip))
-        except PhyszerosError as exc:
-            out.append(exc)
-    return out
+    return ([solved[at:at + n_std] for at, n_std, _ in spans],
+            [solved[at + n_std:at + n_std + n_st] for at, n_std, n_st in spans],
+            [None if k is None else solved[k] for k in own], unbounded)
+
+
+def _moves_solved(identifications, sigmas) -> tuple[list, list, list, list]:
+    """:func:`_moves_solved_listed` (its twin, tested) with the moves made as stacked rows: the records whose
+    models have n modes (n >= 1, their standard errors of that shape) together, each move a copy of its
+    record's row with one entry set, the entries and their order those of :func:`_std_moves` and
+    :func:`_structure_moves` (the same additions and products, elementwise; ``max(0.0, x)`` as
+    ``where(x > 0, x, 0)``), solved by :func:`_rows_roots` with the identified models' own rows; any other
+    record goes to the twin."""
+    k = len(identifications)
+    std_roots: list = [None] * k
+    st_roots: list = [None] * k
+    own_roots: list = [None] * k
+    unbounded: list = [False] * k
+    groups: dict[int, list[int]] = {}
+    rest = []
+    for r, ident in enumerate(identifications):
+        n = ident.model.n_modes
+        if n and np.shape(ident.omega_std) == (n,) and np.shape(ident.residue_std) == (n,):
+            groups.setdefault(n, []).append(r)
+        else:
+            rest.append(r)
+    for n, recs in groups.items():
+        ids = [identifications[r] for r in recs]
+        V = np.concatenate([np.array([i.model.omegas for i in ids]), np.array([i.model.residues for i in ids])],
+                           axis=1)  # (R, 2n): each record's omegas, then residues
+        SD = np.concatenate([np.array([i.omega_std for i in ids], dtype=float),
+                             np.array([i.residue_std for i in ids], dtype=float)], axis=1)
+        R = len(recs)
+        with np.errstate(invalid="ignore", over="ignore"):
+            # the zeros' moves: each entry plus its standard error, those before the first that is not finite
+            bad = ~np.isfinite(SD)
+            unb = bad.any(axis=1)
+            first = np.where(unb, np.argmax(bad, axis=1), 2 * n)
+            keep_sd = (SD != 0.0) & (np.arange(2 * n) < first[:, None])
+            new_sd = V + SD
+            # the structure's: each entry -+ sigmas standard errors (a frequency > 0 kept >= 0), where it moves
+            X = V[:, :, None] + np.array([-1.0 * sigmas, 1.0 * sigmas]) * SD[:, :, None]
+            X[:, :n] = np.where(V[:, :n, None] > 0, np.where(X[:, :n] > 0.0, X[:, :n], 0.0), V[:, :n, None])
+            keep_st = (X != V[:, :, None]).reshape(R, 4 * n)
+        rs, ps = np.nonzero(keep_sd)
+        rt, cs = np.nonzero(keep_st)
+        plain = [_plain(i.model) for i in ids]
+        mine = np.flatnonzero(plain)
+        rows = np.concatenate([V[rs], V[rt], V[mine]])
+        rows[np.arange(len(rs)), ps] = new_sd[rs, ps]
+        rows[len(rs) + np.arange(len(rt)), cs // 2] = X.reshape(R, 4 * n)[rt, cs]
+        rtol = [i.degree_rtol for i in ids]
+        solved = _rows_roots(rows[:, :n], rows[:, n:], [rtol[r] for r in rs.tolist() + rt.tolist()]
+                             + [rtol[r] for r in mine.tolist()])
+        n_sd, n_st = np.bincount(rs, minlength=R).tolist(), np.bincount(rt, minlength=R).tolist()
+        a, b, c = 0, len(rs), len(rs) + len(rt)
+        for j, r in enumerate(recs):
+            std_roots[r], st_roots[r] = solved[a:a + n_sd[j]], solved[b:b + n_st[j]]
+            a, b = a + n_sd[j], b + n_st[j]
+            if plain[j]:
+                own_roots[r] = solved[c]
+                c += 1
+        for j, u in zip(recs, unb.tolist()):
+            unbounded[j] = u
+    if rest:
+        for r, sd, st, own, unb in zip(rest, *_moves_solved_listed([identifications[r] for r in rest], sigmas)):
+            std_roots[r], st_roots[r], own_roots[r], unbounded[r] = sd, st, own, unb
+    return std_roots, st_roots, own_roots, unbounded
 
 
 def _kind_code(R: np.ndarray) -> np.ndarray:
@@ -712,18 +782,26 @@ def _batched_roots(rows: list) -> list:
             continue
         om = np.array([rows[k][0] for k in idx], dtype=float)
         al = np.array([rows[k][1] for k in idx], dtype=float)
-        with np.errstate(all="ignore"):
-            order = np.argsort(om, axis=1, kind="stable")  # as ModalModel (and _roots_of) sort
-            om_s, al_s = np.take_along_axis(om, order, axis=1), np.take_along_axis(al, order, axis=1)
-            ok = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(al), axis=1) & (np.min(om, axis=1) >= 0.0)
-            top, amax = om_s[:, -1], np.max(np.abs(al_s), axis=1)
-            ok &= ~np.any(np.diff(om_s, axis=1) <= OMEGA_RTOL * top[:, None], axis=1)
-            ok &= ~np.any(np.abs(al_s) <= RESIDUE_RTOL * amax[:, None], axis=1)
-        sel = np.flatnonzero(ok)
-        if sel.size:
-            rtols = [rows[idx[j]][2] for j in sel.tolist()]
-            for j, S in zip(sel.tolist(), S_roots_rows(om_s[sel], al_s[sel], degree_rtol=rtols)):
-                got[idx[j]] = S
+        for k, S in zip(idx, _rows_roots(om, al, [rows[k][2] for k in idx])):
+            got[k] = S
+    return got
+
+
+def _rows_roots(om: np.ndarray, al: np.ndarray, rtols: list) -> list:
+    """:func:`_batched_roots` of rows of one size n >= 1 stacked: ``om``, ``al`` (m, n) float64, ``rtols`` each
+    row's degree tolerance; per row its roots, or None where the row is not minimal as it stands."""
+    got: list = [None] * len(om)
+    with np.errstate(all="ignore"):
+        order = np.argsort(om, axis=1, kind="stable")  # as ModalModel (and _roots_of) sort
+        om_s, al_s = np.take_along_axis(om, order, axis=1), np.take_along_axis(al, order, axis=1)
+        ok = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(al), axis=1) & (np.min(om, axis=1) >= 0.0)
+        top, amax = om_s[:, -1], np.max(np.abs(al_s), axis=1)
+        ok &= ~np.any(np.diff(om_s, axis=1) <= OMEGA_RTOL * top[:, None], axis=1)
+        ok &= ~np.any(np.abs(al_s) <= RESIDUE_RTOL * amax[:, None], axis=1)
+    sel = np.flatnonzero(ok)
+    if sel.size:
+        for j, S in zip(sel.tolist(), S_roots_rows(om_s[sel], al_s[sel], degree_rtol=[rtols[j] for j in sel.tolist()])):
+            got[j] = S
     return got
 
 
