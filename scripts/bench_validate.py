@@ -1504,7 +1504,8 @@ def before_second_python_pass(on: bool):
     arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``), a warnings log per model in
     ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
     by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
-    record (``comparison._moves_solved_listed``)."""
+    record (``comparison._moves_solved_listed``), each simulated model's constraint test on its own
+    (``simulate.CONSTRAINT_FREE_MANY``)."""
     if not on:
         yield
         return
@@ -1513,13 +1514,17 @@ def before_second_python_pass(on: bool):
 
     import physzeros.validate.comparison as cm
 
-    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved)
+    import physzeros.physics.simulate as sm
+
+    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
     cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
+    sm.CONSTRAINT_FREE_MANY = False
     try:
         yield
     finally:
-        lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved = saved
+        (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
+         sm.CONSTRAINT_FREE_MANY) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

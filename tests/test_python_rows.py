@@ -203,3 +203,35 @@ def test_moves_stacked_equal_the_listed_moves(sigmas):
     assert all(_same_roots(a, b) for a, b in zip(got[2], twin[2]))
     solved = sum(x is not None for moves in got[0] + got[1] for x in moves)
     assert solved > 1000 and sum(x is None for x in got[2]) > 30  # solved moves; models left (not plain, ...)
+
+
+def test_constraint_free_many_equals_each_models_test(models):
+    """_constraint_free_many (the fields read stacked) against _constraint_free of each model, on every sample
+    model and on copies of each edited so that one condition changes: a joint or tendon limit, friction loss, the
+    contact flag, the geoms' contact bits; mixed sizes in one call go model by model."""
+    import copy
+
+    import mujoco
+
+    from physzeros.physics import simulate as sm
+
+    flips = 0
+    for m in models:
+        edits = [copy.copy(m) for _ in range(7)]
+        if m.njnt:
+            edits[0].jnt_limited[0] = 1
+        if m.ntendon:
+            edits[1].tendon_limited[0] = 1
+            edits[2].tendon_frictionloss[0] = 0.5
+        edits[3].dof_frictionloss[0] = np.nan  # not zero: any() counts it
+        edits[4].opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        if m.ngeom:
+            edits[5].geom_contype[:] = 0
+            edits[6].geom_contype[:], edits[6].geom_conaffinity[:] = 1, 1
+        group = [m] + edits
+        want = [sm._constraint_free(x) for x in group]
+        assert sm._constraint_free_many(group) == want
+        flips += len(set(want)) > 1
+    assert flips >= 20  # the edits change the answer: the test could fail
+    mixed = models[:12]  # several layouts: each model's own test
+    assert sm._constraint_free_many(mixed) == [sm._constraint_free(x) for x in mixed]

@@ -119,12 +119,14 @@ def _integrator_name(model: mujoco.MjModel) -> str:
 
 
 def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None, *,
-             into=None) -> mujoco.MjModel:
+             into=None, constraint_free: bool | None = None) -> mujoco.MjModel:
     """A copy of the model to run, with the overrides (the caller's is never mutated).
 
     ``into``: a function that writes the model into a scratch model of its
     layout and returns that (:func:`simulate_models`' reuse), instead of
-    ``copy.copy``; everything else is the same.
+    ``copy.copy``; everything else is the same. ``constraint_free``:
+    :func:`_constraint_free` of the model, when the caller read it already
+    (:func:`_constraint_free_many`; the overrides do not change it).
     """
     _check_model(model)
     if integrator is not None and integrator not in MJ_INTEGRATORS:
@@ -142,7 +144,7 @@ def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | No
     if timestep is not None:
         m.opt.timestep = h
     _integrator_name(m)
-    if _constraint_free(m):
+    if _constraint_free(m) if constraint_free is None else constraint_free:
         # Nothing can create a constraint row, so the constraint stage only
         # copies qacc_smooth to qacc: skipping it changes no bit (tested) and
         # saves ~15% of a step.
@@ -164,6 +166,41 @@ def _constraint_free(model: mujoco.MjModel) -> bool:
     contype = int(np.bitwise_or.reduce(model.geom_contype)) if model.ngeom else 0
     conaffinity = int(np.bitwise_or.reduce(model.geom_conaffinity)) if model.ngeom else 0
     return (contype & conaffinity) == 0
+
+
+#: The sizes :func:`_constraint_free_many` needs equal across its models to read their fields stacked.
+_CONSTRAINT_SIZES = ("neq", "nflex", "npair", "ngeom", "njnt", "ntendon", "nv")
+
+
+def _constraint_free_many(models) -> list[bool]:
+    """``[_constraint_free(m) for m in models]`` (its twin, tested), each field read for all models at once
+    (:func:`_stacked`); models of other sizes than the first's are each asked :func:`_constraint_free`."""
+    m0 = models[0]
+    sizes = [getattr(m0, name) for name in _CONSTRAINT_SIZES]
+    if any([getattr(m, name) for name in _CONSTRAINT_SIZES] != sizes for m in models):
+        return [_constraint_free(m) for m in models]
+    k = len(models)
+    if m0.neq or m0.nflex or m0.npair:
+        return [False] * k
+
+    def rows_any(name):
+        return _stacked(models, name).reshape(k, -1).any(axis=1)
+
+    free = ~(rows_any("jnt_limited") | rows_any("tendon_limited") | rows_any("dof_frictionloss")
+             | rows_any("tendon_frictionloss"))
+    off = (np.array([m.opt.disableflags for m in models]) & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) != 0
+    if m0.ngeom:  # two geoms collide only if contype_i & conaffinity_j or contype_j & conaffinity_i
+        contype = np.bitwise_or.reduce(_stacked(models, "geom_contype"), axis=1)
+        conaffinity = np.bitwise_or.reduce(_stacked(models, "geom_conaffinity"), axis=1)
+        off |= (contype & conaffinity) == 0
+    else:
+        off[:] = True
+    return (free & off).tolist()
+
+
+#: Whether :func:`simulate_models` reads its models' constraint test stacked (:func:`_constraint_free_many`);
+#: False: each model's own :func:`_constraint_free`, the twin.
+CONSTRAINT_FREE_MANY = True
 
 
 def _sensor_adr(model: mujoco.MjModel, sel: Selection) -> int:
@@ -918,8 +955,9 @@ def simulate_models(
         ms = [_prepare(m, integrator, timestep) for m in models]
     else:
         b, scratch = copier
-        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
-              for i, m in enumerate(models)]
+        frees = _constraint_free_many(models) if CONSTRAINT_FREE_MANY else [None] * len(models)
+        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]), constraint_free=f)
+              for i, (m, f) in enumerate(zip(models, frees))]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
     u2 = _check_inputs(u)
     if len(u2) != len(ms):
