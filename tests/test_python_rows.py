@@ -235,3 +235,29 @@ def test_constraint_free_many_equals_each_models_test(models):
     assert flips >= 20  # the edits change the answer: the test could fail
     mixed = models[:12]  # several layouts: each model's own test
     assert sm._constraint_free_many(mixed) == [sm._constraint_free(x) for x in mixed]
+
+
+def test_design_many_asks_the_shared_structure_once_as_each_would(monkeypatch):
+    """design_many asks once whether a layout's models share their structure (SHARED_ONCE) and hands the answer to
+    linear_by_construction_many and _geometries: the same designs as each asking; and each of those two, given
+    the answer, returns what it returns asking itself (a group that shares, and one whose structure differs)."""
+    import physzeros.validate.experiment as ex
+    from physzeros.physics import simulate as sm
+    from test_design_many import EDITS, _analysed, _edited, _same_design, _same_geometry, _sensor
+
+    base = [load_model_string(x) for x in _chains(6, 97)]
+    edited = [_edited(base[i % 6], e) for i, e in enumerate(EDITS.values())]
+    group = base + edited
+    other = _edited(base[0], lambda m: m.body_parentid.__setitem__(3, 1))  # another tree, the same sizes
+    for g, shares in ((group, True), (group + [other], False)):
+        assert sm._shared(g, sm._GEOMETRY_STRUCTURE) is shares
+        sensors = [_sensor(m) for m in g]
+        for a, b in zip(sm._geometries(g, sensors, shared=shares), sm._geometries(g, sensors)):
+            assert _same_geometry(a, b)
+        assert sm.linear_by_construction_many(g, shared=shares).tolist() == sm.linear_by_construction_many(g).tolist()
+    pairs = _analysed(group)
+    args = ([m for m, _ in pairs], [a for _, a in pairs], [float(m.opt.timestep) for m, _ in pairs])
+    now = ex.design_many(*args, input_kind="pulse", periods=2.0)
+    monkeypatch.setattr(ex, "SHARED_ONCE", False)
+    twin = ex.design_many(*args, input_kind="pulse", periods=2.0)
+    assert len(now) >= 10 and all(_same_design(a, b) for a, b in zip(now, twin))

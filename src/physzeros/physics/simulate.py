@@ -510,22 +510,24 @@ _GEOMETRY_STRUCTURE = ("body_parentid", "body_dofnum", "site_bodyid", "tendon_ad
 GEOMETRY_FLOATS = 1 << 22
 
 
-def _geometries(models, sensor_ids) -> list[Geometry]:
+def _geometries(models, sensor_ids, *, shared: bool | None = None) -> list[Geometry]:
     """``[_geometry(m, s) for m, s in zip(models, sensor_ids)]`` for models of one layout, the sums and maxima on
     stacked arrays (each element the same arithmetic: the same bits, tested against :func:`_geometry`, the twin).
 
     Models whose bodies are rotated at qpos0, or whose structure differs from
-    the first model's, are each computed by :func:`_geometry`.
+    the first model's, are each computed by :func:`_geometry`. ``shared``:
+    ``_shared(models, _GEOMETRY_STRUCTURE)``, when the caller asked it already.
+    Each model's ``length_scales`` is its row of one stack.
     """
     k = len(models)
     m0 = models[0]
-    if k == 1 or not _shared(models, _GEOMETRY_STRUCTURE):
+    if k == 1 or not (_shared(models, _GEOMETRY_STRUCTURE) if shared is None else shared):
         return [_geometry(m, s) for m, s in zip(models, sensor_ids)]
     points = 1 + m0.nbody + m0.nsite
     block = max(1, GEOMETRY_FLOATS // (3 * points * points))  # the pairwise differences of a block at most
     if k > block:
         return [g for start in range(0, k, block)
-                for g in _geometries(models[start : start + block], sensor_ids[start : start + block])]
+                for g in _geometries(models[start : start + block], sensor_ids[start : start + block], shared=True)]
     quat = _stacked(models, "body_quat")
     plain = np.all(quat == np.array([1.0, 0.0, 0.0, 0.0]), axis=(1, 2))  # frames only translate (_positions0)
     out: list = [None] * k
@@ -557,27 +559,29 @@ def _geometries(models, sensor_ids) -> list[Geometry]:
     big_x = np.abs(xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
     big_s = np.abs(site_xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
     big_t = np.abs(length0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    scales = np.repeat(smallest[:, None], m0.nv, axis=1)  # each row np.full(nv, smallest[j])
+    scales[:, hinge] = 1.0
+    bigs = np.stack([big_q, big_x, big_s, big_t], axis=1).tolist()
     for j, (i, m) in enumerate(zip(idx.tolist(), ms)):
-        scales = np.full(m0.nv, float(smallest[j]))
-        scales[hinge] = 1.0
         s = sensor_ids[i]
         rest = 0.0 if s is None else _rest_of(m, s)
-        big = max(abs(rest), float(big_q[j]), float(big_x[j]), float(big_s[j]), float(big_t[j]))
-        out[i] = Geometry(length_scales=scales, coordinate_scale=big, rest=rest)
+        out[i] = Geometry(length_scales=scales[j], coordinate_scale=max(abs(rest), *bigs[j]), rest=rest)
     return out
 
 
-def linear_by_construction_many(models) -> np.ndarray:
+def linear_by_construction_many(models, *, shared: bool | None = None) -> np.ndarray:
     """(k,) bool: :func:`linear_by_construction` of each model (models of one layout), on stacked fields.
 
     The same answers as the loop (tested); models whose structure differs
     from the first's are each asked :func:`linear_by_construction`.
+    ``shared``: ``_shared(models, _GEOMETRY_STRUCTURE)``, when the caller asked it already.
     """
     models = list(models)
     for m in models:
         _check_model(m)
     m0 = models[0]
-    if len(models) == 1 or not _shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)):
+    if len(models) == 1 or not (_shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)) if shared is None
+                                else shared and _shared(models, ("actuator_trntype",))):
         return np.array([linear_by_construction(m) for m in models], dtype=bool)
     k = len(models)
     if m0.njnt == 0 or (m0.jnt_type != mujoco.mjtJoint.mjJNT_SLIDE).any():

@@ -610,7 +610,8 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
     """
     from physzeros.errors import PhyszerosError
     from physzeros.physics.mjcf import layout, select
-    from physzeros.physics.simulate import _geometries, _sensor_adr, linear_by_construction_many
+    from physzeros.physics.simulate import _GEOMETRY_STRUCTURE, _geometries, _sensor_adr, _shared
+    from physzeros.physics.simulate import linear_by_construction_many
 
     mjmodels, analyses, dts = list(mjmodels), list(analyses), list(dts)
     shapes: list = [None] * len(mjmodels)
@@ -632,14 +633,21 @@ def design_many(mjmodels, analyses, dts, *, input_kind: str = DEFAULT_INPUT, per
                 modes = [None] * len(lins)
         else:
             modes = [None] * len(lins)
-        for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms),
-                                          _geometries(ms, [s for _, s in members]), modes):
+        # whether the models share the structure both stacked reads need: asked once for both (None: each asks)
+        shared = _shared(ms, _GEOMETRY_STRUCTURE) if SHARED_ONCE and len(ms) > 1 else None
+        for (i, _), lbc, geo, mode in zip(members, linear_by_construction_many(ms, shared=shared),
+                                          _geometries(ms, [s for _, s in members], shared=shared), modes):
             shapes[i] = (bool(lbc), geo, mode)
     out = []
     for m, a, dt, shape in zip(mjmodels, analyses, dts, shapes):
         d = None if shape is None else _design_lean(m, a, dt, input_kind=input_kind, periods=periods, shape=shape)
         out.append(_design(m, a, dt, input_kind=input_kind, periods=periods, shape=shape) if d is None else d)
     return out
+
+
+#: Whether :func:`design_many` asks once whether a layout's models share the structure that
+#: ``linear_by_construction_many`` and ``_geometries`` read stacked; False: each asks (the twin).
+SHARED_ONCE = True
 
 
 #: The most modes :func:`_design_lean` sums in Python floats: numpy sums fewer than 8 terms left to right
