@@ -1505,8 +1505,9 @@ def before_second_python_pass(on: bool):
     ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
     by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
     record (``comparison._moves_solved_listed``), each simulated model's constraint test on its own
-    (``simulate.CONSTRAINT_FREE_MANY``), and the design's two stacked reads each asking whether the models share
-    their structure (``experiment.SHARED_ONCE``)."""
+    (``simulate.CONSTRAINT_FREE_MANY``), the design's two stacked reads each asking whether the models share
+    their structure (``experiment.SHARED_ONCE``), and each input's extremes for its control-range check from
+    its own ``min()`` and ``max()`` (``simulate.SPANS_AT_ONCE``)."""
     if not on:
         yield
         return
@@ -1520,15 +1521,15 @@ def before_second_python_pass(on: bool):
     import physzeros.validate.experiment as ex
 
     saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY,
-             ex.SHARED_ONCE)
+             ex.SHARED_ONCE, sm.SPANS_AT_ONCE)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
     cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
-    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = False
+    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = False
     try:
         yield
     finally:
         (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
-         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE) = saved
+         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

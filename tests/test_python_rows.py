@@ -261,3 +261,30 @@ def test_design_many_asks_the_shared_structure_once_as_each_would(monkeypatch):
     monkeypatch.setattr(ex, "SHARED_ONCE", False)
     twin = ex.design_many(*args, input_kind="pulse", periods=2.0)
     assert len(now) >= 10 and all(_same_design(a, b) for a, b in zip(now, twin))
+
+
+def test_spans_at_once_are_each_inputs_own_extremes():
+    """_spans (one reduceat over all inputs) against each row's own min() and max(), as floats with their sign:
+    rows of one length and ragged ones, of one sample, and rows whose extreme is a zero of either sign."""
+    from physzeros.physics import simulate as sm
+
+    rng = np.random.default_rng(11)
+
+    def twin(rows):
+        return [(float(r.min()), float(r.max())) for r in rows]
+
+    def key(spans):  # the bits, so that -0.0 and 0.0 differ
+        return [(np.float64(a).tobytes(), np.float64(b).tobytes()) for a, b in spans]
+
+    ragged = [rng.normal(size=int(rng.integers(1, 90))) for _ in range(300)]
+    for r in ragged[::7]:
+        r[r < 0] = -0.0  # the minimum a zero, of both signs in one row
+        r[0] = 0.0
+    for r in ragged[3::11]:
+        r[:] = np.abs(r)
+        r[rng.integers(r.size)] = -0.0  # the minimum a zero
+    signs = {np.signbit(a) for r, (a, _) in zip(ragged, twin(ragged)) if a == 0.0}
+    assert signs == {True, False}  # both zeros are minima somewhere: the case the fallback covers
+    for rows in (ragged, rng.normal(size=(40, 81)), [np.array([2.5])], [np.array([-0.0, 0.0]), np.array([0.0, -0.0])]):
+        assert key(sm._spans(rows)) == key(twin(list(rows)))
+    assert sm._spans([]) == []

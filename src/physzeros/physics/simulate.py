@@ -238,11 +238,12 @@ def _check_inputs(u) -> np.ndarray | list[np.ndarray]:
     return _check_u(u, 2)
 
 
-def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> None:
-    """MuJoCo would clamp the control or the actuator force silently; then Response.u would lie."""
+def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray, span=None) -> None:
+    """MuJoCo would clamp the control or the actuator force silently; then Response.u would lie.
+    ``span``: ``(u.min(), u.max())`` as floats, when the caller has them (:func:`_spans`)."""
     i = sel.actuator_id
     clamp_off = model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
-    umin, umax = float(u.min()), float(u.max())
+    umin, umax = (float(u.min()), float(u.max())) if span is None else span
     if model.actuator_ctrllimited[i] and not clamp_off:
         lo, hi = (float(x) for x in model.actuator_ctrlrange[i])
         if umin < lo or umax > hi:
@@ -260,6 +261,26 @@ def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> No
                 f"the force spans [{fmin:g}, {fmax:g}] but actuator {sel.actuator!r} has forcerange "
                 f"[{lo:g}, {hi:g}]: MuJoCo would clip it; lower the amplitude (--amplitude) or widen forcerange"
             )
+
+
+def _spans(u2) -> list:
+    """``[(float(u.min()), float(u.max())) for u in u2]`` (its twin, tested) of checked inputs (finite: a
+    (nsim, n) array or a list of 1-D rows), each row's extremes by one ``minimum.reduceat`` and
+    ``maximum.reduceat`` of them all. An extreme that is zero is the row's own ``min()`` or ``max()``: a zero
+    of either sign may be the extreme, and which one a reduction finds depends on its order (elsewhere the
+    extreme is one value, whatever the order)."""
+    rows = list(u2)
+    if not rows:
+        return []
+    starts = np.cumsum([0] + [r.size for r in rows[:-1]])
+    flat = np.concatenate(rows)
+    lo, hi = np.minimum.reduceat(flat, starts).tolist(), np.maximum.reduceat(flat, starts).tolist()
+    return [(float(r.min()) if a == 0.0 else a, float(r.max()) if b == 0.0 else b) for r, a, b in zip(rows, lo, hi)]
+
+
+#: Whether :func:`simulate_models` takes each input's extremes from one pass over them all (:func:`_spans`);
+#: False: each input's own ``min()`` and ``max()`` in :func:`_check_ctrlrange`, the twin.
+SPANS_AT_ONCE = True
 
 
 def force_limit(model: mujoco.MjModel, *, actuator: str | None = None) -> float:
@@ -966,6 +987,7 @@ def simulate_models(
     u2 = _check_inputs(u)
     if len(u2) != len(ms):
         raise InputError(f"u has {len(u2)} rows but there are {len(ms)} models: give one input per model")
+    spans = _spans(u2) if SPANS_AT_ONCE else [None] * len(ms)
     for i, (m, s) in enumerate(zip(ms, sels)):
         if (m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != (
             ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody
@@ -976,7 +998,7 @@ def simulate_models(
                 f"models[{i}] differs in its sizes or in the actuator/sensor index from models[0]: "
                 "give models compiled from one structure"
             )
-        _check_ctrlrange(m, s, u2[i])
+        _check_ctrlrange(m, s, u2[i], spans[i])
     nthread = _check_nthread(nthread)
     if copier is None:
         b = new_batch(ms[0], len(ms), nthread)
