@@ -50,9 +50,9 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     the ``simulate_grouped`` calls (``fields=``) of ``bench_sweep.py``'s validate study, replayed.
 (g) with ``--python`` instead of (c) and (d): each stage of ``validate_many(workers=1)``'s chunk
     (its own calls in its order, inside its warning log and one BLAS thread), CPU ms per
-    validation, :func:`before_python_pass` ("before") against the code as shipped,
-    interleaved round by round (the order swapped each round), and whether the analyses,
-    designs and validations are equal.
+    validation, :func:`before_python_pass` ("before") and :func:`before_second_python_pass`
+    ("before 2nd") against the code as shipped, interleaved round by round (the order turned
+    each round), and whether the analyses, designs and validations are equal.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -1554,15 +1554,18 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     tol = Tolerances()
     stages = ("analyze_many", "design_many", "run_designs (simulation)", "identified_many", "compare_many",
               "validation_of", "the six", "_validate_chunk, whole")
-    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    keys = ("before", "before 2nd", "now")
+    times: dict = {(k, s): [] for k in keys for s in stages}
     outs: dict = {}
     pt = time.process_time
     print(f"(g) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
-          "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
+          "'before' = before_python_pass, 'before 2nd' = before_second_python_pass (medians of the rounds, "
+          "interleaved, the order turned each round)")
     for rnd in range(repeat + 1):
-        for key in (("before", "now") if rnd % 2 else ("now", "before")):
+        for key in keys[rnd % 3:] + keys[:rnd % 3]:
             gc.collect()  # each setting from the same collector's state
-            with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
+            with before_python_pass(key == "before"), before_second_python_pass(key == "before 2nd"), \
+                    warnings.catch_warnings(record=True), one_blas_thread:
                 warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
                 c0 = pt()
                 an = analyze_many(models, names=names)
@@ -1589,17 +1592,19 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
             if rnd:
                 for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, c6 - c0, c7 - c6)):
                     times[(key, s)].append(dt / n * 1e3)
-    b, w = outs["before"], outs["now"]
-    same = (all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
-                for p, q in zip(b[0], w[0]))
-            and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
-                        else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
-            and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
-                    for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv)))
-    print(f"{'stage':28s} {'before':>8s} {'now':>8s}")
+    w = outs["now"]
+    same = all(
+        all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
+            for p, q in zip(b[0], w[0]))
+        and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
+                    else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
+        and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
+                for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv))
+        for b in (outs["before"], outs["before 2nd"]))
+    print(f"{'stage':28s} {'before':>8s} {'before 2nd':>10s} {'now':>8s}")
     for s in stages:
-        bb, ww = (float(np.median(times[(k, s)])) for k in ("before", "now"))
-        print(f"{s:28s} {bb:8.3f} {ww:8.3f}")
+        bb, b2, ww = (float(np.median(times[(k, s)])) for k in keys)
+        print(f"{s:28s} {bb:8.3f} {b2:10.3f} {ww:8.3f}")
     print(f"results equal (analyses, designs, validations): {'yes' if same else 'NO'} "
           f"(load {os.getloadavg()[0]:.2f})")
 
