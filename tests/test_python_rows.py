@@ -288,3 +288,29 @@ def test_spans_at_once_are_each_inputs_own_extremes():
     for rows in (ragged, rng.normal(size=(40, 81)), [np.array([2.5])], [np.array([-0.0, 0.0]), np.array([0.0, -0.0])]):
         assert key(sm._spans(rows)) == key(twin(list(rows)))
     assert sm._spans([]) == []
+
+
+def test_pairs_of_root_in_python_floats_are_numpys_square_roots():
+    """_pairs_of_root takes real roots' square roots with math.sqrt: the bits of numpy's (the code it replaces),
+    on roots across the range, zeros of both signs, the smallest subnormals, infinities and nan."""
+    from physzeros.algebra.modal import _pairs_of_root
+
+    def numpy_pairs(S):
+        x = S.real
+        if x <= 0.0:
+            w = np.sqrt(-x)
+            return [complex(0.0, -w), complex(0.0, w)]
+        r = np.sqrt(x)
+        return [complex(-r, 0.0), complex(r, 0.0)]
+
+    def bits(zs):
+        return [np.array([z.real, z.imag]).tobytes() for z in zs]
+
+    rng = np.random.default_rng(13)
+    xs = rng.normal(size=3000) * 10.0 ** rng.uniform(-300, 300, 3000)
+    xs = np.concatenate([xs, [-0.0, 5e-324, -5e-324, np.inf, -np.inf, np.nan, 2.0, -2.0, 1e-320]])
+    for x in xs.tolist():
+        S = complex(x, 0.0)
+        if S == 0.0:
+            continue
+        assert bits([z.s for z in _pairs_of_root(S)]) == bits(numpy_pairs(S)), x

@@ -171,10 +171,11 @@ def _pairs_of_root(S: complex) -> list[Zero]:
         return [Zero(0j, ORIGIN), Zero(0j, ORIGIN)]
     if S.imag == 0.0:
         x = S.real
+        # math.sqrt: IEEE's correctly rounded square root, numpy's bits (tested), without its scalar's cost
         if x <= 0.0:
-            w = np.sqrt(-x)
+            w = math.sqrt(-x)
             return [Zero(complex(0.0, -w), "MMP"), Zero(complex(0.0, w), "MMP")]
-        r = np.sqrt(x)
+        r = math.sqrt(x)
         return [Zero(complex(-r, 0.0), "RMP"), Zero(complex(r, 0.0), "RNMP")]
     root = np.sqrt(complex(S))  # principal root: real part > 0 for non-real S
     a, b = abs(root.real), root.imag

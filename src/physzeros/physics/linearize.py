@@ -772,8 +772,9 @@ def _clear(ms, sels) -> np.ndarray:
     whose checks then say what is wrong)."""
     k = len(ms)
     bad = np.zeros(k, dtype=bool)
-    flags = np.array([m.opt.disableflags for m in ms])
-    enable = np.array([m.opt.enableflags for m in ms])
+    opts = [m.opt for m in ms]  # (each m.opt a new wrapper: read once)
+    flags = np.array([o.disableflags for o in opts])
+    enable = np.array([o.enableflags for o in opts])
     bad |= (flags & int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)) != 0
     bad |= (flags & int(mujoco.mjtDisableBit.mjDSBL_SENSOR)) != 0
     bad |= (enable & _BATCH_ENABLE_BITS) != 0
@@ -791,7 +792,7 @@ def _clear(ms, sels) -> np.ndarray:
         bad |= _any_row(_rows(ms, "tendon_damping") < 0.0) | _any_row(_rows(ms, "tendon_dampingpoly") != 0.0)
         bad |= _any_row(_rows(ms, "tendon_frictionloss") != 0.0) | _any_row(_rows(ms, "tendon_limited") != 0)
         bad |= _any_row(_rows(ms, "tendon_armature") != 0.0)
-    bad |= np.array([m.opt.viscosity != 0.0 or m.opt.density != 0.0 for m in ms])
+    bad |= np.array([o.viscosity != 0.0 or o.density != 0.0 for o in opts])
     # _check_masses
     moving = _rows(ms, "body_weldid")[:, 1:] != 0
     mass, inertia = _rows(ms, "body_mass")[:, 1:], _rows(ms, "body_inertia")[:, 1:]
@@ -957,8 +958,9 @@ def _linearize_group(ms, actuator, sensor) -> list:
             except PhyszerosError:
                 keep[i] = False
     # qpos0 an equilibrium: trivially where no gravity acts and no force at all (else the check itself)
-    gravity = np.array([m.opt.gravity for m in ms])
-    off = (np.array([m.opt.disableflags for m in ms]) & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)) != 0
+    opts = [m.opt for m in ms]
+    gravity = np.array([o.gravity for o in opts])
+    off = (np.array([o.disableflags for o in opts]) & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY)) != 0
     still = (off | np.all(gravity == 0.0, axis=1)) & np.all(f0 == 0.0, axis=1)
     rows = [_Row(outs, sim) for sim in at0]
     for i in np.flatnonzero(keep & ~still).tolist():
