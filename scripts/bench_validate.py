@@ -1501,7 +1501,8 @@ def before_python_pass(on: bool):
 @contextlib.contextmanager
 def before_second_python_pass(on: bool):
     """Issue 12's second Python pass outside the identifier and MuJoCo undone while on: each linearisation's
-    arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``), a warnings log per model in
+    arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``) and each stacked modal model's
+    (``modal.ROWS_AS_IS``), a warnings log per model in
     ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
     by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
     record (``comparison._moves_solved_listed``), each simulated model's constraint test on its own
@@ -1520,16 +1521,18 @@ def before_second_python_pass(on: bool):
 
     import physzeros.validate.experiment as ex
 
+    import physzeros.algebra.modal as md
+
     saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY,
-             ex.SHARED_ONCE, sm.SPANS_AT_ONCE)
+             ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
     cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
-    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = False
+    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = md.ROWS_AS_IS = False
     try:
         yield
     finally:
         (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
-         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE) = saved
+         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

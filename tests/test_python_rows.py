@@ -314,3 +314,31 @@ def test_pairs_of_root_in_python_floats_are_numpys_square_roots():
         if S == 0.0:
             continue
         assert bits([z.s for z in _pairs_of_root(S)]) == bits(numpy_pairs(S)), x
+
+
+def test_modal_rows_as_they_are_equal_the_copies_and_pickle_alike(models, monkeypatch):
+    """from_matrices_many stores each model's rows of its read-only stacks as they are (ROWS_AS_IS): every field
+    the bits of the twin's copies, read-only, and each model pickles to the same bytes."""
+    import pickle
+
+    from physzeros.algebra import modal as md
+
+    lins = [x for x in lz.linearize_many(models) if not isinstance(x, Exception) and x.n_dofs == 3]
+    args = ([x.M for x in lins], [x.K for x in lins], [x.b for x in lins], [x.c for x in lins])
+    now = md.ModalModel.from_matrices_many(*args)
+    monkeypatch.setattr(md, "ROWS_AS_IS", False)
+    twin = md.ModalModel.from_matrices_many(*args)
+    stored = 0
+    for a, b in zip(now, twin):
+        if isinstance(b, Exception):
+            assert type(a) is type(b) and str(a) == str(b)
+            continue
+        for f in dataclasses.fields(b):
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if isinstance(y, np.ndarray):
+                assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True) and not x.flags.writeable
+                stored += x.base is not None and y.base is None
+            else:
+                assert x == y or (x != x and y != y)
+        assert pickle.dumps(a, protocol=5) == pickle.dumps(b, protocol=5)
+    assert stored >= 100  # rows stored as they are, not copied: the fast path is taken

@@ -2794,14 +2794,21 @@ class ModalModel:
 _FIELDS = tuple(f.name for f in fields(ModalModel))
 
 
-def _unchecked(cls, values: dict) -> "ModalModel":
+def _unchecked(cls, values: dict, *, as_is: bool = False) -> "ModalModel":
     """A :class:`ModalModel` of ``values`` (its fields by name, absent ones None) whose checks the caller made:
-    each array stored as a read-only copy, as :meth:`ModalModel._trusted` stores it."""
+    each array stored as a read-only copy, as :meth:`ModalModel._trusted` stores it; with ``as_is``, the
+    arrays are rows of read-only stacks the caller made and nobody else holds (:func:`_stacked_group`),
+    stored as they are: the same values and flags (tested)."""
     model = object.__new__(cls)
     for name in _FIELDS:
         v = values.get(name)
-        object.__setattr__(model, name, _frozen(v.copy()) if isinstance(v, np.ndarray) else v)
+        object.__setattr__(model, name, _frozen(v.copy()) if isinstance(v, np.ndarray) and not as_is else v)
     return model
+
+
+#: Whether :func:`_stacked_group` stores each model's rows of its read-only stacks as they are; False: each
+#: row copied (:func:`_unchecked`'s read-only copy), the twin.
+ROWS_AS_IS = True
 
 
 def _stacked_models(cls, M: np.ndarray, K: np.ndarray, b: np.ndarray, c: np.ndarray, rigid_rtol: float) -> list:
@@ -2947,11 +2954,17 @@ def _stacked_group(cls, idx: list, nets: list, free: tuple, M, K, b, c, m, out: 
         points = (np.count_nonzero(bs, axis=1) == 1) & (np.count_nonzero(cs, axis=1) == 1)
         weak = (np.abs(al) <= ROUNDING_MULTIPLE * er).any(axis=1)
     rd_l, hr_l = rd.tolist(), hr.tolist()
+    stacks = (om, al, sc, er)
+    as_is = ROWS_AS_IS and all(type(a) is np.ndarray and a.base is None and a.dtype == np.float64 for a in stacks)
+    if as_is:
+        for a in stacks:  # nobody else holds them: each model's rows are stored as they are
+            a.flags.writeable = False
     for j in np.flatnonzero(good).tolist():
         i = idx[j]
         rigid = _rigid_zero(free, bz[j].tolist(), cz[j].tolist(), lambda: True) if free else None
         model = _unchecked(cls, {"omegas": om[j], "residues": al[j], "residue_scales": sc[j], "residue_errors": er[j],
-                                 "relative_degree": rd_l[j], "leading_markov": hr_l[j], "rigid_residue_zero": rigid})
+                                 "relative_degree": rd_l[j], "leading_markov": hr_l[j], "rigid_residue_zero": rigid},
+                           as_is=as_is)
         if points[j] or weak[j]:  # the tree's steps, as from_matrices takes them (else both return the model itself)
             tree = _tree_of(np.diag(M[i]).copy(), nets[j])
             model = model.with_tree_residues(tree, b[i], c[i]).with_structure(tree, b[i], c[i])
