@@ -342,3 +342,19 @@ def test_modal_rows_as_they_are_equal_the_copies_and_pickle_alike(models, monkey
                 assert x == y or (x != x and y != y)
         assert pickle.dumps(a, protocol=5) == pickle.dumps(b, protocol=5)
     assert stored >= 100  # rows stored as they are, not copied: the fast path is taken
+
+
+def test_paper_coefficients_of_floats_are_the_ones_times_product():
+    """paper_coefficients of Python floats gives c as the numpy scalar ``product * np.ones_like(a)`` gave (the
+    code it replaces), of the same bits; arrays as before."""
+    from physzeros.algebra.paper import paper_coefficients
+
+    rng = np.random.default_rng(17)
+    for kappa, eta, av, ov in (rng.normal(size=4) * 10.0 ** rng.uniform(-60, 60, 4) for _ in range(2000)):
+        kappa, eta, av, ov = float(kappa), float(eta), float(av), float(ov)
+        a, b, c = paper_coefficients(kappa, eta, av, ov)
+        want = eta**2 * ov**4 * np.ones_like(a)
+        assert type(c) is type(want) and np.float64(c).tobytes() == np.float64(want).tobytes()
+    k = rng.normal(size=5)
+    a, b, c = paper_coefficients(k, k, k, 2.0)
+    assert c.shape == (5,) and np.array_equal(c, k**2 * 2.0**4 * np.ones(5))

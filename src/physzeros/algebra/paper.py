@@ -36,6 +36,7 @@ References
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -275,7 +276,9 @@ def paper_coefficients(kappa, eta, alpha_v, omega_v=1.0):
     a = 1.0 + alpha_v * (1.0 + kappa)
     e2 = eta * eta  # products, not ** 2: the same bits for scalars and arrays (special_values_array)
     b = (omega_v * omega_v) * (alpha_v * (kappa + e2) + (1.0 + e2))
-    c = eta**2 * omega_v**4 * np.ones_like(a)
+    c = eta**2 * omega_v**4
+    # in a's shape; for a Python-float a, the numpy scalar that product times a 0-d array of ones gives
+    c = np.float64(c) if type(a) is float else c * np.ones_like(a)
     return a, b, c
 
 
@@ -464,9 +467,9 @@ def paper_views(models, *, minimals=None) -> list:
         except PhyszerosError as exc:
             out[k] = exc
             continue
-        aR, au, av = (float(x) for x in m.residues)
+        aR, au, av = m.residues.tolist()  # (the floats float(x) of each gives)
         alpha_u, alpha_v = au / aR, av / aR
-        omega_u, omega_v = float(m.omegas[1]), float(m.omegas[2])
+        omega_u, omega_v = m.omegas.tolist()[1:3]
         rows.append((k, aR, alpha_u, alpha_v, omega_u, omega_v, alpha_u / alpha_v, omega_u / omega_v))
     if not rows:
         return out
@@ -474,10 +477,11 @@ def paper_views(models, *, minimals=None) -> list:
     eta = np.array([r[7] for r in rows])
     av_all = np.array([r[3] for r in rows])
     brk_a, rej_a, trans_a = specials = special_values_array(kappa, eta)
-    codes = _codes(kappa, eta, av_all, specials)
+    codes = np.asarray(_codes(kappa, eta, av_all, specials)).tolist()
+    values = [[None if math.isnan(x) else x for x in v.tolist()] for v in (brk_a, rej_a, trans_a)]
     for j, (k, aR, alpha_u, alpha_v, omega_u, omega_v, kap, et) in enumerate(rows):
-        brk, rej, trans = (None if np.isnan(v[j]) else float(v[j]) for v in (brk_a, rej_a, trans_a))
-        out[k] = _view(aR, alpha_u, alpha_v, omega_u, omega_v, kap, et, brk, rej, trans, STRUCTURES[int(codes[j])])
+        out[k] = _view(aR, alpha_u, alpha_v, omega_u, omega_v, kap, et, values[0][j], values[1][j], values[2][j],
+                       STRUCTURES[int(codes[j])])
     return out
 
 
