@@ -448,6 +448,41 @@ runs: the table's default pool 1.98 and 2.02 (1,207 and 1,165/s), kept pool 1.85
 after this process's own 145 ms chunk (then 4.4 ms to unpickle its results), about 3 models; whole
 calls at 1.0 / 1.04 / 1.08 were within the noise (medians 162.6 / 162.7 / 160.7 ms, 20 interleaved
 rounds, load 1.0).
+
+Issue 12's second Python pass outside the identifier and MuJoCo (:func:`before_second_python_pass`, the
+twins; (g)'s "before 2nd"). The profile first (cProfile of the chunk's stages on the 200 chains, then
+each stage's parts timed without it, CPU us a validation, load 1-2.5 from other sessions): the batched
+linearisation 145-175, of which the stacked checks' field reads 30-40 (``_clear``: 32 fields, each
+``np.array`` of 200 fresh views), the batch's forward 40, and its last loop 30 (each ``Linearization``'s
+six read-only copies, its DoF names a field read per DoF, 3 warnings contexts a model in
+``analyze_many``); the comparison 120-130 a record, of which its moves built as lists of lists and
+packed into arrays again 40 (``_std_moves``, ``_structure_moves``, ``_batched_roots``) and the structure
+checks 15 (170k list appends in 10 calls); the design 80-100 (``_design_lean`` 30-40, ``_geometries``
+13, ``linear_by_construction_many`` 7-16, the two reading the same structure fields); the simulation's
+Python 60-100 beside MuJoCo's rollout (500-540): ``_response`` 19, ``_prepare`` 13 (``_constraint_free``
+10: four numpy ``any`` a model), ``_check_ctrlrange`` 6. What changed, each beside its twin (a switch
+the twin flips) and tested against it bit for bit (tests/test_python_rows.py): a linearisation's and a
+stacked modal model's rows of read-only stacks stored as they are (``Linearization._trusted``,
+``modal.ROWS_AS_IS``); one warnings log for each of ``analyze_many``'s loops (``_each_recorded``); the
+comparison's moves made as stacked rows per number of modes and solved with the models' own rows
+(``_moves_solved``), its structure codes from one list (``_structures_moved``); the simulated models'
+constraint test (``_constraint_free_many``) and the inputs' extremes (``_spans``: a zero extreme, whose
+sign a reduction's order decides, from the row's own ``min``) for all models at once; the design's
+structure test asked once for both stacked reads (``experiment.SHARED_ONCE``), its length scales one
+stack; and, without a switch (each tested against the code it replaced), ``math.sqrt`` for the real
+roots in ``classify_roots``, ``paper_views``' values as lists, ``paper_coefficients`` of floats without
+its 0-d array. Paired medians (now less twin, in one round) of 30 interleaved rounds, CPU ms per
+validation, load 2.9 (other sessions' jobs): analyze_many -0.014 (0.238 -> 0.226), design_many -0.007
+(0.096 -> 0.090), the simulation -0.009 (0.631 -> 0.610), compare_many -0.022 (0.130 -> 0.107), the
+identification (unchanged code: the noise) +0.001; the five -0.048. Alone: ``analyze_many`` 0.225 ->
+0.212 (40 rounds, load 2.2), ``compare_many`` 0.124 -> 0.101 (30 rounds, load 3.1). (g), 9 rounds at load
+2.3: the whole chunk 1.580 -> 1.536; every analysis, design and validation equal. ``--quick --repeat 5``
+at load 3.7 (other sessions' benchmarks: MuJoCo's stepping itself measured 1.83 ms a record, twice its
+quiet figure, so the wall ratios say little): every setting "== loop" yes; CPU of all processes over
+MuJoCo's one-thread stepping 1.09 (default pool) and 1.04 (kept pool). What is left of these stages is
+spread thin: the field reads of the stacked checks (about 0.2 us a field and model, ~80 reads a model over
+the stages), ``select`` and ``layout`` asked again by each stage, each ``Response``'s checks and copies,
+``minimal()``'s reduction per model, and the comparison's per-record pairing in Python floats.
 """
 
 from __future__ import annotations
