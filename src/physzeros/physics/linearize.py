@@ -395,6 +395,8 @@ def _structural_nonlinearities(model: mujoco.MjModel) -> list[str]:
 
 def _possible_contacts(model: mujoco.MjModel) -> str | None:
     """A sentence naming two geoms that could collide later, or None."""
+    if not model.npair and not model.ngeom:
+        return None  # no pair and no geom: nothing below could name one (the answer without the reads below)
     if model.opt.disableflags & (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT):
         return None
     if model.npair:
