@@ -1540,7 +1540,8 @@ def before_second_python_pass(on: bool):
     (``modal.ROWS_AS_IS``), a warnings log per model in
     ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
     by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
-    record (``comparison._moves_solved_listed``), each simulated model's constraint test on its own
+    record (``comparison._moves_solved_listed``) and its modes' errors record by record
+    (``comparison.MODES_AT_ONCE``), each simulated model's constraint test on its own
     (``simulate.CONSTRAINT_FREE_MANY``), the design's two stacked reads each asking whether the models share
     their structure (``experiment.SHARED_ONCE``), and each input's extremes for its control-range check from
     its own ``min()`` and ``max()`` (``simulate.SPANS_AT_ONCE``)."""
@@ -1559,15 +1560,15 @@ def before_second_python_pass(on: bool):
     import physzeros.algebra.modal as md
 
     saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY,
-             ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS)
+             ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE)
     lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
     cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
-    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = md.ROWS_AS_IS = False
+    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = md.ROWS_AS_IS = cm.MODES_AT_ONCE = False
     try:
         yield
     finally:
         (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
-         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS) = saved
+         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:

@@ -358,3 +358,53 @@ def test_paper_coefficients_of_floats_are_the_ones_times_product():
     k = rng.normal(size=5)
     a, b, c = paper_coefficients(k, k, k, 2.0)
     assert c.shape == (5,) and np.array_equal(c, k**2 * 2.0**4 * np.ones(5))
+
+
+@pytest.mark.parametrize("tol", [(1e-6, 1e-5, 6.0), (1e-12, 1e-12, 1.0), (1e-2, 1e-1, 3.0)])
+def test_mode_errors_at_once_equal_each_records(tol):
+    """_mode_errors_many (a chunk's modes' errors stacked) against _mode_errors_lean record by record: errors,
+    limits and reasons the same floats and words; on 1-4 modes, rigid modes, identified frequencies near two true
+    ones (a tie the margin leaves), models of another size, standard errors zero, large or not finite."""
+    from types import SimpleNamespace
+
+    from physzeros.algebra.modal import ModalModel
+    from physzeros.validate.comparison import Tolerances, _mode_errors_lean, _mode_errors_many
+
+    t = Tolerances(omega=tol[0], residue=tol[1], sigmas=tol[2])
+    rng = np.random.default_rng(int(tol[2] * 7))
+    trues, ids = [], []
+    for k in range(600):
+        n = int(rng.integers(1, 5))
+        om = np.sort(rng.uniform(1, 30, n))
+        if rng.uniform() < 0.3:
+            om[0] = 0.0
+        al = rng.normal(size=n)
+        true = ModalModel(om, al)
+        size = 10.0 ** rng.uniform(-12, -1)
+        gw = om * (1 + size * rng.normal(size=n))
+        if n > 1 and k % 13 == 0:
+            gw[1] = 0.5 * (om[0] + om[1])  # halfway: no nearest partner decided
+        ga = al * (1 + size * rng.normal(size=n))
+        m = n + 1 if k % 29 == 0 else n
+        got = ModalModel(np.sort(np.abs(gw)) if m == n else np.sort(np.append(np.abs(gw), 40.0)),
+                         ga if m == n else np.append(ga, 0.3))
+        sw = size * rng.uniform(0.1, 3, m) * np.concatenate([got.omegas[:n], got.omegas[n:]])
+        sa = size * rng.uniform(0.1, 3, m) * np.abs(got.residues)
+        if k % 17 == 0:
+            sw[0] = np.inf if k % 2 else np.nan
+        if k % 11 == 0:
+            sa[-1] = 0.0
+        trues.append(true)
+        ids.append(SimpleNamespace(model=got, omega_std=sw, residue_std=sa, degree_rtol=None))
+    trues[5] = None  # no minimal form given: left
+    got = _mode_errors_many(trues, ids, t)
+    decided = 0
+    for true, ident, g in zip(trues, ids, got):
+        if g is None:
+            continue
+        decided += 1
+        reasons: list = []
+        want = _mode_errors_lean(true, ident, t, reasons)
+        assert g[:4] == want and all(type(x) is float for x in g[:4]) and g[4] == reasons
+    assert decided > 450 and any(g is not None and g[4] for g in got) and any(g is not None and not g[4] for g in got)
+    assert got[5] is None and sum(g is None for g in got) > 30

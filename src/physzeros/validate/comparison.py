@@ -190,13 +190,91 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
     # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
     stds = _zero_stds([None if S is None or unb else S for S, unb in zip(own_roots, unbounded)], std_roots)
     moved = _structures_moved(own_roots, st_roots)
+    # the modes' errors of the records whose truth's minimal form the caller gave, at once
+    modes = (_mode_errors_many(minimals, identifications, tolerances) if MODES_AT_ONCE
+             else [None] * len(identifications))
     out: list = []
-    for truth, ident, paper, minimal, sd, st, own, zstd, flip in zip(
-            truths, identifications, papers, minimals, std_roots, st_roots, own_roots, stds, moved):
+    for truth, ident, paper, minimal, sd, st, own, zstd, flip, mode in zip(
+            truths, identifications, papers, minimals, std_roots, st_roots, own_roots, stds, moved, modes):
         try:
-            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, sd, st, own, zstd, flip))
+            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, sd, st, own, zstd, flip, mode))
         except PhyszerosError as exc:
             out.append(exc)
+    return out
+
+
+#: Whether :func:`compare_many` computes the modes' errors of its records at once (:func:`_mode_errors_many`);
+#: False: each record's :func:`_mode_errors_lean`, the twin.
+MODES_AT_ONCE = True
+
+
+def _mode_errors_many(trues: list, identifications: list, tol: Tolerances) -> list:
+    """:func:`_mode_errors_lean` (its twin, tested) of many records at once: per record ``(e_w, e_r, t_w, t_r,
+    reasons)``, or None for a record left to it.
+
+    ``trues[r]``: record r's true minimal form (None: left). The records whose models have n modes on both
+    sides (n >= 1, finite, the standard errors of that shape) are stacked: the pairing :func:`_nearest_match`
+    decides (each distance the same difference and abs, the same margin against the largest, which a stack's
+    distances below 1e300 keep from overflowing in the twin's sum), then each error and limit by the twin's
+    operations elementwise (its ``max(a, b)`` as ``where(b > a, b, a)``, its first maximum as ``argmax``'s). A
+    record whose pairing is not decided so, or with a value not finite, or tolerances not Python floats, is
+    left (the twin then answers, or hands it on as it does)."""
+    out: list = [None] * len(trues)
+    if not all(type(x) is float for x in (tol.omega, tol.residue, tol.sigmas)):
+        return out
+    if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
+        return out  # _compare_lean hands such tolerances to the twin
+    groups: dict[int, list[int]] = {}
+    for r, (true, ident) in enumerate(zip(trues, identifications)):
+        if true is None:
+            continue
+        n = true.n_modes
+        if (n and ident.model.n_modes == n and np.shape(ident.omega_std) == (n,)
+                and np.shape(ident.residue_std) == (n,)):
+            groups.setdefault(n, []).append(r)
+    for n, recs in groups.items():
+        ids = [identifications[r] for r in recs]
+        tw = np.array([trues[r].omegas for r in recs])
+        ta = np.array([trues[r].residues for r in recs])
+        gw = np.array([i.model.omegas for i in ids])
+        ga = np.array([i.model.residues for i in ids])
+        sw = np.array([i.omega_std for i in ids], dtype=float)
+        sa = np.array([i.residue_std for i in ids], dtype=float)
+        R = len(recs)
+        with np.errstate(all="ignore"):
+            cost = np.abs(gw[:, :, None] - tw[:, None, :])  # cost[r, i, j] = |gw_i - tw_j|, as the twin's
+            top = np.max(cost.reshape(R, -1), axis=1)
+            ok = np.all(np.isfinite(cost.reshape(R, -1)), axis=1) & (top <= 1e300)
+            if n == 1:
+                perm = np.zeros((R, 1), dtype=int)
+            else:
+                best = np.min(cost, axis=2)
+                perm = np.argmin(cost, axis=2)  # the first nearest, as list.index
+                ties = ((cost - best[:, :, None]) <= (_MATCH_MARGIN * top)[:, None, None]).sum(axis=2)
+                ok &= np.all(ties <= 1, axis=1) & np.all(np.sort(perm, axis=1) == np.arange(n), axis=1)
+            ok &= np.all(np.isfinite(sw), axis=1) & np.all(np.isfinite(sa), axis=1) & np.all(np.isfinite(ga), axis=1)
+            w_max, r_max = np.max(tw, axis=1), np.max(np.abs(ta), axis=1)
+            ok &= (w_max > 0) & (r_max > 0) & np.isfinite(w_max) & np.isfinite(r_max)
+            twp, tap = np.take_along_axis(tw, perm, axis=1), np.take_along_axis(ta, perm, axis=1)
+            scale = np.where(twp > 0, twp, w_max[:, None])
+            err_w = np.abs(gw - twp) / scale
+            err_r = np.abs(ga - tap) / r_max[:, None]
+            lw, lr = tol.sigmas * sw / scale, tol.sigmas * sa / r_max[:, None]
+            lim_w = np.where(lw > tol.omega, lw, tol.omega)
+            lim_r = np.where(lr > tol.residue, lr, tol.residue)
+            ok &= np.all(np.isfinite(err_w) & np.isfinite(err_r) & np.isfinite(lim_w) & np.isfinite(lim_r), axis=1)
+            at = np.arange(R)
+            e_w, e_r = np.max(err_w, axis=1), np.max(err_r, axis=1)
+            t_w = lim_w[at, np.argmax(err_w / lim_w, axis=1)]
+            t_r = lim_r[at, np.argmax(err_r / lim_r, axis=1)]
+            over_w, over_r = np.any(err_w > lim_w, axis=1), np.any(err_r > lim_r, axis=1)
+        for r, good, a, b, c, d, ow, orr in zip(recs, ok.tolist(), e_w.tolist(), e_r.tolist(), t_w.tolist(),
+                                                 t_r.tolist(), over_w.tolist(), over_r.tolist()):
+            if good:
+                reasons = [f"omega error {a:.3g} > {c:.3g}"] if ow else []
+                if orr:
+                    reasons.append(f"residue error {b:.3g} > {d:.3g}")
+                out[r] = (a, b, c, d, reasons)
     return out
 
 
@@ -441,13 +519,14 @@ def _plain(model: ModalModel) -> bool:
 
 def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
                   minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None,
-                  zstd: list | None = None, flip: bool | None = None) -> Comparison:
+                  zstd: list | None = None, flip: bool | None = None, modes: tuple | None = None) -> Comparison:
     """:func:`_compare` (its twin, tested bit for bit) in Python floats: the modes and zeros paired by
     :func:`_nearest_match` where it decides the pairing (else ``linear_sum_assignment``, as there), the zeros'
     values without :class:`~physzeros.algebra.modal.Zero` objects where only their values are read, and
     ``roots_i``: the identified model's roots of N(S) when the batch solved them, ``zstd``: its zeros'
     standard errors when the batch computed them (:func:`_zero_stds`), ``flip``: whether a move by the error bars
-    changes its structure, when the batch decided it (:func:`_structures_moved`)."""
+    changes its structure, when the batch decided it (:func:`_structures_moved`), ``modes``: the modes' errors,
+    limits and reasons when the batch computed them (:func:`_mode_errors_many`)."""
     if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
         return _compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)  # 0/0 and nan limits
     true = truth.minimal() if minimal is None else minimal
@@ -458,7 +537,11 @@ def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | N
         roots_i = got.S_roots(degree_rtol=ident.degree_rtol)
     a_struct = structure_of_roots(roots_a)
     i_struct = structure_of_roots(roots_i)
-    e_w, e_r, t_w, t_r = _mode_errors_lean(true, ident, tol, reasons)
+    if modes is None:
+        e_w, e_r, t_w, t_r = _mode_errors_lean(true, ident, tol, reasons)
+    else:
+        e_w, e_r, t_w, t_r, said = modes
+        reasons += said
     undecided: list[str] = []
     za_z, zi_z = classify_roots(roots_a), classify_roots(roots_i)
     if len(za_z) != len(zi_z) or not za_z:
