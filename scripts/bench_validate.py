@@ -465,24 +465,28 @@ the twin flips) and tested against it bit for bit (tests/test_python_rows.py): a
 stacked modal model's rows of read-only stacks stored as they are (``Linearization._trusted``,
 ``modal.ROWS_AS_IS``); one warnings log for each of ``analyze_many``'s loops (``_each_recorded``); the
 comparison's moves made as stacked rows per number of modes and solved with the models' own rows
-(``_moves_solved``), its structure codes from one list (``_structures_moved``); the simulated models'
+(``_moves_solved``), its structure codes from one list (``_structures_moved``), its modes' errors stacked
+(``MODES_AT_ONCE``: the pairing, errors and limits per number of modes); the simulated models'
 constraint test (``_constraint_free_many``) and the inputs' extremes (``_spans``: a zero extreme, whose
 sign a reduction's order decides, from the row's own ``min``) for all models at once; the design's
 structure test asked once for both stacked reads (``experiment.SHARED_ONCE``), its length scales one
 stack; and, without a switch (each tested against the code it replaced), ``math.sqrt`` for the real
 roots in ``classify_roots``, ``paper_views``' values as lists, ``paper_coefficients`` of floats without
-its 0-d array. Paired medians (now less twin, in one round) of 30 interleaved rounds, CPU ms per
-validation, load 2.9 (other sessions' jobs): analyze_many -0.014 (0.238 -> 0.226), design_many -0.007
-(0.096 -> 0.090), the simulation -0.009 (0.631 -> 0.610), compare_many -0.022 (0.130 -> 0.107), the
-identification (unchanged code: the noise) +0.001; the five -0.048. Alone: ``analyze_many`` 0.225 ->
-0.212 (40 rounds, load 2.2), ``compare_many`` 0.124 -> 0.101 (30 rounds, load 3.1). (g), 9 rounds at load
-2.3: the whole chunk 1.580 -> 1.536; every analysis, design and validation equal. ``--quick --repeat 5``
-at load 3.7 (other sessions' benchmarks: MuJoCo's stepping itself measured 1.83 ms a record, twice its
-quiet figure, so the wall ratios say little): every setting "== loop" yes; CPU of all processes over
-MuJoCo's one-thread stepping 1.09 (default pool) and 1.04 (kept pool). What is left of these stages is
-spread thin: the field reads of the stacked checks (about 0.2 us a field and model, ~80 reads a model over
-the stages), ``select`` and ``layout`` asked again by each stage, each ``Response``'s checks and copies,
-``minimal()``'s reduction per model, and the comparison's per-record pairing in Python floats.
+its 0-d array, no contact search in a model without geoms or pairs. Paired medians (now less twin, in
+one round) of 30 interleaved rounds, CPU ms per validation, load 3.2-3.5 (other sessions' jobs):
+analyze_many -0.010 (0.210 -> 0.200), design_many -0.004 (0.084 -> 0.079), the simulation -0.014
+(0.596 -> 0.585), compare_many -0.034 (0.119 -> 0.087), the identification (unchanged code: the noise)
+-0.003; the five -0.067 (1.340 -> 1.273). An earlier run at load 2.9 (before the modes' errors were
+stacked): -0.014, -0.007, -0.009, -0.022, +0.001. Alone, 40 rounds at load 3.6: ``analyze_many`` 0.202
+-> 0.191, ``compare_many`` 0.122 -> 0.090. (g), 12 rounds at load 3.8: the whole chunk 1.377 -> 1.321,
+the six stages 1.383 -> 1.341; every analysis, design and validation equal. ``--quick --repeat 5`` at load
+3.7, before the modes' errors were stacked (other sessions' benchmarks: MuJoCo's stepping itself measured
+1.83 ms a record, twice its quiet figure, so the wall ratios say little): every setting "== loop" yes; CPU
+of all processes over MuJoCo's one-thread stepping 1.09 (default pool) and 1.04 (kept pool); 2-core machine
+throughout. What is left of these stages is spread thin: the field reads of the stacked checks (about
+0.2 us a field and model, ~80 reads a model over the stages), ``select`` and ``layout`` asked again by
+each stage, each ``Response``'s checks and copies (records.py), ``minimal()``'s reduction per model, and
+the comparison's zeros (their pairing, errors and undecided flags per record in Python floats, 20-25 us).
 """
 
 from __future__ import annotations
