@@ -988,12 +988,12 @@ def simulate_models(
     if len(u2) != len(ms):
         raise InputError(f"u has {len(u2)} rows but there are {len(ms)} models: give one input per model")
     spans = _spans(u2) if SPANS_AT_ONCE else [None] * len(ms)
+    # model 0's sizes and pair, read once (its own _sensor_adr raises, if it does, before any other check, as at i = 0)
+    sizes0 = (ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody)
+    pair0 = (sels[0].actuator_id, sels[0].sensor_id, _sensor_adr(ms[0], sels[0]))
     for i, (m, s) in enumerate(zip(ms, sels)):
-        if (m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != (
-            ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody
-        ) or (s.actuator_id, s.sensor_id, _sensor_adr(m, s)) != (
-            sels[0].actuator_id, sels[0].sensor_id, _sensor_adr(ms[0], sels[0])
-        ):
+        if ((m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != sizes0
+                or (s.actuator_id, s.sensor_id, _sensor_adr(m, s)) != pair0):
             raise InputError(
                 f"models[{i}] differs in its sizes or in the actuator/sensor index from models[0]: "
                 "give models compiled from one structure"
