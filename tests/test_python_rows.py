@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import dataclasses
+import pickle
 import warnings
 
 import numpy as np
@@ -47,6 +48,7 @@ def test_trusted_rows_are_the_constructors_copies(models, monkeypatch):
         assert _same(_fields(a), _fields(b)), f"model {i} differs from the constructor's copy"
         for name in lz._ARRAYS:
             assert not getattr(a, name).flags.writeable, f"model {i}: {name} is writeable"
+        assert pickle.dumps(a, protocol=5) == pickle.dumps(b, protocol=5)  # a worker sends it back alike
     assert answered >= 40  # the shipped models, samples and chains: the fast path is taken, not only refused
 
 
@@ -319,8 +321,6 @@ def test_pairs_of_root_in_python_floats_are_numpys_square_roots():
 def test_modal_rows_as_they_are_equal_the_copies_and_pickle_alike(models, monkeypatch):
     """from_matrices_many stores each model's rows of its read-only stacks as they are (ROWS_AS_IS): every field
     the bits of the twin's copies, read-only, and each model pickles to the same bytes."""
-    import pickle
-
     from physzeros.algebra import modal as md
 
     lins = [x for x in lz.linearize_many(models) if not isinstance(x, Exception) and x.n_dofs == 3]
