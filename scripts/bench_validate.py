@@ -50,9 +50,9 @@ Prints four tables (timings are medians of R repeats, in this process, after imp
     the ``simulate_grouped`` calls (``fields=``) of ``bench_sweep.py``'s validate study, replayed.
 (g) with ``--python`` instead of (c) and (d): each stage of ``validate_many(workers=1)``'s chunk
     (its own calls in its order, inside its warning log and one BLAS thread), CPU ms per
-    validation, :func:`before_python_pass` ("before") against the code as shipped,
-    interleaved round by round (the order swapped each round), and whether the analyses,
-    designs and validations are equal.
+    validation, :func:`before_python_pass` ("before") and :func:`before_second_python_pass`
+    ("before 2nd") against the code as shipped, interleaved round by round (the order turned
+    each round), and whether the analyses, designs and validations are equal.
 
 Profile of ``validate_many(workers=1)``, cProfile, 200 random 3-mass chains at
 omega_max dt = 0.3, 2 periods, ms per validation (share), the old path against
@@ -492,6 +492,45 @@ left as they are (the lease is another pass's; the baseline's timing frees its b
 Noticed: this process's own full collections cost 35-47 ms one call in about 8 (its tracked objects
 and the results kept), and each ``ModalModel`` that is its own minimal form holds itself in its
 ``_minimal_memo``, a reference cycle (96 per chunk of 96, 672 objects) only the cyclic collector frees.
+
+Issue 12's second Python pass outside the identifier and MuJoCo (:func:`before_second_python_pass`, the
+twins; (g)'s "before 2nd"). The profile first (cProfile of the chunk's stages on the 200 chains, then
+each stage's parts timed without it, CPU us a validation, load 1-2.5 from other sessions): the batched
+linearisation 145-175, of which the stacked checks' field reads 30-40 (``_clear``: 32 fields, each
+``np.array`` of 200 fresh views), the batch's forward 40, and its last loop 30 (each ``Linearization``'s
+six read-only copies, its DoF names a field read per DoF, 3 warnings contexts a model in
+``analyze_many``); the comparison 120-130 a record, of which its moves built as lists of lists and
+packed into arrays again 40 (``_std_moves``, ``_structure_moves``, ``_batched_roots``) and the structure
+checks 15 (170k list appends in 10 calls); the design 80-100 (``_design_lean`` 30-40, ``_geometries``
+13, ``linear_by_construction_many`` 7-16, the two reading the same structure fields); the simulation's
+Python 60-100 beside MuJoCo's rollout (500-540): ``_response`` 19, ``_prepare`` 13 (``_constraint_free``
+10: four numpy ``any`` a model), ``_check_ctrlrange`` 6. What changed, each beside its twin (a switch
+the twin flips) and tested against it bit for bit (tests/test_python_rows.py): a linearisation's and a
+stacked modal model's rows of read-only stacks stored as they are (``Linearization._trusted``,
+``modal.ROWS_AS_IS``); one warnings log for each of ``analyze_many``'s loops (``_each_recorded``); the
+comparison's moves made as stacked rows per number of modes and solved with the models' own rows
+(``_moves_solved``), its structure codes from one list (``_structures_moved``), its modes' errors stacked
+(``MODES_AT_ONCE``: the pairing, errors and limits per number of modes); the simulated models'
+constraint test (``_constraint_free_many``) and the inputs' extremes (``_spans``: a zero extreme, whose
+sign a reduction's order decides, from the row's own ``min``) for all models at once; the design's
+structure test asked once for both stacked reads (``experiment.SHARED_ONCE``), its length scales one
+stack; and, without a switch (each tested against the code it replaced), ``math.sqrt`` for the real
+roots in ``classify_roots``, ``paper_views``' values as lists, ``paper_coefficients`` of floats without
+its 0-d array, no contact search in a model without geoms or pairs. Paired medians (now less twin, in
+one round) of 30 interleaved rounds, CPU ms per validation, load 3.2-3.5 (other sessions' jobs):
+analyze_many -0.010 (0.210 -> 0.200), design_many -0.004 (0.084 -> 0.079), the simulation -0.014
+(0.596 -> 0.585), compare_many -0.034 (0.119 -> 0.087), the identification (unchanged code: the noise)
+-0.003; the five -0.067 (1.340 -> 1.273). An earlier run at load 2.9 (before the modes' errors were
+stacked): -0.014, -0.007, -0.009, -0.022, +0.001. Alone, 40 rounds at load 3.6: ``analyze_many`` 0.202
+-> 0.191, ``compare_many`` 0.122 -> 0.090. (g), 12 rounds at load 3.8: the whole chunk 1.377 -> 1.321,
+the six stages 1.383 -> 1.341; every analysis, design and validation equal. ``--quick --repeat 5`` at load
+3.7, before the modes' errors were stacked (other sessions' benchmarks: MuJoCo's stepping itself measured
+1.83 ms a record, twice its quiet figure, so the wall ratios say little): every setting "== loop" yes; CPU
+of all processes over MuJoCo's one-thread stepping 1.09 (default pool) and 1.04 (kept pool); 2-core machine
+throughout. What is left of these stages is spread thin: the field reads of the stacked checks (about
+0.2 us a field and model, ~80 reads a model over the stages), ``select`` and ``layout`` asked again by
+each stage, each ``Response``'s checks and copies (records.py), ``minimal()``'s reduction per model, and
+the comparison's zeros (their pairing, errors and undecided flags per record in Python floats, 20-25 us).
 """
 
 from __future__ import annotations
@@ -1573,6 +1612,44 @@ def before_python_pass(on: bool):
          an.fill_S_roots_many, cm._plain) = saved
 
 
+@contextlib.contextmanager
+def before_second_python_pass(on: bool):
+    """Issue 12's second Python pass outside the identifier and MuJoCo undone while on: each linearisation's
+    arrays copied by ``Linearization``'s constructor (``linearize.TRUSTED_ROWS``) and each stacked modal model's
+    (``modal.ROWS_AS_IS``), a warnings log per model in
+    ``analyze_many``'s loops (``analysis._each_recorded_apart``), the structure checks of the comparison grouped
+    by degree record by record (``comparison._structures_moved_by_degree``), the comparison's moves as lists per
+    record (``comparison._moves_solved_listed``) and its modes' errors record by record
+    (``comparison.MODES_AT_ONCE``), each simulated model's constraint test on its own
+    (``simulate.CONSTRAINT_FREE_MANY``), the design's two stacked reads each asking whether the models share
+    their structure (``experiment.SHARED_ONCE``), and each input's extremes for its control-range check from
+    its own ``min()`` and ``max()`` (``simulate.SPANS_AT_ONCE``)."""
+    if not on:
+        yield
+        return
+    import physzeros.physics.analysis as an
+    import physzeros.physics.linearize as lz
+
+    import physzeros.validate.comparison as cm
+
+    import physzeros.physics.simulate as sm
+
+    import physzeros.validate.experiment as ex
+
+    import physzeros.algebra.modal as md
+
+    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY,
+             ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE)
+    lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
+    cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
+    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = md.ROWS_AS_IS = cm.MODES_AT_ONCE = False
+    try:
+        yield
+    finally:
+        (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
+         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE) = saved
+
+
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     """(g) CPU ms per validation of each stage of ``validate_many(workers=1)``'s chunk (its own calls, in its
     order), before and after issue 12's Python pass outside MuJoCo (:func:`before_python_pass`),
@@ -1595,15 +1672,18 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
     tol = Tolerances()
     stages = ("analyze_many", "design_many", "run_designs (simulation)", "identified_many", "compare_many",
               "validation_of", "the six", "_validate_chunk, whole")
-    times: dict = {(k, s): [] for k in ("before", "now") for s in stages}
+    keys = ("before", "before 2nd", "now")
+    times: dict = {(k, s): [] for k in keys for s in stages}
     outs: dict = {}
     pt = time.process_time
     print(f"(g) the stages of validate_many(workers=1)'s chunk on (c)'s {n} chains, CPU ms per validation, "
-          "'before' = before_python_pass (medians of the rounds, interleaved, the order swapped each round)")
+          "'before' = before_python_pass, 'before 2nd' = before_second_python_pass (medians of the rounds, "
+          "interleaved, the order turned each round)")
     for rnd in range(repeat + 1):
-        for key in (("before", "now") if rnd % 2 else ("now", "before")):
+        for key in keys[rnd % 3:] + keys[:rnd % 3]:
             gc.collect()  # each setting from the same collector's state
-            with before_python_pass(key == "before"), warnings.catch_warnings(record=True), one_blas_thread:
+            with before_python_pass(key == "before"), before_second_python_pass(key == "before 2nd"), \
+                    warnings.catch_warnings(record=True), one_blas_thread:
                 warnings.simplefilter("always")  # as the chunk runs them (_validate_chunk)
                 c0 = pt()
                 an = analyze_many(models, names=names)
@@ -1630,17 +1710,19 @@ def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
             if rnd:
                 for s, dt in zip(stages, (c1 - c0, c2 - c1, c3 - c2, c4 - c3, c5 - c4, c6 - c5, c6 - c0, c7 - c6)):
                     times[(key, s)].append(dt / n * 1e3)
-    b, w = outs["before"], outs["now"]
-    same = (all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
-                for p, q in zip(b[0], w[0]))
-            and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
-                        else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
-            and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
-                    for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv)))
-    print(f"{'stage':28s} {'before':>8s} {'now':>8s}")
+    w = outs["now"]
+    same = all(
+        all(json.dumps(p.to_dict(), sort_keys=True) == json.dumps(q.to_dict(), sort_keys=True)
+            for p, q in zip(b[0], w[0]))
+        and all(all(np.array_equal(getattr(p, f.name), getattr(q, f.name)) if f.name == "u"
+                    else getattr(p, f.name) == getattr(q, f.name) for f in dc.fields(p)) for p, q in zip(b[1], w[1]))
+        and all(p.verdict == q.verdict and p.errors == q.errors and p.amplitude == q.amplitude
+                for vv in (b[2], w[2], b[3], w[3]) for p, q in zip(b[2], vv))
+        for b in (outs["before"], outs["before 2nd"]))
+    print(f"{'stage':28s} {'before':>8s} {'before 2nd':>10s} {'now':>8s}")
     for s in stages:
-        bb, ww = (float(np.median(times[(k, s)])) for k in ("before", "now"))
-        print(f"{s:28s} {bb:8.3f} {ww:8.3f}")
+        bb, b2, ww = (float(np.median(times[(k, s)])) for k in keys)
+        print(f"{s:28s} {bb:8.3f} {b2:10.3f} {ww:8.3f}")
     print(f"results equal (analyses, designs, validations): {'yes' if same else 'NO'} "
           f"(load {os.getloadavg()[0]:.2f})")
 

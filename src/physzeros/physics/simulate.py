@@ -119,12 +119,14 @@ def _integrator_name(model: mujoco.MjModel) -> str:
 
 
 def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | None, *,
-             into=None) -> mujoco.MjModel:
+             into=None, constraint_free: bool | None = None) -> mujoco.MjModel:
     """A copy of the model to run, with the overrides (the caller's is never mutated).
 
     ``into``: a function that writes the model into a scratch model of its
     layout and returns that (:func:`simulate_models`' reuse), instead of
-    ``copy.copy``; everything else is the same.
+    ``copy.copy``; everything else is the same. ``constraint_free``:
+    :func:`_constraint_free` of the model, when the caller read it already
+    (:func:`_constraint_free_many`; the overrides do not change it).
     """
     _check_model(model)
     if integrator is not None and integrator not in MJ_INTEGRATORS:
@@ -142,7 +144,7 @@ def _prepare(model: mujoco.MjModel, integrator: str | None, timestep: float | No
     if timestep is not None:
         m.opt.timestep = h
     _integrator_name(m)
-    if _constraint_free(m):
+    if _constraint_free(m) if constraint_free is None else constraint_free:
         # Nothing can create a constraint row, so the constraint stage only
         # copies qacc_smooth to qacc: skipping it changes no bit (tested) and
         # saves ~15% of a step.
@@ -164,6 +166,41 @@ def _constraint_free(model: mujoco.MjModel) -> bool:
     contype = int(np.bitwise_or.reduce(model.geom_contype)) if model.ngeom else 0
     conaffinity = int(np.bitwise_or.reduce(model.geom_conaffinity)) if model.ngeom else 0
     return (contype & conaffinity) == 0
+
+
+#: The sizes :func:`_constraint_free_many` needs equal across its models to read their fields stacked.
+_CONSTRAINT_SIZES = ("neq", "nflex", "npair", "ngeom", "njnt", "ntendon", "nv")
+
+
+def _constraint_free_many(models) -> list[bool]:
+    """``[_constraint_free(m) for m in models]`` (its twin, tested), each field read for all models at once
+    (:func:`_stacked`); models of other sizes than the first's are each asked :func:`_constraint_free`."""
+    m0 = models[0]
+    sizes = [getattr(m0, name) for name in _CONSTRAINT_SIZES]
+    if any([getattr(m, name) for name in _CONSTRAINT_SIZES] != sizes for m in models):
+        return [_constraint_free(m) for m in models]
+    k = len(models)
+    if m0.neq or m0.nflex or m0.npair:
+        return [False] * k
+
+    def rows_any(name):
+        return _stacked(models, name).reshape(k, -1).any(axis=1)
+
+    free = ~(rows_any("jnt_limited") | rows_any("tendon_limited") | rows_any("dof_frictionloss")
+             | rows_any("tendon_frictionloss"))
+    off = (np.array([m.opt.disableflags for m in models]) & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)) != 0
+    if m0.ngeom:  # two geoms collide only if contype_i & conaffinity_j or contype_j & conaffinity_i
+        contype = np.bitwise_or.reduce(_stacked(models, "geom_contype"), axis=1)
+        conaffinity = np.bitwise_or.reduce(_stacked(models, "geom_conaffinity"), axis=1)
+        off |= (contype & conaffinity) == 0
+    else:
+        off[:] = True
+    return (free & off).tolist()
+
+
+#: Whether :func:`simulate_models` reads its models' constraint test stacked (:func:`_constraint_free_many`);
+#: False: each model's own :func:`_constraint_free`, the twin.
+CONSTRAINT_FREE_MANY = True
 
 
 def _sensor_adr(model: mujoco.MjModel, sel: Selection) -> int:
@@ -201,11 +238,12 @@ def _check_inputs(u) -> np.ndarray | list[np.ndarray]:
     return _check_u(u, 2)
 
 
-def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> None:
-    """MuJoCo would clamp the control or the actuator force silently; then Response.u would lie."""
+def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray, span=None) -> None:
+    """MuJoCo would clamp the control or the actuator force silently; then Response.u would lie.
+    ``span``: ``(u.min(), u.max())`` as floats, when the caller has them (:func:`_spans`)."""
     i = sel.actuator_id
     clamp_off = model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
-    umin, umax = float(u.min()), float(u.max())
+    umin, umax = (float(u.min()), float(u.max())) if span is None else span
     if model.actuator_ctrllimited[i] and not clamp_off:
         lo, hi = (float(x) for x in model.actuator_ctrlrange[i])
         if umin < lo or umax > hi:
@@ -223,6 +261,26 @@ def _check_ctrlrange(model: mujoco.MjModel, sel: Selection, u: np.ndarray) -> No
                 f"the force spans [{fmin:g}, {fmax:g}] but actuator {sel.actuator!r} has forcerange "
                 f"[{lo:g}, {hi:g}]: MuJoCo would clip it; lower the amplitude (--amplitude) or widen forcerange"
             )
+
+
+def _spans(u2) -> list:
+    """``[(float(u.min()), float(u.max())) for u in u2]`` (its twin, tested) of checked inputs (finite: a
+    (nsim, n) array or a list of 1-D rows), each row's extremes by one ``minimum.reduceat`` and
+    ``maximum.reduceat`` of them all. An extreme that is zero is the row's own ``min()`` or ``max()``: a zero
+    of either sign may be the extreme, and which one a reduction finds depends on its order (elsewhere the
+    extreme is one value, whatever the order)."""
+    rows = list(u2)
+    if not rows:
+        return []
+    starts = np.cumsum([0] + [r.size for r in rows[:-1]])
+    flat = np.concatenate(rows)
+    lo, hi = np.minimum.reduceat(flat, starts).tolist(), np.maximum.reduceat(flat, starts).tolist()
+    return [(float(r.min()) if a == 0.0 else a, float(r.max()) if b == 0.0 else b) for r, a, b in zip(rows, lo, hi)]
+
+
+#: Whether :func:`simulate_models` takes each input's extremes from one pass over them all (:func:`_spans`);
+#: False: each input's own ``min()`` and ``max()`` in :func:`_check_ctrlrange`, the twin.
+SPANS_AT_ONCE = True
 
 
 def force_limit(model: mujoco.MjModel, *, actuator: str | None = None) -> float:
@@ -473,22 +531,24 @@ _GEOMETRY_STRUCTURE = ("body_parentid", "body_dofnum", "site_bodyid", "tendon_ad
 GEOMETRY_FLOATS = 1 << 22
 
 
-def _geometries(models, sensor_ids) -> list[Geometry]:
+def _geometries(models, sensor_ids, *, shared: bool | None = None) -> list[Geometry]:
     """``[_geometry(m, s) for m, s in zip(models, sensor_ids)]`` for models of one layout, the sums and maxima on
     stacked arrays (each element the same arithmetic: the same bits, tested against :func:`_geometry`, the twin).
 
     Models whose bodies are rotated at qpos0, or whose structure differs from
-    the first model's, are each computed by :func:`_geometry`.
+    the first model's, are each computed by :func:`_geometry`. ``shared``:
+    ``_shared(models, _GEOMETRY_STRUCTURE)``, when the caller asked it already.
+    Each model's ``length_scales`` is its row of one stack.
     """
     k = len(models)
     m0 = models[0]
-    if k == 1 or not _shared(models, _GEOMETRY_STRUCTURE):
+    if k == 1 or not (_shared(models, _GEOMETRY_STRUCTURE) if shared is None else shared):
         return [_geometry(m, s) for m, s in zip(models, sensor_ids)]
     points = 1 + m0.nbody + m0.nsite
     block = max(1, GEOMETRY_FLOATS // (3 * points * points))  # the pairwise differences of a block at most
     if k > block:
         return [g for start in range(0, k, block)
-                for g in _geometries(models[start : start + block], sensor_ids[start : start + block])]
+                for g in _geometries(models[start : start + block], sensor_ids[start : start + block], shared=True)]
     quat = _stacked(models, "body_quat")
     plain = np.all(quat == np.array([1.0, 0.0, 0.0, 0.0]), axis=(1, 2))  # frames only translate (_positions0)
     out: list = [None] * k
@@ -520,27 +580,29 @@ def _geometries(models, sensor_ids) -> list[Geometry]:
     big_x = np.abs(xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
     big_s = np.abs(site_xpos).reshape(len(ms), -1).max(axis=1, initial=0.0)
     big_t = np.abs(length0).reshape(len(ms), -1).max(axis=1, initial=0.0)
+    scales = np.repeat(smallest[:, None], m0.nv, axis=1)  # each row np.full(nv, smallest[j])
+    scales[:, hinge] = 1.0
+    bigs = np.stack([big_q, big_x, big_s, big_t], axis=1).tolist()
     for j, (i, m) in enumerate(zip(idx.tolist(), ms)):
-        scales = np.full(m0.nv, float(smallest[j]))
-        scales[hinge] = 1.0
         s = sensor_ids[i]
         rest = 0.0 if s is None else _rest_of(m, s)
-        big = max(abs(rest), float(big_q[j]), float(big_x[j]), float(big_s[j]), float(big_t[j]))
-        out[i] = Geometry(length_scales=scales, coordinate_scale=big, rest=rest)
+        out[i] = Geometry(length_scales=scales[j], coordinate_scale=max(abs(rest), *bigs[j]), rest=rest)
     return out
 
 
-def linear_by_construction_many(models) -> np.ndarray:
+def linear_by_construction_many(models, *, shared: bool | None = None) -> np.ndarray:
     """(k,) bool: :func:`linear_by_construction` of each model (models of one layout), on stacked fields.
 
     The same answers as the loop (tested); models whose structure differs
     from the first's are each asked :func:`linear_by_construction`.
+    ``shared``: ``_shared(models, _GEOMETRY_STRUCTURE)``, when the caller asked it already.
     """
     models = list(models)
     for m in models:
         _check_model(m)
     m0 = models[0]
-    if len(models) == 1 or not _shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)):
+    if len(models) == 1 or not (_shared(models, _GEOMETRY_STRUCTURE + ("actuator_trntype",)) if shared is None
+                                else shared and _shared(models, ("actuator_trntype",))):
         return np.array([linear_by_construction(m) for m in models], dtype=bool)
     k = len(models)
     if m0.njnt == 0 or (m0.jnt_type != mujoco.mjtJoint.mjJNT_SLIDE).any():
@@ -918,23 +980,25 @@ def simulate_models(
         ms = [_prepare(m, integrator, timestep) for m in models]
     else:
         b, scratch = copier
-        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]))
-              for i, m in enumerate(models)]
+        frees = _constraint_free_many(models) if CONSTRAINT_FREE_MANY else [None] * len(models)
+        ms = [_prepare(m, integrator, timestep, into=lambda _, i=i: b.get_model(i, scratch[i]), constraint_free=f)
+              for i, (m, f) in enumerate(zip(models, frees))]
     sels = [select(m, actuator=actuator, sensor=sensor) for m in ms]
     u2 = _check_inputs(u)
     if len(u2) != len(ms):
         raise InputError(f"u has {len(u2)} rows but there are {len(ms)} models: give one input per model")
+    spans = _spans(u2) if SPANS_AT_ONCE else [None] * len(ms)
+    # model 0's sizes and pair, read once (its own _sensor_adr raises, if it does, before any other check, as at i = 0)
+    sizes0 = (ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody)
+    pair0 = (sels[0].actuator_id, sels[0].sensor_id, _sensor_adr(ms[0], sels[0]))
     for i, (m, s) in enumerate(zip(ms, sels)):
-        if (m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != (
-            ms[0].nq, ms[0].nv, ms[0].nu, ms[0].na, ms[0].nsensordata, ms[0].nbody
-        ) or (s.actuator_id, s.sensor_id, _sensor_adr(m, s)) != (
-            sels[0].actuator_id, sels[0].sensor_id, _sensor_adr(ms[0], sels[0])
-        ):
+        if ((m.nq, m.nv, m.nu, m.na, m.nsensordata, m.nbody) != sizes0
+                or (s.actuator_id, s.sensor_id, _sensor_adr(m, s)) != pair0):
             raise InputError(
                 f"models[{i}] differs in its sizes or in the actuator/sensor index from models[0]: "
                 "give models compiled from one structure"
             )
-        _check_ctrlrange(m, s, u2[i])
+        _check_ctrlrange(m, s, u2[i], spans[i])
     nthread = _check_nthread(nthread)
     if copier is None:
         b = new_batch(ms[0], len(ms), nthread)

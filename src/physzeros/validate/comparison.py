@@ -186,13 +186,109 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
 
     identifications = list(identifications)
     minimals = [None] * len(identifications) if minimals is None else list(minimals)
+    std_roots, st_roots, own_roots, unbounded = _moves_solved(identifications, tolerances.sigmas)
+    # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
+    stds = _zero_stds([None if S is None or unb else S for S, unb in zip(own_roots, unbounded)], std_roots)
+    moved = _structures_moved(own_roots, st_roots)
+    # the modes' errors of the records whose truth's minimal form the caller gave, at once
+    modes = (_mode_errors_many(minimals, identifications, tolerances) if MODES_AT_ONCE
+             else [None] * len(identifications))
+    out: list = []
+    for truth, ident, paper, minimal, sd, st, own, zstd, flip, mode in zip(
+            truths, identifications, papers, minimals, std_roots, st_roots, own_roots, stds, moved, modes):
+        try:
+            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, sd, st, own, zstd, flip, mode))
+        except PhyszerosError as exc:
+            out.append(exc)
+    return out
+
+
+#: Whether :func:`compare_many` computes the modes' errors of its records at once (:func:`_mode_errors_many`);
+#: False: each record's :func:`_mode_errors_lean`, the twin.
+MODES_AT_ONCE = True
+
+
+def _mode_errors_many(trues: list, identifications: list, tol: Tolerances) -> list:
+    """:func:`_mode_errors_lean` (its twin, tested) of many records at once: per record ``(e_w, e_r, t_w, t_r,
+    reasons)``, or None for a record left to it.
+
+    ``trues[r]``: record r's true minimal form (None: left). The records whose models have n modes on both
+    sides (n >= 1, finite, the standard errors of that shape) are stacked: the pairing :func:`_nearest_match`
+    decides (each distance the same difference and abs, the same margin against the largest, which a stack's
+    distances below 1e300 keep from overflowing in the twin's sum), then each error and limit by the twin's
+    operations elementwise (its ``max(a, b)`` as ``where(b > a, b, a)``, its first maximum as ``argmax``'s). A
+    record whose pairing is not decided so, or with a value not finite, or tolerances not Python floats, is
+    left (the twin then answers, or hands it on as it does)."""
+    out: list = [None] * len(trues)
+    if not all(type(x) is float for x in (tol.omega, tol.residue, tol.sigmas)):
+        return out
+    if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
+        return out  # _compare_lean hands such tolerances to the twin
+    groups: dict[int, list[int]] = {}
+    for r, (true, ident) in enumerate(zip(trues, identifications)):
+        if true is None:
+            continue
+        n = true.n_modes
+        if (n and ident.model.n_modes == n and np.shape(ident.omega_std) == (n,)
+                and np.shape(ident.residue_std) == (n,)):
+            groups.setdefault(n, []).append(r)
+    for n, recs in groups.items():
+        ids = [identifications[r] for r in recs]
+        tw = np.array([trues[r].omegas for r in recs])
+        ta = np.array([trues[r].residues for r in recs])
+        gw = np.array([i.model.omegas for i in ids])
+        ga = np.array([i.model.residues for i in ids])
+        sw = np.array([i.omega_std for i in ids], dtype=float)
+        sa = np.array([i.residue_std for i in ids], dtype=float)
+        R = len(recs)
+        with np.errstate(all="ignore"):
+            cost = np.abs(gw[:, :, None] - tw[:, None, :])  # cost[r, i, j] = |gw_i - tw_j|, as the twin's
+            top = np.max(cost.reshape(R, -1), axis=1)
+            ok = np.all(np.isfinite(cost.reshape(R, -1)), axis=1) & (top <= 1e300)
+            if n == 1:
+                perm = np.zeros((R, 1), dtype=int)
+            else:
+                best = np.min(cost, axis=2)
+                perm = np.argmin(cost, axis=2)  # the first nearest, as list.index
+                ties = ((cost - best[:, :, None]) <= (_MATCH_MARGIN * top)[:, None, None]).sum(axis=2)
+                ok &= np.all(ties <= 1, axis=1) & np.all(np.sort(perm, axis=1) == np.arange(n), axis=1)
+            ok &= np.all(np.isfinite(sw), axis=1) & np.all(np.isfinite(sa), axis=1) & np.all(np.isfinite(ga), axis=1)
+            w_max, r_max = np.max(tw, axis=1), np.max(np.abs(ta), axis=1)
+            ok &= (w_max > 0) & (r_max > 0) & np.isfinite(w_max) & np.isfinite(r_max)
+            twp, tap = np.take_along_axis(tw, perm, axis=1), np.take_along_axis(ta, perm, axis=1)
+            scale = np.where(twp > 0, twp, w_max[:, None])
+            err_w = np.abs(gw - twp) / scale
+            err_r = np.abs(ga - tap) / r_max[:, None]
+            lw, lr = tol.sigmas * sw / scale, tol.sigmas * sa / r_max[:, None]
+            lim_w = np.where(lw > tol.omega, lw, tol.omega)
+            lim_r = np.where(lr > tol.residue, lr, tol.residue)
+            ok &= np.all(np.isfinite(err_w) & np.isfinite(err_r) & np.isfinite(lim_w) & np.isfinite(lim_r), axis=1)
+            at = np.arange(R)
+            e_w, e_r = np.max(err_w, axis=1), np.max(err_r, axis=1)
+            t_w = lim_w[at, np.argmax(err_w / lim_w, axis=1)]
+            t_r = lim_r[at, np.argmax(err_r / lim_r, axis=1)]
+            over_w, over_r = np.any(err_w > lim_w, axis=1), np.any(err_r > lim_r, axis=1)
+        for r, good, a, b, c, d, ow, orr in zip(recs, ok.tolist(), e_w.tolist(), e_r.tolist(), t_w.tolist(),
+                                                 t_r.tolist(), over_w.tolist(), over_r.tolist()):
+            if good:
+                reasons = [f"omega error {a:.3g} > {c:.3g}"] if ow else []
+                if orr:
+                    reasons.append(f"residue error {b:.3g} > {d:.3g}")
+                out[r] = (a, b, c, d, reasons)
+    return out
+
+
+def _moves_solved_listed(identifications, sigmas) -> tuple[list, list, list, list]:
+    """Per record: the roots of its zeros' moves (:func:`_std_moves`), of its structure moves
+    (:func:`_structure_moves`) and its own (``None`` each where the batch leaves it), and whether a standard
+    error was not finite; every record's rows in one :func:`_batched_roots` (the twin of :func:`_moves_solved`)."""
     rows: list = []
     spans = []
     unbounded = []
     for ident in identifications:
         got = ident.model
         std, unb = _std_moves(got, ident.omega_std, ident.residue_std)
-        st = _structure_moves(got, ident.omega_std, ident.residue_std, tolerances.sigmas)
+        st = _structure_moves(got, ident.omega_std, ident.residue_std, sigmas)
         spans.append((len(rows), len(std), len(st)))
         unbounded.append(unb)
         rows += [(om, al, ident.degree_rtol) for om, al in std + st]
@@ -205,21 +301,73 @@ def compare_many(truths, identifications, *, papers, tolerances: Tolerances = To
         if own[-1] is not None:
             rows.append((ident.model.omegas, ident.model.residues, ident.degree_rtol))
     solved = _batched_roots(rows)
-    # the zeros' standard errors of every record whose own roots and moves the batch solved, at once
-    stds = _zero_stds([None if k is None or unb else solved[k] for k, unb in zip(own, unbounded)],
-                      [solved[at:at + n_std] for at, n_std, _ in spans])
-    moved = _structures_moved([None if k is None else solved[k] for k in own],
-                              [solved[at + n_std:at + n_std + n_st] for at, n_std, n_st in spans])
-    out: list = []
-    for truth, ident, paper, minimal, (at, n_std, n_st), k, zstd, flip in zip(
-            truths, identifications, papers, minimals, spans, own, stds, moved):
-        try:
-            out.append(_compare_lean(truth, ident, paper, tolerances, minimal, solved[at:at + n_std],
-                                     solved[at + n_std:at + n_std + n_st], None if k is None else solved[k], zstd,
-                                     flip))
-        except PhyszerosError as exc:
-            out.append(exc)
-    return out
+    return ([solved[at:at + n_std] for at, n_std, _ in spans],
+            [solved[at + n_std:at + n_std + n_st] for at, n_std, n_st in spans],
+            [None if k is None else solved[k] for k in own], unbounded)
+
+
+def _moves_solved(identifications, sigmas) -> tuple[list, list, list, list]:
+    """:func:`_moves_solved_listed` (its twin, tested) with the moves made as stacked rows: the records whose
+    models have n modes (n >= 1, their standard errors of that shape) together, each move a copy of its
+    record's row with one entry set, the entries and their order those of :func:`_std_moves` and
+    :func:`_structure_moves` (the same additions and products, elementwise; ``max(0.0, x)`` as
+    ``where(x > 0, x, 0)``), solved by :func:`_rows_roots` with the identified models' own rows; any other
+    record goes to the twin."""
+    k = len(identifications)
+    std_roots: list = [None] * k
+    st_roots: list = [None] * k
+    own_roots: list = [None] * k
+    unbounded: list = [False] * k
+    groups: dict[int, list[int]] = {}
+    rest = []
+    for r, ident in enumerate(identifications):
+        n = ident.model.n_modes
+        if n and np.shape(ident.omega_std) == (n,) and np.shape(ident.residue_std) == (n,):
+            groups.setdefault(n, []).append(r)
+        else:
+            rest.append(r)
+    for n, recs in groups.items():
+        ids = [identifications[r] for r in recs]
+        V = np.concatenate([np.array([i.model.omegas for i in ids]), np.array([i.model.residues for i in ids])],
+                           axis=1)  # (R, 2n): each record's omegas, then residues
+        SD = np.concatenate([np.array([i.omega_std for i in ids], dtype=float),
+                             np.array([i.residue_std for i in ids], dtype=float)], axis=1)
+        R = len(recs)
+        with np.errstate(invalid="ignore", over="ignore"):
+            # the zeros' moves: each entry plus its standard error, those before the first that is not finite
+            bad = ~np.isfinite(SD)
+            unb = bad.any(axis=1)
+            first = np.where(unb, np.argmax(bad, axis=1), 2 * n)
+            keep_sd = (SD != 0.0) & (np.arange(2 * n) < first[:, None])
+            new_sd = V + SD
+            # the structure's: each entry -+ sigmas standard errors (a frequency > 0 kept >= 0), where it moves
+            X = V[:, :, None] + np.array([-1.0 * sigmas, 1.0 * sigmas]) * SD[:, :, None]
+            X[:, :n] = np.where(V[:, :n, None] > 0, np.where(X[:, :n] > 0.0, X[:, :n], 0.0), V[:, :n, None])
+            keep_st = (X != V[:, :, None]).reshape(R, 4 * n)
+        rs, ps = np.nonzero(keep_sd)
+        rt, cs = np.nonzero(keep_st)
+        plain = [_plain(i.model) for i in ids]
+        mine = np.flatnonzero(plain)
+        rows = np.concatenate([V[rs], V[rt], V[mine]])
+        rows[np.arange(len(rs)), ps] = new_sd[rs, ps]
+        rows[len(rs) + np.arange(len(rt)), cs // 2] = X.reshape(R, 4 * n)[rt, cs]
+        rtol = [i.degree_rtol for i in ids]
+        solved = _rows_roots(rows[:, :n], rows[:, n:], [rtol[r] for r in rs.tolist() + rt.tolist()]
+                             + [rtol[r] for r in mine.tolist()])
+        n_sd, n_st = np.bincount(rs, minlength=R).tolist(), np.bincount(rt, minlength=R).tolist()
+        a, b, c = 0, len(rs), len(rs) + len(rt)
+        for j, r in enumerate(recs):
+            std_roots[r], st_roots[r] = solved[a:a + n_sd[j]], solved[b:b + n_st[j]]
+            a, b = a + n_sd[j], b + n_st[j]
+            if plain[j]:
+                own_roots[r] = solved[c]
+                c += 1
+        for j, u in zip(recs, unb.tolist()):
+            unbounded[j] = u
+    if rest:
+        for r, sd, st, own, unb in zip(rest, *_moves_solved_listed([identifications[r] for r in rest], sigmas)):
+            std_roots[r], st_roots[r], own_roots[r], unbounded[r] = sd, st, own, unb
+    return std_roots, st_roots, own_roots, unbounded
 
 
 def _kind_code(R: np.ndarray) -> np.ndarray:
@@ -239,7 +387,36 @@ def _structures_moved(roots: list, moves: list) -> list:
     (:func:`_structure_moves`' order; a record with one not solved is left: solving it may raise, in the
     twin's order). True where a move's structure differs from the record's own (the twin's ``any``: with
     every move solved nothing raises, so the order does not matter).
+
+    Every root array of the chunk in one list, their structure codes (:func:`_kind_code`) one stack per degree;
+    :func:`_structures_moved_by_degree` (the twin, tested) groups them by degree record by record.
     """
+    out: list = [None] * len(roots)
+    flat: list = []  # each kept record's own roots, then its moves'
+    spans: list = []  # (record, where its own roots are, how many arrays)
+    for r, (S, mv) in enumerate(zip(roots, moves)):
+        if S is None or len(S) > 15 or any(m is None for m in mv):
+            continue
+        spans.append((r, len(flat), 1 + len(mv)))
+        flat.append(S)
+        flat += mv
+    if not spans:
+        return out
+    degree = np.fromiter(map(len, flat), dtype=int, count=len(flat))
+    codes = np.zeros(len(flat), dtype=np.int64)  # a root-free N(S) (degree 0): code 0
+    for d in np.unique(degree).tolist():
+        if d:
+            at = np.flatnonzero(degree == d)
+            codes[at] = _kind_code(np.array([flat[j] for j in at.tolist()], dtype=complex).reshape(len(at), d))
+    code = codes.tolist()
+    for r, at, k in spans:
+        ref = code[at]
+        out[r] = any(c != ref for c in code[at + 1:at + k])
+    return out
+
+
+def _structures_moved_by_degree(roots: list, moves: list) -> list:
+    """:func:`_structures_moved` grouped by degree record by record (its twin)."""
     out: list = [None] * len(roots)
     by_d: dict[int, list] = {}  # roots of degree d: [(record, move roots)]
     for r, (S, mv) in enumerate(zip(roots, moves)):
@@ -342,13 +519,14 @@ def _plain(model: ModalModel) -> bool:
 
 def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | None, tol: Tolerances,
                   minimal: ModalModel | None, solved_std: list, solved_structure: list, roots_i=None,
-                  zstd: list | None = None, flip: bool | None = None) -> Comparison:
+                  zstd: list | None = None, flip: bool | None = None, modes: tuple | None = None) -> Comparison:
     """:func:`_compare` (its twin, tested bit for bit) in Python floats: the modes and zeros paired by
     :func:`_nearest_match` where it decides the pairing (else ``linear_sum_assignment``, as there), the zeros'
     values without :class:`~physzeros.algebra.modal.Zero` objects where only their values are read, and
     ``roots_i``: the identified model's roots of N(S) when the batch solved them, ``zstd``: its zeros'
     standard errors when the batch computed them (:func:`_zero_stds`), ``flip``: whether a move by the error bars
-    changes its structure, when the batch decided it (:func:`_structures_moved`)."""
+    changes its structure, when the batch decided it (:func:`_structures_moved`), ``modes``: the modes' errors,
+    limits and reasons when the batch computed them (:func:`_mode_errors_many`)."""
     if not (tol.omega > 0 and tol.residue > 0 and tol.zeros > 0 and 0 < tol.sigmas < math.inf):
         return _compare(truth, ident, paper, tol, minimal, solved_std, solved_structure)  # 0/0 and nan limits
     true = truth.minimal() if minimal is None else minimal
@@ -359,7 +537,11 @@ def _compare_lean(truth: ModalModel, ident: Identification, paper: PaperView | N
         roots_i = got.S_roots(degree_rtol=ident.degree_rtol)
     a_struct = structure_of_roots(roots_a)
     i_struct = structure_of_roots(roots_i)
-    e_w, e_r, t_w, t_r = _mode_errors_lean(true, ident, tol, reasons)
+    if modes is None:
+        e_w, e_r, t_w, t_r = _mode_errors_lean(true, ident, tol, reasons)
+    else:
+        e_w, e_r, t_w, t_r, said = modes
+        reasons += said
     undecided: list[str] = []
     za_z, zi_z = classify_roots(roots_a), classify_roots(roots_i)
     if len(za_z) != len(zi_z) or not za_z:
@@ -683,18 +865,26 @@ def _batched_roots(rows: list) -> list:
             continue
         om = np.array([rows[k][0] for k in idx], dtype=float)
         al = np.array([rows[k][1] for k in idx], dtype=float)
-        with np.errstate(all="ignore"):
-            order = np.argsort(om, axis=1, kind="stable")  # as ModalModel (and _roots_of) sort
-            om_s, al_s = np.take_along_axis(om, order, axis=1), np.take_along_axis(al, order, axis=1)
-            ok = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(al), axis=1) & (np.min(om, axis=1) >= 0.0)
-            top, amax = om_s[:, -1], np.max(np.abs(al_s), axis=1)
-            ok &= ~np.any(np.diff(om_s, axis=1) <= OMEGA_RTOL * top[:, None], axis=1)
-            ok &= ~np.any(np.abs(al_s) <= RESIDUE_RTOL * amax[:, None], axis=1)
-        sel = np.flatnonzero(ok)
-        if sel.size:
-            rtols = [rows[idx[j]][2] for j in sel.tolist()]
-            for j, S in zip(sel.tolist(), S_roots_rows(om_s[sel], al_s[sel], degree_rtol=rtols)):
-                got[idx[j]] = S
+        for k, S in zip(idx, _rows_roots(om, al, [rows[k][2] for k in idx])):
+            got[k] = S
+    return got
+
+
+def _rows_roots(om: np.ndarray, al: np.ndarray, rtols: list) -> list:
+    """:func:`_batched_roots` of rows of one size n >= 1 stacked: ``om``, ``al`` (m, n) float64, ``rtols`` each
+    row's degree tolerance; per row its roots, or None where the row is not minimal as it stands."""
+    got: list = [None] * len(om)
+    with np.errstate(all="ignore"):
+        order = np.argsort(om, axis=1, kind="stable")  # as ModalModel (and _roots_of) sort
+        om_s, al_s = np.take_along_axis(om, order, axis=1), np.take_along_axis(al, order, axis=1)
+        ok = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(al), axis=1) & (np.min(om, axis=1) >= 0.0)
+        top, amax = om_s[:, -1], np.max(np.abs(al_s), axis=1)
+        ok &= ~np.any(np.diff(om_s, axis=1) <= OMEGA_RTOL * top[:, None], axis=1)
+        ok &= ~np.any(np.abs(al_s) <= RESIDUE_RTOL * amax[:, None], axis=1)
+    sel = np.flatnonzero(ok)
+    if sel.size:
+        for j, S in zip(sel.tolist(), S_roots_rows(om_s[sel], al_s[sel], degree_rtol=[rtols[j] for j in sel.tolist()])):
+            got[j] = S
     return got
 
 
