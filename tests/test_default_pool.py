@@ -165,6 +165,38 @@ def test_a_glance_tells_an_unchanged_state_without_the_walk_and_agrees_with_it(c
     assert not glance.unchanged() and not ex._same_state((values, objects), ex._code_state())
 
 
+@pytest.mark.parametrize("change", ["an equal dict key, another object", "a large dict shrunk to the walk's size",
+                                    "a large list shrunk to the walk's size", "a module bound where None was"])
+def test_the_glance_sees_each_change_the_walk_sees(monkeypatch, change):
+    """Changes the walk (``_code_state`` + ``_same_state``) sees in places the glance once did not watch: a
+    dict's key (the walk holds the keys themselves), a dict or list it left for its size (opened once it
+    shrinks to ``_OPEN_ITEMS``), a watched name ``sys.modules`` binds to None (skipped; walked once a module)."""
+    import sys
+    import types
+
+    import physzeros.physics.linearize as lz
+
+    if change == "an equal dict key, another object":
+        monkeypatch.setattr(lz, "_PROBE", {"".join(["ab", "c"]): 1}, raising=False)
+    elif change == "a large dict shrunk to the walk's size":
+        monkeypatch.setattr(lz, "_PROBE", dict.fromkeys(range(ex._OPEN_ITEMS + 1)), raising=False)
+    elif change == "a large list shrunk to the walk's size":
+        monkeypatch.setattr(lz, "_PROBE", [0] * (ex._OPEN_ITEMS + 1), raising=False)
+    else:
+        monkeypatch.setitem(sys.modules, "physzeros._probe", None)
+    glance = ex._Glance()
+    held = ex._code_state(glance)
+    assert glance.unchanged() and ex._same_state(held, ex._code_state())  # nothing changed yet
+    if change == "an equal dict key, another object":
+        del lz._PROBE["abc"]
+        lz._PROBE["".join(["a", "bc"])] = 1  # equal to the key it replaces, the same value: the dict compares equal
+    elif change.startswith("a large"):
+        lz._PROBE.pop(ex._OPEN_ITEMS)
+    else:
+        sys.modules["physzeros._probe"] = types.ModuleType("physzeros._probe")
+    assert not ex._same_state(held, ex._code_state())  # what the walk says
+    assert not glance.unchanged()  # and so must the glance (True here: the lease would serve the old workers)
+
 def test_idle_workers_end_and_a_dead_worker_is_replaced(chains, monkeypatch):
     models, names = chains
     validate_many(models[:2], names=names[:2], periods=2.0, workers=2)

@@ -1441,6 +1441,10 @@ _WATCHED_MODULES = ("numpy", "numpy.linalg", "scipy", "scipy.linalg", "scipy.lin
                     "scipy.signal", "scipy.special", "mujoco", "mujoco.batch", "mujoco.rollout", "threadpoolctl")
 #: MuJoCo's global callbacks (a worker forked before one was set would run without it), read into the state.
 _MJCB = ("control", "passive", "act_bias", "act_dyn", "act_gain", "sensor", "time", "contactfilter")
+#: The most items of a dict or list, and elements of an array, bound in a watched module whose contents
+#: :func:`_code_state` reads (a larger one: only which object it is).
+_OPEN_ITEMS = 1000
+_OPEN_SIZE = 10_000
 #: Seconds a default pool's workers wait idle for the next call before they end.
 DEFAULT_POOL_IDLE = 30.0
 
@@ -1481,10 +1485,11 @@ def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
     objects: list = [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]
     memos: list = []
     opened: set = set()  # ids of the values whose contents are in the state (each is held in objects)
-    modules = sorted((k, v) for k, v in list(sys.modules.items()) if v is not None
-                     and (k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES))
-    if glance is not None:
-        glance.begin(values, objects, modules)
+    watched = [(k, v) for k, v in list(sys.modules.items())
+               if k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES]
+    modules = sorted((k, v) for k, v in watched if v is not None)
+    if glance is not None:  # (a name bound to None, which blocks its import, is skipped: the glance watches it)
+        glance.begin(values, objects, modules, [k for k, v in watched if v is None])
     for name, mod in modules:
         # (a module's __warningregistry__ is which warnings it issued, not code)
         # (copied at once: another thread may bind a name meanwhile)
@@ -1514,26 +1519,28 @@ def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
                 objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
                 if glance is not None:
                     glance.functions.append(v)
-            elif isinstance(v, dict) and len(v) <= 1000:
+            elif isinstance(v, dict) and len(v) <= _OPEN_ITEMS:
                 opened.add(id(v))
                 entries = list(v.items())
                 values.append(len(entries))
                 objects.extend(x for entry in entries for x in entry)
                 if glance is not None:
-                    glance.mapping(v)
-            elif isinstance(v, list) and len(v) <= 1000:
+                    glance.mapping(v, keys_held=True)
+            elif isinstance(v, list) and len(v) <= _OPEN_ITEMS:
                 opened.add(id(v))
                 values.append(len(v))
                 objects.extend(v)
                 if glance is not None:
                     glance.lists.append(v)
-            elif isinstance(v, np.ndarray) and v.size <= 10_000:
+            elif isinstance(v, np.ndarray) and v.size <= _OPEN_SIZE:
                 opened.add(id(v))
                 values.append(v.tobytes())
                 if glance is not None:
                     glance.arrays.append(v)
             elif glance is not None and isinstance(v, type):  # (whether it is in its own module is read above)
                 glance.types.append(v)
+            elif glance is not None and isinstance(v, (dict, list, np.ndarray)):  # too large to open: unless it shrinks
+                glance.large.append(v)
     if glance is not None:
         glance.end(memos)
     return tuple(values), objects + memos
@@ -1545,9 +1552,11 @@ class _Glance:
     It holds the walk's watched modules, each mapping it listed (the
     modules' namespaces, their own classes' ``vars``, the dicts bound in
     them), the functions, lists and small arrays it opened, the classes it
-    did not open (whose ``__module__`` decided that), the memos' entries
-    and the process-wide values (pid, environment, numpy's error state,
-    MuJoCo's callbacks), and the contents of each as they were. When
+    did not open (whose ``__module__`` decided that), the dicts, lists and
+    arrays it left for their size (which it would open, shrunk), the watched
+    names ``sys.modules`` binds to None, the memos' entries and the
+    process-wide values (pid, environment, numpy's error state, MuJoCo's
+    callbacks), and the contents of each as they were. When
     :meth:`unchanged` is true, a walk now would read the same keys and the
     same objects in the same places, so it would return the same state;
     when false, something may differ (a warning's first registry, pickle's
@@ -1561,19 +1570,26 @@ class _Glance:
         self.lists: list = []
         self.arrays: list = []
         self.types: list = []
+        self.large: list = []  # the dicts, lists and arrays the walk did not open for their size
         self._mappings: list = []
+        self._keyed: list = []  # the mappings whose keys the walk holds (compared by identity)
         self._then: tuple = ()
 
-    def begin(self, values: list, objects: list, modules: list) -> None:
+    def begin(self, values: list, objects: list, modules: list, nones: list) -> None:
         import sys
 
         self._pid, self._environ, self._geterr = values[:3]
         self._callbacks = list(objects)
         self._module_names = frozenset(sys.modules)  # (any import since: walk again)
         self._modules = modules
+        self._nones = nones  # watched names bound to None in sys.modules (a module bound there since: walk again)
 
-    def mapping(self, m) -> None:
+    def mapping(self, m, *, keys_held: bool = False) -> None:
+        """A mapping the walk listed; ``keys_held``: the walk holds its keys too (a dict bound in a module), which
+        are then compared by identity (an equal key of another object is a change there), not only by ``==``."""
         self._mappings.append(m)
+        if keys_held:
+            self._keyed.append(m)
 
     def end(self, memos: list) -> None:
         self._memos = [(memo.memo, memo.entries) for memo in memos]
@@ -1581,13 +1597,15 @@ class _Glance:
 
     def _contents(self) -> tuple:
         """The places' contents: (the mappings' lengths, their keys, their values, the functions' code and
-        defaults, the lists' lengths, their items, the arrays' bytes, the unopened classes' modules)."""
+        defaults, the lists' lengths, their items, the arrays' bytes, the unopened classes' modules, the keys
+        of the mappings whose keys the walk holds)."""
         chain, of = itertools.chain.from_iterable, operator
         return (list(map(len, self._mappings)), list(chain(self._mappings)),
                 chain(map(of.methodcaller("values"), self._mappings)),
                 chain(map(of.attrgetter("__code__", "__defaults__", "__kwdefaults__"), self.functions)),
                 list(map(len, self.lists)), chain(self.lists),
-                list(map(of.methodcaller("tobytes"), self.arrays)), [getattr(t, "__module__", None) for t in self.types])
+                list(map(of.methodcaller("tobytes"), self.arrays)), [getattr(t, "__module__", None) for t in self.types],
+                chain(self._keyed))
 
     def unchanged(self) -> bool:
         """Whether every place the walk read holds what it held then (False: walk again to decide)."""
@@ -1600,14 +1618,19 @@ class _Glance:
                 or tuple(sorted(np.geterr().items())) != self._geterr
                 or not all(map(operator.is_, self._callbacks,
                                [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]))
-                or not all(sys.modules.get(name) is mod for name, mod in self._modules)):
-            return False
+                or not all(sys.modules.get(name) is mod for name, mod in self._modules)
+                or any(sys.modules.get(name) is not None for name in self._nones)
+                or not all(len(x) > _OPEN_ITEMS if not isinstance(x, np.ndarray) else x.size > _OPEN_SIZE
+                        for x in self.large)):
+            return False  # (the last: a container the walk left for its size, which it would open now)
         try:  # (a mapping changed size meanwhile, in another thread: RuntimeError)
-            lens, keys, vals, funcs, list_lens, items, arrays, modules = self._then
-            n_lens, n_keys, n_vals, n_funcs, n_list_lens, n_items, n_arrays, n_modules = self._contents()
+            lens, keys, vals, funcs, list_lens, items, arrays, modules, held = self._then
+            n_lens, n_keys, n_vals, n_funcs, n_list_lens, n_items, n_arrays, n_modules, n_held = self._contents()
             # the lengths first (the identities' maps stop at the shorter); the identities streamed, in C
+            # (a dict's keys also by identity, as the walk holds them: an equal key of another object is a change)
             if (lens != n_lens or list_lens != n_list_lens or keys != n_keys or arrays != n_arrays
                     or modules != n_modules or not all(map(operator.is_, vals, n_vals))
+                    or not all(map(operator.is_, held, n_held))
                     or not all(map(operator.is_, funcs, n_funcs)) or not all(map(operator.is_, items, n_items))):
                 return False
         except RuntimeError:
