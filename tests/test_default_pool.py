@@ -244,6 +244,41 @@ def test_one_watcher_thread_ends_idle_workers_and_calls_start_no_thread(chains, 
     assert ex._DEFAULT.pids == () and not watcher.is_alive() and not any(_alive(p) for p in idle + pids)
 
 
+@pytest.mark.parametrize("idle", [0.0, 0.05])
+def test_the_watcher_sleeps_while_a_call_runs(monkeypatch, idle):
+    """While a call runs the watcher has no deadline: it sleeps until the call's end arms one. It once woke every
+    DEFAULT_POOL_IDLE s meanwhile, which at 0 (end the workers at each call's end) was a busy loop for the whole
+    call. A pool of its own, never submitted to: no worker forks."""
+    import threading
+
+    pools = ex._DefaultPools()
+    waits = []
+
+    class Counted(threading.Event):
+        def wait(self, timeout=None):
+            waits.append(timeout)
+            return super().wait(timeout)
+
+    pools._wake = Counted()
+    monkeypatch.setattr(ex, "DEFAULT_POOL_IDLE", 0.05)
+    try:
+        with pools.lease(2):
+            pass  # the watcher starts, to wake at the deadline 0.05 s on
+        watcher = pools._watcher
+        with pools.lease(2):  # the next call at once, running past that deadline
+            monkeypatch.setattr(ex, "DEFAULT_POOL_IDLE", idle)
+            time.sleep(0.4)
+            during = len(waits)
+        # a few waits (the start's, the deadline's); the busy loop made 10^5, a wake-up per idle time 8
+        assert during <= 3, during
+        deadline = time.monotonic() + 10  # the call's end arms the deadline: the watcher ends the pool, and itself
+        while (pools.pids or watcher.is_alive() or pools._held) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert not pools._held and not watcher.is_alive()
+    finally:
+        pools.close()
+
+
 def test_a_call_running_on_a_retired_pool_finishes(chains, monkeypatch):
     # another thread's call forks the pool again (a patch in between): the call already on the old workers
     # finishes there, with the serial results, and the old workers end after it

@@ -1741,8 +1741,11 @@ class _DefaultPools:
                     del self._leases[id(pool)]
                     if all(h[2] is not pool for h in self._held.values()):
                         pool.close()  # retired while this call ran on it
-                if not self._leases and self._held:
-                    self._arm()
+                if not self._leases:
+                    if self._held:
+                        self._arm()
+                    else:  # (nothing left to end: the watcher, waiting for the calls' end, ends)
+                        self._wake.set()
 
     def _arm(self) -> None:
         """The held pools end :data:`DEFAULT_POOL_IDLE` s from now unless a call comes first (under the lock)."""
@@ -1752,7 +1755,7 @@ class _DefaultPools:
             self._wake.clear()
             self._watcher = threading.Thread(target=self._watch, name="physzeros-default-pool-idle", daemon=True)
             self._watcher.start()
-        elif self._deadline < self._wake_at:  # sooner than it will wake (DEFAULT_POOL_IDLE was lowered)
+        elif self._deadline < self._wake_at:  # sooner than it wakes (waiting for the calls' end; a lowered idle time)
             self._wake.set()
 
     def _watch(self) -> None:
@@ -1766,9 +1769,11 @@ class _DefaultPools:
                     self._close()
                     self._watcher = None
                     return
-                self._wake_at = self._deadline if not self._leases and self._deadline > now else now + DEFAULT_POOL_IDLE
+                # while calls run, no deadline: the last one's end arms one and wakes it (a wait of
+                # DEFAULT_POOL_IDLE per wake-up here turned into a busy loop for the whole call at 0)
+                self._wake_at = self._deadline if not self._leases else math.inf
                 self._wake.clear()
-                wait = self._wake_at - now
+                wait = None if self._leases else self._wake_at - now
             self._wake.wait(wait)
 
     def forget(self, pool: "ValidationPool") -> None:
