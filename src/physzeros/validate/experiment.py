@@ -1675,9 +1675,10 @@ class _Memo:
 
 _MISSING = object()
 #: Memos of the default pool's state (:func:`_code_state`), by module: a cache of values the module computes
-#: from the key alone (workspace sizes, constant masks, the identifier's default cap), filled at first use.
+#: from the key alone (workspace sizes, constant masks, the identifier's default cap, the covariance's rounding
+#: floor per record length and row order per shape), filled at first use.
 _MEMOS: dict[str, tuple[str, ...]] = {
-    "physzeros.identify.fit": ("_GELSD_WORK", "_TRIU", "_EYES"),
+    "physzeros.identify.fit": ("_GELSD_WORK", "_TRIU", "_EYES", "_FLOOR2", "_J_ORDER"),
     "physzeros.identify.subspace": ("_POLY", "_TRIU"),
     "physzeros.validate.experiment": ("_CAP",),
     "physzeros.physics.mjcf": ("_SIZE_FIELDS", "_SIZES_AT_ONCE"),
