@@ -197,13 +197,14 @@ def test_the_glance_sees_each_change_the_walk_sees(monkeypatch, change):
     assert not ex._same_state(held, ex._code_state())  # what the walk says
     assert not glance.unchanged()  # and so must the glance (True here: the lease would serve the old workers)
 
-def test_validating_other_models_here_keeps_the_state(chains):
+def test_validating_other_models_here_keeps_the_state(chains, monkeypatch):
     """A call validates a chunk in this process: what that leaves in the modules (caches of values computed from
     their keys: _MEMOS) must not read as other code, or every call with records of new lengths or shapes forked
     the workers again (the covariance's rounding floor per record length, ``fit._FLOOR2``, did)."""
     import physzeros.identify.fit as fit
 
     models, names = chains
+    monkeypatch.setattr(fit, "_FLOOR2", {})  # (empty: the lengths of this test's records alone, whatever ran before)
     validate_many(models[:3], names=names[:3], periods=2.0)
     held, lengths = ex._code_state(), set(fit._FLOOR2)
     validate_many(models[3:], names=names[3:], periods=2.0)
