@@ -197,6 +197,27 @@ def test_the_glance_sees_each_change_the_walk_sees(monkeypatch, change):
     assert not ex._same_state(held, ex._code_state())  # what the walk says
     assert not glance.unchanged()  # and so must the glance (True here: the lease would serve the old workers)
 
+def test_the_glance_holds_what_the_walk_read_not_what_came_after(monkeypatch):
+    """A name another thread rebinds while the walk runs, after the walk read its module: the walk's state holds
+    the old binding, so the glance's "then" must too (read again at the walk's end, it held the new one, and
+    said "unchanged" of a state the walk does not hold). The rebinding is made from the glance's own hook,
+    right after the walk read the module: where another thread's would land."""
+    import physzeros.physics.linearize as lz
+
+    old = lz.LINEARITY_RTOL
+
+    class Racy(ex._Glance):
+        def mapping(self, m, *args, **kwargs):
+            super().mapping(m, *args, **kwargs)
+            if m is vars(lz) and lz.LINEARITY_RTOL == old:
+                monkeypatch.setattr(lz, "LINEARITY_RTOL", old * 2)  # (another thread, meanwhile)
+
+    glance = Racy()
+    held = ex._code_state(glance)
+    assert lz.LINEARITY_RTOL == old * 2 and not ex._same_state(held, ex._code_state())
+    assert not glance.unchanged()
+
+
 def test_validating_other_models_here_keeps_the_state(chains, monkeypatch):
     """A call validates a chunk in this process: what that leaves in the modules (caches of values computed from
     their keys: _MEMOS) must not read as other code, or every call with records of new lengths or shapes forked

@@ -1485,21 +1485,23 @@ def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
     objects: list = [getattr(mujoco, f"get_mjcb_{cb}")() for cb in _MJCB]
     memos: list = []
     opened: set = set()  # ids of the values whose contents are in the state (each is held in objects)
-    watched = [(k, v) for k, v in list(sys.modules.items())
-               if k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES]
+    loaded = list(sys.modules.items())
+    watched = [(k, v) for k, v in loaded if k == "physzeros" or k.startswith("physzeros.") or k in _WATCHED_MODULES]
     modules = sorted((k, v) for k, v in watched if v is not None)
     if glance is not None:  # (a name bound to None, which blocks its import, is skipped: the glance watches it)
-        glance.begin(values, objects, modules, [k for k, v in watched if v is None])
+        glance.begin(values, objects, modules, [k for k, v in watched if v is None], [k for k, _ in loaded])
     for name, mod in modules:
         # (a module's __warningregistry__ is which warnings it issued, not code)
         # (copied at once: another thread may bind a name meanwhile)
         # (sorted by name: the names are unique, so the pairs' comparison never reaches the values)
+        # (each place read once: the glance takes what this walk read, not what a later read finds)
         space = vars(mod)
-        items = sorted((k, v) for k, v in list(space.items()) if k != "__warningregistry__")
+        read = list(space.items())
+        items = sorted((k, v) for k, v in read if k != "__warningregistry__")
         values.append((name, tuple(k for k, _ in items)))
         objects.append(mod)
         if glance is not None:
-            glance.mapping(space)
+            glance.mapping(space, read)
         for k, v in items:
             objects.append(v)
             if id(v) in opened:  # its contents are in the state already (every module's __builtins__: one dict)
@@ -1507,38 +1509,44 @@ def _code_state(glance: "_Glance | None" = None) -> tuple[tuple, list]:
             if k in _MEMOS.get(name, ()) and isinstance(v, (dict, list)):
                 opened.add(id(v))
                 memos.append(_Memo(v, list(v.items()) if isinstance(v, dict) else list(enumerate(v))))
-            elif isinstance(v, type) and getattr(v, "__module__", None) == name:  # (in its own module only)
+                continue
+            owner = getattr(v, "__module__", None) if isinstance(v, type) else None
+            if owner == name:  # a class in its own module (only there)
                 opened.add(id(v))
-                attrs = [(a, x) for a, x in list(vars(v).items()) if a != "__slotnames__"]  # (pickle's cache)
+                read = list(vars(v).items())
+                attrs = [(a, x) for a, x in read if a != "__slotnames__"]  # (pickle's cache)
                 values.append(tuple(a for a, _ in attrs))
                 objects.extend(x for _, x in attrs)
                 if glance is not None:
-                    glance.mapping(vars(v))
+                    glance.mapping(vars(v), read)
             elif isinstance(v, types.FunctionType):
                 opened.add(id(v))
-                objects.extend((v.__code__, v.__defaults__, v.__kwdefaults__))
+                parts = (v.__code__, v.__defaults__, v.__kwdefaults__)
+                objects.extend(parts)
                 if glance is not None:
-                    glance.functions.append(v)
+                    glance.function(v, parts)
             elif isinstance(v, dict) and len(v) <= _OPEN_ITEMS:
                 opened.add(id(v))
                 entries = list(v.items())
                 values.append(len(entries))
                 objects.extend(x for entry in entries for x in entry)
                 if glance is not None:
-                    glance.mapping(v, keys_held=True)
+                    glance.mapping(v, entries, keys_held=True)
             elif isinstance(v, list) and len(v) <= _OPEN_ITEMS:
                 opened.add(id(v))
-                values.append(len(v))
-                objects.extend(v)
+                seq = list(v)
+                values.append(len(seq))
+                objects.extend(seq)
                 if glance is not None:
-                    glance.lists.append(v)
+                    glance.sequence(v, seq)
             elif isinstance(v, np.ndarray) and v.size <= _OPEN_SIZE:
                 opened.add(id(v))
-                values.append(v.tobytes())
+                data = v.tobytes()
+                values.append(data)
                 if glance is not None:
-                    glance.arrays.append(v)
-            elif glance is not None and isinstance(v, type):  # (whether it is in its own module is read above)
-                glance.types.append(v)
+                    glance.array(v, data)
+            elif glance is not None and isinstance(v, type):  # (not in its own module: which it is, read above)
+                glance.type_(v, owner)
             elif glance is not None and isinstance(v, (dict, list, np.ndarray)):  # too large to open: unless it shrinks
                 glance.large.append(v)
     if glance is not None:
@@ -1556,7 +1564,7 @@ class _Glance:
     arrays it left for their size (which it would open, shrunk), the watched
     names ``sys.modules`` binds to None, the memos' entries and the
     process-wide values (pid, environment, numpy's error state, MuJoCo's
-    callbacks), and the contents of each as they were. When
+    callbacks), and the contents of each as the walk read them. When
     :meth:`unchanged` is true, a walk now would read the same keys and the
     same objects in the same places, so it would return the same state;
     when false, something may differ (a warning's first registry, pickle's
@@ -1573,27 +1581,58 @@ class _Glance:
         self.large: list = []  # the dicts, lists and arrays the walk did not open for their size
         self._mappings: list = []
         self._keyed: list = []  # the mappings whose keys the walk holds (compared by identity)
+        self._reads: dict = {"mappings": [], "keyed": [], "functions": [], "lists": [], "arrays": [], "types": []}
         self._then: tuple = ()
 
-    def begin(self, values: list, objects: list, modules: list, nones: list) -> None:
-        import sys
-
+    # what the walk read of each place, as it read it: the contents then, which unchanged() compares with the
+    # places now (read again at the walk's end, a change another thread made meanwhile would be the glance's
+    # "then" while the walk's state holds what was there before)
+    def begin(self, values: list, objects: list, modules: list, nones: list, loaded: list) -> None:
         self._pid, self._environ, self._geterr = values[:3]
         self._callbacks = list(objects)
-        self._module_names = frozenset(sys.modules)  # (any import since: walk again)
+        self._module_names = frozenset(loaded)  # (sys.modules' names as the walk read them; an import since: walk again)
         self._modules = modules
         self._nones = nones  # watched names bound to None in sys.modules (a module bound there since: walk again)
 
-    def mapping(self, m, *, keys_held: bool = False) -> None:
-        """A mapping the walk listed; ``keys_held``: the walk holds its keys too (a dict bound in a module), which
-        are then compared by identity (an equal key of another object is a change there), not only by ``==``."""
+    def mapping(self, m, read: list, *, keys_held: bool = False) -> None:
+        """A mapping the walk listed, ``read`` its items as the walk read them; ``keys_held``: the walk holds its
+        keys too (a dict bound in a module), which are then compared by identity (an equal key of another
+        object is a change there), not only by ``==``."""
         self._mappings.append(m)
+        self._reads["mappings"].append(read)
         if keys_held:
             self._keyed.append(m)
+            self._reads["keyed"].append(read)
+
+    def function(self, f, parts: tuple) -> None:
+        """A function the walk opened, ``parts`` its code, defaults and keyword defaults as the walk read them."""
+        self.functions.append(f)
+        self._reads["functions"].append(parts)
+
+    def sequence(self, seq: list, read: list) -> None:
+        """A list the walk opened, ``read`` its items as the walk read them."""
+        self.lists.append(seq)
+        self._reads["lists"].append(read)
+
+    def array(self, a: np.ndarray, data: bytes) -> None:
+        """A small array the walk opened, ``data`` its bytes as the walk read them."""
+        self.arrays.append(a)
+        self._reads["arrays"].append(data)
+
+    def type_(self, t: type, owner) -> None:
+        """A class the walk did not open, ``owner`` its ``__module__`` as the walk read it."""
+        self.types.append(t)
+        self._reads["types"].append(owner)
 
     def end(self, memos: list) -> None:
         self._memos = [(memo.memo, memo.entries) for memo in memos]
-        self._then = tuple(x if isinstance(x, list) else list(x) for x in self._contents())
+        r = self._reads
+        # _contents()'s layout, of what the walk read
+        self._then = ([len(x) for x in r["mappings"]], [k for x in r["mappings"] for k, _ in x],
+                      [v for x in r["mappings"] for _, v in x], [p for x in r["functions"] for p in x],
+                      [len(x) for x in r["lists"]], [v for x in r["lists"] for v in x], list(r["arrays"]),
+                      list(r["types"]), [k for x in r["keyed"] for k, _ in x])
+        del self._reads
 
     def _contents(self) -> tuple:
         """The places' contents: (the mappings' lengths, their keys, their values, the functions' code and
@@ -1604,8 +1643,8 @@ class _Glance:
                 chain(map(of.methodcaller("values"), self._mappings)),
                 chain(map(of.attrgetter("__code__", "__defaults__", "__kwdefaults__"), self.functions)),
                 list(map(len, self.lists)), chain(self.lists),
-                list(map(of.methodcaller("tobytes"), self.arrays)), [getattr(t, "__module__", None) for t in self.types],
-                chain(self._keyed))
+                list(map(of.methodcaller("tobytes"), self.arrays)),
+                [getattr(t, "__module__", None) for t in self.types], chain(self._keyed))
 
     def unchanged(self) -> bool:
         """Whether every place the walk read holds what it held then (False: walk again to decide)."""
