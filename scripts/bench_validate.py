@@ -531,6 +531,16 @@ throughout. What is left of these stages is spread thin: the field reads of the 
 0.2 us a field and model, ~80 reads a model over the stages), ``select`` and ``layout`` asked again by
 each stage, each ``Response``'s checks and copies (records.py), ``minimal()``'s reduction per model, and
 the comparison's zeros (their pairing, errors and undecided flags per record in Python floats, 20-25 us).
+
+The lead's readings after issue 12's ninth pass (fit16's staged identifier, anl16's second Python pass,
+back16's way back, the lease's glance and watcher thread; 2-core machine, no other jobs, load 0.9-1.7):
+two runs of ``--quick --repeat 5``: the default pool 1.82 and 1.64 (1,297 and 1,418/s), kept pool 1.74 and
+1.61, CPU of all processes over MuJoCo's one-thread stepping 1.51-1.66; ``goal1_alone`` in six runs (four
+of them this function alone, 10 rounds each) 1.57-1.78, 54 of 60 rounds <= 2, per round 1.53-2.68. An
+instrumented copy of ``_dispatch`` (before the pass) had shown where a round above 2 comes from: the same
+chunk's CPU time varied by 30 % between calls in either process (133-217 ms for the worker's 96 models),
+the host slowing one vCPU at a time; the lease's ``_code_state`` walk was 3.2 + 0.6 ms of the 6-10 ms
+before the chunks (``_Glance`` now: about 1 ms, the whole lease in and out 0.5 ms).
 """
 
 from __future__ import annotations
