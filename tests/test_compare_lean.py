@@ -389,20 +389,27 @@ def test_the_batch_gives_the_noise_free_chains_zero_errors_itself(records, monke
     assert len(calls) <= 2, len(calls)
 
 
-def test_structures_moved_batched_equal_the_per_move_check():
-    """_structures_moved (a chunk's structure checks at once, from the batch's roots) against
-    _structure_uncertain with a model per move (_model_roots), on models whose error bars flip types or not."""
-    from physzeros.algebra.modal import structure_of_roots
-    from physzeros.validate.comparison import (_batched_roots, _model_roots, _structure_moves, _structure_uncertain,
-                                               _structures_moved)
+def _moves_and_roots_solved(cases):
+    """Each case's structure moves (sigma 6) and its own model as rows of one ``_batched_roots`` call: (the
+    solved roots, each case's (first row, number of moves)); its own roots at ``first + moves``."""
+    from physzeros.validate.comparison import _batched_roots, _structure_moves
 
-    cases = _error_bar_cases(79, -9, lambda rng: 1e-9 if rng.uniform() < 0.5 else 1e-6)
     rows, spans = [], []
     for m, sw, sa, rtol in cases:
         mv = _structure_moves(m, sw, sa, 6.0)
         spans.append((len(rows), len(mv)))
         rows += [(o, a, rtol) for o, a in mv] + [(m.omegas, m.residues, rtol)]
-    solved = _batched_roots(rows)
+    return _batched_roots(rows), spans
+
+
+def test_structures_moved_batched_equal_the_per_move_check():
+    """_structures_moved (a chunk's structure checks at once, from the batch's roots) against
+    _structure_uncertain with a model per move (_model_roots), on models whose error bars flip types or not."""
+    from physzeros.algebra.modal import structure_of_roots
+    from physzeros.validate.comparison import _model_roots, _structure_uncertain, _structures_moved
+
+    cases = _error_bar_cases(79, -9, lambda rng: 1e-9 if rng.uniform() < 0.5 else 1e-6)
+    solved, spans = _moves_and_roots_solved(cases)
     got = _structures_moved([solved[at + k] for at, k in spans], [solved[at:at + k] for at, k in spans])
     seen = set()
     for (m, sw, sa, rtol), flip in zip(cases, got):

@@ -127,17 +127,11 @@ def test_analyze_many_warns_as_its_twin(models, monkeypatch):
 def test_structures_moved_in_one_list_equals_by_degree():
     """_structures_moved (every root array of the chunk in one list) against its twin grouped record by record,
     on random models whose error bars flip types or not, with records left (own roots or a move not solved)."""
-    from physzeros.validate.comparison import (_batched_roots, _structure_moves, _structures_moved,
-                                               _structures_moved_by_degree)
-    from test_compare_lean import _error_bar_cases
+    from physzeros.validate.comparison import _structures_moved, _structures_moved_by_degree
+    from test_compare_lean import _error_bar_cases, _moves_and_roots_solved
 
     cases = _error_bar_cases(83, -9, lambda rng: 1e-9 if rng.uniform() < 0.5 else 1e-6)
-    rows, spans = [], []
-    for m, sw, sa, rtol in cases:
-        mv = _structure_moves(m, sw, sa, 6.0)
-        spans.append((len(rows), len(mv)))
-        rows += [(o, a, rtol) for o, a in mv] + [(m.omegas, m.residues, rtol)]
-    solved = _batched_roots(rows)
+    solved, spans = _moves_and_roots_solved(cases)
     roots = [solved[at + k] for at, k in spans]
     moves = [solved[at:at + k] for at, k in spans]
     rng = np.random.default_rng(3)
