@@ -9,12 +9,14 @@
 from __future__ import annotations
 
 import dataclasses
+import gc
 import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from physzeros.algebra import modal
 from physzeros.algebra.modal import ModalModel
 from physzeros.errors import ModelError, PhyszerosError
 from physzeros.physics.analysis import analyze_mjmodel
@@ -62,7 +64,9 @@ def test_the_minimal_memo_equals_computing_it_afresh_and_is_computed_once():
         merged += got.n_modes < m.n_modes
         # other tolerances are not memoised: computed afresh each call, as before, and the memo keeps the default's
         assert _same(m.minimal(residue_rtol=1e-3), m._minimal(1e-3, reuse=False))
-        assert m.__dict__["_minimal_memo"] is got
+        # (a model that is its own minimal form does not hold itself: a cycle only the cyclic collector frees)
+        assert m.__dict__["_minimal_memo"] is (modal._ITSELF if got is m else got)
+        assert not any(x is m for x in gc.get_referents(m.__dict__))
     assert merged >= 2 and reused >= 50  # both branches: reduced to a new model, and already minimal
 
 

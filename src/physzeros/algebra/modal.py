@@ -2095,6 +2095,9 @@ def _residues_of_modes(omegas: np.ndarray, phi, b, c, *, small: bool = False) ->
 
 #: The memos a :class:`ModalModel` keeps of its own pure functions (never pickled).
 _MEMOS = ("_minimal_memo", "_reduce_memo", "_S_roots_memo")
+#: :meth:`ModalModel.minimal`'s memo for a model that is its own minimal form: the model itself would be
+#: a reference cycle, which only the cyclic collector frees (one per validated model).
+_ITSELF = object()
 
 
 @dataclass(frozen=True)
@@ -2523,10 +2526,11 @@ class ModalModel:
         """
         default = residue_rtol == RESIDUE_RTOL and omega_rtol == OMEGA_RTOL
         if default and "_minimal_memo" in self.__dict__:
-            return self.__dict__["_minimal_memo"]
+            memo = self.__dict__["_minimal_memo"]
+            return self if memo is _ITSELF else memo
         m = self._minimal(residue_rtol, omega_rtol)
         if default:  # a pure function of the frozen fields (read-only arrays): computed once per model
-            object.__setattr__(self, "_minimal_memo", m)
+            object.__setattr__(self, "_minimal_memo", _ITSELF if m is self else m)
         return m
 
     def _minimal(self, residue_rtol: float = RESIDUE_RTOL, omega_rtol: float = OMEGA_RTOL, *,
