@@ -101,3 +101,23 @@ def test_design_and_compare_match_recomputing(analyses):
         bare = Analysis(**{f.name: getattr(a, f.name) for f in dataclasses.fields(Analysis)})  # recomputes
         d_old = design(m, bare, dt, periods=2.0)
         assert np.array_equal(d_new.u, d_old.u) and dataclasses.replace(d_new, u=None) == dataclasses.replace(d_old, u=None)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_validate_many_of_chains_of_several_lengths_equals_the_loop(workers):
+    """Models of several sizes in one call (3-6 masses, interleaved): each layout's models are linearised and
+    simulated together, and every validation equals validate_mjmodel's bit for bit, on 1 and 2 processes."""
+    from physzeros.validate import validate_many
+    from test_pipeline_speed import _validations_equal
+
+    rng = np.random.default_rng(17)
+    models = []
+    for n in (3, 4, 3, 5, 6, 4, 3, 5):
+        models.append(load_model_string(to_xml(ChainSpec(
+            masses=tuple(rng.uniform(0.5, 5, n).round(4)), serial=tuple(rng.uniform(20, 400, n - 1).round(4)),
+            b=tuple(rng.normal(size=n).round(4)), c=tuple(rng.normal(size=n).round(4)), integrator="RK4"))))
+    names = [f"m{i}" for i in range(len(models))]
+    loop = [validate_mjmodel(m, name=n, periods=2.0) for m, n in zip(models, names)]
+    got = validate_many(models, names=names, periods=2.0, workers=workers)
+    assert sorted({m.nv for m in models}) == [3, 4, 5, 6]
+    assert _validations_equal(got, loop) and sum(v.agree for v in got) == len(models)

@@ -1158,7 +1158,7 @@ def validate_many(
     batch: bool = True,
     pool: "ValidationPool | None" = None,
 ) -> list[Validation]:
-    """Validate many models of equal sizes at once.
+    """Validate many models at once.
 
     Each model gets the experiment :func:`validate_mjmodel` would give it (its
     own timestep unless ``timestep`` is given, its own record length), and the
@@ -1171,8 +1171,9 @@ def validate_many(
     Parameters
     ----------
     mjmodels : sequence of mujoco.MjModel
-        Compiled from one structure (same sizes), each with one actuator and
-        one sensor; never modified. Their timesteps may differ.
+        Each with one actuator and one sensor; never modified. Their sizes
+        and timesteps may differ: the models of one data layout (the same
+        sizes) are linearised, designed and simulated together.
     names : sequence of str
         One per model.
     input_kind, periods
