@@ -540,7 +540,7 @@ of them this function alone, 10 rounds each) 1.57-1.78, 54 of 60 rounds <= 2, pe
 instrumented copy of ``_dispatch`` (before the pass) had shown where a round above 2 comes from: the same
 chunk's CPU time varied by 30 % between calls in either process (133-217 ms for the worker's 96 models),
 the host slowing one vCPU at a time; the lease's ``_code_state`` walk was 3.2 + 0.6 ms of the 6-10 ms
-before the chunks (``_Glance`` now: about 1 ms, the whole lease in and out 0.5 ms).
+before the chunks (``_Glance`` now: 0.53 ms median, the whole lease in and out 0.54, the walk 3.4; load 0.5).
 """
 
 from __future__ import annotations
