@@ -1158,7 +1158,7 @@ def validate_many(
     batch: bool = True,
     pool: "ValidationPool | None" = None,
 ) -> list[Validation]:
-    """Validate many models of equal sizes at once.
+    """Validate many models at once.
 
     Each model gets the experiment :func:`validate_mjmodel` would give it (its
     own timestep unless ``timestep`` is given, its own record length), and the
@@ -1171,8 +1171,9 @@ def validate_many(
     Parameters
     ----------
     mjmodels : sequence of mujoco.MjModel
-        Compiled from one structure (same sizes), each with one actuator and
-        one sensor; never modified. Their timesteps may differ.
+        Each with one actuator and one sensor; never modified. Their sizes
+        and timesteps may differ: the models of one data layout (the same
+        sizes) are linearised, designed and simulated together.
     names : sequence of str
         One per model.
     input_kind, periods
@@ -1570,7 +1571,7 @@ class _Glance:
     when false, something may differ (a warning's first registry, pickle's
     ``__slotnames__``, a memo that grew, or a real change: the caller walks
     again, and decides). It compares in C (``map`` of ``operator.is_`` over
-    the flattened contents): about a tenth of the walk's time.
+    the flattened contents): 0.5 ms against the walk's 3.4 (2-core machine).
     """
 
     def __init__(self):
