@@ -541,6 +541,9 @@ instrumented copy of ``_dispatch`` (before the pass) had shown where a round abo
 chunk's CPU time varied by 30 % between calls in either process (133-217 ms for the worker's 96 models),
 the host slowing one vCPU at a time; the lease's ``_code_state`` walk was 3.2 + 0.6 ms of the 6-10 ms
 before the chunks (``_Glance`` now: 0.53 ms median, the whole lease in and out 0.54, the walk 3.4; load 0.5).
+``goal1_fresh`` (added after the review found the default pool forked again after a chunk met a record
+length not seen before: a new memo, ``fit._FLOOR2``, was not in ``_MEMOS``) gives each round 200 chains
+never validated before, the workers kept across the rounds: 1.76 (1,409/s, 9 of 10 rounds <= 2, load 0.7).
 """
 
 from __future__ import annotations
@@ -1341,6 +1344,7 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
               f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}; against "
               f"MuJoCo's stepping measured on 2 threads at once: time {t / t_two:.2f}")
     goal1_alone(models, names, periods, loop, repeat)
+    goal1_fresh(n, x, periods, repeat)
     worker_receipt(models, names, periods, repeat)
 
 
@@ -1369,6 +1373,39 @@ def goal1_alone(models, names, periods: float, loop, repeat: int) -> None:
           f"MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = {ratio:.2f} (target <= 2: "
           f"{'met' if ratio <= 2 else 'NOT met'}); per round {rounds[0]:.2f}..{rounds[-1]:.2f}, "
           f"{sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2 (load {os.getloadavg()[0]:.2f})")
+
+
+def goal1_fresh(n: int, x: float, periods: float, repeat: int) -> None:
+    """Issue 12's goal 1 on models the call has not seen: each round a new seeded set of ``n`` random chains
+    (seeds 1000, 1001, ...), validated by the shipped call (``validate_many(workers=2)``, its default pool)
+    and then stepped by MuJoCo on one thread from the call's own records (:func:`stepping_time`); the
+    default pool must serve every round with the workers it forked first (its code unchanged: the
+    records' new lengths only grow its memos). Medians of ``2 * repeat`` rounds after a warm-up round."""
+    from physzeros.validate import experiment
+
+    walls, steps, pids = [], [], set()
+    names = [f"chain{i}" for i in range(n)]
+    for rnd in range(2 * repeat + 1):
+        models = []
+        for m in random_chains(n, seed=1000 + rnd):
+            m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+            models.append(m)
+        t0 = time.perf_counter()
+        out = validate_many(models, names=names, periods=periods, workers=2)
+        wall = time.perf_counter() - t0
+        step = stepping_time(list(zip(out, models)), 1)
+        if rnd:
+            walls.append(wall)
+            steps.append(step)
+            pids.add(experiment._DEFAULT.pids)
+    t, s = float(np.median(walls)), float(np.median(steps))
+    rounds = sorted(w / (x / 2) for w, x in zip(walls, steps))
+    print(f"issue 12 goal 1 on new models each round ({len(walls)} rounds of {n} chains never validated before): "
+          f"{n / t:.0f}/s, MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = "
+          f"{t / (s / 2):.2f} (target <= 2: {'met' if t / (s / 2) <= 2 else 'NOT met'}); per round "
+          f"{rounds[0]:.2f}..{rounds[-1]:.2f}, {sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2; the "
+          f"default pool's workers {'kept across the rounds' if len(pids) == 1 else f'forked {len(pids)} times'} "
+          f"(load {os.getloadavg()[0]:.2f})")
 
 
 def design_costs(n: int, x: float, periods: float, repeat: int) -> None:
