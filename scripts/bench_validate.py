@@ -573,6 +573,20 @@ X_GRID = (0.02, 0.05, 0.1, 0.2, 0.3)
 PERIODS = (2.0, 3.0)
 
 
+@contextlib.contextmanager
+def _patched(*changes):
+    """Each ``(obj, name, value)`` set for the block, and each attribute put back as it was after it (the twins'
+    settings below)."""
+    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in changes]
+    for obj, name, value in changes:
+        setattr(obj, name, value)
+    try:
+        yield
+    finally:
+        for obj, name, value in saved:
+            setattr(obj, name, value)
+
+
 def median_time(fn, repeat: int):
     """(median seconds of ``repeat`` calls after one warm-up, last result)."""
     out = fn()
@@ -1143,12 +1157,9 @@ def before_caller_pass(on: bool, *, stealing: bool = False):
 
         _BEFORE_CALLER_PASS.update(shipped=ex._dispatch, twin=(dispatch, _AllForked()),
                                    stealing=(stealing_dispatch, ex._DefaultPools()))
-    saved = (ex._dispatch, ex._DEFAULT)
-    ex._dispatch, ex._DEFAULT = _BEFORE_CALLER_PASS["stealing" if stealing else "twin"]
-    try:
+    dispatch, pools = _BEFORE_CALLER_PASS["stealing" if stealing else "twin"]
+    with _patched((ex, "_dispatch", dispatch), (ex, "_DEFAULT", pools)):
         yield
-    finally:
-        ex._dispatch, ex._DEFAULT = saved
 
 
 _PLAIN_TRANSFER: dict = {}
@@ -1166,12 +1177,8 @@ def plain_transfer(on: bool):
         return
     if not _PLAIN_TRANSFER:
         _PLAIN_TRANSFER.update(pools=ex._DefaultPools())
-    saved = (ex._PACKED, ex._DEFAULT)
-    ex._PACKED, ex._DEFAULT = False, _PLAIN_TRANSFER["pools"]
-    try:
+    with _patched((ex, "_PACKED", False), (ex, "_DEFAULT", _PLAIN_TRANSFER["pools"])):
         yield
-    finally:
-        ex._PACKED, ex._DEFAULT = saved
 
 
 _BEFORE_WAY_BACK: dict = {}
@@ -1192,15 +1199,9 @@ def before_way_back_pass(on: bool):
         return
     if not _BEFORE_WAY_BACK:
         _BEFORE_WAY_BACK.update(pools=ex._DefaultPools())
-    names = ("_LEAN_RESULTS", "_FREEZE_INHERITED", "_WORKER_GEN0", "_DEFAULT")
-    saved = tuple(getattr(ex, k) for k in names)
-    for k, v in zip(names, (False, False, None, _BEFORE_WAY_BACK["pools"])):
-        setattr(ex, k, v)
-    try:
+    with _patched((ex, "_LEAN_RESULTS", False), (ex, "_FREEZE_INHERITED", False), (ex, "_WORKER_GEN0", None),
+                  (ex, "_DEFAULT", _BEFORE_WAY_BACK["pools"])):
         yield
-    finally:
-        for k, v in zip(names, saved):
-            setattr(ex, k, v)
 
 
 def worker_receipt(models, names, periods: float, repeat: int) -> None:
@@ -1685,16 +1686,12 @@ def before_second_python_pass(on: bool):
 
     import physzeros.algebra.modal as md
 
-    saved = (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved, sm.CONSTRAINT_FREE_MANY,
-             ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE)
-    lz.TRUSTED_ROWS, an._each_recorded = False, an._each_recorded_apart
-    cm._structures_moved, cm._moves_solved = cm._structures_moved_by_degree, cm._moves_solved_listed
-    sm.CONSTRAINT_FREE_MANY = ex.SHARED_ONCE = sm.SPANS_AT_ONCE = md.ROWS_AS_IS = cm.MODES_AT_ONCE = False
-    try:
+    with _patched((lz, "TRUSTED_ROWS", False), (an, "_each_recorded", an._each_recorded_apart),
+                  (cm, "_structures_moved", cm._structures_moved_by_degree),
+                  (cm, "_moves_solved", cm._moves_solved_listed), (sm, "CONSTRAINT_FREE_MANY", False),
+                  (ex, "SHARED_ONCE", False), (sm, "SPANS_AT_ONCE", False), (md, "ROWS_AS_IS", False),
+                  (cm, "MODES_AT_ONCE", False)):
         yield
-    finally:
-        (lz.TRUSTED_ROWS, an._each_recorded, cm._structures_moved, cm._moves_solved,
-         sm.CONSTRAINT_FREE_MANY, ex.SHARED_ONCE, sm.SPANS_AT_ONCE, md.ROWS_AS_IS, cm.MODES_AT_ONCE) = saved
 
 
 def python_stages(n: int, x: float, periods: float, repeat: int) -> None:
