@@ -20,9 +20,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from test_modal_many import _bits, _state  # noqa: E402
+from test_modal_many import _bits, _built_with_minimal, _state  # noqa: E402
 
-from physzeros.algebra.modal import _BY_ROOTS, ModalModel, fill_S_roots_many, undecided_by_roots_many  # noqa: E402
+from physzeros.algebra.modal import _BY_ROOTS, fill_S_roots_many, undecided_by_roots_many  # noqa: E402
 from physzeros.errors import ModelError  # noqa: E402
 
 
@@ -57,17 +57,7 @@ def check(n: int, seed: int) -> int:
     rng = np.random.default_rng(seed)
     cases = [draw(rng) for _ in range(n)]
 
-    def built():
-        out = []
-        for case in cases:
-            try:
-                m = ModalModel.from_matrices(*case)
-                out.append((m, m.minimal()))
-            except ModelError:
-                out.append(None)
-        return out
-
-    pairs = [(a, b) for a, b in zip(built(), built()) if a is not None]
+    pairs = [(a, b) for a, b in zip(_built_with_minimal(cases), _built_with_minimal(cases)) if a is not None]
     deferred = [(a, b) for a, b in pairs if a[0]._undecided_early(a[1]) is _BY_ROOTS]
     filled = fill_S_roots_many([a[0] for a, _ in deferred], [a[1] for a, _ in deferred])
     ready, bad = [], 0

@@ -277,6 +277,19 @@ def test_undecided_many_is_each_models_undecided():
     assert len(asked) < len(by_roots) // 2  # most go without undecided_roots
 
 
+def _built_with_minimal(cases):
+    """Each (M, K, b, c) case as (its modal model, that model's minimal form), built afresh; None where
+    either refuses (ModelError)."""
+    out = []
+    for case in cases:
+        try:
+            m = ModalModel.from_matrices(*case)
+            out.append((m, m.minimal()))
+        except ModelError:
+            out.append(None)
+    return out
+
+
 def test_S_roots_filled_for_a_chunk_are_each_models():
     # fill_S_roots_many solves a chunk's N(S) in stacks (S_roots_rows with the rounding tests and the
     # matrices' degree and leading coefficient): each memo must be the bits S_roots() computes alone,
@@ -287,17 +300,7 @@ def test_S_roots_filled_for_a_chunk_are_each_models():
     rng = np.random.default_rng(1217)
     cases = [_chain(rng, n, t=t) for n in (2, 3, 4, 5) for t in range(150)] + _issue13_cases()
 
-    def built():
-        out = []
-        for case in cases:
-            try:
-                m = ModalModel.from_matrices(*case)
-                out.append((m, m.minimal()))
-            except ModelError:
-                continue
-        return out
-
-    filled, alone = built(), built()
+    filled, alone = ([p for p in _built_with_minimal(cases) if p is not None] for _ in range(2))
     got = fill_S_roots_many([m for m, _ in filled], [mn for _, mn in filled])
     assert len(got) >= 300, len(got)
     assert all("_S_roots_memo" in m.__dict__ for m in got)
