@@ -1344,53 +1344,21 @@ def throughput(n: int, x: float, periods: float, repeat: int) -> None:
               f"stepping time (less sensitive to the load) = {cpu / t_step:.2f} (load {os.getloadavg()[0]:.2f}); "
               f"against the rollouts alone: time {t / (t_roll / workers):.2f}, CPU {cpu / t_roll:.2f}; against "
               f"MuJoCo's stepping measured on 2 threads at once: time {t / t_two:.2f}")
-    goal1_alone(models, names, periods, loop, repeat)
+    goal1_alone(models, names, periods, repeat)
     goal1_fresh(n, x, periods, repeat)
     worker_receipt(models, names, periods, repeat)
 
 
-def goal1_alone(models, names, periods: float, loop, repeat: int) -> None:
-    """Issue 12's goal 1 for the shipped call alone: ``validate_many(workers=2)`` on its default pool and
-    MuJoCo's one-thread stepping of the same records (:func:`stepping_time`), interleaved round by round
-    with nothing else between them, so that both meet the same load (in the table above, the baseline is
-    measured once before the settings, and each call follows another setting: a fresh pool's fork, a
-    twin's patched modules). Medians of ``2 * repeat`` rounds after a warm-up round, and each round's
-    own ratio."""
-    n = len(models)
-    walls, steps = [], []
-    for rnd in range(2 * repeat + 1):
-        t0 = time.perf_counter()
-        validate_many(models, names=names, periods=periods, workers=2)
-        wall = time.perf_counter() - t0
-        step = stepping_time(list(zip(loop, models)), 1)
-        if rnd:
-            walls.append(wall)
-            steps.append(step)
-    t, s = float(np.median(walls)), float(np.median(steps))
-    ratio = t / (s / 2)
-    rounds = sorted(w / (x / 2) for w, x in zip(walls, steps))
-    print(f"issue 12 goal 1, the shipped call alone (validate_many(workers=2), its default pool, interleaved with "
-          f"MuJoCo's one-thread stepping of the same records, medians of {len(walls)} rounds): {n / t:.0f}/s, "
-          f"MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = {ratio:.2f} (target <= 2: "
-          f"{'met' if ratio <= 2 else 'NOT met'}); per round {rounds[0]:.2f}..{rounds[-1]:.2f}, "
-          f"{sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2 (load {os.getloadavg()[0]:.2f})")
-
-
-def goal1_fresh(n: int, x: float, periods: float, repeat: int) -> None:
-    """Issue 12's goal 1 on models the call has not seen: each round a new seeded set of ``n`` random chains
-    (seeds 1000, 1001, ...), validated by the shipped call (``validate_many(workers=2)``, its default pool)
-    and then stepped by MuJoCo on one thread from the call's own records (:func:`stepping_time`); the
-    default pool must serve every round with the workers it forked first (its code unchanged: the
-    records' new lengths only grow its memos). Medians of ``2 * repeat`` rounds after a warm-up round."""
+def _goal1_rounds(models_of, names, periods: float, repeat: int) -> tuple[str, set]:
+    """``2 * repeat`` rounds after a warm-up round, each the shipped call (``validate_many(workers=2)``, its
+    default pool) on ``models_of(round)`` and then MuJoCo's one-thread stepping of its records
+    (:func:`stepping_time`), nothing else between them, so that both meet the same load: (the figures'
+    words, medians and each round's own ratio; the default pool's worker ids seen after the rounds)."""
     from physzeros.validate import experiment
 
     walls, steps, pids = [], [], set()
-    names = [f"chain{i}" for i in range(n)]
     for rnd in range(2 * repeat + 1):
-        models = []
-        for m in random_chains(n, seed=1000 + rnd):
-            m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
-            models.append(m)
+        models = models_of(rnd)
         t0 = time.perf_counter()
         out = validate_many(models, names=names, periods=periods, workers=2)
         wall = time.perf_counter() - t0
@@ -1399,13 +1367,42 @@ def goal1_fresh(n: int, x: float, periods: float, repeat: int) -> None:
             walls.append(wall)
             steps.append(step)
             pids.add(experiment._DEFAULT.pids)
+    n = len(names)
     t, s = float(np.median(walls)), float(np.median(steps))
-    rounds = sorted(w / (x / 2) for w, x in zip(walls, steps))
-    print(f"issue 12 goal 1 on new models each round ({len(walls)} rounds of {n} chains never validated before): "
-          f"{n / t:.0f}/s, MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = "
-          f"{t / (s / 2):.2f} (target <= 2: {'met' if t / (s / 2) <= 2 else 'NOT met'}); per round "
-          f"{rounds[0]:.2f}..{rounds[-1]:.2f}, {sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2; the "
-          f"default pool's workers {'kept across the rounds' if len(pids) == 1 else f'forked {len(pids)} times'} "
+    ratio = t / (s / 2)
+    rounds = sorted(w / (st / 2) for w, st in zip(walls, steps))
+    return (f"{n / t:.0f}/s, MuJoCo {s / n * 1e3:.2f} ms per record; time / MuJoCo stepping on 2 cores = "
+            f"{ratio:.2f} (target <= 2: {'met' if ratio <= 2 else 'NOT met'}); per round {rounds[0]:.2f}.."
+            f"{rounds[-1]:.2f}, {sum(r <= 2 for r in rounds)} of {len(rounds)} rounds <= 2"), pids
+
+
+def goal1_alone(models, names, periods: float, repeat: int) -> None:
+    """Issue 12's goal 1 for the shipped call alone, interleaved round by round with MuJoCo's one-thread
+    stepping of the same records (:func:`_goal1_rounds`; in the table above, the baseline is measured once
+    before the settings, and each call follows another setting: a fresh pool's fork, a twin's patched
+    modules). The call's records are the loop's bit for bit (the table's "== loop")."""
+    figures, _ = _goal1_rounds(lambda rnd: models, names, periods, repeat)
+    print(f"issue 12 goal 1, the shipped call alone (validate_many(workers=2), its default pool, interleaved with "
+          f"MuJoCo's one-thread stepping of the same records, medians of {2 * repeat} rounds): {figures} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
+def goal1_fresh(n: int, x: float, periods: float, repeat: int) -> None:
+    """Issue 12's goal 1 on models the call has not seen: each round a new seeded set of ``n`` random chains
+    (seeds 1000, 1001, ...), as :func:`goal1_alone` otherwise; the default pool must serve every round with
+    the workers it forked first (its code unchanged: the records' new lengths only grow its memos)."""
+
+    def models_of(rnd):
+        models = []
+        for m in random_chains(n, seed=1000 + rnd):
+            m.opt.timestep = x / float(analyze_mjmodel(m, name="probe").modal.omegas.max())
+            models.append(m)
+        return models
+
+    figures, pids = _goal1_rounds(models_of, [f"chain{i}" for i in range(n)], periods, repeat)
+    print(f"issue 12 goal 1 on new models each round ({2 * repeat} rounds of {n} chains never validated before): "
+          f"{figures}; the default pool's workers "
+          f"{'kept across the rounds' if len(pids) == 1 else f'forked {len(pids)} times'} "
           f"(load {os.getloadavg()[0]:.2f})")
 
 
